@@ -9,11 +9,16 @@
 //! - [`SmcVelocity`] is the sliding-mode baseline of SPEC §5: it cancels the known part and
 //!   dominates `d_v` with a switching term.
 //!
-//! Every `step` takes the measured speeds, the reference and the loop period and returns the
-//! torque. No clock, no I/O, no allocation.
+//! Every `step` takes the measured speeds, the reference and the interval Δt actually elapsed
+//! since the previous step (SPEC §4 "Time": from the tick numbers, never the nominal period) and
+//! returns the torque. [`gate`] holds the rules that decide when the loop steps and with which
+//! reference (stale reference, restart after a gap). No clock, no I/O, no allocation.
+
+pub mod gate;
 
 use msgs::config::{Config, ControllerKind, RobotParams, Switching};
-use msgs::robot::{wheel_yaw_rate, zoh_first_order, DynamicsCoeffs};
+use msgs::observer::DisturbanceObserver;
+use msgs::robot::{wheel_yaw_rate, DynamicsCoeffs};
 use nalgebra::{Matrix2, Vector2};
 
 /// Output of one velocity-loop step.
@@ -62,20 +67,13 @@ fn saturate(tau: Vector2<f64>, limit: Option<f64>) -> Vector2<f64> {
     }
 }
 
-/// [`zoh_first_order`] on nalgebra vectors.
-fn zoh_observer_step(z: Vector2<f64>, u: Vector2<f64>, gain: f64, dt: f64) -> Vector2<f64> {
-    Vector2::from(zoh_first_order(z.into(), u.into(), gain, dt))
-}
-
 /// The paper's velocity controller with disturbance observer, (19)–(20).
 #[derive(Debug, Clone, Copy)]
 pub struct DobVelocity {
     nominal: NominalDynamics,
     c1: f64,
-    l1: f64,
     torque_limit: Option<f64>,
-    z: Vector2<f64>,
-    started: bool,
+    observer: DisturbanceObserver,
 }
 
 impl DobVelocity {
@@ -84,32 +82,32 @@ impl DobVelocity {
         DobVelocity {
             nominal: NominalDynamics::new(params),
             c1,
-            l1,
             torque_limit,
-            z: Vector2::zeros(),
-            started: false,
+            observer: DisturbanceObserver::new(l1),
         }
     }
 
-    /// One step: measured wheel speeds `v`, reference `v_d` (rad/s), loop period `dt` (s).
+    /// After a gap (see [`gate`]): keeps d̂_v, restarts the observer's differences from the next
+    /// sample.
+    pub fn resume(&mut self) {
+        self.observer.resume();
+    }
+
+    /// One step: measured wheel speeds `v`, reference `v_d` (rad/s), and `dt` (s), the time
+    /// elapsed since the previous step's sample (ignored on the first step).
     pub fn step(&mut self, v: [f64; 2], v_d: [f64; 2], dt: f64) -> VelocityOutput {
         let v = Vector2::from(v);
         let e = v - Vector2::from(v_d);
-        if !self.started {
-            // Initialise z so that d̂_v starts at 0.
-            self.z = -e * self.l1;
-            self.started = true;
-        }
         let nd = &self.nominal;
+        // d̂_v = z_v + K e_v, the discretisation of (20) (SPEC §3, msgs::observer); 0 at first.
+        let d_hat = Vector2::from(self.observer.estimate(e.into(), dt));
         let b = nd.b(&v);
-        // d̂_v = z_v + L1 e_v
-        let d_hat = self.z + e * self.l1;
-        // (19): τ = (B − M C1) e_v − M d̂_v
+        // (19): τ = (B − M C1) e_v − M d̂_v, then the torque limit.
         let tau = saturate((b - nd.m * self.c1) * e - nd.m * d_hat, self.torque_limit);
-        // (20): ż_v = −L1 z_v − L1 (L1 e_v − M⁻¹B e_v + M⁻¹τ), fed the applied (saturated) τ,
-        // discretised exactly (zero-order hold over dt).
-        let u = -(e * self.l1 - nd.m_inv * b * e + nd.m_inv * tau) * self.l1;
-        self.z = zoh_observer_step(self.z, u, self.l1, dt);
+        // (20)'s known drift of e_v over the coming step, −M⁻¹B e_v + M⁻¹τ, fed the applied
+        // (saturated) torque.
+        let drift = nd.m_inv * tau - nd.m_inv * b * e;
+        self.observer.commit(drift.into());
         VelocityOutput {
             tau: tau.into(),
             e_v: e.into(),
@@ -155,7 +153,7 @@ impl SmcVelocity {
         }
     }
 
-    /// One step: measured wheel speeds `v`, reference `v_d`, period `dt` (unused: static law).
+    /// One step: measured wheel speeds `v`, reference `v_d`; `dt` is unused (static law).
     pub fn step(&mut self, v: [f64; 2], v_d: [f64; 2], _dt: f64) -> VelocityOutput {
         let v = Vector2::from(v);
         let e = v - Vector2::from(v_d);
@@ -204,6 +202,14 @@ impl VelocityController {
         }
     }
 
+    /// After a gap: the warm restart of the gate's `restart` rule (DOB: keep d̂_v, drop the
+    /// sample before the gap; SMC: nothing to do, it has no state).
+    pub fn resume(&mut self) {
+        if let VelocityController::Dob(c) = self {
+            c.resume();
+        }
+    }
+
     /// One step; see [`DobVelocity::step`].
     pub fn step(&mut self, v: [f64; 2], v_d: [f64; 2], dt: f64) -> VelocityOutput {
         match self {
@@ -249,16 +255,63 @@ mod tests {
         assert!(worst < 0.03, "deviation from the exponential: {worst}");
     }
 
+    /// (20) discretised as SPEC §3 says, wired through the controller and driven by the error
+    /// model it assumes, `e_{k+1} = e_k + Δt (−M⁻¹B e_k + M⁻¹τ_k + d)` (B from the measured
+    /// speeds, which change every step): the estimation error shrinks by exactly e^{−L1 Δt} per
+    /// step at 1, 4, 8 and 20 ms.
     #[test]
-    fn zoh_step_is_exact_for_constant_input() {
-        // ż = −L z + u from z0 over t has z(t) = u/L + (z0 − u/L) e^{−Lt}.
-        let (l, u, z0) = (300.0, Vector2::new(6.0, -3.0), Vector2::new(1.0, 2.0));
-        let mut z = z0;
-        for _ in 0..10 {
-            z = zoh_observer_step(z, u, l, 1e-3);
+    fn velocity_observer_pole_is_exp_minus_l1_dt() {
+        let params = RobotParams::default();
+        let nd = NominalDynamics::new(params);
+        let l1 = 200.0;
+        let d = Vector2::new(4.0, -2.5);
+        let v_d = Vector2::new(3.0, 1.0);
+        for dt in [0.001, 0.004, 0.008, 0.020] {
+            let mut ctl = DobVelocity::new(params, 2.0, l1, None);
+            let pole = (-l1 * dt).exp();
+            let mut v = v_d + Vector2::new(0.5, -0.3);
+            let mut prev: Option<Vector2<f64>> = None;
+            for _ in 0..10 {
+                let out = ctl.step(v.into(), v_d.into(), dt);
+                let err = Vector2::from(out.d_hat) - d;
+                if let Some(p) = prev {
+                    for i in 0..2 {
+                        assert!(
+                            (err[i] - pole * p[i]).abs() < 1e-9,
+                            "dt = {dt}: error {} after {}, pole {pole}",
+                            err[i],
+                            p[i]
+                        );
+                    }
+                }
+                prev = Some(err);
+                let e = v - v_d;
+                let tau = Vector2::from(out.tau);
+                v += (-nd.m_inv * nd.b(&v) * e + nd.m_inv * tau + d) * dt;
+            }
         }
-        let exact = u / l + (z0 - u / l) * (-l * 1e-2_f64).exp();
-        assert!((z - exact).norm() < 1e-14);
+    }
+
+    /// The controller does something: on a plant with the error dynamics it assumes, a
+    /// constant disturbance and a 20 ms step (L1Δt = 4: the old discretisation diverged), the
+    /// wheel-speed error goes to zero.
+    #[test]
+    fn velocity_loop_converges_at_long_steps() {
+        let params = RobotParams::default();
+        let nd = NominalDynamics::new(params);
+        let d = Vector2::new(4.0, -2.5);
+        let v_d = Vector2::new(3.0, 1.0);
+        let dt = 0.02;
+        let mut ctl = DobVelocity::new(params, 2.0, 200.0, None);
+        let mut v = Vector2::new(0.0, 0.0);
+        let e0 = (v - v_d).norm();
+        for _ in 0..300 {
+            let out = ctl.step(v.into(), v_d.into(), dt);
+            let e = v - v_d;
+            v += (-nd.m_inv * nd.b(&v) * e + nd.m_inv * Vector2::from(out.tau) + d) * dt;
+        }
+        let e = (v - v_d).norm();
+        assert!(e < 1e-3 * e0, "|e_v| = {e} after 6 s (from {e0})");
     }
 
     #[test]

@@ -5,21 +5,20 @@
 //! listeners of `plant/state`, `outer/velocity_ref` and `supervisor/control`; each callback drains
 //! its listener). No polling, no timed sleep.
 //!
-//! On a state k with `k % inner_every == 0` it steps on (wheel speeds_k, v_d in force, inner_dt)
-//! and publishes `inner/torque` (answering state k) then `inner/status`.
+//! Every state received goes through the pure [`inner_loop::gate::InnerGate`], which decides
+//! whether the loop steps, with which reference and Δt, and whether it restarts first (the
+//! rules are documented and tested there); on a step the shell publishes `inner/torque`
+//! (answering state k) then `inner/status` (the reference used, `ref_stale`, `restarted`).
 //!
-//! - `realtime`: v_d is the newest `outer/velocity_ref`; when it answers a state older than
-//!   `controller.stale_ref_ticks` (or none arrived yet) the loop holds v_d = 0 and sets
-//!   `ref_stale`. States that arrive together are coalesced: only the newest is used. After a
-//!   gap longer than `plant.torque_timeout_ticks` (the loop was not scheduled, so the plant sat
-//!   at zero torque) the controller restarts from its initial state (d̂ = 0) instead of acting on
-//!   an observer state that no longer describes the plant.
+//! - `realtime`: states that arrive together are coalesced: only the newest is used; v_d is
+//!   the newest `outer/velocity_ref`, or 0 when it is older than `controller.stale_ref_ms`.
 //! - `lockstep`: states are taken in order; on state k the loop waits for the reference of the
-//!   last outer tick `k − k % outer_every`, exactly the v_d in force in `supervisor sim`.
+//!   last outer tick, exactly the v_d in force in `supervisor sim`.
 
 use anyhow::Context;
 use clap::Parser;
 use iceoryx2::prelude::*;
+use inner_loop::gate::{InnerDecision, InnerGate, RefSample};
 use inner_loop::VelocityController;
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{
@@ -49,9 +48,9 @@ struct Inner {
     ctrl: VelocityController,
     tx_torque: Tx<WheelTorque>,
     tx_status: Tx<InnerStatus>,
+    gate: InnerGate,
     newest_ref: Option<VelocityRef>,
     pending: VecDeque<PlantState>,
-    last_step: Option<u64>,
     stats: LoopStats,
     stale_steps: u64,
     restarts: u64,
@@ -85,55 +84,27 @@ impl Inner {
         Ok(())
     }
 
-    fn due(&self, k: u64) -> bool {
-        let every = self.cfg.rates.inner_every();
-        match self.clock {
-            ClockMode::Lockstep => k.is_multiple_of(every),
-            // A new inner period has begun (coalesced states may skip the exact tick).
-            ClockMode::Realtime => self.last_step.is_none_or(|l| k / every > l / every),
-        }
-    }
-
     /// Steps on every pending state it can; returns when it must wait.
     fn process(&mut self, woke_ns: u64) -> anyhow::Result<()> {
-        let outer_every = self.cfg.rates.outer_every();
         while let Some(s) = self.pending.front().copied() {
             let k = s.header.state_seq;
-            if !self.due(k) {
-                self.pending.pop_front();
-                continue;
-            }
-            let (v_d, v_ref_seq, stale) = match self.clock {
-                ClockMode::Lockstep => {
-                    let needed = k - k % outer_every;
-                    match self.newest_ref {
-                        Some(r) if r.header.state_seq >= needed => {
-                            (r.v_ref, r.header.state_seq, false)
-                        }
-                        _ => return Ok(()),
-                    }
+            let newest_ref = self.newest_ref.map(|r| RefSample {
+                state_seq: r.header.state_seq,
+                v_ref: r.v_ref,
+            });
+            let step = match self.gate.next(k, newest_ref) {
+                InnerDecision::Skip => {
+                    self.pending.pop_front();
+                    continue;
                 }
-                ClockMode::Realtime => match self.newest_ref {
-                    Some(r)
-                        if k.saturating_sub(r.header.state_seq)
-                            <= self.cfg.controller.stale_ref_ticks as u64 =>
-                    {
-                        (r.v_ref, r.header.state_seq, false)
-                    }
-                    Some(r) => ([0.0; 2], r.header.state_seq, true),
-                    None => ([0.0; 2], 0, true),
-                },
+                InnerDecision::Wait => return Ok(()),
+                InnerDecision::Step(step) => step,
             };
             self.pending.pop_front();
-            let restart = self.clock == ClockMode::Realtime
-                && self.last_step.is_some_and(|l| {
-                    k.saturating_sub(l) > self.cfg.plant.torque_timeout_ticks as u64
-                });
-            if restart {
-                // The loop did not run for longer than the plant's torque timeout, so the plant
-                // has been at zero torque and the observer's memory no longer describes it:
-                // restart the controller from its initial state (d̂ = 0).
-                self.ctrl = VelocityController::from_config(&self.cfg);
+            if step.restart {
+                // The gate's rule: after a gap longer than the torque timeout the observer's
+                // memory no longer describes the plant; restart from the initial state.
+                self.ctrl.resume();
                 self.restarts += 1;
             }
             self.stats.woke(woke_ns);
@@ -141,9 +112,7 @@ impl Inner {
                 .wake_latency
                 .record(woke_ns.saturating_sub(s.header.publish_mono_ns));
             let t0 = mono_ns();
-            let out = self
-                .ctrl
-                .step(s.wheel_speed, v_d, self.cfg.rates.inner_dt());
+            let out = self.ctrl.step(s.wheel_speed, step.v_d, step.dt);
             let compute_ns = mono_ns().saturating_sub(t0);
             let header = Header {
                 seq: self.seq,
@@ -151,28 +120,29 @@ impl Inner {
                 sim_time_s: s.header.sim_time_s,
                 publish_mono_ns: mono_ns(),
             };
+            // Fault injection (`supervisor faults`): one NaN torque per SIGUSR1.
+            let nan = rt_shell::fault::take_nan_request();
             self.tx_torque.send(WheelTorque {
                 header,
-                torque: out.tau,
+                torque: rt_shell::fault::poison(out.tau, nan),
             })?;
             self.tx_status.send(InnerStatus {
                 header: Header {
                     publish_mono_ns: mono_ns(),
                     ..header
                 },
-                v_ref: v_d,
-                v_ref_state_seq: v_ref_seq,
+                v_ref: step.v_d,
+                v_ref_state_seq: step.v_ref_state_seq,
                 e_v: out.e_v,
                 d_hat: out.d_hat,
                 compute_ns,
-                ref_stale: stale as u8,
-                restarted: restart as u8,
+                ref_stale: step.stale as u8,
+                restarted: step.restart as u8,
                 _pad: [0; 6],
             })?;
             self.seq += 1;
             self.cycles += 1;
-            self.stale_steps += stale as u64;
-            self.last_step = Some(k);
+            self.stale_steps += step.stale as u64;
             let done = mono_ns();
             self.stats.compute.record(done.saturating_sub(woke_ns));
             // Its deadline: the torque must be out before the plant's next tick.
@@ -193,7 +163,9 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     let rx_ref = Rx::<VelocityRef>::new(&node, topics::OUTER_VELOCITY_REF, 64, true)?;
     let rx_control = Rx::<Control>::new(&node, topics::SUPERVISOR_CONTROL, 8, true)?;
     let mut tx_ready = Tx::new(&node, READY)?;
+    rt_shell::fault::install();
     let mut inner = Inner {
+        gate: InnerGate::from_config(&cfg, clock),
         ctrl: VelocityController::from_config(&cfg),
         tx_torque: Tx::new(&node, topics::INNER_TORQUE)?,
         tx_status: Tx::new(&node, topics::INNER_STATUS)?,
@@ -201,7 +173,6 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         clock,
         newest_ref: None,
         pending: VecDeque::with_capacity(64),
-        last_step: None,
         stats: LoopStats::new(),
         stale_steps: 0,
         restarts: 0,

@@ -243,9 +243,10 @@ pub struct PlantConfig {
     pub disturbance_scale: f64,
     /// `plant.substeps`: RK4 steps per plant tick (integration step = tick / substeps).
     pub substeps: u32,
-    /// `plant.torque_timeout_ticks`: in realtime, the plant applies zero torque and raises its
-    /// safe-state flag when the newest torque answers a state older than this many ticks.
-    pub torque_timeout_ticks: u32,
+    /// `plant.torque_timeout_ms`: the plant applies zero torque and raises its safe-state flag
+    /// when the newest torque answers a state older than this (simulated time, from the tick
+    /// numbers, so it means the same at every plant rate), ms. Must cover one inner period.
+    pub torque_timeout_ms: u32,
 }
 
 impl Default for PlantConfig {
@@ -255,7 +256,7 @@ impl Default for PlantConfig {
             slip_scale: 1.0,
             disturbance_scale: 1.0,
             substeps: 1,
-            torque_timeout_ticks: 20,
+            torque_timeout_ms: 20,
         }
     }
 }
@@ -384,9 +385,10 @@ pub struct ControllerConfig {
     pub h_floor_m: f64,
     /// `controller.torque_limit_nm`: symmetric wheel-torque saturation, N·m; absent = none.
     pub torque_limit_nm: Option<f64>,
-    /// `controller.stale_ref_ticks`: in realtime, the inner loop holds v_d = 0 when the newest
-    /// velocity reference answers a state older than this many plant ticks.
-    pub stale_ref_ticks: u32,
+    /// `controller.stale_ref_ms`: in realtime, the inner loop holds v_d = 0 when the newest
+    /// velocity reference answers a state older than this (simulated time), ms. Must cover one
+    /// outer period.
+    pub stale_ref_ms: u32,
     /// `[controller.dob]`.
     pub dob: DobGains,
     /// `[controller.smc]`.
@@ -403,7 +405,7 @@ impl Default for ControllerConfig {
             switch_gamma_m: 0.05,
             h_floor_m: 0.05,
             torque_limit_nm: None,
-            stale_ref_ticks: 50,
+            stale_ref_ms: 50,
             dob: DobGains::default(),
             smc: SmcGains::default(),
         }
@@ -471,6 +473,13 @@ pub struct RealtimeConfig {
     /// `realtime.startup_timeout_ms`: how long the supervisor waits for all children to be
     /// ready, ms.
     pub startup_timeout_ms: u32,
+    /// `realtime.gap_event_ms`: a loop that steps more than this late on its own period, or on
+    /// an input older than this, has lived through a gap: the supervisor logs a `gap` event
+    /// with its duration, ms.
+    pub gap_event_ms: u32,
+    /// `realtime.supervisor.priority` (SCHED_FIFO, 0 = normal): the supervisor's watchdog
+    /// thread, which puts the plant in its safe state as soon as a loop dies; `.cpu` pins it.
+    pub supervisor: LoopRt,
 }
 
 impl Default for RealtimeConfig {
@@ -491,6 +500,11 @@ impl Default for RealtimeConfig {
             mlockall: true,
             heartbeat_timeout_ms: 500,
             startup_timeout_ms: 10_000,
+            gap_event_ms: 5,
+            supervisor: LoopRt {
+                priority: 60,
+                cpu: None,
+            },
         }
     }
 }
@@ -795,16 +809,36 @@ impl Config {
         if self.plant.substeps == 0 {
             return err("plant.substeps", "must be at least 1".into());
         }
-        if self.plant.torque_timeout_ticks == 0 {
-            return err("plant.torque_timeout_ticks", "must be at least 1".into());
+        let period_ms = |hz: u32| 1000.0 / hz as f64;
+        if (self.plant.torque_timeout_ms as f64) < period_ms(r.inner_hz) {
+            // The torque is renewed once per inner period: a shorter timeout would put the
+            // plant in its safe state between two healthy inner steps.
+            return err(
+                "plant.torque_timeout_ms",
+                format!(
+                    "{} ms is shorter than one inner period ({} ms at rates.inner_hz = {} Hz)",
+                    self.plant.torque_timeout_ms,
+                    period_ms(r.inner_hz),
+                    r.inner_hz
+                ),
+            );
         }
-        if self.controller.stale_ref_ticks == 0 {
-            return err("controller.stale_ref_ticks", "must be at least 1".into());
+        if (self.controller.stale_ref_ms as f64) < period_ms(r.outer_hz) {
+            return err(
+                "controller.stale_ref_ms",
+                format!(
+                    "{} ms is shorter than one outer period ({} ms at rates.outer_hz = {} Hz)",
+                    self.controller.stale_ref_ms,
+                    period_ms(r.outer_hz),
+                    r.outer_hz
+                ),
+            );
         }
         for (key, rt) in [
             ("realtime.plant", self.realtime.plant),
             ("realtime.inner", self.realtime.inner),
             ("realtime.outer", self.realtime.outer),
+            ("realtime.supervisor", self.realtime.supervisor),
         ] {
             if rt.priority > 99 {
                 return err(
@@ -818,6 +852,9 @@ impl Config {
         }
         if self.realtime.startup_timeout_ms == 0 {
             return err("realtime.startup_timeout_ms", "must be positive".into());
+        }
+        if self.realtime.gap_event_ms == 0 {
+            return err("realtime.gap_event_ms", "must be positive".into());
         }
         if self.duration_s() * self.rates.plant_hz as f64 > MAX_TICKS as f64 {
             return err(

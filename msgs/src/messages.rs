@@ -146,6 +146,9 @@ pub mod control_kind {
     /// Progress (on `supervisor/progress`, lockstep only): the supervisor has received the
     /// messages of every plant tick below `header.state_seq`.
     pub const PROGRESS: u32 = 3;
+    /// Safe: a loop process died; the plant latches its zero-torque safe state at once (sent by
+    /// the supervisor's watchdog thread, without waiting for the torque timeout).
+    pub const SAFE: u32 = 4;
 }
 
 /// `supervisor/control`: start and stop the stack.

@@ -70,17 +70,6 @@ pub fn wheel_yaw_rate(p: &RobotParams, w_r: f64, w_l: f64) -> f64 {
     p.r * (w_r - w_l) / (2.0 * p.b)
 }
 
-/// Exact zero-order-hold step of the first-order observer state `ż = −L z + u` over `dt`, with
-/// `u` held (SPEC §3, correction §7.5): `z ← e^{−L dt} z + (1 − e^{−L dt}) u / L`.
-///
-/// Stable for every `dt > 0`, unlike forward Euler (which needs `L dt < 2`). Shared by both
-/// observers so that they are discretised identically.
-pub fn zoh_first_order(z: [f64; 2], u: [f64; 2], gain: f64, dt: f64) -> [f64; 2] {
-    let a = (-gain * dt).exp();
-    let k = (1.0 - a) / gain;
-    [a * z[0] + k * u[0], a * z[1] + k * u[1]]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

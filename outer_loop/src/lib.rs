@@ -11,14 +11,18 @@
 //!   the reference direction, `D' = D + l·ẋ_D / max(|ẋ_D|, v0)`, so that M (not P) tracks D.
 //! - `switch`: regulate M itself, with e_p1 replaced by sign(e_p1)·γ inside h when |e_p1| < γ.
 //!
-//! [`DobPosition`] is (24)–(27) with the sign of (26) corrected (§7.2); [`SmcPosition`] is the
-//! SPEC §5 baseline. Each `step` takes the time, the measured pose and the loop period and
-//! returns v_d. No clock, no I/O, no allocation.
+//! [`DobPosition`] is (24)–(27) with the sign of (26) corrected (§7.2) and the observer
+//! discretised as SPEC §3 says (`msgs::observer`); [`SmcPosition`] is the SPEC §5 baseline. Each
+//! `step` takes the time, the measured pose and the interval Δt actually elapsed since the
+//! previous step (SPEC §4 "Time", from the tick numbers) and returns v_d. [`gate`] holds the
+//! rules that decide when the loop steps, holds (cascade anti-windup) or restarts. No clock, no
+//! I/O, no allocation.
 
+pub mod gate;
 pub mod trajectory;
 
 use msgs::config::{Config, ControllerKind, OuterMode, Switching};
-use msgs::robot::zoh_first_order;
+use msgs::observer::DisturbanceObserver;
 use nalgebra::{Matrix2, Vector2};
 pub use trajectory::{RefSample, Trajectory};
 
@@ -60,6 +64,7 @@ pub struct OuterGeometry {
 }
 
 /// What both laws need at one instant.
+#[derive(Debug, Clone, Copy)]
 struct Frame {
     desired: [f64; 2],
     target: [f64; 2],
@@ -169,9 +174,7 @@ fn h_inv(h: &Matrix2<f64>) -> Matrix2<f64> {
 pub struct DobPosition {
     geometry: OuterGeometry,
     c2: f64,
-    l2: f64,
-    z: Vector2<f64>,
-    started: bool,
+    observer: DisturbanceObserver,
 }
 
 impl DobPosition {
@@ -180,37 +183,42 @@ impl DobPosition {
         DobPosition {
             geometry,
             c2,
-            l2,
-            z: Vector2::zeros(),
-            started: false,
+            observer: DisturbanceObserver::new(l2),
         }
     }
 
-    /// One step at time `t` (s) from the measured pose (x, y, θ), loop period `dt` (s).
+    /// After a gap (see [`gate`]): keeps d̂_p, restarts the observer's differences from the next
+    /// sample.
+    pub fn resume(&mut self) {
+        self.observer.resume();
+    }
+
+    /// One step at time `t` (s) from the measured pose (x, y, θ); `dt` (s) is the time elapsed
+    /// since the previous step's sample (ignored on the first step).
     pub fn step(&mut self, t: f64, pose: [f64; 3], dt: f64) -> PositionOutput {
         let f = self.geometry.frame(t, pose);
-        if !self.started {
-            // Initialise z so that d̂_p starts at 0.
-            self.z = -f.e * self.l2;
-            self.started = true;
+        let (v_d, d_hat) = self.law(&f, dt);
+        PositionOutput {
+            v_d,
+            desired: f.desired,
+            target: f.target,
+            e_p: f.e.into(),
+            d_hat,
         }
+    }
+
+    /// (24)–(27) on one frame: returns (v_d, d̂_p).
+    fn law(&mut self, f: &Frame, dt: f64) -> ([f64; 2], [f64; 2]) {
+        // d̂_p = z_p + K e_p, the discretisation of (27) (SPEC §3, msgs::observer); 0 at first.
+        let d_hat = Vector2::from(self.observer.estimate(f.e.into(), dt));
         let hi = h_inv(&f.h);
-        // d̂_p = z_p + L2 e_p
-        let d_hat = self.z + f.e * self.l2;
         // (24): v1 = −h⁻¹ T ẋ_D (ẋ_D' in lookahead)
         let v1 = -(hi * f.t_xdot);
         // (26), sign corrected (§7.2): v2 = −h⁻¹ (C2 e_p + d̂_p)
         let v2 = -(hi * (f.e * self.c2 + d_hat));
-        // (27): ż_p = −L2 z_p − L2 (L2 e_p + h v2), discretised exactly (ZOH over dt).
-        let u = -(f.e * self.l2 + f.h * v2) * self.l2;
-        self.z = Vector2::from(zoh_first_order(self.z.into(), u.into(), self.l2, dt));
-        PositionOutput {
-            v_d: (v1 + v2).into(),
-            desired: f.desired,
-            target: f.target,
-            e_p: f.e.into(),
-            d_hat: d_hat.into(),
-        }
+        // (27)'s known drift of e_p over the coming step: T ẋ_D + h v = h v2.
+        self.observer.commit((f.h * v2).into());
+        ((v1 + v2).into(), d_hat.into())
     }
 }
 
@@ -246,7 +254,7 @@ impl SmcPosition {
         }
     }
 
-    /// One step; `dt` is unused (static law).
+    /// One step at time `t` from the measured pose; `dt` is unused (static law).
     pub fn step(&mut self, t: f64, pose: [f64; 3], _dt: f64) -> PositionOutput {
         let f = self.geometry.frame(t, pose);
         let sw = f.e.map(|s| self.switching.apply(s, self.phi));
@@ -284,6 +292,14 @@ impl PositionController {
                 c.smc.switching,
                 c.smc.phi_p,
             )),
+        }
+    }
+
+    /// After a gap: the warm restart of the gate's `restart` rule (DOB: keep d̂_p, drop the
+    /// sample before the gap; SMC: nothing to do, it has no state).
+    pub fn resume(&mut self) {
+        if let PositionController::Dob(c) = self {
+            c.resume();
         }
     }
 
@@ -344,17 +360,66 @@ mod tests {
         }
     }
 
+    /// (27) discretised as SPEC §3 says, driven by the error model it assumes,
+    /// `e_{k+1} = e_k + Δt (T ẋ_D + h v + d_p)` with h changing every step and a constant d_p:
+    /// the estimation error shrinks by exactly e^{−L2 Δt} per step at 1, 4, 8 and 20 ms (the old
+    /// form's 1 − L2Δt is −0.2 at 4 ms and outside the unit circle beyond 6.7 ms).
+    #[test]
+    fn outer_observer_pole_is_exp_minus_l2_dt() {
+        let g = geometry(OuterMode::Lookahead);
+        let l2 = 300.0;
+        let d = Vector2::new(0.3, -0.8);
+        for dt in [0.001, 0.004, 0.008, 0.020] {
+            let mut c = DobPosition::new(g, 2.0, l2);
+            let mut e = Vector2::new(0.2, 0.1);
+            let t_xdot = Vector2::new(0.5, -0.2);
+            let pole = (-l2 * dt).exp();
+            let mut prev: Option<Vector2<f64>> = None;
+            for _ in 0..10 {
+                let h = g.h(0.1 + e[0], e[1]);
+                let f = Frame {
+                    desired: [0.0; 2],
+                    target: [0.0; 2],
+                    e,
+                    h,
+                    t_xdot,
+                };
+                let (v, d_hat) = c.law(&f, dt);
+                let err = Vector2::from(d_hat) - d;
+                if let Some(p) = prev {
+                    for i in 0..2 {
+                        assert!(
+                            (err[i] - pole * p[i]).abs() < 1e-12,
+                            "dt = {dt}: error {} after {}, expected pole {pole}",
+                            err[i],
+                            p[i]
+                        );
+                    }
+                }
+                prev = Some(err);
+                e += (t_xdot + h * Vector2::from(v) + d) * dt;
+            }
+        }
+    }
+
     /// With the kinematics exactly as the law assumes (wheels follow v_d, no slip), the
-    /// regulated error decays like e^{−C2 t}.
+    /// regulated error decays like e^{−C2 t}, at 1 kHz and at 50 Hz (where the old observer
+    /// discretisation was unstable).
     #[test]
     fn dob_law_regulates_the_look_ahead_point() {
+        for dt in [1e-3, 2e-2] {
+            regulates_at(dt);
+        }
+    }
+
+    fn regulates_at(dt: f64) {
         let g = geometry(OuterMode::Lookahead);
         let mut c = DobPosition::new(g, 2.0, 300.0);
         let (r, b) = (g.r, g.b);
         let mut pose = [0.7, 1.2, 0.0];
-        let dt = 1e-3;
+        let n = (3.0 / dt).round() as usize;
         let mut e0 = None;
-        for k in 0..3000 {
+        for k in 0..n {
             let t = k as f64 * dt;
             let out = c.step(t, pose, dt);
             e0.get_or_insert(Vector2::from(out.e_p).norm());
@@ -368,6 +433,6 @@ mod tests {
         let out = c.step(3.0, pose, dt);
         let e = Vector2::from(out.e_p).norm();
         let bound = e0.unwrap() * (-2.0_f64 * 3.0).exp() * 1.5 + 1e-3;
-        assert!(e < bound, "|e_P| = {e}, bound {bound}");
+        assert!(e < bound, "dt = {dt}: |e_P| = {e}, bound {bound}");
     }
 }

@@ -4,17 +4,17 @@
 //! DOB. On a step it uses a plant state k and steps on (t_k = k·dt, pose_k, outer_dt), then
 //! publishes `outer/velocity_ref` (answering state k) and `outer/status`.
 //!
+//! Whether it steps, holds (cascade anti-windup while the velocity loop is silent) or restarts,
+//! and the Δt of the step, are decided by the pure [`outer_loop::gate::OuterGate`] (rules
+//! documented and tested there); the shell only feeds it the newest state and the newest torque
+//! it has seen, and publishes.
+//!
 //! - `realtime`: its own period `1/outer_hz`, absolute deadlines from the common start time
 //!   shifted by half a plant tick ([`PHASE_PLANT_TICKS`]) so that the state of the outer tick
-//!   has been published when it wakes; it uses the newest state received. While the velocity
-//!   loop is not answering (newest `inner/torque` older than `plant.torque_timeout_ticks`: the
-//!   plant is at zero torque) it holds instead of stepping (cascade anti-windup: the position
-//!   observer would otherwise integrate an error the wheels cannot follow) and restarts its
-//!   controller from the initial state when the velocity loop is back, or after a gap of more than
-//!   `plant.torque_timeout_ticks` between two of its own steps (it was not scheduled).
+//!   has been published when it wakes; it uses the newest state received.
 //! - `lockstep`: woken by the plant's `plant/state/outer_tick` event (sent after the state of
-//!   every outer tick); takes states in order and steps on `k % outer_every == 0`, as
-//!   `supervisor sim` does.
+//!   every outer tick); takes states in order and steps on outer ticks, as `supervisor sim`
+//!   does.
 
 use anyhow::Context;
 use clap::Parser;
@@ -22,7 +22,9 @@ use msgs::config::{ClockMode, Config};
 use msgs::messages::{
     process_id, Control, Header, OuterStatus, PlantState, VelocityRef, WheelTorque,
 };
+use msgs::schedule::Schedule;
 use msgs::topics;
+use outer_loop::gate::{OuterDecision, OuterGate};
 use outer_loop::PositionController;
 use rt_shell::args::{run_process, LoopArgs, Started};
 use rt_shell::clock::{mono_ns, PeriodicTimer};
@@ -45,6 +47,8 @@ struct Cli {
 
 struct Outer {
     cfg: Config,
+    schedule: Schedule,
+    gate: OuterGate,
     ctrl: PositionController,
     tx_ref: Tx<VelocityRef>,
     tx_status: Tx<OuterStatus>,
@@ -57,15 +61,35 @@ struct Outer {
 }
 
 impl Outer {
-    /// One step on state `s`; `restarted` records that the controller was just rebuilt.
-    fn step(&mut self, s: &PlantState, restarted: bool) -> anyhow::Result<()> {
+    /// Asks the gate about state `s` and steps when it says so. Returns true on a step.
+    fn offer(&mut self, s: &PlantState, newest_torque: Option<u64>) -> anyhow::Result<bool> {
+        match self.gate.next(s.header.state_seq, newest_torque) {
+            OuterDecision::Skip => Ok(false),
+            OuterDecision::Hold => {
+                self.held += 1;
+                Ok(false)
+            }
+            OuterDecision::Step(step) => {
+                if step.restart {
+                    self.ctrl.resume();
+                    self.restarts += 1;
+                }
+                self.step(s, step.dt, step.restart)?;
+                Ok(true)
+            }
+        }
+    }
+
+    /// One step on state `s`, `dt` after the previous one; `restarted` records that the
+    /// controller was just rebuilt.
+    fn step(&mut self, s: &PlantState, dt: f64, restarted: bool) -> anyhow::Result<()> {
         let k = s.header.state_seq;
-        let t = k as f64 * self.cfg.rates.plant_dt();
+        let t = self.schedule.time_of(k);
         let t0 = mono_ns();
-        let o = self
-            .ctrl
-            .step(t, [s.x, s.y, s.theta], self.cfg.rates.outer_dt());
+        let o = self.ctrl.step(t, [s.x, s.y, s.theta], dt);
         let compute_ns = mono_ns().saturating_sub(t0);
+        // Fault injection (`supervisor faults`): one NaN reference per SIGUSR1.
+        let nan = rt_shell::fault::take_nan_request();
         let header = Header {
             seq: self.cycles,
             state_seq: k,
@@ -74,7 +98,7 @@ impl Outer {
         };
         self.tx_ref.send(VelocityRef {
             header,
-            v_ref: o.v_d,
+            v_ref: rt_shell::fault::poison(o.v_d, nan),
         })?;
         self.tx_status.send(OuterStatus {
             header: Header {
@@ -101,13 +125,10 @@ impl Outer {
         rx_control: &Rx<Control>,
     ) -> anyhow::Result<()> {
         let r = self.cfg.rates;
-        let timeout = self.cfg.plant.torque_timeout_ticks as u64;
         let mut newest_torque: Option<u64> = None;
-        let mut inner_lost = false;
         let period_ns = (1e9 / r.outer_hz as f64).round() as u64;
         let phase_ns = (PHASE_PLANT_TICKS * 1e9 / r.plant_hz as f64).round() as u64;
         let mut timer = PeriodicTimer::new(start_ns + phase_ns, period_ns);
-        let mut last: Option<u64> = None;
         loop {
             let w = timer.wait();
             self.stats.woke(w.woke_ns);
@@ -124,30 +145,7 @@ impl Outer {
                     Some(newest_torque.map_or(t.header.state_seq, |n| n.max(t.header.state_seq)));
             }
             if let Some(s) = newest {
-                let k = s.header.state_seq;
-                // Cascade anti-windup: while the velocity loop is not answering (its newest
-                // torque answers a state older than the plant's torque timeout, so the plant is
-                // at zero torque) the position observer would integrate an error the wheels
-                // cannot follow; hold instead, and restart from the initial state on return.
-                let answering = newest_torque.is_some_and(|n| k.saturating_sub(n) <= timeout)
-                    || (newest_torque.is_none() && k <= timeout);
-                if !answering {
-                    inner_lost = true;
-                    self.held += 1;
-                } else if last.is_none_or(|l| k > l) {
-                    // A gap longer than the torque timeout (this loop was not scheduled) also
-                    // invalidates the observer: its discretisation assumes one outer period
-                    // per step, and d̂ = z + L2·e_p would read the jump of e_p as a disturbance.
-                    let gap = last.is_some_and(|l| k - l > timeout);
-                    let restart = inner_lost || gap;
-                    if restart {
-                        self.ctrl = PositionController::from_config(&self.cfg);
-                        self.restarts += 1;
-                        inner_lost = false;
-                    }
-                    self.step(&s, restart)?;
-                    last = Some(k);
-                }
+                self.offer(&s, newest_torque)?;
             }
             let end = mono_ns();
             self.stats.compute.record(end.saturating_sub(w.woke_ns));
@@ -162,7 +160,6 @@ impl Outer {
         rx_state: &Rx<PlantState>,
         rx_control: &Rx<Control>,
     ) -> anyhow::Result<()> {
-        let every = self.cfg.rates.outer_every();
         let fds = [
             rx_state.fd().context("state listener")?,
             rx_control.fd().context("control listener")?,
@@ -170,10 +167,9 @@ impl Outer {
         loop {
             rx_state.drain_events()?;
             while let Some(s) = rx_state.receive()? {
-                if s.header.state_seq.is_multiple_of(every) {
-                    let woke = mono_ns();
+                let woke = mono_ns();
+                if self.offer(&s, None)? {
                     self.stats.woke(woke);
-                    self.step(&s, false)?;
                     self.stats.compute.record(mono_ns().saturating_sub(woke));
                 }
             }
@@ -203,7 +199,10 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     // Realtime: is the velocity loop answering? (anti-windup, see `run_realtime`)
     let rx_torque = Rx::<WheelTorque>::new(&node, topics::INNER_TORQUE, 64, false)?;
     let mut tx_ready = Tx::new(&node, READY)?;
+    rt_shell::fault::install();
     let mut outer = Outer {
+        schedule: Schedule::new(&cfg.rates),
+        gate: OuterGate::from_config(&cfg, clock),
         ctrl: PositionController::from_config(&cfg),
         tx_ref: Tx::new(&node, topics::OUTER_VELOCITY_REF)?,
         tx_status: Tx::new(&node, topics::OUTER_STATUS)?,

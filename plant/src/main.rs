@@ -11,9 +11,10 @@
 //!   for the torque answering k, recording the end-to-end latency from the state's publication.
 //!   When all deadlines are met this applies exactly the lockstep torques. After a late wake-up
 //!   (the deadline already past) the wait is still granted half a period, so the plant catches up
-//!   tick by tick with the loop closed instead of running open-loop. When the newest torque
-//!   answers a state older than `plant.torque_timeout_ticks`, the tick gets zero torque and
-//!   `safe_state = 1`.
+//!   tick by tick with the loop closed instead of running open-loop. The torque applied over a
+//!   tick is decided by the pure [`plant::watchdog::TorqueWatchdog`]: the newest torque, or zero
+//!   with `safe_state = 1` when it answers a state older than `plant.torque_timeout_ms`, or once
+//!   the supervisor sent SAFE (a loop died).
 //! - `lockstep`: publishes state k and, on inner ticks, waits for the torque answering state k,
 //!   then publishes truth k and integrates: the tick schedule of `supervisor sim`. It never runs
 //!   more than [`FLOW_WINDOW`] ticks ahead of the supervisor's `supervisor/progress`, so the
@@ -26,7 +27,9 @@ use anyhow::Context;
 use clap::Parser;
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{process_id, Header, PlantState, PlantTruth, WheelTorque};
+use msgs::schedule::Schedule;
 use msgs::topics;
+use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, State};
 use rt_shell::args::{run_process, LoopArgs, Started};
 use rt_shell::clock::{mono_ns, PeriodicTimer};
@@ -61,6 +64,7 @@ enum End {
 
 struct Plant {
     cfg: Config,
+    schedule: Schedule,
     model: Model,
     state: State,
     tx_state: Tx<PlantState>,
@@ -70,7 +74,7 @@ struct Plant {
     rx_progress: Rx<msgs::messages::Control>,
     outer_tick: Waker,
     acked: u64,
-    newest: Option<WheelTorque>,
+    watchdog: TorqueWatchdog,
     published_ns: Vec<(u64, u64)>,
     e2e: DurationHistogram,
     stats: LoopStats,
@@ -79,27 +83,35 @@ struct Plant {
 }
 
 impl Plant {
-    fn dt(&self) -> f64 {
-        self.cfg.rates.plant_dt()
-    }
-
     fn publish_state(&mut self, k: u64) -> anyhow::Result<()> {
         let s = self.state;
         let now = mono_ns();
         self.published_ns[k as usize % RING] = (k, now);
+        // Fault injection (`supervisor faults`): one state with NaN per SIGUSR1.
+        let nan = rt_shell::fault::take_nan_request();
+        let pose = rt_shell::fault::poison([s.x, s.y, s.theta], nan);
         self.tx_state.send(PlantState {
             header: Header {
                 seq: k,
                 state_seq: k,
-                sim_time_s: k as f64 * self.dt(),
+                sim_time_s: self.schedule.time_of(k),
                 publish_mono_ns: now,
             },
-            x: s.x,
-            y: s.y,
-            theta: s.theta,
+            x: pose[0],
+            y: pose[1],
+            theta: pose[2],
             wheel_speed: [s.w_r, s.w_l],
         })?;
         Ok(())
+    }
+
+    /// Polls the supervisor's commands: SAFE latches the zero-torque state; returns STOP.
+    fn poll_control(&mut self) -> anyhow::Result<bool> {
+        let c = process::poll_control(&self.rx_control)?;
+        if c.safe {
+            self.watchdog.latch_safe();
+        }
+        Ok(c.stop)
     }
 
     /// Receives every pending torque; keeps the newest; records end-to-end latencies.
@@ -111,24 +123,25 @@ impl Plant {
             if seq == m.header.state_seq {
                 self.e2e.record(now.saturating_sub(t));
             }
-            if self
-                .newest
-                .is_none_or(|n| m.header.state_seq >= n.header.state_seq)
-            {
-                self.newest = Some(m);
-            }
+            self.watchdog.offer(TorqueCommand {
+                state_seq: m.header.state_seq,
+                torque: m.torque,
+            });
         }
         Ok(())
     }
 
-    fn answered(&self, k: u64) -> bool {
-        self.newest.is_some_and(|n| n.header.state_seq >= k)
-    }
-
-    /// Publishes truth for tick k with `tau` over [t_k, t_k+1), then integrates to k+1.
-    fn integrate(&mut self, k: u64, tau: [f64; 2], age: u64, safe: bool) -> anyhow::Result<bool> {
-        let dt = self.dt();
-        let t = k as f64 * dt;
+    /// Publishes truth for tick k with the watchdog's torque over [t_k, t_k+1), then integrates
+    /// to k+1. Returns false when the state is no longer finite.
+    fn integrate(&mut self, k: u64) -> anyhow::Result<bool> {
+        let Applied {
+            torque: tau,
+            age_ticks: age,
+            safe,
+        } = self.watchdog.torque_for(k);
+        self.safe_ticks += safe as u64;
+        let dt = self.schedule.dt(1);
+        let t = self.schedule.time_of(k);
         let slip = self.model.signals.slip(t);
         self.tx_truth.send(PlantTruth {
             header: Header {
@@ -152,26 +165,11 @@ impl Plant {
         Ok(self.state.is_finite())
     }
 
-    /// The torque for [t_j, t_j+1) in realtime: the newest, unless it is too old.
-    fn realtime_torque(&mut self, j: u64) -> ([f64; 2], u64, bool) {
-        let (tau, age) = match self.newest {
-            Some(n) => (n.torque, j.saturating_sub(n.header.state_seq)),
-            None => ([0.0; 2], j + 1),
-        };
-        if age > self.cfg.plant.torque_timeout_ticks as u64 {
-            self.safe_ticks += 1;
-            ([0.0; 2], age, true)
-        } else {
-            (tau, age, false)
-        }
-    }
-
     fn run_realtime(&mut self, start_ns: u64) -> anyhow::Result<End> {
         let n = self.cfg.ticks();
         let period_ns = (1e9 / self.cfg.rates.plant_hz as f64).round() as u64;
         let guard_ns = period_ns / 10;
         let catch_up_ns = period_ns / 2;
-        let inner_every = self.cfg.rates.inner_every();
         let mut timer = PeriodicTimer::new(start_ns, period_ns);
         let fd = self.rx_torque.fd().context("torque listener")?;
         for k in 0..=n {
@@ -181,24 +179,24 @@ impl Plant {
             if w.latency_ns() >= period_ns {
                 self.stats.deadline_misses += 1;
             }
+            let stop = self.poll_control()?;
             if k > 0 {
                 self.drain_torques()?;
-                let (tau, age, safe) = self.realtime_torque(k - 1);
-                if !self.integrate(k - 1, tau, age, safe)? {
+                if !self.integrate(k - 1)? {
                     return Ok(End::Diverged(k));
                 }
             }
             if k == n {
                 return Ok(End::Done);
             }
-            if process::stop_requested(&self.rx_control)? {
+            if stop {
                 return Ok(End::Stopped);
             }
             self.publish_state(k)?;
             self.stats
                 .compute
                 .record(mono_ns().saturating_sub(w.woke_ns));
-            if k.is_multiple_of(inner_every) {
+            if self.schedule.is_inner_tick(k) {
                 // Normally until shortly before the next deadline; when catching up after a
                 // late wake-up (deadline already past), still give the inner loop a bounded
                 // chance to answer, so the loop catches up in step instead of timing out.
@@ -209,7 +207,7 @@ impl Plant {
                 loop {
                     self.drain_torques()?;
                     let now = mono_ns();
-                    if self.answered(k) || now >= until {
+                    if self.watchdog.answered(k) || now >= until {
                         break;
                     }
                     wait_readable(&[fd], Some(until - now));
@@ -225,8 +223,6 @@ impl Plant {
 
     fn run_lockstep(&mut self) -> anyhow::Result<End> {
         let n = self.cfg.ticks();
-        let inner_every = self.cfg.rates.inner_every();
-        let outer_every = self.cfg.rates.outer_every();
         let fds = [
             self.rx_torque.fd().context("torque listener")?,
             self.rx_control.fd().context("control listener")?,
@@ -247,39 +243,35 @@ impl Plant {
                 if k < self.acked + FLOW_WINDOW {
                     break;
                 }
-                if process::stop_requested(&self.rx_control)? {
+                if self.poll_control()? {
                     return Ok(End::Stopped);
                 }
                 wait_readable(&pfds, Some(100_000_000));
             }
             let woke = mono_ns();
             self.stats.woke(woke);
-            if process::stop_requested(&self.rx_control)? {
+            if self.poll_control()? {
                 return Ok(End::Stopped);
             }
             self.publish_state(k)?;
-            if k.is_multiple_of(outer_every) {
+            if self.schedule.is_outer_tick(k) {
                 self.outer_tick.notify()?;
             }
             let wait_start = mono_ns();
-            if k.is_multiple_of(inner_every) {
+            if self.schedule.is_inner_tick(k) {
                 loop {
                     self.drain_torques()?;
-                    if self.answered(k) {
+                    if self.watchdog.answered(k) {
                         break;
                     }
-                    if process::stop_requested(&self.rx_control)? {
+                    if self.poll_control()? {
                         return Ok(End::Stopped);
                     }
                     wait_readable(&fds, Some(100_000_000));
                 }
             }
             let waited = mono_ns().saturating_sub(wait_start);
-            let (tau, age) = match self.newest {
-                Some(t) => (t.torque, k - t.header.state_seq.min(k)),
-                None => ([0.0; 2], k + 1),
-            };
-            if !self.integrate(k, tau, age, false)? {
+            if !self.integrate(k)? {
                 return Ok(End::Diverged(k + 1));
             }
             // Compute: the tick's own work, without the wait for the torque.
@@ -307,7 +299,10 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
             mlockall: cfg.realtime.mlockall,
         },
     );
+    rt_shell::fault::install();
     let mut p = Plant {
+        schedule: Schedule::new(&cfg.rates),
+        watchdog: TorqueWatchdog::from_config(&cfg),
         model: Model::from_config(&cfg),
         state: State::at_rest(cfg.scenario.name.start_pose()),
         cfg,
@@ -318,7 +313,6 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         rx_progress: Rx::new(&node, topics::SUPERVISOR_PROGRESS, 8, true)?,
         outer_tick: Waker::new(&node, topics::PLANT_STATE_OUTER_TICK)?,
         acked: 0,
-        newest: None,
         published_ns: vec![(u64::MAX, 0); RING],
         e2e: DurationHistogram::new(),
         stats: LoopStats::new(),

@@ -93,7 +93,13 @@ pub fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
     node: &Node<ipc::Service>,
     topic: &str,
 ) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, IpcError> {
-    let publishers = if topic == READY { 4 } else { 1 };
+    // READY: one per loop. supervisor/control: the supervisor's main thread and its watchdog
+    // thread (SAFE). Every other topic has exactly one publisher.
+    let publishers = match topic {
+        READY => 4,
+        topics::SUPERVISOR_CONTROL => 2,
+        _ => 1,
+    };
     node.service_builder(&service_name(topic)?)
         .publish_subscribe::<T>()
         .max_publishers(publishers)

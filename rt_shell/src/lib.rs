@@ -10,9 +10,11 @@
 //!   end-of-run report each process writes for the supervisor.
 //! - [`process`]: readiness, the common start, the stop, the per-topic counters.
 //! - [`args`]: the command line every loop process accepts.
+//! - [`fault`]: the SIGUSR1 hook with which `supervisor faults` makes a loop publish NaN.
 
 pub mod args;
 pub mod clock;
+pub mod fault;
 pub mod ipc;
 pub mod process;
 pub mod rt;

@@ -52,14 +52,29 @@ pub fn announce_and_wait(
     }
 }
 
+/// What the supervisor asked for since the last look.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Commands {
+    /// STOP: finish, report, exit.
+    pub stop: bool,
+    /// SAFE: a loop died; the plant latches its zero-torque state.
+    pub safe: bool,
+}
+
+/// The commands pending on the control topic (non-blocking; drains its events).
+pub fn poll_control(control: &Rx<Control>) -> Result<Commands, IpcError> {
+    control.drain_events()?;
+    let mut c = Commands::default();
+    while let Some(m) = control.receive()? {
+        c.stop |= m.kind == control_kind::STOP;
+        c.safe |= m.kind == control_kind::SAFE;
+    }
+    Ok(c)
+}
+
 /// True when a STOP is pending on the control topic (non-blocking; drains its events).
 pub fn stop_requested(control: &Rx<Control>) -> Result<bool, IpcError> {
-    control.drain_events()?;
-    let mut stop = false;
-    while let Some(c) = control.receive()? {
-        stop |= c.kind == control_kind::STOP;
-    }
-    Ok(stop)
+    Ok(poll_control(control)?.stop)
 }
 
 /// Blocks (on the control topic's event) until STOP.

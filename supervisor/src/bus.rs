@@ -105,8 +105,8 @@ impl SimPublishers {
             slip_lat: r.slip.eta_dot,
             disturbance: r.disturbance,
             applied_torque: r.tau,
-            torque_age_ticks: 0,
-            safe_state: 0,
+            torque_age_ticks: r.applied.age_ticks,
+            safe_state: r.applied.safe as u8,
             _pad: [0; 7],
         }));
         if let Some(o) = &r.outer {

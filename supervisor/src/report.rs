@@ -1175,10 +1175,14 @@ pub fn write_report(
          sign(e_p1)·γ inside h).\n\
          4. (35) prints the last term of y_D as `cos(πt/20)`; the heart curve needs \
          `cos(4πt/20)`.\n\
-         5. The paper gives continuous-time laws only; both observers are discretised exactly \
-         (zero-order hold: `z ← e^{{−LΔt}} z + (1 − e^{{−LΔt}}) u / L` for `ż = −L z + u`), so \
-         their stability does not depend on the loop rate, and the loop rates are parameters \
-         whose effect is measured (§4).\n\
+         5. The paper gives continuous-time laws only. Both observers are discretised with the \
+         discrete gain `K = (1 − e^{{−LΔt}})/Δt` in place of L wherever L multiplies e (SPEC §3, \
+         `msgs/src/observer.rs`), so that the estimation-error pole is `e^{{−LΔt}}` ∈ (0, 1) at \
+         every step length; integrating `ż = −L z + u` exactly is not enough, because the L·e \
+         feed-through of a sampled e leaves the pole at `1 − LΔt` (forward Euler: −0.2 for L2 \
+         = 300 at 250 Hz, unstable beyond 6.7 ms). Every law steps with the interval actually \
+         elapsed between the samples it uses (SPEC §4 \"Time\"). The loop rates are parameters \
+         whose effect is measured (§5.6).\n\
          6. The SMC baseline's equations are not given (the paper cites its reference [18]); \
          ours is below.\n\n\
          Our own choices, each a deviation from or an addition to the paper:\n"
@@ -1206,8 +1210,9 @@ pub fn write_report(
          - **Reference advance fade** `max(|ẋ_D|, v0)` with v0 = {} m/s \
          (`controller.advance_min_speed_mps`), so the advance fades out at the heart's cusp \
          instead of flipping.\n\
-         - **Exact ZOH observer discretisation** (item 5), the observer initialised so that d̂ \
-         starts at 0, and fed the applied (saturated) torque when a torque limit is set.\n\
+         - **Observer discretisation with the gain K** (item 5), the observer initialised so \
+         that d̂ starts at 0, fed the applied (saturated) torque when a torque limit is set, and \
+         warm-restarted after a realtime gap (it keeps d̂ and starts its differences again).\n\
          - **Lockstep schedule**: plant tick {} ms with RK4 ({} substep(s)), inner loop every \
          {} tick(s), outer loop every {} ticks ({} Hz); the slip and disturbance are evaluated \
          at the RK4 stage times.\n",
@@ -1762,10 +1767,12 @@ fn findings(w: &mut String, outcomes: &[Outcome]) {
     }
     let _ = writeln!(
         w,
-        "\nThe paper's gains are continuous-time; with L2 = 300 1/s and the look-ahead geometry \
-         the outer loop needs a few hundred hertz (SPEC §4 expected instability at 100 Hz). The \
-         observers themselves are discretised exactly, so the boundary comes from the loop \
-         delay and the held v_d, not from the observer update.\n"
+        "\nThe paper's gains are continuous-time. An earlier version of this report integrated \
+         the observers' `ż` exactly but kept L on the sampled e, which leaves the \
+         estimation-error pole at 1 − L2·Δt: the outer loop then needed about 150–200 Hz and \
+         diverged at 100 Hz and below, and the boundary was blamed on the loop delay. With the \
+         discrete gain K the pole is e^{{−L2·Δt}} at every rate, and what remains of a rate \
+         boundary above is the loop delay and the v_d held between outer steps.\n"
     );
 }
 

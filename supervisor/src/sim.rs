@@ -6,11 +6,19 @@
 //! 1. the plant's state s_k is measured (pose and wheel speeds, exactly as published);
 //! 2. if `k % outer_every == 0`, the outer loop steps on (t_k, pose_k) and its v_d is held;
 //! 3. if `k % inner_every == 0`, the inner loop steps on (wheel speeds_k, v_d) and its τ is held;
-//! 4. the plant integrates [t_k, t_k+1) with τ held: s_{k+1}.
+//! 4. the plant integrates [t_k, t_k+1) with the torque its watchdog gives for tick k: s_{k+1}.
+//!
+//! Steps 2–4 are decided by the same pure rules the processes use (`outer_loop::gate`,
+//! `inner_loop::gate`, `plant::watchdog`, all in lockstep mode), and every law steps with the
+//! interval between the ticks it used (`msgs::schedule`), exactly as the processes compute it.
 
+use inner_loop::gate::{InnerDecision, InnerGate, RefSample};
 use inner_loop::{VelocityController, VelocityOutput};
-use msgs::config::Config;
+use msgs::config::{ClockMode, Config};
+use msgs::schedule::Schedule;
+use outer_loop::gate::{OuterDecision, OuterGate};
 use outer_loop::{PositionController, PositionOutput, Trajectory};
+use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, Slip, State};
 
 use crate::trace::TraceRow;
@@ -34,6 +42,8 @@ pub struct TickRecord {
     pub v_d_state_seq: u64,
     /// Torque applied over [t_k, t_k+1), N·m.
     pub tau: [f64; 2],
+    /// Age of the torque in force (ticks) and the safe-state flag, from the plant's watchdog.
+    pub applied: Applied,
     /// D(t_k), m.
     pub desired: [f64; 2],
     /// Slip at t_k (truth; controllers never see it).
@@ -92,14 +102,18 @@ pub enum SimError {
 /// The three components in one process, stepping in lockstep.
 pub struct Simulator {
     cfg: Config,
+    schedule: Schedule,
     model: Model,
     trajectory: Trajectory,
     outer: PositionController,
     inner: VelocityController,
+    outer_gate: OuterGate,
+    inner_gate: InnerGate,
+    watchdog: TorqueWatchdog,
     state: State,
+    newest_ref: Option<RefSample>,
     v_d: [f64; 2],
     v_d_state_seq: u64,
-    tau: [f64; 2],
     k: u64,
 }
 
@@ -108,39 +122,62 @@ impl Simulator {
     pub fn new(cfg: &Config) -> Simulator {
         Simulator {
             cfg: cfg.clone(),
+            schedule: Schedule::new(&cfg.rates),
             model: Model::from_config(cfg),
             trajectory: Trajectory::of(cfg.scenario.name),
             outer: PositionController::from_config(cfg),
             inner: VelocityController::from_config(cfg),
+            outer_gate: OuterGate::from_config(cfg, ClockMode::Lockstep),
+            inner_gate: InnerGate::from_config(cfg, ClockMode::Lockstep),
+            watchdog: TorqueWatchdog::from_config(cfg),
             state: State::at_rest(cfg.scenario.name.start_pose()),
+            newest_ref: None,
             v_d: [0.0; 2],
             v_d_state_seq: 0,
-            tau: [0.0; 2],
             k: 0,
         }
     }
 
     /// Performs tick k (steps 1–4 of the module doc) and returns its record.
     pub fn tick(&mut self) -> Result<TickRecord, SimError> {
-        let r = &self.cfg.rates;
         let k = self.k;
-        let dt = r.plant_dt();
-        let t = k as f64 * dt;
+        let dt = self.schedule.dt(1);
+        let t = self.schedule.time_of(k);
         let s = self.state;
-        let outer = k.is_multiple_of(r.outer_every()).then(|| {
-            self.outer
-                .step(t, [s.x, s.y, s.theta], self.cfg.rates.outer_dt())
-        });
-        if let Some(o) = outer {
-            self.v_d = o.v_d;
-            self.v_d_state_seq = k;
-        }
-        let inner = k
-            .is_multiple_of(r.inner_every())
-            .then(|| self.inner.step([s.w_r, s.w_l], self.v_d, r.inner_dt()));
-        if let Some(i) = inner {
-            self.tau = i.tau;
-        }
+        let newest_torque = self.watchdog.newest().map(|n| n.state_seq);
+        let outer = match self.outer_gate.next(k, newest_torque) {
+            OuterDecision::Step(step) => {
+                if step.restart {
+                    self.outer.resume();
+                }
+                let o = self.outer.step(t, [s.x, s.y, s.theta], step.dt);
+                self.newest_ref = Some(RefSample {
+                    state_seq: k,
+                    v_ref: o.v_d,
+                });
+                Some(o)
+            }
+            OuterDecision::Skip | OuterDecision::Hold => None,
+        };
+        let inner = match self.inner_gate.next(k, self.newest_ref) {
+            InnerDecision::Step(step) => {
+                if step.restart {
+                    self.inner.resume();
+                }
+                self.v_d = step.v_d;
+                self.v_d_state_seq = step.v_ref_state_seq;
+                let i = self.inner.step([s.w_r, s.w_l], step.v_d, step.dt);
+                self.watchdog.offer(TorqueCommand {
+                    state_seq: k,
+                    torque: i.tau,
+                });
+                Some(i)
+            }
+            // The outer loop steps first at every tick, so the reference an inner tick needs
+            // is always there.
+            InnerDecision::Wait | InnerDecision::Skip => None,
+        };
+        let applied = self.watchdog.torque_for(k);
         let desired = self.trajectory.sample(t).p;
         let rec = TickRecord {
             k,
@@ -150,29 +187,31 @@ impl Simulator {
             inner,
             v_d: self.v_d,
             v_d_state_seq: self.v_d_state_seq,
-            tau: self.tau,
+            tau: applied.torque,
+            applied,
             desired,
             slip: self.model.signals.slip(t),
             disturbance: self.model.signals.disturbance(t),
         };
         self.state = self
             .model
-            .advance(t, &s, self.tau, dt, self.cfg.plant.substeps);
+            .advance(t, &s, applied.torque, dt, self.cfg.plant.substeps);
         self.k += 1;
         let next = &self.state;
+        let t_next = self.schedule.time_of(k + 1);
         if !next.is_finite() {
             return Err(SimError::NonFinite {
                 k: k + 1,
-                t: t + dt,
+                t: t_next,
             });
         }
-        let d = self.trajectory.sample((k + 1) as f64 * dt).p;
+        let d = self.trajectory.sample(t_next).p;
         let error_m = (d[0] - next.x).hypot(d[1] - next.y);
         let bound_m = self.cfg.metrics.divergence_bound_m;
         if error_m > bound_m {
             return Err(SimError::ErrorBound {
                 k: k + 1,
-                t: t + dt,
+                t: t_next,
                 error_m,
                 bound_m,
             });

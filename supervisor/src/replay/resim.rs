@@ -4,12 +4,14 @@
 //! Inputs are taken exactly as each recorded command answered them, via `Header.state_seq`:
 //!
 //! - outer step n (the n-th `outer/velocity_ref` / `outer/status`, by `seq`): the pose of the
-//!   `plant/state` with `seq == state_seq`, at its `sim_time_s`, with `dt = 1 / outer_hz`;
+//!   `plant/state` with `seq == state_seq`, at its `sim_time_s`, with Δt = the ticks since the
+//!   previous step's `state_seq` / plant_hz (SPEC §4 "Time", exactly as the loop computed it,
+//!   `msgs::schedule::Schedule::step_dt`);
 //! - inner step n (`inner/torque` / `inner/status`): the wheel speeds of `plant/state`
 //!   `state_seq`, and the reference the loop used: `InnerStatus.v_ref` (its origin is
 //!   `v_ref_state_seq`); when the status is missing, the lockstep schedule of
-//!   [`crate::sim`] (the latest `outer/velocity_ref` with `state_seq ≤` the torque's), with
-//!   `dt = 1 / inner_hz`.
+//!   [`crate::sim`] (the latest `outer/velocity_ref` with `state_seq ≤` the torque's), with Δt
+//!   from the tick numbers as for the outer loop.
 //!
 //! On a lockstep (`sim`) log this is the simulator's own tick schedule, so the comparison is
 //! exact; on a realtime log it is exactly the input each command answered. Controllers are
@@ -19,6 +21,7 @@ use super::{load, ReplayError};
 use crate::bus::BusMessage;
 use inner_loop::VelocityController;
 use msgs::messages::{InnerStatus, OuterStatus, PlantState, VelocityRef, WheelTorque};
+use msgs::schedule::{Schedule, StepTracker};
 use msgs::topics;
 use outer_loop::PositionController;
 use std::collections::{BTreeMap, HashMap};
@@ -186,8 +189,9 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
     let mut report = ResimReport::default();
 
     // Outer loop.
+    let schedule = Schedule::new(&cfg.rates);
     let mut pc = PositionController::from_config(&cfg);
-    let outer_dt = cfg.rates.outer_dt();
+    let mut tracker = StepTracker::new();
     let mut v_refs: BTreeMap<u64, [f64; 2]> = BTreeMap::new();
     for (seq, step) in &outer {
         let h = match (&step.out, &step.status) {
@@ -196,12 +200,19 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
             (None, None) => continue,
         };
         let s = state(topics::OUTER_VELOCITY_REF, *seq, h.state_seq)?;
-        if step.status.is_some_and(|st| st.restarted != 0) {
+        let restarted = step.status.is_some_and(|st| st.restarted != 0);
+        if restarted {
             // The loop rebuilt its controller before this step (realtime scheduling gap).
-            pc = PositionController::from_config(&cfg);
+            pc.resume();
             report.restarts += 1;
         }
-        let o = pc.step(s.header.sim_time_s, [s.x, s.y, s.theta], outer_dt);
+        let dt = schedule.step_dt(
+            tracker.arrival(h.state_seq),
+            restarted,
+            schedule.outer_every(),
+        );
+        tracker.stepped(h.state_seq);
+        let o = pc.step(s.header.sim_time_s, [s.x, s.y, s.theta], dt);
         report.outer_steps += 1;
         let mut c = Cmp {
             report: &mut report,
@@ -230,7 +241,7 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
 
     // Inner loop.
     let mut vc = VelocityController::from_config(&cfg);
-    let inner_dt = cfg.rates.inner_dt();
+    let mut tracker = StepTracker::new();
     for (seq, step) in &inner {
         let h = match (&step.out, &step.status) {
             (Some(o), _) => o.header,
@@ -238,10 +249,17 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
             (None, None) => continue,
         };
         let s = state(topics::INNER_TORQUE, *seq, h.state_seq)?;
-        if step.status.is_some_and(|st| st.restarted != 0) {
-            vc = VelocityController::from_config(&cfg);
+        let restarted = step.status.is_some_and(|st| st.restarted != 0);
+        if restarted {
+            vc.resume();
             report.restarts += 1;
         }
+        let dt = schedule.step_dt(
+            tracker.arrival(h.state_seq),
+            restarted,
+            schedule.inner_every(),
+        );
+        tracker.stepped(h.state_seq);
         let v_ref = match &step.status {
             Some(st) => st.v_ref,
             None => v_refs
@@ -250,7 +268,7 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
                 .map(|(_, v)| *v)
                 .unwrap_or([0.0; 2]),
         };
-        let o = vc.step(s.wheel_speed, v_ref, inner_dt);
+        let o = vc.step(s.wheel_speed, v_ref, dt);
         report.inner_steps += 1;
         let mut c = Cmp {
             report: &mut report,

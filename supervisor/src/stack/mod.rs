@@ -240,7 +240,7 @@ impl Bus {
 /// What the supervisor has seen of the run.
 struct Collector {
     n: u64,
-    dt: f64,
+    schedule: msgs::schedule::Schedule,
     trajectory: Trajectory,
     bound_m: f64,
     states: Vec<Option<PlantState>>,
@@ -262,7 +262,7 @@ impl Collector {
         let n = cfg.ticks();
         Collector {
             n,
-            dt: cfg.rates.plant_dt(),
+            schedule: msgs::schedule::Schedule::new(&cfg.rates),
             trajectory: Trajectory::of(cfg.scenario.name),
             bound_m: cfg.metrics.divergence_bound_m,
             states: vec![None; n as usize],
@@ -296,14 +296,14 @@ impl Collector {
                 if let Some(i) = slot(k, self.n) {
                     self.states[i] = Some(*s);
                 }
-                let d = self.trajectory.sample(k as f64 * self.dt).p;
+                let d = self.trajectory.sample(self.schedule.time_of(k)).p;
                 let e = (d[0] - s.x).hypot(d[1] - s.y);
                 if e > self.bound_m && self.diverged.is_none() {
                     self.diverged = Some((
                         k,
                         format!(
                             "diverged at t = {:.3} s (tick {k}): |D - M| = {e:.3} m exceeds metrics.divergence_bound_m = {} m",
-                            k as f64 * self.dt,
+                            self.schedule.time_of(k),
                             self.bound_m
                         ),
                     ));
@@ -353,7 +353,7 @@ impl Collector {
                 vi += 1;
             }
             let vd = self.inner_vref[k as usize].unwrap_or(v_d);
-            let tk = k as f64 * self.dt;
+            let tk = self.schedule.time_of(k);
             let d = self.trajectory.sample(tk).p;
             rows.push(TraceRow {
                 t: tk,
@@ -633,9 +633,7 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
                 .iter()
                 .any(|p| p.name == "plant" && p.status.is_none());
             if opts.clock == ClockMode::Realtime && plant_alive && col.diverged.is_none() {
-                let wait_ns = (cfg.plant.torque_timeout_ticks as u64 * 2 * 1_000_000_000
-                    / cfg.rates.plant_hz as u64)
-                    + 300_000_000;
+                let wait_ns = cfg.plant.torque_timeout_ms as u64 * 2 * 1_000_000 + 300_000_000;
                 let until = mono_ns() + wait_ns;
                 let before = col.safety.safe_state_ticks;
                 while mono_ns() < until && !col.finished() {
