@@ -14,8 +14,9 @@
 //!   - `stale` (realtime): the newest reference answers a state older than
 //!     `controller.stale_ref_ms` (or none has arrived): v_d = 0 is used instead, so the robot
 //!     is brought to rest rather than driven by an old command;
-//!   - `restart` (realtime): more than `plant.torque_timeout_ms` of plant ticks passed since the
-//!     previous step, so the plant sat in its zero-torque state and the change of e_v across the
+//!   - `restart` (realtime): more than the plant's torque timeout (`plant.torque_timeout_ms`,
+//!     `Config::torque_timeout_ticks`) passed since the previous step, so the plant sat in its
+//!     zero-torque state and the change of e_v across the
 //!     gap says nothing about the disturbance: the shell warm-restarts the controller
 //!     (`VelocityController::resume`: the observer keeps d̂_v and starts its differences again
 //!     from this sample) before stepping.
@@ -80,8 +81,8 @@ impl InnerGate {
         InnerGate {
             schedule,
             clock,
-            stale_ticks: schedule.ms_to_ticks(cfg.controller.stale_ref_ms),
-            restart_ticks: schedule.ms_to_ticks(cfg.plant.torque_timeout_ms),
+            stale_ticks: cfg.stale_ref_ticks(),
+            restart_ticks: cfg.torque_timeout_ticks(),
             tracker: StepTracker::new(),
         }
     }
@@ -228,25 +229,29 @@ mod tests {
 
     #[test]
     fn realtime_restarts_after_a_gap_longer_than_the_torque_timeout() {
+        // Default torque timeout at 1 kHz: 2 ms = 2 ticks.
         let mut g = InnerGate::from_config(&cfg(1000, 1000, 250), ClockMode::Realtime);
         step(g.next(100, r(100)));
-        let s = step(g.next(120, r(120)));
-        assert!(!s.restart, "20 ms = the timeout is not a gap");
-        assert_eq!(s.dt, 0.02);
-        let s = step(g.next(141, r(140)));
-        assert!(s.restart, "21 ms is");
+        let s = step(g.next(102, r(100)));
+        assert!(!s.restart, "2 ms = the timeout is not a gap");
+        assert_eq!(s.dt, 0.002);
+        let s = step(g.next(105, r(104)));
+        assert!(
+            s.restart,
+            "3 ms is: the plant applied zero torque meanwhile"
+        );
         assert_eq!(s.dt, 0.001, "a first step after a restart");
-        let s = step(g.next(142, r(140)));
+        let s = step(g.next(106, r(104)));
         assert!(!s.restart);
     }
 
     #[test]
     fn timeouts_are_milliseconds_at_every_plant_rate() {
-        // 10 kHz: the default 20 ms timeout is 200 ticks, the stale limit 500.
+        // 10 kHz: the default 2 ms torque timeout is 20 ticks, the 50 ms stale limit 500.
         let mut g = InnerGate::from_config(&cfg(10_000, 10_000, 1000), ClockMode::Realtime);
         step(g.next(0, r(0)));
-        assert!(!step(g.next(200, r(0))).restart);
-        assert!(step(g.next(401, r(0))).restart);
+        assert!(!step(g.next(20, r(0))).restart);
+        assert!(step(g.next(41, r(0))).restart);
         assert!(!step(g.next(500, r(0))).stale);
         assert!(step(g.next(501, r(0))).stale);
     }

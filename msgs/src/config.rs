@@ -16,6 +16,11 @@ use std::fmt;
 /// in memory for the metrics (96 B each).
 pub const MAX_TICKS: u64 = 100_000_000;
 
+/// The plant's torque timeout when `plant.torque_timeout_ms` is absent (and two inner periods
+/// are shorter), ms. Short on purpose: a SIGKILLed velocity loop leaves the plant on its last
+/// torque for at most this long (2 ticks at 1 kHz), whether or not the supervisor has noticed.
+pub const DEFAULT_TORQUE_TIMEOUT_MS: u32 = 2;
+
 /// Name used as the origin of the embedded default configuration.
 pub const EMBEDDED: &str = "<embedded default>";
 
@@ -245,8 +250,10 @@ pub struct PlantConfig {
     pub substeps: u32,
     /// `plant.torque_timeout_ms`: the plant applies zero torque and raises its safe-state flag
     /// when the newest torque answers a state older than this (simulated time, from the tick
-    /// numbers, so it means the same at every plant rate), ms. Must cover one inner period.
-    pub torque_timeout_ms: u32,
+    /// numbers, so it means the same at every plant rate), ms; at least one inner period.
+    /// Absent: [`DEFAULT_TORQUE_TIMEOUT_MS`] or two inner periods, whichever is longer
+    /// ([`Config::torque_timeout_ticks`]).
+    pub torque_timeout_ms: Option<u32>,
 }
 
 impl Default for PlantConfig {
@@ -256,7 +263,7 @@ impl Default for PlantConfig {
             slip_scale: 1.0,
             disturbance_scale: 1.0,
             substeps: 1,
-            torque_timeout_ms: 20,
+            torque_timeout_ms: None,
         }
     }
 }
@@ -647,6 +654,23 @@ impl Config {
         (self.duration_s() * self.rates.plant_hz as f64).round() as u64
     }
 
+    /// The plant's torque timeout in plant ticks: `plant.torque_timeout_ms`, or when absent
+    /// [`DEFAULT_TORQUE_TIMEOUT_MS`] or two inner periods, whichever is longer.
+    pub fn torque_timeout_ticks(&self) -> u64 {
+        let s = crate::schedule::Schedule::new(&self.rates);
+        match self.plant.torque_timeout_ms {
+            Some(ms) => s.ms_to_ticks(ms),
+            None => s
+                .ms_to_ticks(DEFAULT_TORQUE_TIMEOUT_MS)
+                .max(2 * s.inner_every()),
+        }
+    }
+
+    /// `controller.stale_ref_ms` in plant ticks.
+    pub fn stale_ref_ticks(&self) -> u64 {
+        crate::schedule::Schedule::new(&self.rates).ms_to_ticks(self.controller.stale_ref_ms)
+    }
+
     /// Serialises the resolved configuration as TOML (for logs and child processes).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a validated Config always serialises")
@@ -810,18 +834,19 @@ impl Config {
             return err("plant.substeps", "must be at least 1".into());
         }
         let period_ms = |hz: u32| 1000.0 / hz as f64;
-        if (self.plant.torque_timeout_ms as f64) < period_ms(r.inner_hz) {
-            // The torque is renewed once per inner period: a shorter timeout would put the
-            // plant in its safe state between two healthy inner steps.
-            return err(
-                "plant.torque_timeout_ms",
-                format!(
-                    "{} ms is shorter than one inner period ({} ms at rates.inner_hz = {} Hz)",
-                    self.plant.torque_timeout_ms,
-                    period_ms(r.inner_hz),
-                    r.inner_hz
-                ),
-            );
+        if let Some(ms) = self.plant.torque_timeout_ms {
+            if (ms as f64) < period_ms(r.inner_hz) {
+                // The torque is renewed once per inner period: a shorter timeout would put the
+                // plant in its safe state between two healthy inner steps.
+                return err(
+                    "plant.torque_timeout_ms",
+                    format!(
+                        "{ms} ms is shorter than one inner period ({} ms at rates.inner_hz = {} Hz)",
+                        period_ms(r.inner_hz),
+                        r.inner_hz
+                    ),
+                );
+            }
         }
         if (self.controller.stale_ref_ms as f64) < period_ms(r.outer_hz) {
             return err(
@@ -949,6 +974,32 @@ mod tests {
         assert_eq!(e.origin, "f.toml");
         let e = Config::from_toml_str("bogus = 1\n", "f.toml", &[]).unwrap_err();
         assert_eq!(e.key, "bogus");
+    }
+
+    #[test]
+    fn torque_timeout_defaults_to_2_ms_or_two_inner_periods() {
+        let mut c = Config::default();
+        assert_eq!(c.torque_timeout_ticks(), 2);
+        c.rates = Rates {
+            plant_hz: 2000,
+            inner_hz: 250,
+            outer_hz: 125,
+        };
+        assert_eq!(c.torque_timeout_ticks(), 16, "two inner periods of 8 ticks");
+        c.plant.torque_timeout_ms = Some(20);
+        assert_eq!(c.torque_timeout_ticks(), 40);
+        c.rates = Rates::default();
+        c.plant.torque_timeout_ms = None;
+        c.controller.stale_ref_ms = 50;
+        assert_eq!(c.stale_ref_ticks(), 50);
+        let e = Config::from_toml_str(
+            "[plant]\ntorque_timeout_ms = 3\n[rates]\ninner_hz = 250\nplant_hz = 1000\n",
+            "f.toml",
+            &[],
+        )
+        .unwrap_err();
+        assert_eq!(e.key, "plant.torque_timeout_ms");
+        assert!(e.message.contains("shorter than one inner period"), "{e}");
     }
 
     #[test]

@@ -8,17 +8,19 @@
 //! - [`OuterDecision::Skip`]: not an outer tick (lockstep), or a tick already used (no new state
 //!   since the last step, a duplicated or a reordered one).
 //! - [`OuterDecision::Hold`] (realtime): cascade anti-windup. The velocity loop is not answering
-//!   (its newest torque answers a state older than `plant.torque_timeout_ms`, so the plant is in
-//!   its zero-torque state): the position observer would integrate an error the wheels cannot
-//!   follow, so the loop does not step at all. Holds are counted by the shell; they change no
-//!   state of the controller.
+//!   (its newest torque answers a state older than the plant's torque timeout,
+//!   `Config::torque_timeout_ticks`, so the plant is in its zero-torque state): the position
+//!   observer would integrate an error the wheels cannot follow, so the loop does not step at
+//!   all. Holds are counted by the shell; they change no state of the controller.
 //! - [`OuterDecision::Step`]: step with Δt = ticks since the previous step / plant_hz, and
 //!   `restart` (realtime) when the velocity loop has just come back after a hold, or when more
-//!   than `plant.torque_timeout_ms` of plant ticks passed since the previous step (this loop was
-//!   not scheduled, and the wheels did not follow its command meanwhile): the shell
-//!   warm-restarts the controller first (`PositionController::resume`: the observer keeps d̂_p,
-//!   the slip estimate, and starts its differences again from this sample; a cold restart to
-//!   d̂ = 0 was measured to kick the robot into the singular region of h and diverge).
+//!   than `controller.stale_ref_ms` passed since the previous step (this loop was not
+//!   scheduled, so the velocity loop held v_d = 0 meanwhile and the wheels did not follow its
+//!   command): the shell warm-restarts the controller first (`PositionController::resume`: the
+//!   observer keeps d̂_p, the slip estimate, and starts its differences again from this sample;
+//!   a cold restart to d̂ = 0 was measured to kick the robot into the singular region of h and
+//!   diverge). A shorter gap needs no restart: the velocity loop kept tracking the last v_d,
+//!   which is what the observer's drift assumed.
 //!
 //! `supervisor sim` calls the same gate in lockstep mode. Pure: no clock, no I/O, no allocation.
 
@@ -52,6 +54,7 @@ pub struct OuterGate {
     schedule: Schedule,
     clock: ClockMode,
     timeout_ticks: u64,
+    restart_ticks: u64,
     tracker: StepTracker,
     inner_lost: bool,
 }
@@ -63,7 +66,8 @@ impl OuterGate {
         OuterGate {
             schedule,
             clock,
-            timeout_ticks: schedule.ms_to_ticks(cfg.plant.torque_timeout_ms),
+            timeout_ticks: cfg.torque_timeout_ticks(),
+            restart_ticks: cfg.stale_ref_ticks(),
             tracker: StepTracker::new(),
             inner_lost: false,
         }
@@ -94,7 +98,7 @@ impl OuterGate {
                     self.inner_lost = true;
                     return OuterDecision::Hold;
                 }
-                let gap = matches!(arrival, Arrival::After { ticks } if ticks > self.timeout_ticks);
+                let gap = matches!(arrival, Arrival::After { ticks } if ticks > self.restart_ticks);
                 let restart = self.inner_lost || gap;
                 self.inner_lost = false;
                 restart
@@ -154,39 +158,42 @@ mod tests {
 
     #[test]
     fn holds_while_the_velocity_loop_is_silent_then_restarts() {
+        // Default torque timeout at 1 kHz: 2 ticks.
         let mut g = OuterGate::from_config(&Config::default(), ClockMode::Realtime);
         step(g.next(0, Some(0)));
         step(g.next(4, Some(4)));
-        // Newest torque answers tick 4; at tick 25 it is 21 ticks (> 20 ms) old.
+        // Newest torque answers tick 6; at tick 8 it is 2 ticks old: still answering.
         assert_eq!(
-            g.next(24, Some(4)),
+            g.next(8, Some(6)),
             OuterDecision::Step(OuterStep {
                 restart: false,
-                dt: 0.02
+                dt: 0.004
             })
         );
-        assert_eq!(g.next(45, Some(24)), OuterDecision::Hold);
-        assert_eq!(g.next(49, Some(24)), OuterDecision::Hold);
-        assert_eq!(g.last_step(), Some(24), "holds do not count as steps");
-        let s = step(g.next(53, Some(52)));
+        assert_eq!(g.next(12, Some(9)), OuterDecision::Hold, "3 ticks old");
+        assert_eq!(g.next(16, Some(9)), OuterDecision::Hold);
+        assert_eq!(g.last_step(), Some(8), "holds do not count as steps");
+        let s = step(g.next(20, Some(20)));
         assert!(s.restart, "back after a hold: restart");
-        let s = step(g.next(57, Some(56)));
+        let s = step(g.next(24, Some(23)));
         assert!(!s.restart);
     }
 
     #[test]
-    fn restarts_after_its_own_gap_and_waits_for_the_first_torque() {
+    fn restarts_after_its_own_gap_longer_than_the_stale_limit() {
         let mut g = OuterGate::from_config(&Config::default(), ClockMode::Realtime);
-        assert!(matches!(g.next(20, None), OuterDecision::Step(_)));
-        assert_eq!(
-            g.next(21, None),
-            OuterDecision::Hold,
-            "no torque after 20 ms"
-        );
+        assert!(matches!(g.next(2, None), OuterDecision::Step(_)));
+        assert_eq!(g.next(3, None), OuterDecision::Hold, "no torque after 2 ms");
         let mut g = OuterGate::from_config(&Config::default(), ClockMode::Realtime);
         step(g.next(0, Some(0)));
-        let s = step(g.next(21, Some(20)));
-        assert!(s.restart, "this loop was not scheduled for 21 ms");
+        let s = step(g.next(50, Some(50)));
+        assert!(
+            !s.restart,
+            "50 ms: the velocity loop still tracked the last v_d"
+        );
+        assert_eq!(s.dt, 0.05);
+        let s = step(g.next(101, Some(100)));
+        assert!(s.restart, "51 ms: it held v_d = 0 meanwhile");
         assert_eq!(s.dt, 0.004);
     }
 }

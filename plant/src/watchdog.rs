@@ -13,7 +13,6 @@
 //! No clock, no I/O, no allocation.
 
 use msgs::config::Config;
-use msgs::schedule::Schedule;
 
 /// A torque command as the watchdog needs it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,9 +53,9 @@ impl TorqueWatchdog {
         }
     }
 
-    /// The watchdog of a configuration (`plant.torque_timeout_ms` at `rates.plant_hz`).
+    /// The watchdog of a configuration ([`Config::torque_timeout_ticks`]).
     pub fn from_config(cfg: &Config) -> Self {
-        Self::new(Schedule::new(&cfg.rates).ms_to_ticks(cfg.plant.torque_timeout_ms))
+        Self::new(cfg.torque_timeout_ticks())
     }
 
     /// The timeout, plant ticks.
@@ -180,10 +179,26 @@ mod tests {
     #[test]
     fn the_timeout_is_milliseconds() {
         let mut c = Config::default();
+        assert_eq!(TorqueWatchdog::from_config(&c).timeout_ticks(), 2);
+        c.plant.torque_timeout_ms = Some(20);
         assert_eq!(TorqueWatchdog::from_config(&c).timeout_ticks(), 20);
         c.rates.plant_hz = 10_000;
         c.rates.inner_hz = 10_000;
         c.rates.outer_hz = 1000;
         assert_eq!(TorqueWatchdog::from_config(&c).timeout_ticks(), 200);
+    }
+
+    /// A velocity loop killed at any point of tick k0 leaves the plant on its last torque for
+    /// at most 2 more ticks with the default timeout (2 ms at 1 kHz): safe within 3 ticks.
+    #[test]
+    fn a_dead_velocity_loop_makes_the_plant_safe_within_three_ticks() {
+        let w0 = TorqueWatchdog::from_config(&Config::default());
+        for answered in [0u64, 1] {
+            // Killed after answering k0 = 100 (answered = 0), or before (newest answers 99).
+            let mut w = w0;
+            w.offer(cmd(100 - answered, 1.0));
+            let first_safe = (100..110).find(|&j| w.torque_for(j).safe).unwrap();
+            assert!(first_safe - 100 <= 3, "safe at tick {first_safe}");
+        }
     }
 }

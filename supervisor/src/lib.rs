@@ -4,6 +4,7 @@
 
 pub mod bus;
 pub mod config_file;
+pub mod faults;
 pub mod metrics;
 pub mod plots;
 pub mod proto;

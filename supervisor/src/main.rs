@@ -35,6 +35,9 @@ enum Command {
     Report(commands::report::ReportArgs),
     /// Benchmarks: `bench sim` measures the in-process simulator.
     Bench(commands::bench::BenchArgs),
+    /// Fault-injection campaign on the real stack: stalls, kills, NaN, CPU load; a table of
+    /// what was detected, how fast the plant was safe, and whether each case passed.
+    Faults(commands::faults::FaultsArgs),
 }
 
 /// Options that choose and adjust the configuration; shared by every command that runs.
@@ -85,6 +88,7 @@ fn main() -> ExitCode {
         Command::Replay(a) => commands::replay::run(a),
         Command::Report(a) => commands::report::run(a),
         Command::Bench(a) => commands::bench::run(a),
+        Command::Faults(a) => commands::faults::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -131,6 +131,41 @@ pub struct SafetySummary {
     pub safe_state_ticks: u64,
     /// Inner steps that held v_d = 0 because the reference was stale (from `inner/status`).
     pub ref_stale_steps: u64,
+    /// The watchdog thread sent SAFE to the plant (a loop died).
+    pub safe_sent: bool,
+}
+
+/// The gaps the loops lived through (realtime; see `stack::gaps`).
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct GapSummary {
+    /// `realtime.gap_event_ms`.
+    pub threshold_ms: u32,
+    /// Gaps per process (both kinds).
+    pub count: std::collections::BTreeMap<String, u64>,
+    /// Longest gap per process, ms.
+    pub longest_ms: std::collections::BTreeMap<String, f64>,
+    /// The first [`MAX_LISTED_GAPS`] gaps.
+    pub list: Vec<crate::stack::gaps::Gap>,
+}
+
+/// How many gaps [`GapSummary::list`] keeps (all are counted, and all are events in the log).
+pub const MAX_LISTED_GAPS: usize = 1000;
+
+impl GapSummary {
+    /// Counts one gap (and lists it while there is room).
+    pub fn add(&mut self, g: &crate::stack::gaps::Gap) {
+        *self.count.entry(g.process.to_string()).or_default() += 1;
+        let l = self.longest_ms.entry(g.process.to_string()).or_default();
+        *l = l.max(g.duration_ms);
+        if self.list.len() < MAX_LISTED_GAPS {
+            self.list.push(*g);
+        }
+    }
+
+    /// Total number of gaps.
+    pub fn total(&self) -> u64 {
+        self.count.values().sum()
+    }
 }
 
 /// Summary of a `supervisor run`: the fields of `sim` plus clock, safety, timing, failure.
@@ -143,10 +178,16 @@ pub struct RunSummary {
     pub clock: &'static str,
     /// Safety counters.
     pub safety: SafetySummary,
+    /// Gaps the loops lived through.
+    pub gaps: GapSummary,
     /// Per-loop timing.
     pub timing: TimingSummary,
     /// Why the run failed, naming the process; `None` on success.
     pub failure: Option<String>,
+    /// When the supervisor detected the failure, CLOCK_MONOTONIC ns.
+    pub failure_mono_ns: Option<u64>,
+    /// The loops' common time zero (START), CLOCK_MONOTONIC ns.
+    pub start_mono_ns: u64,
 }
 
 fn pct3(p: &rt_shell::stats::Percentiles) -> String {
@@ -172,9 +213,36 @@ impl RunSummary {
         s.push_str(&metrics_table(&self.sim.metrics));
         let _ = writeln!(
             s,
-            "  {:<26}{} safe-state ticks, {} stale-reference steps",
-            "safety", self.safety.safe_state_ticks, self.safety.ref_stale_steps
+            "  {:<26}{} safe-state ticks, {} stale-reference steps{}",
+            "safety",
+            self.safety.safe_state_ticks,
+            self.safety.ref_stale_steps,
+            if self.safety.safe_sent {
+                ", SAFE sent by the watchdog"
+            } else {
+                ""
+            }
         );
+        if self.clock == "realtime" {
+            let per: Vec<String> = ["plant", "inner_loop", "outer_loop"]
+                .iter()
+                .map(|p| {
+                    let n = self.gaps.count.get(*p).copied().unwrap_or(0);
+                    match self.gaps.longest_ms.get(*p) {
+                        Some(l) if n > 0 => format!("{p} {n} (longest {l:.1} ms)"),
+                        _ => format!("{p} 0"),
+                    }
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                "  {:<26}{} (over {} ms): {}",
+                "gaps",
+                self.gaps.total(),
+                self.gaps.threshold_ms,
+                per.join(", ")
+            );
+        }
         let _ = writeln!(
             s,
             "timing (µs)  {:<16}{:>7}{:>9}  {:<24}{:<34}{:<22}{:>6}{:>5}",

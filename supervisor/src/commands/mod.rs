@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_stack;
+pub mod faults;
 pub mod replay;
 pub mod report;
 pub mod run;

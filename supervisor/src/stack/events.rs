@@ -55,6 +55,24 @@ pub enum EventKind {
     },
     /// The plant reported its zero-torque safe state after a failure.
     SafeState,
+    /// The watchdog thread saw a loop die and sent SAFE to the plant.
+    SafeSent {
+        /// The process that died.
+        process: &'static str,
+    },
+    /// A loop lived through a gap (see `stack::gaps`).
+    Gap {
+        /// Process name.
+        process: &'static str,
+        /// `period` | `input_age`.
+        gap: &'static str,
+        /// Length, ms.
+        duration_ms: f64,
+        /// When it began, CLOCK_MONOTONIC ns.
+        start_mono_ns: u64,
+        /// Plant tick of the step that ended it.
+        state_seq: u64,
+    },
     /// STOP published.
     Stop {
         /// Why.
@@ -91,6 +109,8 @@ impl SupervisorEvent {
             EventKind::Ready { .. } => "ready",
             EventKind::Start { .. } => "start",
             EventKind::SafeState => "safe_state",
+            EventKind::SafeSent { .. } => "safe_sent",
+            EventKind::Gap { .. } => "gap",
             EventKind::Stop { .. } => "stop",
             EventKind::ChildExit { .. } => "child_exit",
             EventKind::Warning { .. } => "warning",
@@ -123,6 +143,20 @@ impl fmt::Display for SupervisorEvent {
             ),
             EventKind::Start { start_mono_ns } => write!(f, "start at {start_mono_ns} ns"),
             EventKind::SafeState => write!(f, "plant in its zero-torque safe state"),
+            EventKind::SafeSent { process } => write!(
+                f,
+                "{process} died: SAFE sent, the plant latches its zero-torque state"
+            ),
+            EventKind::Gap {
+                process,
+                gap,
+                duration_ms,
+                start_mono_ns,
+                state_seq,
+            } => write!(
+                f,
+                "{process}: {gap} gap of {duration_ms:.1} ms from {start_mono_ns} ns (ended at plant tick {state_seq})"
+            ),
             EventKind::Stop { reason } => write!(f, "stop: {reason}"),
             EventKind::ChildExit {
                 process,

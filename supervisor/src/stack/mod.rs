@@ -19,15 +19,18 @@
 //!    reports, remove the run's shared memory and directory, and return the summary.
 
 pub mod events;
+pub mod gaps;
 pub mod namespace;
 pub mod pingpong;
+pub mod watchdog;
 
 pub use events::{EventKind, RunRecorder, SupervisorEvent};
 
 use crate::bus::BusMessage;
 use crate::metrics::Metrics;
-use crate::summary::{RunSummary, SafetySummary, SimSummary, TimingSummary};
+use crate::summary::{GapSummary, RunSummary, SafetySummary, SimSummary, TimingSummary};
 use crate::trace::TraceRow;
+use gaps::GapTracker;
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{
     control_kind, process_id, Control, Header, InnerStatus, OuterStatus, PlantState, PlantTruth,
@@ -255,11 +258,17 @@ struct Collector {
     next_seq: BTreeMap<&'static str, u64>,
     /// Newest message time per process (plant, inner_loop, outer_loop), ns.
     last_seen: [u64; 3],
+    /// Realtime only: the gap rules, and the gaps found but not yet emitted as events.
+    gaps: Option<GapTracker>,
+    new_gaps: Vec<gaps::Gap>,
+    gap_summary: GapSummary,
 }
 
 impl Collector {
-    fn new(cfg: &Config) -> Collector {
+    fn new(cfg: &Config, clock: ClockMode) -> Collector {
         let n = cfg.ticks();
+        let period = |hz: u32| 1_000_000_000 / hz as u64;
+        let r = &cfg.rates;
         Collector {
             n,
             schedule: msgs::schedule::Schedule::new(&cfg.rates),
@@ -276,6 +285,41 @@ impl Collector {
             lost: BTreeMap::new(),
             next_seq: BTreeMap::new(),
             last_seen: [0; 3],
+            gaps: (clock == ClockMode::Realtime).then(|| {
+                GapTracker::new(
+                    PROCESSES,
+                    [period(r.plant_hz), period(r.inner_hz), period(r.outer_hz)],
+                    cfg.realtime.gap_event_ms as u64 * 1_000_000,
+                )
+            }),
+            new_gaps: Vec::new(),
+            gap_summary: GapSummary {
+                threshold_ms: cfg.realtime.gap_event_ms,
+                ..GapSummary::default()
+            },
+        }
+    }
+
+    /// Feeds a loop's step (index into [`PROCESSES`]) to the gap rules.
+    fn step_of(&mut self, i: usize, h: &Header) {
+        let input = (i > 0)
+            .then(|| {
+                self.states
+                    .get(h.state_seq as usize)
+                    .copied()
+                    .flatten()
+                    .map(|s| s.header.publish_mono_ns)
+            })
+            .flatten();
+        if let Some(g) = self.gaps.as_mut() {
+            for gap in g
+                .step(i, h.publish_mono_ns, h.state_seq, input)
+                .into_iter()
+                .flatten()
+            {
+                self.gap_summary.add(&gap);
+                self.new_gaps.push(gap);
+            }
         }
     }
 
@@ -296,6 +340,7 @@ impl Collector {
                 if let Some(i) = slot(k, self.n) {
                     self.states[i] = Some(*s);
                 }
+                self.step_of(0, &s.header);
                 let d = self.trajectory.sample(self.schedule.time_of(k)).p;
                 let e = (d[0] - s.x).hypot(d[1] - s.y);
                 if e > self.bound_m && self.diverged.is_none() {
@@ -317,7 +362,10 @@ impl Collector {
                     self.truths[i] = Some(*t);
                 }
             }
-            BusMessage::WheelTorque(_) => self.last_seen[1] = now,
+            BusMessage::WheelTorque(t) => {
+                self.last_seen[1] = now;
+                self.step_of(1, &t.header);
+            }
             BusMessage::InnerStatus(s) => {
                 self.safety.ref_stale_steps += s.ref_stale as u64;
                 if let Some(i) = slot(s.header.state_seq, self.n) {
@@ -327,6 +375,7 @@ impl Collector {
             BusMessage::VelocityRef(r) => {
                 self.last_seen[2] = now;
                 self.vrefs.push((r.header.state_seq, r.v_ref));
+                self.step_of(2, &r.header);
             }
             BusMessage::OuterStatus(_) | BusMessage::Control(_) => {}
         }
@@ -382,6 +431,15 @@ fn drain_all(bus: &Bus, col: &mut Collector, em: &mut Emitter) -> Result<(), Ipc
                 let b = BusMessage::$variant(m);
                 col.see(now, &b);
                 em.message(now, &b);
+                for g in col.new_gaps.drain(..) {
+                    em.event(EventKind::Gap {
+                        process: g.process,
+                        gap: g.kind.name(),
+                        duration_ms: g.duration_ms,
+                        start_mono_ns: g.start_mono_ns,
+                        state_seq: g.state_seq,
+                    });
+                }
             }
         };
     }
@@ -418,6 +476,31 @@ fn spawn(run: &RunDir, opts: &RunOptions, name: &'static str) -> Result<Child, L
             bin.display()
         ))
     })
+}
+
+/// Records what the watchdog thread saw: the SAFE it sent (as a *supervisor/control* message and
+/// an event) and when the first loop died.
+fn take_deaths(
+    dog: Option<&watchdog::Watchdog>,
+    first_death: &mut Option<u64>,
+    col: &mut Collector,
+    em: &mut Emitter,
+) {
+    let Some(d) = dog else { return };
+    for death in d.deaths() {
+        first_death.get_or_insert(death.mono_ns);
+        if let Some(c) = death.safe {
+            col.safety.safe_sent = true;
+            em.message(death.mono_ns, &BusMessage::Control(c));
+            em.event(EventKind::SafeSent {
+                process: death.process,
+            });
+        }
+    }
+}
+
+fn verbose_gaps() -> bool {
+    std::env::var_os("WMR_VERBOSE").is_some()
 }
 
 fn sleep_ms(ms: u64) {
@@ -526,7 +609,23 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
             }
         }
     }
-    let mut col = Collector::new(cfg);
+    let mut col = Collector::new(cfg, opts.clock);
+    // The watchdog thread: SAFE to the plant the moment a loop dies.
+    let dog = if failure.is_none() {
+        let children: Vec<(&'static str, u32)> =
+            procs.iter().map(|p| (p.name, p.child.id())).collect();
+        match watchdog::Watchdog::start(&run.ns, &children, cfg.realtime.supervisor) {
+            Ok(d) => Some(d),
+            Err(e) => {
+                failure = Some(e.to_string());
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let mut failure_mono_ns: Option<u64> = None;
+    let mut first_death: Option<u64> = None;
     // Readiness.
     let mut ready = [false; 3];
     let deadline = mono_ns() + cfg.realtime.startup_timeout_ms as u64 * 1_000_000;
@@ -586,7 +685,17 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
         let mut prev_iter = mono_ns();
         loop {
             let iter_start = mono_ns();
+            take_deaths(dog.as_ref(), &mut first_death, &mut col, em);
             drain_all(&bus, &mut col, em)?;
+            if let Some(g) = col.gaps.as_mut() {
+                if iter_start.saturating_sub(prev_iter) < timeout_ns / 4 {
+                    for i in g.silent(iter_start).collect::<Vec<_>>() {
+                        if verbose_gaps() {
+                            eprintln!("supervisor: {} silent", PROCESSES[i]);
+                        }
+                    }
+                }
+            }
             if opts.clock == ClockMode::Lockstep && col.truths_seen > acked {
                 acked = col.truths_seen;
                 bus.progress(acked)?;
@@ -619,6 +728,8 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
             }
             if failure.is_some() {
                 end_ns = now;
+                take_deaths(dog.as_ref(), &mut first_death, &mut col, em);
+                failure_mono_ns = Some(first_death.map_or(now, |d| d.min(now)));
                 break;
             }
             prev_iter = iter_start;
@@ -633,7 +744,9 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
                 .iter()
                 .any(|p| p.name == "plant" && p.status.is_none());
             if opts.clock == ClockMode::Realtime && plant_alive && col.diverged.is_none() {
-                let wait_ns = cfg.plant.torque_timeout_ms as u64 * 2 * 1_000_000 + 300_000_000;
+                let wait_ns = (cfg.torque_timeout_ticks() * 2 * 1_000_000_000
+                    / cfg.rates.plant_hz as u64)
+                    + 300_000_000;
                 let until = mono_ns() + wait_ns;
                 let before = col.safety.safe_state_ticks;
                 while mono_ns() < until && !col.finished() {
@@ -648,7 +761,10 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
         }
         em.event(EventKind::Stop { reason });
     }
-    // Stop and reap.
+    // Stop and reap: the exits that follow are expected, the watchdog must not act on them.
+    if let Some(d) = &dog {
+        d.disarm();
+    }
     let sent = bus.control(control_kind::STOP, 0)?;
     em.message(mono_ns(), &sent);
     let until = mono_ns() + 3_000_000_000;
@@ -709,12 +825,17 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
     let rows = col.rows();
     let metrics = Metrics::compute(&rows, cfg.rates.plant_dt(), &cfg.metrics);
     let wall_s = end_ns.saturating_sub(start_ns) as f64 / 1e9;
+    take_deaths(dog.as_ref(), &mut first_death, &mut col, em);
+    drop(dog);
     let summary = RunSummary {
         sim: SimSummary::new(cfg, rows.len() as u64, wall_s, metrics),
         clock: opts.clock.name(),
         safety: col.safety,
+        gaps: col.gap_summary.clone(),
         timing,
         failure,
+        failure_mono_ns,
+        start_mono_ns: start_ns,
     };
     Ok(RunOutcome { summary, rows })
 }

@@ -87,8 +87,15 @@ fn prefix_of(name: &str) -> Option<String> {
     Some(name[..=end].to_string())
 }
 
+/// True while `pid` runs; a zombie (killed, not yet reaped by its parent) is dead.
 fn alive(pid: u32) -> bool {
-    Path::new(&format!("/proc/{pid}")).exists()
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Err(_) => false,
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.split_whitespace().next())
+            .is_some_and(|state| state != "Z" && state != "X"),
+    }
 }
 
 /// Removes dead nodes of a namespace the iceoryx2 way.

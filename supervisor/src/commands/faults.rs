@@ -1,0 +1,126 @@
+//! `supervisor faults`: the fault-injection campaign (see `supervisor::faults`).
+
+use super::Failure;
+use crate::ConfigArgs;
+use clap::Args;
+use std::path::PathBuf;
+use supervisor::faults::{plan, CampaignOptions};
+
+#[derive(Args)]
+pub struct FaultsArgs {
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// A subset in under a minute: the reference, SIGSTOP of all three for 100 ms, SIGSTOP of
+    /// the velocity loop for 250 ms, SIGKILL of the velocity loop, NaN from it, SIGKILL of the
+    /// supervisor; each run at most 6 s.
+    #[arg(long)]
+    pub quick: bool,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Directory for each case's log, summary and stderr (default: runs/faults-<UTC date-time>/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Run only the cases whose name contains one of these (comma-separated, e.g.
+    /// `stall-all,kill`); the reference run always runs.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub only: Vec<String>,
+}
+
+/// The `--config/--scenario/--controller/--set` arguments, to pass on to every run.
+fn pass_through(c: &ConfigArgs) -> Vec<String> {
+    let mut a = Vec::new();
+    if let Some(f) = &c.config {
+        a.push("--config".into());
+        a.push(f.display().to_string());
+    }
+    if let Some(s) = &c.scenario {
+        a.push("--scenario".into());
+        a.push(s.clone());
+    }
+    if let Some(k) = &c.controller {
+        a.push("--controller".into());
+        a.push(k.clone());
+    }
+    for s in &c.sets {
+        a.push("--set".into());
+        a.push(s.clone());
+    }
+    a
+}
+
+/// Runs `supervisor faults`.
+pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
+    let mut cfg = a.config.load()?;
+    let mut duration = cfg.duration_s();
+    if a.quick {
+        duration = duration.min(6.0);
+        cfg.scenario.duration_s = Some(duration);
+    }
+    let mut cases = plan::plan(duration, a.quick);
+    if !a.only.is_empty() {
+        cases.retain(|c| {
+            c.fault == plan::Fault::Clean || a.only.iter().any(|o| c.name.contains(o.as_str()))
+        });
+        if cases.len() == 1 {
+            let names: Vec<String> = plan::plan(duration, a.quick)
+                .into_iter()
+                .map(|c| c.name)
+                .collect();
+            return Err(Failure::Usage(format!(
+                "--only {}: no such case; the cases are {}",
+                a.only.join(","),
+                names.join(", ")
+            )));
+        }
+    }
+    let out_dir = a.out.clone().unwrap_or_else(|| {
+        let p = supervisor::record::default_out_path();
+        let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
+        PathBuf::from("runs").join(format!("faults-{}", stem.unwrap_or_default()))
+    });
+    let exe = std::env::current_exe().map_err(|e| Failure::Run(format!("current_exe: {e}")))?;
+    let opts = CampaignOptions {
+        supervisor: exe,
+        config_args: pass_through(&a.config),
+        cfg,
+        cases,
+        out_dir: out_dir.clone(),
+    };
+    eprintln!(
+        "supervisor faults: {} cases of {duration} s each, logs in {}",
+        opts.cases.len(),
+        out_dir.display()
+    );
+    let campaign = opts
+        .run(|i, n, r| {
+            eprintln!(
+                "[{i}/{n}] {:<30} {} ({:.1} s){}",
+                r.label,
+                if r.verdict.pass { "pass" } else { "FAIL" },
+                r.wall_s,
+                r.verdict
+                    .reasons
+                    .first()
+                    .map(|w| format!(": {w}"))
+                    .unwrap_or_default()
+            )
+        })
+        .map_err(|e| Failure::Run(e.to_string()))?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string(&campaign).expect("campaign serialises")
+        );
+    } else {
+        print!("{}", campaign.table());
+    }
+    if campaign.failed > 0 {
+        return Err(Failure::Run(format!(
+            "{} of {} fault cases failed",
+            campaign.failed,
+            campaign.cases.len()
+        )));
+    }
+    Ok(())
+}

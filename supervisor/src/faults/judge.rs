@@ -1,0 +1,529 @@
+//! The pass criteria of `supervisor faults`, as a pure function of what a case produced.
+//!
+//! | fault | passes when |
+//! |---|---|
+//! | none (reference) | the run finishes (exit 0), no divergence |
+//! | SIGSTOP of any loop or of all three, ≤ 250 ms | the run finishes, no divergence; steady-state mean error within 10 % (or 5 mm) of the reference run; on every *plant/truth* tick the plant is in its zero-torque state exactly when its torque is older than the timeout (and then applies exactly 0), and it is out of it at the end; a stall longer than the loop's period plus `realtime.gap_event_ms` left a `gap` event for the stalled process |
+//! | SIGKILL of a loop | exit 1 with a failure naming the process, detected within [`KILL_DETECT_MS`]; for the velocity and position loops the plant is in its zero-torque state within [`SAFE_WITHIN_TICKS`] plant ticks; no panic |
+//! | SIGKILL of the supervisor | every loop process gone within [`SUPERVISOR_KILL_GONE_MS`]; the log recovers; the next run starts without manual clean-up (and removes the dead run's files) |
+//! | NaN from a loop | no panic; the NaN messages are rejected and counted by their receivers; the run finishes, or stops with the plant safe |
+//! | CPU load | as a stall |
+//!
+//! Latencies are judged here, on the target machine, never in the test suite.
+
+use super::plan::{Case, Fault};
+use serde::Serialize;
+
+/// A killed loop must be named by the supervisor within this, ms.
+pub const KILL_DETECT_MS: f64 = 20.0;
+/// After a velocity or position loop is killed, the plant is safe within this many ticks.
+pub const SAFE_WITHIN_TICKS: u64 = 3;
+/// After the supervisor is killed, every loop is gone within this, ms.
+pub const SUPERVISOR_KILL_GONE_MS: f64 = 100.0;
+/// Steady-state error tolerance against the reference run: relative part.
+pub const STEADY_REL_TOL: f64 = 0.10;
+/// Steady-state error tolerance against the reference run: absolute floor, m.
+pub const STEADY_ABS_TOL_M: f64 = 0.005;
+
+/// One *plant/truth* message, as the judge needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TruthFact {
+    /// Plant tick.
+    pub tick: u64,
+    /// Publication instant, CLOCK_MONOTONIC ns.
+    pub publish_mono_ns: u64,
+    /// Safe-state flag.
+    pub safe: bool,
+    /// Torque age, ticks.
+    pub age_ticks: u64,
+    /// Applied torque, N·m.
+    pub applied: [f64; 2],
+}
+
+/// What happened after a SIGKILL of the supervisor.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct SupervisorKillFacts {
+    /// Time from the kill until every loop process was gone, ms (None: some survived 2 s).
+    pub children_gone_ms: Option<f64>,
+    /// Messages `replay recover` kept from the killed run's log (None: it failed).
+    pub recovered_messages: Option<u64>,
+    /// Why recovery failed.
+    pub recover_error: Option<String>,
+    /// The next run's exit code.
+    pub next_run_exit: Option<i32>,
+    /// The next run reported removing the dead run's files.
+    pub next_run_cleaned: bool,
+    /// Shared-memory files of the dead run left after the next run.
+    pub leftover_files: usize,
+}
+
+/// Everything observed of one case.
+#[derive(Debug, Clone, Default)]
+pub struct Observed {
+    /// Exit code of `supervisor run` (None: killed by a signal).
+    pub exit_code: Option<i32>,
+    /// A panic message appeared on stderr.
+    pub panicked: bool,
+    /// The run's `--json` summary (None when it printed none).
+    pub summary: Option<serde_json::Value>,
+    /// Each injection's start and end, CLOCK_MONOTONIC ns.
+    pub injections: Vec<(u64, u64)>,
+    /// *plant/truth* of the run's log, in tick order.
+    pub truths: Vec<TruthFact>,
+    /// For a SIGKILL of the supervisor.
+    pub supervisor_kill: Option<SupervisorKillFacts>,
+}
+
+/// Constants of the configuration the judge needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Steady mean error of the reference run, m (None: no reference).
+    pub clean_steady_m: Option<f64>,
+    /// Plant torque timeout, ticks.
+    pub timeout_ticks: u64,
+    /// `realtime.gap_event_ms`.
+    pub gap_threshold_ms: f64,
+    /// Periods of plant, inner_loop, outer_loop, ms.
+    pub periods_ms: [f64; 3],
+}
+
+/// The judgement of one case.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verdict {
+    /// Every criterion held.
+    pub pass: bool,
+    /// What failed, one line each.
+    pub reasons: Vec<String>,
+    /// What the run did: `finished`, `stopped: …`, `diverged …`, `killed`.
+    pub outcome: String,
+    /// Time from the injection to its detection, ms.
+    pub detected_ms: Option<f64>,
+    /// Plant ticks from the tick in progress at the injection to the first safe-state tick.
+    pub safe_after_ticks: Option<u64>,
+    /// Steady-state mean error, m.
+    pub steady_mean_m: Option<f64>,
+    /// Minus the reference run's, m.
+    pub steady_delta_m: Option<f64>,
+    /// NaN/inf messages rejected by every receiver.
+    pub rejected_non_finite: u64,
+}
+
+fn process_index(p: &str) -> usize {
+    match p {
+        "plant" => 0,
+        "inner_loop" => 1,
+        _ => 2,
+    }
+}
+
+fn rejected_total(summary: &serde_json::Value) -> u64 {
+    let sum_map = |v: &serde_json::Value| -> u64 {
+        v.as_object()
+            .map(|m| m.values().filter_map(|x| x.as_u64()).sum())
+            .unwrap_or(0)
+    };
+    let t = &summary["timing"];
+    let mut n = sum_map(&t["supervisor_rejected_non_finite"]);
+    for p in ["plant", "inner_loop", "outer_loop"] {
+        n += sum_map(&t[p]["rejected_non_finite"]);
+    }
+    n
+}
+
+/// First safe-state tick after the injection at `at_ns`, counted from the tick in progress then.
+fn safe_after(truths: &[TruthFact], at_ns: u64) -> Option<u64> {
+    let in_progress = truths
+        .iter()
+        .rev()
+        .find(|t| t.publish_mono_ns < at_ns)
+        .map_or(0, |t| t.tick + 1);
+    truths
+        .iter()
+        .find(|t| t.tick >= in_progress && t.safe)
+        .map(|t| t.tick - in_progress)
+}
+
+/// Applies the criteria of the module doc to one case.
+pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
+    let mut reasons = Vec::new();
+    let s = obs.summary.as_ref();
+    let failure = s.and_then(|s| s["failure"].as_str()).map(str::to_string);
+    let diverged = failure.as_deref().is_some_and(|f| f.contains("diverged"));
+    let outcome = match (&obs.exit_code, &failure) {
+        (None, _) => "killed".to_string(),
+        (Some(0), _) => "finished".to_string(),
+        (Some(_), Some(f)) if diverged => f.clone(),
+        (Some(_), Some(f)) => format!("stopped: {f}"),
+        (Some(c), None) => format!("exit {c}"),
+    };
+    let steady = s.and_then(|s| s["error"]["steady_mean_m"].as_f64());
+    let steady_delta = match (steady, lim.clean_steady_m) {
+        (Some(a), Some(b)) => Some(a - b),
+        _ => None,
+    };
+    let rejected = s.map(rejected_total).unwrap_or(0);
+    let inj = obs.injections.first().copied();
+    let mut detected_ms = None;
+    let mut safe_after_ticks = None;
+    if obs.panicked {
+        reasons.push("a process panicked".into());
+    }
+    let finished = |reasons: &mut Vec<String>| {
+        if obs.exit_code != Some(0) {
+            reasons.push(format!("the run did not finish ({outcome})"));
+        }
+        if diverged {
+            reasons.push("diverged".into());
+        }
+    };
+    let steady_ok = |reasons: &mut Vec<String>| {
+        if let (Some(d), Some(clean)) = (steady_delta, lim.clean_steady_m) {
+            let tol = (STEADY_REL_TOL * clean).max(STEADY_ABS_TOL_M);
+            if d.abs() > tol {
+                reasons.push(format!(
+                    "steady-state mean error {:.2} mm from the reference run's (tolerance {:.2} mm)",
+                    d * 1000.0,
+                    tol * 1000.0
+                ));
+            }
+        }
+    };
+    // Safe state exactly while the torque is older than the timeout, zero torque then, and
+    // out of it at the end.
+    let consistent = |reasons: &mut Vec<String>| {
+        let bad = obs
+            .truths
+            .iter()
+            .find(|t| t.safe != (t.age_ticks > lim.timeout_ticks));
+        if let Some(t) = bad {
+            reasons.push(format!(
+                "plant tick {}: safe_state = {} with a torque {} ticks old (timeout {})",
+                t.tick, t.safe as u8, t.age_ticks, lim.timeout_ticks
+            ));
+        }
+        if let Some(t) = obs
+            .truths
+            .iter()
+            .find(|t| t.safe && t.applied.iter().any(|x| x.to_bits() != 0))
+        {
+            reasons.push(format!(
+                "plant tick {}: safe state with a non-zero torque {:?}",
+                t.tick, t.applied
+            ));
+        }
+        if obs.truths.last().is_some_and(|t| t.safe) {
+            reasons.push("the plant is still in its safe state at the end".into());
+        }
+        if obs.truths.is_empty() {
+            reasons.push("no plant/truth in the log".into());
+        }
+    };
+    match &case.fault {
+        Fault::Clean => finished(&mut reasons),
+        Fault::Stall { targets, ms, .. } => {
+            finished(&mut reasons);
+            steady_ok(&mut reasons);
+            consistent(&mut reasons);
+            if let (Some((start, end)), Some(s)) = (inj, s) {
+                let gaps = s["gaps"]["list"].as_array().cloned().unwrap_or_default();
+                for t in targets {
+                    let period = lim.periods_ms[process_index(t)];
+                    let found = gaps.iter().find(|g| {
+                        g["process"] == *t
+                            && g["kind"] == "period"
+                            && g["start_mono_ns"].as_u64().is_some_and(|g0| {
+                                g0 + 20_000_000 >= start && g0 <= end + 20_000_000
+                            })
+                    });
+                    match found {
+                        Some(g) => {
+                            let when = g["detected_mono_ns"].as_u64().unwrap_or_else(|| {
+                                g["start_mono_ns"].as_u64().unwrap_or(start)
+                                    + (g["duration_ms"].as_f64().unwrap_or(0.0) * 1e6) as u64
+                            });
+                            let d = when.saturating_sub(start) as f64 / 1e6;
+                            detected_ms = Some(detected_ms.map_or(d, |x: f64| x.min(d)));
+                        }
+                        None if (*ms as f64) > period + lim.gap_threshold_ms + 1.0 => {
+                            reasons.push(format!("no gap event for {t} after a {ms} ms stall"));
+                        }
+                        None => {}
+                    }
+                }
+                safe_after_ticks = safe_after(&obs.truths, start);
+            }
+        }
+        Fault::Load { .. } => {
+            finished(&mut reasons);
+            steady_ok(&mut reasons);
+            consistent(&mut reasons);
+        }
+        Fault::Kill { target } => {
+            if obs.exit_code != Some(1) {
+                reasons.push(format!("exit code {:?}, expected 1", obs.exit_code));
+            }
+            if !failure.as_deref().is_some_and(|f| f.contains(target)) {
+                reasons.push(format!("the failure does not name {target}: {failure:?}"));
+            }
+            if let (Some((start, _)), Some(f_ns)) =
+                (inj, s.and_then(|s| s["failure_mono_ns"].as_u64()))
+            {
+                let d = f_ns.saturating_sub(start) as f64 / 1e6;
+                detected_ms = Some(d);
+                if d > KILL_DETECT_MS {
+                    reasons.push(format!("named after {d:.1} ms (limit {KILL_DETECT_MS} ms)"));
+                }
+            } else {
+                reasons.push("no failure time in the summary".into());
+            }
+            if *target != "plant" {
+                safe_after_ticks = inj.and_then(|(start, _)| safe_after(&obs.truths, start));
+                match safe_after_ticks {
+                    Some(n) if n <= SAFE_WITHIN_TICKS => {}
+                    Some(n) => reasons.push(format!(
+                        "plant safe after {n} ticks (limit {SAFE_WITHIN_TICKS})"
+                    )),
+                    None => reasons.push("the plant never entered its safe state".into()),
+                }
+                if let Some(t) = obs
+                    .truths
+                    .iter()
+                    .find(|t| t.safe && t.applied.iter().any(|x| x.to_bits() != 0))
+                {
+                    reasons.push(format!(
+                        "plant tick {}: safe state with a non-zero torque",
+                        t.tick
+                    ));
+                }
+            }
+        }
+        Fault::KillSupervisor => match &obs.supervisor_kill {
+            None => reasons.push("nothing observed after the kill".into()),
+            Some(k) => {
+                detected_ms = k.children_gone_ms;
+                match k.children_gone_ms {
+                    Some(ms) if ms <= SUPERVISOR_KILL_GONE_MS => {}
+                    Some(ms) => reasons.push(format!(
+                        "loops gone after {ms:.1} ms (limit {SUPERVISOR_KILL_GONE_MS} ms)"
+                    )),
+                    None => reasons.push("a loop process survived its supervisor".into()),
+                }
+                match k.recovered_messages {
+                    Some(n) if n > 0 => {}
+                    Some(_) => reasons.push("the recovered log holds no message".into()),
+                    None => reasons.push(format!(
+                        "the log does not recover: {}",
+                        k.recover_error.as_deref().unwrap_or("?")
+                    )),
+                }
+                if k.next_run_exit != Some(0) {
+                    reasons.push(format!("the next run exited {:?}", k.next_run_exit));
+                }
+                if !k.next_run_cleaned || k.leftover_files > 0 {
+                    reasons.push(format!(
+                        "the dead run's files were not removed by the next run ({} left)",
+                        k.leftover_files
+                    ));
+                }
+            }
+        },
+        Fault::Nan { times, .. } => {
+            let safe_stop =
+                obs.exit_code == Some(1) && obs.truths.last().is_some_and(|t| t.safe) && !diverged;
+            if obs.exit_code != Some(0) && !safe_stop {
+                reasons.push(format!("neither finished nor stopped safely ({outcome})"));
+            }
+            if rejected < *times as u64 {
+                reasons.push(format!(
+                    "{rejected} non-finite messages rejected, {times} sent"
+                ));
+            }
+        }
+    }
+    Verdict {
+        pass: reasons.is_empty(),
+        reasons,
+        outcome,
+        detected_ms,
+        safe_after_ticks,
+        steady_mean_m: steady,
+        steady_delta_m: steady_delta,
+        rejected_non_finite: rejected,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::faults::plan::plan;
+    use serde_json::json;
+
+    const MS: u64 = 1_000_000;
+
+    fn limits() -> Limits {
+        Limits {
+            clean_steady_m: Some(0.08),
+            timeout_ticks: 2,
+            gap_threshold_ms: 5.0,
+            periods_ms: [1.0, 1.0, 4.0],
+        }
+    }
+
+    fn case(name: &str) -> Case {
+        plan(20.0, false)
+            .into_iter()
+            .find(|c| c.name == name)
+            .unwrap()
+    }
+
+    fn truths(safe_from: Option<u64>, until: u64) -> Vec<TruthFact> {
+        (0..until)
+            .map(|k| {
+                let safe = safe_from.is_some_and(|s| k >= s && k < s + 5);
+                TruthFact {
+                    tick: k,
+                    publish_mono_ns: k * MS,
+                    safe,
+                    age_ticks: if safe { 3 } else { 0 },
+                    applied: if safe { [0.0; 2] } else { [1.0, 2.0] },
+                }
+            })
+            .collect()
+    }
+
+    fn stall_summary(steady: f64) -> serde_json::Value {
+        json!({
+            "failure": null,
+            "error": {"steady_mean_m": steady},
+            "gaps": {"list": [{"process": "inner_loop", "kind": "period",
+                "start_mono_ns": 100 * MS, "duration_ms": 101.0,
+                "detected_mono_ns": 107 * MS}]},
+            "timing": {}
+        })
+    }
+
+    #[test]
+    fn a_recovered_stall_passes_with_its_detection_and_safe_ticks() {
+        let obs = Observed {
+            exit_code: Some(0),
+            summary: Some(stall_summary(0.081)),
+            injections: vec![(100 * MS + 300_000, 200 * MS)],
+            truths: truths(Some(103), 1000),
+            ..Observed::default()
+        };
+        let v = judge(&case("stall-inner_loop-100ms"), &obs, &limits());
+        assert!(v.pass, "{:?}", v.reasons);
+        assert_eq!(v.outcome, "finished");
+        assert!((v.detected_ms.unwrap() - 6.7).abs() < 1e-9);
+        assert_eq!(v.safe_after_ticks, Some(2));
+        assert!((v.steady_delta_m.unwrap() - 0.001).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_stall_fails_on_error_inconsistent_safety_or_a_missing_trace() {
+        let mut obs = Observed {
+            exit_code: Some(0),
+            summary: Some(stall_summary(0.095)),
+            injections: vec![(100 * MS, 200 * MS)],
+            truths: truths(None, 1000),
+            ..Observed::default()
+        };
+        obs.truths[500].age_ticks = 9; // old torque but not safe
+        obs.truths[999].safe = true; // and safe at the end, with a torque
+        obs.truths[999].age_ticks = 9;
+        let v = judge(&case("stall-plant-100ms"), &obs, &limits());
+        assert!(!v.pass);
+        let all = v.reasons.join("\n");
+        assert!(all.contains("steady-state mean error 15.00 mm"), "{all}");
+        assert!(all.contains("plant tick 500: safe_state = 0"), "{all}");
+        assert!(all.contains("non-zero torque"), "{all}");
+        assert!(all.contains("still in its safe state"), "{all}");
+        assert!(all.contains("no gap event for plant"), "{all}");
+    }
+
+    #[test]
+    fn a_divergence_fails_every_case() {
+        let obs = Observed {
+            exit_code: Some(1),
+            summary: Some(json!({"failure": "diverged at t = 7.0 s", "error": {}, "timing": {}})),
+            truths: truths(None, 10),
+            ..Observed::default()
+        };
+        for name in ["clean", "stall-all-20ms", "load-cpu", "nan-plant"] {
+            let v = judge(&case(name), &obs, &limits());
+            assert!(!v.pass, "{name}");
+            assert!(v.outcome.contains("diverged"));
+        }
+    }
+
+    #[test]
+    fn a_kill_must_be_named_fast_and_make_the_plant_safe() {
+        let mut obs = Observed {
+            exit_code: Some(1),
+            summary: Some(json!({"failure": "inner_loop exited (signal 9)",
+                "failure_mono_ns": 102 * MS + 500_000, "error": {}, "timing": {}})),
+            injections: vec![(100 * MS + 100_000, 100 * MS + 100_000)],
+            truths: truths(Some(103), 110),
+            ..Observed::default()
+        };
+        let v = judge(&case("kill-inner_loop"), &obs, &limits());
+        assert!(v.pass, "{:?}", v.reasons);
+        assert_eq!(v.safe_after_ticks, Some(2));
+        assert!((v.detected_ms.unwrap() - 2.4).abs() < 1e-9);
+        obs.truths = truths(Some(105), 110);
+        obs.summary.as_mut().unwrap()["failure_mono_ns"] = json!(150 * MS);
+        let v = judge(&case("kill-inner_loop"), &obs, &limits());
+        let all = v.reasons.join("\n");
+        assert!(all.contains("plant safe after 4 ticks"), "{all}");
+        assert!(all.contains("named after 49.9 ms"), "{all}");
+        let v = judge(&case("kill-outer_loop"), &obs, &limits());
+        assert!(v
+            .reasons
+            .iter()
+            .any(|r| r.contains("does not name outer_loop")));
+    }
+
+    #[test]
+    fn nan_must_be_rejected_and_counted() {
+        let mut obs = Observed {
+            exit_code: Some(0),
+            summary: Some(json!({"failure": null, "error": {},
+                "timing": {"plant": {"rejected_non_finite": {"inner/torque": 3}},
+                           "supervisor_rejected_non_finite": {"inner/torque": 3}}})),
+            truths: truths(None, 10),
+            ..Observed::default()
+        };
+        let v = judge(&case("nan-inner_loop"), &obs, &limits());
+        assert!(v.pass, "{:?}", v.reasons);
+        assert_eq!(v.rejected_non_finite, 6);
+        obs.summary = Some(json!({"failure": null, "error": {}, "timing": {}}));
+        obs.panicked = true;
+        let v = judge(&case("nan-inner_loop"), &obs, &limits());
+        assert_eq!(v.reasons.len(), 2, "{:?}", v.reasons);
+    }
+
+    #[test]
+    fn a_supervisor_kill_needs_dead_children_a_recoverable_log_and_a_clean_next_run() {
+        let mut obs = Observed {
+            exit_code: None,
+            supervisor_kill: Some(SupervisorKillFacts {
+                children_gone_ms: Some(31.0),
+                recovered_messages: Some(5000),
+                recover_error: None,
+                next_run_exit: Some(0),
+                next_run_cleaned: true,
+                leftover_files: 0,
+            }),
+            ..Observed::default()
+        };
+        let v = judge(&case("kill-supervisor"), &obs, &limits());
+        assert!(v.pass, "{:?}", v.reasons);
+        assert_eq!(v.outcome, "killed");
+        obs.supervisor_kill = Some(SupervisorKillFacts {
+            children_gone_ms: None,
+            ..SupervisorKillFacts::default()
+        });
+        let v = judge(&case("kill-supervisor"), &obs, &limits());
+        assert_eq!(v.reasons.len(), 4, "{:?}", v.reasons);
+    }
+}

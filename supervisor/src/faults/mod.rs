@@ -1,0 +1,603 @@
+//! `supervisor faults`: a fault-injection campaign on the real binaries, judged on the target
+//! machine (DESIGN "When time goes wrong"; STYLE 14: a fault is a test case).
+//!
+//! Theory of operation. The campaign runs the configured scenario once without a fault (the
+//! reference), then once per case of [`plan::plan`]: each case is its own `supervisor run
+//! --json --out DIR/<case>.mcap` child process (so that a SIGKILL of that supervisor does not
+//! end the campaign), started with `WMR_VERBOSE=1` so that it prints its children's pids. The
+//! campaign waits for the stack's START, injects the fault at its simulated time (SIGSTOP /
+//! SIGCONT, SIGKILL, SIGUSR1 for NaN, a CPU load), waits for the run to end, reads its summary
+//! and its log (*plant/truth*), and hands everything to [`judge::judge`], whose criteria are the
+//! issue's pass criteria. The campaign process is a child subreaper (PR_SET_CHILD_SUBREAPER), so
+//! the loops of a killed supervisor are re-parented to it and it can tell when they are gone.
+//! Latencies are measured here with CLOCK_MONOTONIC, the clock every message is stamped with.
+
+pub mod judge;
+pub mod plan;
+
+use crate::bus::BusMessage;
+use crate::replay;
+use judge::{judge, Limits, Observed, SupervisorKillFacts, TruthFact, Verdict};
+use msgs::config::Config;
+use msgs::topics;
+use plan::{Case, Fault};
+use rt_shell::clock::mono_ns;
+use serde::Serialize;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// How to run the campaign.
+#[derive(Debug, Clone)]
+pub struct CampaignOptions {
+    /// The `supervisor` executable to run each case with.
+    pub supervisor: PathBuf,
+    /// Configuration arguments passed to every `supervisor run` (`--config`, `--set`, …; not
+    /// `--duration`, which comes from `cfg`).
+    pub config_args: Vec<String>,
+    /// The resolved configuration (for the limits and the duration).
+    pub cfg: Config,
+    /// The cases.
+    pub cases: Vec<Case>,
+    /// Where the logs and summaries go.
+    pub out_dir: PathBuf,
+}
+
+/// The result of one case.
+#[derive(Debug, Clone, Serialize)]
+pub struct CaseResult {
+    /// The case.
+    pub case: Case,
+    /// Its one-line label.
+    pub label: String,
+    /// The judgement.
+    pub verdict: Verdict,
+    /// Exit code of its `supervisor run` (None: killed).
+    pub exit_code: Option<i32>,
+    /// Its log.
+    pub log: PathBuf,
+    /// Wall time of the case, s.
+    pub wall_s: f64,
+    /// After a SIGKILL of the supervisor.
+    pub supervisor_kill: Option<SupervisorKillFacts>,
+}
+
+/// The whole campaign.
+#[derive(Debug, Clone, Serialize)]
+pub struct Campaign {
+    /// Scenario, controller, duration.
+    pub scenario: String,
+    /// Controller kind.
+    pub controller: String,
+    /// Run length of each case, s.
+    pub duration_s: f64,
+    /// The load generator used by the load case.
+    pub load_tool: String,
+    /// Every case, in order.
+    pub cases: Vec<CaseResult>,
+    /// Cases that passed.
+    pub passed: usize,
+    /// Cases that failed.
+    pub failed: usize,
+}
+
+/// Why the campaign could not run at all.
+#[derive(Debug, thiserror::Error)]
+pub enum CampaignError {
+    /// A case could not be started.
+    #[error("{0}")]
+    Setup(String),
+}
+
+fn become_subreaper() {
+    // SAFETY: prctl with PR_SET_CHILD_SUBREAPER and an integer flag has no memory effects.
+    unsafe { libc::prctl(libc::PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) };
+}
+
+fn signal(pid: i32, sig: libc::c_int) {
+    // SAFETY: kill(2) with a pid and a signal number; a stale pid only gives ESRCH.
+    unsafe { libc::kill(pid, sig) };
+}
+
+/// True when `pid` no longer runs (reaped, gone, or a zombie, which this subreaper then reaps).
+fn gone(pid: i32) -> bool {
+    let mut status = 0;
+    // SAFETY: waitpid on a specific pid with WNOHANG; `status` is a valid out-pointer.
+    let r = unsafe { libc::waitpid(pid, &mut status, libc::WNOHANG) };
+    if r == pid {
+        return true;
+    }
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Err(_) => true,
+        Ok(s) => s
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.split_whitespace().next())
+            .is_some_and(|st| st == "Z" || st == "X"),
+    }
+}
+
+fn sleep_until(t_ns: u64) {
+    let now = mono_ns();
+    if t_ns > now {
+        std::thread::sleep(Duration::from_nanos(t_ns - now));
+    }
+}
+
+/// A running `supervisor run` child with its stderr read line by line.
+struct RunChild {
+    child: std::process::Child,
+    lines: mpsc::Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl RunChild {
+    fn spawn(exe: &Path, args: &[String]) -> Result<RunChild, CampaignError> {
+        let mut child = Command::new(exe)
+            .args(args)
+            .env("WMR_VERBOSE", "1")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| CampaignError::Setup(format!("cannot start {}: {e}", exe.display())))?;
+        let err = child.stderr.take().expect("stderr is piped");
+        let (tx, lines) = mpsc::channel();
+        std::thread::spawn(move || {
+            for l in BufReader::new(err).lines().map_while(Result::ok) {
+                if tx.send(l).is_err() {
+                    break;
+                }
+            }
+        });
+        Ok(RunChild {
+            child,
+            lines,
+            seen: Vec::new(),
+        })
+    }
+
+    /// Waits (≤ 60 s) for a stderr line containing `what`; returns when it was seen.
+    fn wait_for(&mut self, what: &str) -> Option<u64> {
+        let until = mono_ns() + 60_000_000_000;
+        while mono_ns() < until {
+            match self.lines.recv_timeout(Duration::from_millis(100)) {
+                Ok(l) => {
+                    let hit = l.contains(what);
+                    self.seen.push(l);
+                    if hit {
+                        return Some(mono_ns());
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if let Ok(Some(_)) = self.child.try_wait() {
+                        return None;
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => return None,
+            }
+        }
+        None
+    }
+
+    fn pid_of(&self, process: &str) -> Option<i32> {
+        let key = format!("{process} spawned (pid ");
+        self.seen.iter().find_map(|l| {
+            l.split_once(&key)
+                .and_then(|(_, r)| r.trim_end_matches(')').parse().ok())
+        })
+    }
+
+    /// The run's iceoryx2 prefix, from its "run PREFIX (… clock)" line.
+    fn prefix(&self) -> Option<String> {
+        self.seen.iter().find_map(|l| {
+            l.strip_prefix("supervisor: run ")
+                .and_then(|r| r.split_whitespace().next())
+                .map(str::to_string)
+        })
+    }
+
+    /// Waits for the exit; returns (exit code, stdout, all stderr lines).
+    fn finish(mut self) -> (Option<i32>, String, Vec<String>) {
+        let mut out = String::new();
+        if let Some(mut o) = self.child.stdout.take() {
+            use std::io::Read;
+            let _ = o.read_to_string(&mut out);
+        }
+        let status = self.child.wait().ok();
+        while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(200)) {
+            self.seen.push(l);
+        }
+        (status.and_then(|s| s.code()), out, self.seen)
+    }
+}
+
+/// The CPU load of the load case: stress-ng at normal priority if installed, else two burner
+/// threads. Returns a handle that stops it when dropped.
+enum Load {
+    StressNg(std::process::Child),
+    Burner(
+        std::sync::Arc<std::sync::atomic::AtomicBool>,
+        Vec<std::thread::JoinHandle<()>>,
+    ),
+}
+
+impl Load {
+    fn start(ms: u64) -> Load {
+        let secs = ms.div_ceil(1000).max(1);
+        match Command::new("stress-ng")
+            .args(["--cpu", "2", "--timeout", &format!("{secs}s"), "--quiet"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+        {
+            Ok(c) => Load::StressNg(c),
+            Err(_) => {
+                let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+                let threads = (0..2)
+                    .map(|_| {
+                        let stop = stop.clone();
+                        std::thread::spawn(move || {
+                            let mut x = 0u64;
+                            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                                x = std::hint::black_box(x.wrapping_mul(6364136223846793005) + 1);
+                            }
+                        })
+                    })
+                    .collect();
+                Load::Burner(stop, threads)
+            }
+        }
+    }
+}
+
+impl Drop for Load {
+    fn drop(&mut self) {
+        match self {
+            Load::StressNg(c) => {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+            Load::Burner(stop, threads) => {
+                stop.store(true, std::sync::atomic::Ordering::Relaxed);
+                for t in threads.drain(..) {
+                    let _ = t.join();
+                }
+            }
+        }
+    }
+}
+
+/// The name of the load generator the load case will use.
+pub fn load_tool() -> String {
+    match Command::new("stress-ng").arg("--version").output() {
+        Ok(o) if o.status.success() => "stress-ng --cpu 2 (normal priority)".into(),
+        _ => "in-process burner threads ×2 (normal priority; stress-ng is not installed: \
+              apt-get install stress-ng)"
+            .into(),
+    }
+}
+
+/// *plant/truth* of a log, in tick order (an unreadable log gives what could be read).
+fn truths_of(log: &Path) -> Vec<TruthFact> {
+    let Ok(l) = replay::load(log, "faults", |t| t == topics::PLANT_TRUTH) else {
+        return Vec::new();
+    };
+    let mut v: Vec<TruthFact> = l
+        .bus
+        .iter()
+        .filter_map(|(_, m)| match m {
+            BusMessage::PlantTruth(t) => Some(TruthFact {
+                tick: t.header.state_seq,
+                publish_mono_ns: t.header.publish_mono_ns,
+                safe: t.safe_state != 0,
+                age_ticks: t.torque_age_ticks,
+                applied: t.applied_torque,
+            }),
+            _ => None,
+        })
+        .collect();
+    v.sort_by_key(|t| t.tick);
+    v
+}
+
+fn shm_files_with(prefix: &str) -> usize {
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.filter_map(Result::ok)
+                .filter(|e| e.file_name().to_string_lossy().starts_with(prefix))
+                .count()
+        })
+        .unwrap_or(0)
+}
+
+impl CampaignOptions {
+    /// `supervisor run --json --out LOG` with the campaign's configuration, for `duration_s`.
+    fn run_args(&self, log: &Path, duration_s: f64, extra: &[&str]) -> Vec<String> {
+        let mut a = vec!["run".to_string(), "--json".into(), "--out".into()];
+        a.push(log.display().to_string());
+        a.extend(self.config_args.iter().cloned());
+        a.push("--duration".into());
+        a.push(duration_s.to_string());
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    }
+
+    fn limits(&self, clean_steady_m: Option<f64>) -> Limits {
+        let r = &self.cfg.rates;
+        Limits {
+            clean_steady_m,
+            timeout_ticks: self.cfg.torque_timeout_ticks(),
+            gap_threshold_ms: self.cfg.realtime.gap_event_ms as f64,
+            periods_ms: [
+                1000.0 / r.plant_hz as f64,
+                1000.0 / r.inner_hz as f64,
+                1000.0 / r.outer_hz as f64,
+            ],
+        }
+    }
+
+    /// Runs one case.
+    fn run_case(
+        &self,
+        case: &Case,
+        clean_steady_m: Option<f64>,
+    ) -> Result<CaseResult, CampaignError> {
+        let t_case = mono_ns();
+        let log = self.out_dir.join(format!("{}.mcap", case.name));
+        let mut run = RunChild::spawn(
+            &self.supervisor,
+            &self.run_args(&log, self.cfg.duration_s(), &[]),
+        )?;
+        let mut injections = Vec::new();
+        let mut sup_kill = None;
+        let ready = run.wait_for("): plant, inner_loop, outer_loop ready");
+        if let Some(t_ready) = ready {
+            // START is published 20 ms after this line; simulated time 0 is then.
+            let t0 = t_ready + 20_000_000;
+            let at = |s: f64| t0 + (s * 1e9) as u64;
+            let pids = |names: &[&str]| -> Vec<i32> {
+                names.iter().filter_map(|n| run.pid_of(n)).collect()
+            };
+            match &case.fault {
+                Fault::Clean => {}
+                Fault::Stall { targets, ms, times } => {
+                    let p = pids(targets);
+                    for i in 0..*times {
+                        sleep_until(at(case.at_s + i as f64 * case.every_s));
+                        let start = mono_ns();
+                        for &pid in &p {
+                            signal(pid, libc::SIGSTOP);
+                        }
+                        std::thread::sleep(Duration::from_millis(*ms));
+                        for &pid in &p {
+                            signal(pid, libc::SIGCONT);
+                        }
+                        injections.push((start, mono_ns()));
+                    }
+                }
+                Fault::Kill { target } => {
+                    sleep_until(at(case.at_s));
+                    let start = mono_ns();
+                    for pid in pids(&[target]) {
+                        signal(pid, libc::SIGKILL);
+                    }
+                    injections.push((start, start));
+                }
+                Fault::Nan { target, times } => {
+                    for i in 0..*times {
+                        sleep_until(at(case.at_s + i as f64 * case.every_s));
+                        let start = mono_ns();
+                        for pid in pids(&[target]) {
+                            signal(pid, libc::SIGUSR1);
+                        }
+                        injections.push((start, start));
+                    }
+                }
+                Fault::Load { ms } => {
+                    sleep_until(at(case.at_s));
+                    let start = mono_ns();
+                    let l = Load::start(*ms);
+                    sleep_until(start + ms * 1_000_000);
+                    drop(l);
+                    injections.push((start, mono_ns()));
+                }
+                Fault::KillSupervisor => {
+                    sleep_until(at(case.at_s));
+                    let loops = pids(&plan::LOOPS);
+                    let prefix = run.prefix();
+                    let start = mono_ns();
+                    signal(run.child.id() as i32, libc::SIGKILL);
+                    injections.push((start, start));
+                    let _ = run.child.wait();
+                    let until = start + 2_000_000_000;
+                    let mut gone_at = None;
+                    while mono_ns() < until {
+                        if loops.iter().all(|&p| gone(p)) {
+                            gone_at = Some(mono_ns());
+                            break;
+                        }
+                        std::thread::sleep(Duration::from_micros(200));
+                    }
+                    let mut k = SupervisorKillFacts {
+                        children_gone_ms: gone_at.map(|g| (g - start) as f64 / 1e6),
+                        ..SupervisorKillFacts::default()
+                    };
+                    let recovered = self.out_dir.join(format!("{}.recovered.mcap", case.name));
+                    match replay::recover::recover(&log, &recovered) {
+                        Ok(r) => k.recovered_messages = Some(r.messages),
+                        Err(e) => k.recover_error = Some(e.to_string()),
+                    }
+                    // The next run must start without manual clean-up.
+                    let next_log = self.out_dir.join(format!("{}.next.mcap", case.name));
+                    let next = RunChild::spawn(
+                        &self.supervisor,
+                        &self.run_args(&next_log, 1.0, &["--clock", "lockstep"]),
+                    )?;
+                    let (code, _, lines) = next.finish();
+                    k.next_run_exit = code;
+                    if let Some(p) = &prefix {
+                        k.next_run_cleaned = lines
+                            .iter()
+                            .any(|l| l.contains(&format!("stale files of dead run {p}")));
+                        k.leftover_files = shm_files_with(p);
+                    }
+                    sup_kill = Some(k);
+                }
+            }
+        }
+        let (exit_code, stdout, lines) = run.finish();
+        let _ = std::fs::write(
+            self.out_dir.join(format!("{}.stderr.txt", case.name)),
+            lines.join("\n"),
+        );
+        let summary: Option<serde_json::Value> = stdout
+            .lines()
+            .rev()
+            .find_map(|l| serde_json::from_str(l).ok());
+        if let Some(s) = &summary {
+            let _ = std::fs::write(
+                self.out_dir.join(format!("{}.json", case.name)),
+                s.to_string(),
+            );
+        }
+        let panicked = lines.iter().any(|l| l.contains("panicked"));
+        let obs = Observed {
+            exit_code,
+            panicked,
+            summary,
+            injections,
+            truths: if ready.is_some() {
+                truths_of(&log)
+            } else {
+                Vec::new()
+            },
+            supervisor_kill: sup_kill.clone(),
+        };
+        let mut verdict = judge(case, &obs, &self.limits(clean_steady_m));
+        if ready.is_none() {
+            verdict.pass = false;
+            verdict.reasons.insert(
+                0,
+                format!(
+                    "the stack never became ready: {}",
+                    lines.last().cloned().unwrap_or_default()
+                ),
+            );
+        }
+        Ok(CaseResult {
+            label: case.label(),
+            case: case.clone(),
+            verdict,
+            exit_code,
+            log,
+            wall_s: (mono_ns() - t_case) as f64 / 1e9,
+            supervisor_kill: sup_kill,
+        })
+    }
+
+    /// Runs every case in order (the reference first), reporting progress through `progress`.
+    pub fn run(
+        &self,
+        mut progress: impl FnMut(usize, usize, &CaseResult),
+    ) -> Result<Campaign, CampaignError> {
+        become_subreaper();
+        std::fs::create_dir_all(&self.out_dir).map_err(|e| {
+            CampaignError::Setup(format!("cannot create {}: {e}", self.out_dir.display()))
+        })?;
+        let mut results = Vec::new();
+        let mut clean = None;
+        for (i, case) in self.cases.iter().enumerate() {
+            let r = self.run_case(case, clean)?;
+            if case.fault == Fault::Clean {
+                clean = r.verdict.steady_mean_m;
+            }
+            progress(i + 1, self.cases.len(), &r);
+            results.push(r);
+        }
+        let passed = results.iter().filter(|r| r.verdict.pass).count();
+        Ok(Campaign {
+            scenario: self.cfg.scenario.name.name().into(),
+            controller: self.cfg.controller.kind.name().into(),
+            duration_s: self.cfg.duration_s(),
+            load_tool: load_tool(),
+            failed: results.len() - passed,
+            passed,
+            cases: results,
+        })
+    }
+}
+
+impl Campaign {
+    /// The readable table.
+    pub fn table(&self) -> String {
+        use std::fmt::Write as _;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "fault campaign: {} / {}, {} s per run, load by {}",
+            self.scenario, self.controller, self.duration_s, self.load_tool
+        );
+        let _ = writeln!(
+            s,
+            "{:<28}{:>8}  {:>12}  {:>11}  {:<34}{:>12}  result",
+            "fault", "when s", "detected ms", "safe after", "outcome", "steady Δ mm"
+        );
+        for r in &self.cases {
+            let v = &r.verdict;
+            let when = if r.case.fault == Fault::Clean {
+                "—".to_string()
+            } else {
+                format!("{:.1}", r.case.at_s)
+            };
+            let det = v
+                .detected_ms
+                .map(|d| format!("{d:.1}"))
+                .unwrap_or_else(|| "—".into());
+            let safe = v
+                .safe_after_ticks
+                .map(|n| format!("{n} ticks"))
+                .unwrap_or_else(|| "—".into());
+            let judged = matches!(
+                r.case.fault,
+                Fault::Stall { .. } | Fault::Load { .. } | Fault::Nan { .. }
+            );
+            let steady = match (
+                r.case.fault == Fault::Clean,
+                v.steady_mean_m,
+                v.steady_delta_m,
+            ) {
+                (true, Some(m), _) => format!("{:.2} (ref)", m * 1000.0),
+                (false, _, Some(d)) if judged => format!("{:+.2}", d * 1000.0),
+                _ => "—".into(),
+            };
+            let mut outcome = v.outcome.clone();
+            if outcome.chars().count() > 33 {
+                outcome = outcome.chars().take(32).collect::<String>() + "…";
+            }
+            let _ = writeln!(
+                s,
+                "{:<28}{:>8}  {:>12}  {:>11}  {:<34}{:>12}  {}",
+                r.label,
+                when,
+                det,
+                safe,
+                outcome,
+                steady,
+                if v.pass { "pass" } else { "FAIL" }
+            );
+            for why in &v.reasons {
+                let _ = writeln!(s, "    - {why}");
+            }
+        }
+        let _ = writeln!(
+            s,
+            "{} of {} cases passed{}",
+            self.passed,
+            self.cases.len(),
+            if self.failed > 0 { "" } else { "." }
+        );
+        s
+    }
+}

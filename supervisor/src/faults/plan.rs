@@ -1,0 +1,207 @@
+//! The cases of a fault campaign, as data: one entry per fault, with when it is injected.
+
+use serde::Serialize;
+
+/// The processes a fault can target.
+pub const LOOPS: [&str; 3] = ["plant", "inner_loop", "outer_loop"];
+
+/// What is done to the running stack.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Fault {
+    /// No fault: the reference run.
+    Clean,
+    /// SIGSTOP of the targets, SIGCONT `ms` later, `times` times.
+    Stall {
+        /// `plant`, `inner_loop`, `outer_loop`, or all three.
+        targets: Vec<&'static str>,
+        /// Length of each stall, ms.
+        ms: u64,
+        /// How many stalls.
+        times: u32,
+    },
+    /// SIGKILL of one loop process.
+    Kill {
+        /// The process.
+        target: &'static str,
+    },
+    /// SIGKILL of the run's supervisor (the campaign is its parent, and a subreaper).
+    KillSupervisor,
+    /// SIGUSR1 to a loop: it publishes its next message with NaN in every float field.
+    Nan {
+        /// The process.
+        target: &'static str,
+        /// How many NaN messages.
+        times: u32,
+    },
+    /// CPU load at normal priority (stress-ng --cpu 2 when installed, else burner threads).
+    Load {
+        /// How long, ms.
+        ms: u64,
+    },
+}
+
+/// One case of the campaign.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Case {
+    /// Stable short name, e.g. `stall-all-100ms`.
+    pub name: String,
+    /// The fault.
+    pub fault: Fault,
+    /// When the (first) injection happens, s of simulated time after START.
+    pub at_s: f64,
+    /// Interval between repeated injections, s.
+    pub every_s: f64,
+}
+
+impl Case {
+    /// The targets of the fault (loop processes), empty for the others.
+    pub fn targets(&self) -> Vec<&'static str> {
+        match &self.fault {
+            Fault::Stall { targets, .. } => targets.clone(),
+            Fault::Kill { target } | Fault::Nan { target, .. } => vec![target],
+            _ => Vec::new(),
+        }
+    }
+
+    /// One line for the table, e.g. `SIGSTOP inner_loop 20 ms ×3`.
+    pub fn label(&self) -> String {
+        match &self.fault {
+            Fault::Clean => "none (reference run)".into(),
+            Fault::Stall { targets, ms, times } => format!(
+                "SIGSTOP {} {ms} ms ×{times}",
+                if targets.len() == 3 {
+                    "all three".to_string()
+                } else {
+                    targets.join("+")
+                }
+            ),
+            Fault::Kill { target } => format!("SIGKILL {target}"),
+            Fault::KillSupervisor => "SIGKILL supervisor".into(),
+            Fault::Nan { target, times } => format!("NaN from {target} ×{times}"),
+            Fault::Load { ms } => format!("CPU load {:.1} s", *ms as f64 / 1000.0),
+        }
+    }
+}
+
+/// The cases for a run of `duration_s`: the full campaign, or the `quick` subset.
+///
+/// Stalls are injected three times, at 25, 30 and 35 % of the run (so the steady-state window,
+/// the last half, measures the recovery); kills at 30 %; NaN three times from 30 %; the load
+/// from 25 % for 40 % of the run.
+pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
+    let d = duration_s;
+    let mut cases = vec![Case {
+        name: "clean".into(),
+        fault: Fault::Clean,
+        at_s: 0.0,
+        every_s: 0.0,
+    }];
+    let stall = |targets: Vec<&'static str>, ms: u64| {
+        let who = if targets.len() == 3 {
+            "all".to_string()
+        } else {
+            targets[0].to_string()
+        };
+        Case {
+            name: format!("stall-{who}-{ms}ms"),
+            fault: Fault::Stall {
+                targets,
+                ms,
+                times: 3,
+            },
+            at_s: 0.25 * d,
+            every_s: 0.05 * d,
+        }
+    };
+    let kill = |target: &'static str| Case {
+        name: format!("kill-{target}"),
+        fault: Fault::Kill { target },
+        at_s: 0.3 * d,
+        every_s: 0.0,
+    };
+    let nan = |target: &'static str| Case {
+        name: format!("nan-{target}"),
+        fault: Fault::Nan { target, times: 3 },
+        at_s: 0.3 * d,
+        every_s: 0.1,
+    };
+    let kill_sup = Case {
+        name: "kill-supervisor".into(),
+        fault: Fault::KillSupervisor,
+        at_s: 0.3 * d,
+        every_s: 0.0,
+    };
+    if quick {
+        cases.push(stall(LOOPS.to_vec(), 100));
+        cases.push(stall(vec!["inner_loop"], 250));
+        cases.push(kill("inner_loop"));
+        cases.push(nan("inner_loop"));
+        cases.push(kill_sup);
+        return cases;
+    }
+    for ms in [5, 20, 100, 250] {
+        for t in LOOPS {
+            cases.push(stall(vec![t], ms));
+        }
+        cases.push(stall(LOOPS.to_vec(), ms));
+    }
+    for t in LOOPS {
+        cases.push(kill(t));
+    }
+    cases.push(kill_sup);
+    for t in LOOPS {
+        cases.push(nan(t));
+    }
+    cases.push(Case {
+        name: "load-cpu".into(),
+        fault: Fault::Load {
+            ms: (0.4 * d * 1000.0) as u64,
+        },
+        at_s: 0.25 * d,
+        every_s: 0.0,
+    });
+    cases
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_full_campaign_has_every_fault_the_issue_lists() {
+        let c = plan(20.0, false);
+        let names: Vec<&str> = c.iter().map(|c| c.name.as_str()).collect();
+        for ms in [5, 20, 100, 250] {
+            for who in ["plant", "inner_loop", "outer_loop", "all"] {
+                assert!(names.contains(&format!("stall-{who}-{ms}ms").as_str()));
+            }
+        }
+        for n in [
+            "clean",
+            "kill-plant",
+            "kill-inner_loop",
+            "kill-outer_loop",
+            "kill-supervisor",
+            "nan-inner_loop",
+            "load-cpu",
+        ] {
+            assert!(names.contains(&n), "{n}");
+        }
+        assert_eq!(c[0].fault, Fault::Clean, "the reference runs first");
+        let mut sorted = names.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), names.len(), "unique names");
+    }
+
+    #[test]
+    fn quick_is_a_small_subset_and_labels_read_well() {
+        let q = plan(6.0, true);
+        assert_eq!(q.len(), 6);
+        assert_eq!(q[1].label(), "SIGSTOP all three 100 ms ×3");
+        assert_eq!(q[1].at_s, 1.5);
+        assert_eq!(q[3].label(), "SIGKILL inner_loop");
+        assert_eq!(q[3].targets(), vec!["inner_loop"]);
+    }
+}
