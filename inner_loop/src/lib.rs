@@ -74,6 +74,8 @@ pub struct DobVelocity {
     c1: f64,
     torque_limit: Option<f64>,
     observer: DisturbanceObserver,
+    /// (20)'s known drift of e_v over the step that started at the previous sample.
+    drift: [f64; 2],
 }
 
 impl DobVelocity {
@@ -84,6 +86,7 @@ impl DobVelocity {
             c1,
             torque_limit,
             observer: DisturbanceObserver::new(l1),
+            drift: [0.0; 2],
         }
     }
 
@@ -100,14 +103,13 @@ impl DobVelocity {
         let e = v - Vector2::from(v_d);
         let nd = &self.nominal;
         // d̂_v = z_v + K e_v, the discretisation of (20) (SPEC §3, msgs::observer); 0 at first.
-        let d_hat = Vector2::from(self.observer.estimate(e.into(), dt));
+        let d_hat = Vector2::from(self.observer.estimate(e.into(), dt, self.drift));
         let b = nd.b(&v);
         // (19): τ = (B − M C1) e_v − M d̂_v, then the torque limit.
         let tau = saturate((b - nd.m * self.c1) * e - nd.m * d_hat, self.torque_limit);
         // (20)'s known drift of e_v over the coming step, −M⁻¹B e_v + M⁻¹τ, fed the applied
         // (saturated) torque.
-        let drift = nd.m_inv * tau - nd.m_inv * b * e;
-        self.observer.commit(drift.into());
+        self.drift = (nd.m_inv * tau - nd.m_inv * b * e).into();
         VelocityOutput {
             tau: tau.into(),
             e_v: e.into(),

@@ -21,6 +21,10 @@ pub const MAX_TICKS: u64 = 100_000_000;
 /// torque for at most this long (2 ticks at 1 kHz), whether or not the supervisor has noticed.
 pub const DEFAULT_TORQUE_TIMEOUT_MS: u32 = 2;
 
+/// The velocity loop's stale-reference limit when `controller.stale_ref_ms` is absent (and two
+/// outer periods are shorter), ms.
+pub const DEFAULT_STALE_REF_MS: u32 = 50;
+
 /// Name used as the origin of the embedded default configuration.
 pub const EMBEDDED: &str = "<embedded default>";
 
@@ -393,9 +397,10 @@ pub struct ControllerConfig {
     /// `controller.torque_limit_nm`: symmetric wheel-torque saturation, N·m; absent = none.
     pub torque_limit_nm: Option<f64>,
     /// `controller.stale_ref_ms`: in realtime, the inner loop holds v_d = 0 when the newest
-    /// velocity reference answers a state older than this (simulated time), ms. Must cover one
-    /// outer period.
-    pub stale_ref_ms: u32,
+    /// velocity reference answers a state older than this (simulated time), ms; at least one
+    /// outer period. Absent: [`DEFAULT_STALE_REF_MS`] or two outer periods, whichever is longer
+    /// ([`Config::stale_ref_ticks`]).
+    pub stale_ref_ms: Option<u32>,
     /// `[controller.dob]`.
     pub dob: DobGains,
     /// `[controller.smc]`.
@@ -412,7 +417,7 @@ impl Default for ControllerConfig {
             switch_gamma_m: 0.05,
             h_floor_m: 0.05,
             torque_limit_nm: None,
-            stale_ref_ms: 50,
+            stale_ref_ms: None,
             dob: DobGains::default(),
             smc: SmcGains::default(),
         }
@@ -666,9 +671,14 @@ impl Config {
         }
     }
 
-    /// `controller.stale_ref_ms` in plant ticks.
+    /// The stale-reference limit in plant ticks: `controller.stale_ref_ms`, or when absent
+    /// [`DEFAULT_STALE_REF_MS`] or two outer periods, whichever is longer.
     pub fn stale_ref_ticks(&self) -> u64 {
-        crate::schedule::Schedule::new(&self.rates).ms_to_ticks(self.controller.stale_ref_ms)
+        let s = crate::schedule::Schedule::new(&self.rates);
+        match self.controller.stale_ref_ms {
+            Some(ms) => s.ms_to_ticks(ms),
+            None => s.ms_to_ticks(DEFAULT_STALE_REF_MS).max(2 * s.outer_every()),
+        }
     }
 
     /// Serialises the resolved configuration as TOML (for logs and child processes).
@@ -848,16 +858,17 @@ impl Config {
                 );
             }
         }
-        if (self.controller.stale_ref_ms as f64) < period_ms(r.outer_hz) {
-            return err(
-                "controller.stale_ref_ms",
-                format!(
-                    "{} ms is shorter than one outer period ({} ms at rates.outer_hz = {} Hz)",
-                    self.controller.stale_ref_ms,
-                    period_ms(r.outer_hz),
-                    r.outer_hz
-                ),
-            );
+        if let Some(ms) = self.controller.stale_ref_ms {
+            if (ms as f64) < period_ms(r.outer_hz) {
+                return err(
+                    "controller.stale_ref_ms",
+                    format!(
+                        "{ms} ms is shorter than one outer period ({} ms at rates.outer_hz = {} Hz)",
+                        period_ms(r.outer_hz),
+                        r.outer_hz
+                    ),
+                );
+            }
         }
         for (key, rt) in [
             ("realtime.plant", self.realtime.plant),
@@ -990,8 +1001,9 @@ mod tests {
         assert_eq!(c.torque_timeout_ticks(), 40);
         c.rates = Rates::default();
         c.plant.torque_timeout_ms = None;
-        c.controller.stale_ref_ms = 50;
         assert_eq!(c.stale_ref_ticks(), 50);
+        c.rates.outer_hz = 10;
+        assert_eq!(c.stale_ref_ticks(), 200, "two outer periods of 100 ms");
         let e = Config::from_toml_str(
             "[plant]\ntorque_timeout_ms = 3\n[rates]\ninner_hz = 250\nplant_hz = 1000\n",
             "f.toml",

@@ -21,11 +21,15 @@
 //! d̂_k = a d̂_{k−1} + K (e_k − e_{k−1}) − (1 − a) f_{k−1},   a, K from Δt_k = t_k − t_{k−1}
 //! ```
 //!
+//! where f_{k−1} is the known drift of e over the interval that just ended, given with the new
+//! sample: the velocity loop knows it when it applies τ_{k−1}; the position loop only at sample k,
+//! because its drift uses the wheel speeds actually achieved over the interval (SPEC §4).
+//!
 //! which stays exact when the step varies (SPEC §4 "Time": a loop steps with the interval
 //! actually elapsed between the samples it uses, which it only knows once the new sample is
 //! there). For a constant Δt the two forms are the same recurrence.
 //!
-//! After a gap in which the drift did not act as committed (the plant sat in its zero-torque
+//! After a gap in which the drift did not act as the loop assumed (the plant sat in its zero-torque
 //! state, or the reference was held at zero), the difference `e_k − e_{k−1}` across the gap says
 //! nothing about d: [`DisturbanceObserver::resume`] keeps the estimate (the slip and the
 //! disturbance are properties of the robot and the ground, not of the loop) and starts the
@@ -35,12 +39,11 @@
 //! (tested at Δt = 1, 4, 8 and 20 ms below). The first sample gives `d̂ = 0` (SPEC: "initialise z
 //! so that d̂ starts at 0"). Pure: no clock, no I/O, no allocation.
 
-/// One sample the observer remembers: the estimate, the error and the drift that followed.
+/// One sample the observer remembers: the estimate and the error.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Sample {
     d_hat: [f64; 2],
     e: [f64; 2],
-    drift: [f64; 2],
 }
 
 /// What the observer holds between two samples.
@@ -55,13 +58,12 @@ enum Memory {
 }
 
 /// Two-channel discrete disturbance observer with gain L (1/s). Call [`Self::estimate`] with
-/// each new sample of the error, compute the control with the estimate, then
-/// [`Self::commit`] the known drift `f` of the error over the step that starts there.
+/// each new sample of the error, the time since the previous one and the known drift of the
+/// error over that interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DisturbanceObserver {
     gain: f64,
     memory: Memory,
-    current: Option<([f64; 2], [f64; 2])>,
 }
 
 impl DisturbanceObserver {
@@ -70,7 +72,6 @@ impl DisturbanceObserver {
         DisturbanceObserver {
             gain,
             memory: Memory::Empty,
-            current: None,
         }
     }
 
@@ -87,31 +88,30 @@ impl DisturbanceObserver {
     }
 
     /// The estimate d̂_k at a new sample `e` of the error, taken `dt` seconds after the previous
-    /// one. The first sample (or the first after [`Self::reset`]) gives 0, the first after
-    /// [`Self::resume`] the estimate held; a `dt` that is not positive and finite (no time has
-    /// passed) repeats the previous estimate.
-    pub fn estimate(&mut self, e: [f64; 2], dt: f64) -> [f64; 2] {
+    /// one, given `drift`, the known drift f_{k−1} of e over that interval (its unit per s;
+    /// ignored without a previous sample). The first sample (or the first after
+    /// [`Self::reset`]) gives 0, the first after [`Self::resume`] the estimate held; a `dt` that
+    /// is not positive and finite (no time has passed) repeats the previous estimate.
+    pub fn estimate(&mut self, e: [f64; 2], dt: f64, drift: [f64; 2]) -> [f64; 2] {
         let d_hat = match self.memory {
             Memory::Empty => [0.0; 2],
             Memory::Held(d_hat) => d_hat,
-            Memory::Sample(p) if !(dt > 0.0 && dt.is_finite()) => p.d_hat,
+            Memory::Sample(p) if !(dt > 0.0 && dt.is_finite()) => return p.d_hat,
             Memory::Sample(p) => {
                 let (a, k) = Self::discrete_gains(self.gain, dt);
                 // d̂_k = a d̂_{k−1} + K (e_k − e_{k−1}) − (1 − a) f_{k−1}   (20), (27), SPEC §3
-                let step = |i: usize| a * p.d_hat[i] + k * (e[i] - p.e[i]) - (1.0 - a) * p.drift[i];
+                let step = |i: usize| a * p.d_hat[i] + k * (e[i] - p.e[i]) - (1.0 - a) * drift[i];
                 [step(0), step(1)]
             }
         };
-        self.current = Some((d_hat, e));
+        self.memory = Memory::Sample(Sample { d_hat, e });
         d_hat
     }
 
-    /// Records the known drift `f` of the error (1/s times its unit) over the step that starts
-    /// at the sample last given to [`Self::estimate`] (without one, nothing happens).
-    pub fn commit(&mut self, drift: [f64; 2]) {
-        if let Some((d_hat, e)) = self.current.take() {
-            self.memory = Memory::Sample(Sample { d_hat, e, drift });
-        }
+    /// True before the first sample (and after [`Self::reset`] or [`Self::resume`]): the next
+    /// estimate ignores the drift.
+    pub fn is_fresh(&self) -> bool {
+        !matches!(self.memory, Memory::Sample(_))
     }
 
     /// After a gap: keeps the last estimate and forgets the last sample, so that the next
@@ -120,13 +120,11 @@ impl DisturbanceObserver {
         if let Memory::Sample(p) = self.memory {
             self.memory = Memory::Held(p.d_hat);
         }
-        self.current = None;
     }
 
     /// Forgets everything: the next estimate is 0 again.
     pub fn reset(&mut self) {
         self.memory = Memory::Empty;
-        self.current = None;
     }
 }
 
@@ -147,8 +145,9 @@ mod tests {
                 let mut e = [0.3, -0.2];
                 let pole = (-gain * dt).exp();
                 let mut prev_err: Option<[f64; 2]> = None;
+                let mut f_prev = [0.0; 2];
                 for k in 0..12 {
-                    let d_hat = obs.estimate(e, dt);
+                    let d_hat = obs.estimate(e, dt, f_prev);
                     let err = [d_hat[0] - d[0], d_hat[1] - d[1]];
                     if k == 0 {
                         assert_eq!(d_hat, [0.0, 0.0], "the first estimate is 0");
@@ -166,8 +165,8 @@ mod tests {
                     }
                     prev_err = Some(err);
                     let f = [(k as f64).sin() * 3.0, 1.0 - 0.1 * k as f64];
-                    obs.commit(f);
                     e = [e[0] + dt * (f[0] + d[0]), e[1] + dt * (f[1] + d[1])];
+                    f_prev = f;
                 }
             }
         }
@@ -183,11 +182,10 @@ mod tests {
         let dt = 0.02;
         let mut last = [0.0; 2];
         for _ in 0..5 {
-            let d_hat = obs.estimate(e, dt);
+            let d_hat = obs.estimate(e, dt, [0.0; 2]);
             assert!(d_hat[0] >= last[0] && d_hat[0] <= d[0] + 1e-12);
             assert!(d_hat[1] <= last[1] && d_hat[1] >= d[1] - 1e-12);
             last = d_hat;
-            obs.commit([0.0; 2]);
             e = [e[0] + dt * d[0], e[1] + dt * d[1]];
         }
         assert!((last[0] - d[0]).abs() < 1e-6);
@@ -197,13 +195,14 @@ mod tests {
     #[test]
     fn varying_steps_stay_exact() {
         let d = [1.5, 0.25];
+        let f = [-0.5, 0.5];
         let mut obs = DisturbanceObserver::new(200.0);
         let mut e = [0.0; 2];
         let steps = [0.001, 0.001, 0.020, 0.002, 0.004, 0.100, 0.001];
         let mut prev_err: Option<[f64; 2]> = None;
         let mut dt_in = 0.001;
         for &dt in &steps {
-            let d_hat = obs.estimate(e, dt_in);
+            let d_hat = obs.estimate(e, dt_in, f);
             let err = [d_hat[0] - d[0], d_hat[1] - d[1]];
             if let Some(p) = prev_err {
                 let pole = (-200.0 * dt_in).exp();
@@ -211,8 +210,7 @@ mod tests {
                 assert!((err[1] - pole * p[1]).abs() < 1e-9 * (1.0 + p[1].abs()));
             }
             prev_err = Some(err);
-            obs.commit([-0.5, 0.5]);
-            e = [e[0] + dt * (-0.5 + d[0]), e[1] + dt * (0.5 + d[1])];
+            e = [e[0] + dt * (f[0] + d[0]), e[1] + dt * (f[1] + d[1])];
             dt_in = dt;
         }
     }
@@ -220,16 +218,19 @@ mod tests {
     #[test]
     fn no_elapsed_time_repeats_the_estimate_and_reset_restarts() {
         let mut obs = DisturbanceObserver::new(200.0);
-        obs.estimate([0.0; 2], 0.001);
-        obs.commit([0.0; 2]);
-        let a = obs.estimate([0.01, 0.0], 0.001);
-        obs.commit([0.0; 2]);
+        assert!(obs.is_fresh());
+        obs.estimate([0.0; 2], 0.001, [0.0; 2]);
+        assert!(!obs.is_fresh());
+        let a = obs.estimate([0.01, 0.0], 0.001, [0.0; 2]);
         assert!(a[0] > 0.0);
-        assert_eq!(obs.estimate([5.0, 5.0], 0.0), a);
-        obs.commit([0.0; 2]);
-        assert_eq!(obs.estimate([5.0, 5.0], f64::NAN), a);
+        assert_eq!(obs.estimate([5.0, 5.0], 0.0, [0.0; 2]), a);
+        assert_eq!(obs.estimate([5.0, 5.0], f64::NAN, [0.0; 2]), a);
+        // Nothing was stored by the two calls above: the next difference is from [0.01, 0].
+        let b = obs.estimate([0.01, 0.0], 0.001, [0.0; 2]);
+        assert!(b[0] < a[0], "no jump read from the ignored samples");
         obs.reset();
-        assert_eq!(obs.estimate([5.0, 5.0], 0.001), [0.0; 2]);
+        assert!(obs.is_fresh());
+        assert_eq!(obs.estimate([5.0, 5.0], 0.001, [1.0; 2]), [0.0; 2]);
     }
 
     /// A gap where the drift did not act (e jumps): after `resume` the jump is not read as a
@@ -242,18 +243,21 @@ mod tests {
         let mut e = [0.0; 2];
         let mut d_hat = [0.0; 2];
         for _ in 0..100 {
-            d_hat = obs.estimate(e, dt);
-            obs.commit([0.0; 2]);
+            d_hat = obs.estimate(e, dt, [0.0; 2]);
             e = [e[0] + dt * d[0], e[1] + dt * d[1]];
         }
         assert!((d_hat[0] - d[0]).abs() < 1e-6);
         obs.resume();
+        assert!(obs.is_fresh());
         // 100 ms later, the error has jumped by something the model did not predict.
         let e = [e[0] + 3.0, e[1] - 5.0];
-        assert_eq!(obs.estimate(e, 0.1), d_hat, "held through the gap");
-        obs.commit([0.0; 2]);
+        assert_eq!(
+            obs.estimate(e, 0.1, [9.0; 2]),
+            d_hat,
+            "held through the gap"
+        );
         let e2 = [e[0] + dt * d[0], e[1] + dt * d[1]];
-        let after = obs.estimate(e2, dt);
+        let after = obs.estimate(e2, dt, [0.0; 2]);
         assert!((after[0] - d[0]).abs() < 1e-6 && (after[1] - d[1]).abs() < 1e-6);
     }
 

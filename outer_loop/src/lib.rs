@@ -26,6 +26,15 @@ use msgs::observer::DisturbanceObserver;
 use nalgebra::{Matrix2, Vector2};
 pub use trajectory::{RefSample, Trajectory};
 
+/// What the position loop measures at one sample: the pose and the wheel speeds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Measured {
+    /// (x, y, θ) of M, m, m, rad.
+    pub pose: [f64; 3],
+    /// (φ̇R, φ̇L), rad/s: the speeds the wheels actually achieved (fed to the observer).
+    pub wheel_speed: [f64; 2],
+}
+
 /// Output of one position-loop step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PositionOutput {
@@ -175,6 +184,9 @@ pub struct DobPosition {
     geometry: OuterGeometry,
     c2: f64,
     observer: DisturbanceObserver,
+    /// T ẋ_D' and h at the previous sample: with the wheel speeds achieved since, (27)'s drift
+    /// over the last interval.
+    last: Option<(Vector2<f64>, Matrix2<f64>)>,
 }
 
 impl DobPosition {
@@ -184,6 +196,7 @@ impl DobPosition {
             geometry,
             c2,
             observer: DisturbanceObserver::new(l2),
+            last: None,
         }
     }
 
@@ -191,13 +204,14 @@ impl DobPosition {
     /// sample.
     pub fn resume(&mut self) {
         self.observer.resume();
+        self.last = None;
     }
 
-    /// One step at time `t` (s) from the measured pose (x, y, θ); `dt` (s) is the time elapsed
-    /// since the previous step's sample (ignored on the first step).
-    pub fn step(&mut self, t: f64, pose: [f64; 3], dt: f64) -> PositionOutput {
-        let f = self.geometry.frame(t, pose);
-        let (v_d, d_hat) = self.law(&f, dt);
+    /// One step at time `t` (s) from the measured pose and wheel speeds; `dt` (s) is the time
+    /// elapsed since the previous step's sample (ignored on the first step).
+    pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
+        let f = self.geometry.frame(t, m.pose);
+        let (v_d, d_hat) = self.law(&f, m.wheel_speed, dt);
         PositionOutput {
             v_d,
             desired: f.desired,
@@ -207,17 +221,27 @@ impl DobPosition {
         }
     }
 
-    /// (24)–(27) on one frame: returns (v_d, d̂_p).
-    fn law(&mut self, f: &Frame, dt: f64) -> ([f64; 2], [f64; 2]) {
+    /// (24)–(27) on one frame, with the wheel speeds achieved since the previous sample: returns
+    /// (v_d, d̂_p).
+    fn law(&mut self, f: &Frame, wheel_speed: [f64; 2], dt: f64) -> ([f64; 2], [f64; 2]) {
+        // (27)'s known drift of e_p over the interval that just ended, T ẋ_D + h v with T ẋ_D and
+        // h of the previous sample. Deviation (SPEC §4): v is the wheel speeds actually
+        // achieved (measured now, at the end of the interval), not the command v1 + v2 (then
+        // T ẋ_D + h v = h v2): when the velocity loop lags or saturates, a command-fed observer
+        // reads the tracking error as a disturbance and winds up (measured: a 250 ms stall of
+        // this loop diverged that way); fed the achieved speeds it estimates d_p only.
+        let drift = self
+            .last
+            .map(|(t_xdot, h)| t_xdot + h * Vector2::from(wheel_speed))
+            .unwrap_or_else(Vector2::zeros);
         // d̂_p = z_p + K e_p, the discretisation of (27) (SPEC §3, msgs::observer); 0 at first.
-        let d_hat = Vector2::from(self.observer.estimate(f.e.into(), dt));
+        let d_hat = Vector2::from(self.observer.estimate(f.e.into(), dt, drift.into()));
         let hi = h_inv(&f.h);
         // (24): v1 = −h⁻¹ T ẋ_D (ẋ_D' in lookahead)
         let v1 = -(hi * f.t_xdot);
         // (26), sign corrected (§7.2): v2 = −h⁻¹ (C2 e_p + d̂_p)
         let v2 = -(hi * (f.e * self.c2 + d_hat));
-        // (27)'s known drift of e_p over the coming step: T ẋ_D + h v = h v2.
-        self.observer.commit((f.h * v2).into());
+        self.last = Some((f.t_xdot, f.h));
         ((v1 + v2).into(), d_hat.into())
     }
 }
@@ -254,9 +278,10 @@ impl SmcPosition {
         }
     }
 
-    /// One step at time `t` from the measured pose; `dt` is unused (static law).
-    pub fn step(&mut self, t: f64, pose: [f64; 3], _dt: f64) -> PositionOutput {
-        let f = self.geometry.frame(t, pose);
+    /// One step at time `t` from the measured pose (the wheel speeds and `dt` are unused:
+    /// static law).
+    pub fn step(&mut self, t: f64, m: &Measured, _dt: f64) -> PositionOutput {
+        let f = self.geometry.frame(t, m.pose);
         let sw = f.e.map(|s| self.switching.apply(s, self.phi));
         let v = -(h_inv(&f.h) * (f.t_xdot + f.e * self.c_p + sw * self.k_p));
         PositionOutput {
@@ -304,10 +329,10 @@ impl PositionController {
     }
 
     /// One step; see [`DobPosition::step`].
-    pub fn step(&mut self, t: f64, pose: [f64; 3], dt: f64) -> PositionOutput {
+    pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
         match self {
-            PositionController::Dob(c) => c.step(t, pose, dt),
-            PositionController::Smc(c) => c.step(t, pose, dt),
+            PositionController::Dob(c) => c.step(t, m, dt),
+            PositionController::Smc(c) => c.step(t, m, dt),
         }
     }
 }
@@ -361,7 +386,9 @@ mod tests {
     }
 
     /// (27) discretised as SPEC §3 says, driven by the error model it assumes,
-    /// `e_{k+1} = e_k + Δt (T ẋ_D + h v + d_p)` with h changing every step and a constant d_p:
+    /// `e_{k+1} = e_k + Δt (T ẋ_D + h v + d_p)` with v the wheel speeds achieved over the step
+    /// (here: not the command, which the wheels follow only halfway), h changing every step and
+    /// a constant d_p:
     /// the estimation error shrinks by exactly e^{−L2 Δt} per step at 1, 4, 8 and 20 ms (the old
     /// form's 1 − L2Δt is −0.2 at 4 ms and outside the unit circle beyond 6.7 ms).
     #[test]
@@ -375,6 +402,8 @@ mod tests {
             let t_xdot = Vector2::new(0.5, -0.2);
             let pole = (-l2 * dt).exp();
             let mut prev: Option<Vector2<f64>> = None;
+            let mut achieved = Vector2::new(3.0, -1.0);
+            let mut v_prev = Vector2::new(3.0, -1.0);
             for _ in 0..10 {
                 let h = g.h(0.1 + e[0], e[1]);
                 let f = Frame {
@@ -384,7 +413,8 @@ mod tests {
                     h,
                     t_xdot,
                 };
-                let (v, d_hat) = c.law(&f, dt);
+                let (v, d_hat) = c.law(&f, achieved.into(), dt);
+                let v = Vector2::from(v);
                 let err = Vector2::from(d_hat) - d;
                 if let Some(p) = prev {
                     for i in 0..2 {
@@ -397,7 +427,10 @@ mod tests {
                     }
                 }
                 prev = Some(err);
-                e += (t_xdot + h * Vector2::from(v) + d) * dt;
+                // The wheels get halfway from their last speed to the command.
+                achieved = (v_prev + v) / 2.0;
+                e += (t_xdot + h * achieved + d) * dt;
+                v_prev = achieved;
             }
         }
     }
@@ -419,9 +452,19 @@ mod tests {
         let mut pose = [0.7, 1.2, 0.0];
         let n = (3.0 / dt).round() as usize;
         let mut e0 = None;
+        let mut wheels = [0.0; 2];
         for k in 0..n {
             let t = k as f64 * dt;
-            let out = c.step(t, pose, dt);
+            let out = c.step(
+                t,
+                &Measured {
+                    pose,
+                    wheel_speed: wheels,
+                },
+                dt,
+            );
+            // Perfect velocity loop: the wheels run at v_d over the step.
+            wheels = out.v_d;
             e0.get_or_insert(Vector2::from(out.e_p).norm());
             let [wr, wl] = out.v_d;
             let fwd = r * (wr + wl) / 2.0;
@@ -430,7 +473,14 @@ mod tests {
             pose[1] += fwd * pose[2].sin() * dt;
             pose[2] += om * dt;
         }
-        let out = c.step(3.0, pose, dt);
+        let out = c.step(
+            3.0,
+            &Measured {
+                pose,
+                wheel_speed: wheels,
+            },
+            dt,
+        );
         let e = Vector2::from(out.e_p).norm();
         let bound = e0.unwrap() * (-2.0_f64 * 3.0).exp() * 1.5 + 1e-3;
         assert!(e < bound, "dt = {dt}: |e_P| = {e}, bound {bound}");

@@ -11,7 +11,10 @@
 //!
 //! - `realtime`: its own period `1/outer_hz`, absolute deadlines from the common start time
 //!   shifted by half a plant tick ([`PHASE_PLANT_TICKS`]) so that the state of the outer tick
-//!   has been published when it wakes; it uses the newest state received.
+//!   has been published when it wakes; it uses the newest state received. It also wakes early
+//!   on `plant/state/outer_tick`, which the plant notifies only while it catches up after a
+//!   stall (then the plant runs many times faster than real time and waits for this loop on
+//!   every outer tick); such a wake-up steps on the newest state and keeps the deadline.
 //! - `lockstep`: woken by the plant's `plant/state/outer_tick` event (sent after the state of
 //!   every outer tick); takes states in order and steps on outer ticks, as `supervisor sim`
 //!   does.
@@ -25,9 +28,9 @@ use msgs::messages::{
 use msgs::schedule::Schedule;
 use msgs::topics;
 use outer_loop::gate::{OuterDecision, OuterGate};
-use outer_loop::PositionController;
+use outer_loop::{Measured, PositionController};
 use rt_shell::args::{run_process, LoopArgs, Started};
-use rt_shell::clock::{mono_ns, PeriodicTimer};
+use rt_shell::clock::{mono_ns, DeadlineFd, PeriodicTimer};
 use rt_shell::ipc::{wait_readable, Rx, Tx, READY};
 use rt_shell::process::{self, fill_counts, Go};
 use rt_shell::rt::{self, RtRequest};
@@ -86,7 +89,11 @@ impl Outer {
         let k = s.header.state_seq;
         let t = self.schedule.time_of(k);
         let t0 = mono_ns();
-        let o = self.ctrl.step(t, [s.x, s.y, s.theta], dt);
+        let m = Measured {
+            pose: [s.x, s.y, s.theta],
+            wheel_speed: s.wheel_speed,
+        };
+        let o = self.ctrl.step(t, &m, dt);
         let compute_ns = mono_ns().saturating_sub(t0);
         // Fault injection (`supervisor faults`): one NaN reference per SIGUSR1.
         let nan = rt_shell::fault::take_nan_request();
@@ -129,8 +136,27 @@ impl Outer {
         let period_ns = (1e9 / r.outer_hz as f64).round() as u64;
         let phase_ns = (PHASE_PLANT_TICKS * 1e9 / r.plant_hz as f64).round() as u64;
         let mut timer = PeriodicTimer::new(start_ns + phase_ns, period_ns);
+        let deadline = DeadlineFd::new().context("timerfd_create")?;
+        let catch_up = rx_state.fd().context("outer-tick listener")?;
         loop {
-            let w = timer.wait();
+            let Some(w) = timer.wait_or(&deadline, &[catch_up]) else {
+                // The plant is catching up and asks for this tick's reference now.
+                rx_state.drain_events()?;
+                let mut newest = None;
+                while let Some(s) = rx_state.receive()? {
+                    newest = Some(s);
+                }
+                while let Some(t) = rx_torque.receive()? {
+                    newest_torque = Some(
+                        newest_torque.map_or(t.header.state_seq, |n| n.max(t.header.state_seq)),
+                    );
+                }
+                if let Some(s) = newest {
+                    self.offer(&s, newest_torque)?;
+                }
+                continue;
+            };
+            rx_state.drain_events()?;
             self.stats.woke(w.woke_ns);
             self.stats.wake_latency.record(w.latency_ns());
             if process::stop_requested(rx_control)? {
@@ -183,18 +209,14 @@ impl Outer {
 
 fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     let Started { cfg, clock, node } = started;
-    // In realtime the loop never waits on plant/state, so it has no listener there (an
-    // undrained listener would only fill its socket).
-    let rx_state = match clock {
-        ClockMode::Realtime => Rx::<PlantState>::new(&node, topics::PLANT_STATE, 64, false)?,
-        // Woken only on outer ticks; the states of the ticks between wait in the queue.
-        ClockMode::Lockstep => Rx::<PlantState>::with_wake_event(
-            &node,
-            topics::PLANT_STATE,
-            64,
-            topics::PLANT_STATE_OUTER_TICK,
-        )?,
-    };
+    // Woken on outer ticks only (lockstep: every one; realtime: while the plant catches up);
+    // the states of the ticks between wait in the queue.
+    let rx_state = Rx::<PlantState>::with_wake_event(
+        &node,
+        topics::PLANT_STATE,
+        64,
+        topics::PLANT_STATE_OUTER_TICK,
+    )?;
     let rx_control = Rx::<Control>::new(&node, topics::SUPERVISOR_CONTROL, 8, true)?;
     // Realtime: is the velocity loop answering? (anti-windup, see `run_realtime`)
     let rx_torque = Rx::<WheelTorque>::new(&node, topics::INNER_TORQUE, 64, false)?;

@@ -11,7 +11,13 @@
 //!   for the torque answering k, recording the end-to-end latency from the state's publication.
 //!   When all deadlines are met this applies exactly the lockstep torques. After a late wake-up
 //!   (the deadline already past) the wait is still granted half a period, so the plant catches up
-//!   tick by tick with the loop closed instead of running open-loop. The torque applied over a
+//!   tick by tick with the loop closed instead of running open-loop. While it is a whole period
+//!   or more behind (catching up after a stall of its own), it also closes the position loop
+//!   tick by tick: on outer ticks it notifies `plant/state/outer_tick`, which wakes the outer
+//!   loop before its own deadline, and waits (bounded the same way) for the reference answering
+//!   that tick. Without this the catch-up ran at ~15× real time, the wall-clock-paced outer loop
+//!   saw 60–80 ticks between its steps, the velocity loop's reference went stale, and a 250 ms
+//!   stall of the plant diverged. The torque applied over a
 //!   tick is decided by the pure [`plant::watchdog::TorqueWatchdog`]: the newest torque, or zero
 //!   with `safe_state = 1` when it answers a state older than `plant.torque_timeout_ms`, or once
 //!   the supervisor sent SAFE (a loop died).
@@ -26,7 +32,7 @@
 use anyhow::Context;
 use clap::Parser;
 use msgs::config::{ClockMode, Config};
-use msgs::messages::{process_id, Header, PlantState, PlantTruth, WheelTorque};
+use msgs::messages::{process_id, Header, PlantState, PlantTruth, VelocityRef, WheelTorque};
 use msgs::schedule::Schedule;
 use msgs::topics;
 use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
@@ -70,6 +76,8 @@ struct Plant {
     tx_state: Tx<PlantState>,
     tx_truth: Tx<PlantTruth>,
     rx_torque: Rx<WheelTorque>,
+    rx_ref: Rx<VelocityRef>,
+    newest_ref: Option<u64>,
     rx_control: Rx<msgs::messages::Control>,
     rx_progress: Rx<msgs::messages::Control>,
     outer_tick: Waker,
@@ -131,6 +139,18 @@ impl Plant {
         Ok(())
     }
 
+    /// Receives every pending velocity reference; keeps the newest tick answered (catch-up).
+    fn drain_refs(&mut self) -> anyhow::Result<()> {
+        self.rx_ref.drain_events()?;
+        while let Some(r) = self.rx_ref.receive()? {
+            self.newest_ref = Some(
+                self.newest_ref
+                    .map_or(r.header.state_seq, |n| n.max(r.header.state_seq)),
+            );
+        }
+        Ok(())
+    }
+
     /// Publishes truth for tick k with the watchdog's torque over [t_k, t_k+1), then integrates
     /// to k+1. Returns false when the state is no longer finite.
     fn integrate(&mut self, k: u64) -> anyhow::Result<bool> {
@@ -172,6 +192,7 @@ impl Plant {
         let catch_up_ns = period_ns / 2;
         let mut timer = PeriodicTimer::new(start_ns, period_ns);
         let fd = self.rx_torque.fd().context("torque listener")?;
+        let ref_fd = self.rx_ref.fd().context("reference listener")?;
         for k in 0..=n {
             let w = timer.wait();
             self.stats.woke(w.woke_ns);
@@ -180,6 +201,9 @@ impl Plant {
                 self.stats.deadline_misses += 1;
             }
             let stop = self.poll_control()?;
+            // Keep the reference listener drained every tick (it is only waited on when
+            // catching up), so that its queue and socket never fill.
+            self.drain_refs()?;
             if k > 0 {
                 self.drain_torques()?;
                 if !self.integrate(k - 1)? {
@@ -196,7 +220,13 @@ impl Plant {
             self.stats
                 .compute
                 .record(mono_ns().saturating_sub(w.woke_ns));
-            if self.schedule.is_inner_tick(k) {
+            // A whole period or more behind: catching up; close the position loop too.
+            let catching_up = w.latency_ns() >= period_ns;
+            let outer_tick = catching_up && self.schedule.is_outer_tick(k);
+            if outer_tick {
+                self.outer_tick.notify()?;
+            }
+            if self.schedule.is_inner_tick(k) || outer_tick {
                 // Normally until shortly before the next deadline; when catching up after a
                 // late wake-up (deadline already past), still give the inner loop a bounded
                 // chance to answer, so the loop catches up in step instead of timing out.
@@ -206,11 +236,16 @@ impl Plant {
                     .max(mono_ns() + catch_up_ns);
                 loop {
                     self.drain_torques()?;
+                    if outer_tick {
+                        self.drain_refs()?;
+                    }
                     let now = mono_ns();
-                    if self.watchdog.answered(k) || now >= until {
+                    let torque_done = !self.schedule.is_inner_tick(k) || self.watchdog.answered(k);
+                    let ref_done = !outer_tick || self.newest_ref.is_some_and(|r| r >= k);
+                    if (torque_done && ref_done) || now >= until {
                         break;
                     }
-                    wait_readable(&[fd], Some(until - now));
+                    wait_readable(&[fd, ref_fd], Some(until - now));
                 }
             }
             let end = mono_ns();
@@ -288,6 +323,13 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     let tx_state = Tx::<PlantState>::new(&node, topics::PLANT_STATE)?;
     let tx_truth = Tx::<PlantTruth>::new(&node, topics::PLANT_TRUTH)?;
     let rx_torque = Rx::<WheelTorque>::new(&node, topics::INNER_TORQUE, 64, true)?;
+    // Realtime only (catch-up): the references answering the outer ticks.
+    let rx_ref = Rx::<VelocityRef>::new(
+        &node,
+        topics::OUTER_VELOCITY_REF,
+        64,
+        clock == ClockMode::Realtime,
+    )?;
     let rx_control = Rx::new(&node, topics::SUPERVISOR_CONTROL, 8, true)?;
     let mut tx_ready = Tx::new(&node, READY)?;
     let lrt = cfg.realtime.plant;
@@ -309,6 +351,8 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         tx_state,
         tx_truth,
         rx_torque,
+        rx_ref,
+        newest_ref: None,
         rx_control,
         rx_progress: Rx::new(&node, topics::SUPERVISOR_PROGRESS, 8, true)?,
         outer_tick: Waker::new(&node, topics::PLANT_STATE_OUTER_TICK)?,
@@ -348,7 +392,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         };
         fill_counts(
             &mut report,
-            &[&p.rx_torque, &p.rx_control],
+            &[&p.rx_torque, &p.rx_ref, &p.rx_control],
             &[&p.tx_state, &p.tx_truth],
         );
         report

@@ -86,6 +86,41 @@ impl PeriodicTimer {
         self.next_ns
     }
 
+    /// Sleeps until the next deadline, or until one of `fds` is readable, whichever comes first.
+    /// Returns the wake-up (and advances the deadline) when the deadline came; `None` (the
+    /// deadline unchanged) when an fd woke it first. `timer` is a [`DeadlineFd`] owned by the
+    /// caller.
+    pub fn wait_or(&mut self, timer: &DeadlineFd, fds: &[i32]) -> Option<Wake> {
+        let deadline_ns = self.next_ns;
+        timer.arm(deadline_ns);
+        let mut all = [-1; 4];
+        all[0] = timer.fd();
+        for (slot, &fd) in all[1..].iter_mut().zip(fds) {
+            *slot = fd;
+        }
+        loop {
+            crate::ipc::wait_readable(&all[..1 + fds.len().min(3)], None);
+            let woke_ns = mono_ns();
+            if woke_ns >= deadline_ns {
+                timer.clear();
+                let w = Wake {
+                    index: self.index,
+                    deadline_ns,
+                    woke_ns,
+                };
+                self.next_ns += self.period_ns;
+                self.index += 1;
+                return Some(w);
+            }
+            if fds
+                .iter()
+                .any(|&fd| crate::ipc::wait_readable(&[fd], Some(0)))
+            {
+                return None;
+            }
+        }
+    }
+
     /// Sleeps until the next deadline, then advances it by one period.
     pub fn wait(&mut self) -> Wake {
         let deadline_ns = self.next_ns;
@@ -102,9 +137,81 @@ impl PeriodicTimer {
     }
 }
 
+/// An absolute-deadline timer as a file descriptor (`timerfd_create(CLOCK_MONOTONIC)` armed with
+/// `TFD_TIMER_ABSTIME`), so that a loop can wait for its deadline *or* an event in one `ppoll`
+/// (the outer loop's catch-up wake-up). Readable once the deadline has passed.
+#[derive(Debug)]
+pub struct DeadlineFd {
+    fd: i32,
+}
+
+impl DeadlineFd {
+    /// A disarmed timer; `None` if the kernel refuses one.
+    pub fn new() -> Option<DeadlineFd> {
+        // SAFETY: timerfd_create takes a clock id and flags and returns a new fd or −1.
+        let fd = unsafe {
+            libc::timerfd_create(
+                libc::CLOCK_MONOTONIC,
+                libc::TFD_CLOEXEC | libc::TFD_NONBLOCK,
+            )
+        };
+        (fd >= 0).then_some(DeadlineFd { fd })
+    }
+
+    /// Arms the timer for the CLOCK_MONOTONIC instant `deadline_ns` (one shot); a deadline in
+    /// the past makes it readable at once.
+    pub fn arm(&self, deadline_ns: u64) {
+        let spec = libc::itimerspec {
+            it_interval: timespec(0),
+            it_value: timespec(deadline_ns.max(1)),
+        };
+        // SAFETY: `spec` is a valid itimerspec; the old value pointer may be null.
+        unsafe {
+            libc::timerfd_settime(
+                self.fd,
+                libc::TFD_TIMER_ABSTIME,
+                &spec,
+                std::ptr::null_mut(),
+            )
+        };
+    }
+
+    /// Consumes the expiry (call once the fd polled readable).
+    pub fn clear(&self) {
+        let mut buf = [0u8; 8];
+        // SAFETY: reads at most 8 bytes into `buf`; the fd is non-blocking, so a timer that has
+        // not expired yet gives EAGAIN (and re-arming resets its count anyway).
+        unsafe { libc::read(self.fd, buf.as_mut_ptr().cast(), 8) };
+    }
+
+    /// The file descriptor, for `ppoll`.
+    pub fn fd(&self) -> i32 {
+        self.fd
+    }
+}
+
+impl Drop for DeadlineFd {
+    fn drop(&mut self) {
+        // SAFETY: the fd was opened by `new` and is closed once.
+        unsafe { libc::close(self.fd) };
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn deadline_fd_fires_at_its_deadline() {
+        let t = DeadlineFd::new().expect("timerfd");
+        let deadline = mono_ns() + 2_000_000;
+        t.arm(deadline);
+        assert!(!crate::ipc::wait_readable(&[t.fd()], Some(0)), "not yet");
+        assert!(crate::ipc::wait_readable(&[t.fd()], Some(1_000_000_000)));
+        assert!(mono_ns() >= deadline);
+        t.clear();
+        assert!(!crate::ipc::wait_readable(&[t.fd()], Some(0)), "cleared");
+    }
 
     #[test]
     fn deadlines_advance_by_the_period_not_from_now() {

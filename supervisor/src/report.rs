@@ -1213,6 +1213,10 @@ pub fn write_report(
          - **Observer discretisation with the gain K** (item 5), the observer initialised so \
          that d̂ starts at 0, fed the applied (saturated) torque when a torque limit is set, and \
          warm-restarted after a realtime gap (it keeps d̂ and starts its differences again).\n\
+         - **Position observer fed the achieved wheel speeds** (SPEC §4): the drift of (27) over \
+         a step is T ẋ_D' + h·v with v the wheel speeds measured at its end, not the command \
+         v1 + v2, so the observer does not read the velocity loop's lag as a disturbance and \
+         wind up (a 250 ms stall of the position loop diverged with the command-fed form).\n\
          - **Lockstep schedule**: plant tick {} ms with RK4 ({} substep(s)), inner loop every \
          {} tick(s), outer loop every {} ticks ({} Hz); the slip and disturbance are evaluated \
          at the RK4 stage times.\n",

@@ -17,7 +17,7 @@ use inner_loop::{VelocityController, VelocityOutput};
 use msgs::config::{ClockMode, Config};
 use msgs::schedule::Schedule;
 use outer_loop::gate::{OuterDecision, OuterGate};
-use outer_loop::{PositionController, PositionOutput, Trajectory};
+use outer_loop::{Measured, PositionController, PositionOutput, Trajectory};
 use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, Slip, State};
 
@@ -150,7 +150,11 @@ impl Simulator {
                 if step.restart {
                     self.outer.resume();
                 }
-                let o = self.outer.step(t, [s.x, s.y, s.theta], step.dt);
+                let m = Measured {
+                    pose: [s.x, s.y, s.theta],
+                    wheel_speed: [s.w_r, s.w_l],
+                };
+                let o = self.outer.step(t, &m, step.dt);
                 self.newest_ref = Some(RefSample {
                     state_seq: k,
                     v_ref: o.v_d,

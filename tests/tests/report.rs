@@ -51,8 +51,10 @@ fn dob_lookahead_converges_on_the_oval_without_slip() -> Result<()> {
 }
 
 /// Under all of SPEC §2 every paper case finishes, stays finite and bounded: the error never
-/// exceeds the initial one by more than 0.1 m, and the steady-state error stays below 0.6 m
-/// (measured: 0.17–0.42 m steady max; the bound is loose on purpose, it is not a result).
+/// exceeds the initial one by more than 0.15 m, and the steady-state error stays below 0.6 m
+/// (measured: the oval DOB transient goes 0.106 m past its initial error, because the position
+/// observer is fed the wheel speeds achieved and no longer pushes the slow (C1 = 2) velocity
+/// loop; 0.17–0.42 m steady max; the bounds are loose on purpose, they are not results).
 #[test]
 fn every_paper_case_stays_bounded_under_full_conditions() -> Result<()> {
     for sc in ["oval", "heart"] {
@@ -68,7 +70,7 @@ fn every_paper_case_stays_bounded_under_full_conditions() -> Result<()> {
             let m = Metrics::compute(&rows, cfg.rates.plant_dt(), &cfg.metrics);
             let e0 = rows[0].error_m();
             ensure!(
-                m.error.max_m <= e0 + 0.1,
+                m.error.max_m <= e0 + 0.15,
                 "{sc}/{k}: max error {} m vs initial {e0} m",
                 m.error.max_m
             );
@@ -103,22 +105,31 @@ fn simulation_is_deterministic() -> Result<()> {
 /// A diverging configuration is an outcome of the report, with its time, not a panic.
 #[test]
 fn a_diverged_run_is_a_result() {
-    let cfg = config(&[("controller.lookahead_m", "0.02")]);
+    // The SMC baseline with a slow inner loop (c_v = C1 = 2) on the heart: diverges (REPRODUCTION
+    // §3 reports it).
+    let cfg = config(&[
+        ("scenario.name", "heart"),
+        ("controller.kind", "smc"),
+        ("controller.smc.c_v", "2"),
+    ]);
     let job = report::Job {
-        id: "test/l0.02".into(),
-        label: "l = 0.02".into(),
+        id: "test/smc-slow-inner".into(),
+        label: "SMC, c_v = 2".into(),
         group: report::Group::Extra,
         cfg,
         capture: false,
     };
     let o = report::execute(&job);
-    assert!(!o.ok(), "l = 0.02 was expected to diverge under full slip");
+    assert!(
+        !o.ok(),
+        "the slow-inner SMC was expected to diverge on the heart"
+    );
     assert!(o
         .diverged
         .as_deref()
         .unwrap_or("")
         .contains("diverged at t ="));
-    assert!(o.diverged_t.is_some_and(|t| t > 0.0 && t < 20.0));
+    assert!(o.diverged_t.is_some_and(|t| t > 0.0 && t < 80.0));
 }
 
 /// The shipped example files load and are the scenarios they say.

@@ -72,10 +72,6 @@ fn lockstep_smc_is_bit_identical_to_sim() {
     assert_identical(&sim, &run);
 }
 
-fn rms(j: &serde_json::Value) -> f64 {
-    j["error"]["rms_m"].as_f64().expect("error.rms_m")
-}
-
 fn cycles(j: &serde_json::Value, p: &str) -> f64 {
     j["timing"][p]["cycles"]
         .as_f64()
@@ -86,7 +82,7 @@ fn cycles(j: &serde_json::Value, p: &str) -> f64 {
 fn realtime_run_keeps_its_rates_and_tracks_like_lockstep() {
     let _one = one_stack_at_a_time();
     let rt = supervisor()
-        .args(["run", "--duration", "3", "--json"])
+        .args(["run", "--duration", "6", "--json"])
         .output()
         .expect("spawn");
     assert!(
@@ -95,7 +91,7 @@ fn realtime_run_keeps_its_rates_and_tracks_like_lockstep() {
         describe(&rt)
     );
     let ls = supervisor()
-        .args(["run", "--clock", "lockstep", "--duration", "3", "--json"])
+        .args(["run", "--clock", "lockstep", "--duration", "6", "--json"])
         .output()
         .expect("spawn");
     assert!(
@@ -105,36 +101,31 @@ fn realtime_run_keeps_its_rates_and_tracks_like_lockstep() {
     );
     let (rt, ls) = (json(&rt), json(&ls));
     assert_eq!(rt["clock"], "realtime");
-    assert_eq!(rt["ticks"], 3000);
-    // This VM is shared: its vCPUs are sometimes not scheduled for ~100 ms. A run hit by such a
-    // stall shows it (zero-torque ticks, controller restarts after a gap); its bounds are looser.
-    let restarts: u64 = ["inner_loop", "outer_loop"]
-        .iter()
-        .map(|p| rt["timing"][p]["restarts"].as_u64().unwrap_or(0))
-        .sum();
-    let disturbed = rt["safety"]["safe_state_ticks"].as_u64().unwrap_or(0) > 0 || restarts > 0;
-    let (count_tol, rms_tol) = if disturbed { (0.25, 0.5) } else { (0.05, 0.02) };
-    if disturbed {
-        eprintln!("note: the realtime run was disturbed by a scheduling stall; looser bounds");
-    }
-    // Rates: plant 1 kHz (exactly its ticks), inner 1 kHz (one step per state), outer 250 Hz.
-    assert_eq!(cycles(&rt, "plant"), 3000.0);
-    for (p, expected) in [("inner_loop", 3000.0), ("outer_loop", 750.0)] {
+    assert_eq!(rt["ticks"], 6000);
+    // Rates: plant 1 kHz (exactly its ticks), inner 1 kHz (one step per state, a few coalesced
+    // after a scheduling gap), outer 250 Hz. The bounds are fixed: a run that lived through
+    // gaps (this VM's vCPUs are sometimes not scheduled for ~100 ms) must still meet them,
+    // since surviving them is what the gates are for.
+    assert_eq!(cycles(&rt, "plant"), 6000.0);
+    for (p, expected) in [("inner_loop", 6000.0), ("outer_loop", 1500.0)] {
         let n = cycles(&rt, p);
         assert!(
-            (n - expected).abs() <= count_tol * expected,
-            "{p}: {n} cycles, expected {expected} ± {} %",
-            count_tol * 100.0
+            (n - expected).abs() <= 0.05 * expected,
+            "{p}: {n} cycles, expected {expected} ± 5 %"
         );
     }
-    assert_eq!(rt["timing"]["plant"]["published"]["plant/state"], 3000);
-    assert!(rt["timing"]["end_to_end"]["count"].as_u64().unwrap_or(0) > 2000);
-    // Tracking close to lockstep (the realtime reference arrives one plant tick later).
-    let (a, b) = (rms(&rt), rms(&ls));
+    assert_eq!(rt["timing"]["plant"]["published"]["plant/state"], 6000);
+    assert!(rt["timing"]["end_to_end"]["count"].as_u64().unwrap_or(0) > 5000);
+    // Tracking as in lockstep once the transient is over. (The transients differ: in
+    // realtime the velocity loop's first step comes before the first reference, holds v_d = 0,
+    // and the reference's arrival one tick later is a step that (20)'s L1·e_v feed-through turns
+    // into a torque kick; lockstep has the reference from tick 0.)
+    let steady = |j: &serde_json::Value| j["error"]["steady_mean_m"].as_f64().expect("steady");
+    let (a, b) = (steady(&rt), steady(&ls));
     assert!(
-        (a - b).abs() <= rms_tol * b,
-        "realtime rms {a} m vs lockstep {b} m (more than {} % apart)",
-        rms_tol * 100.0
+        (a - b).abs() <= (0.02 * b).max(0.001),
+        "realtime steady mean {a} m vs lockstep {b} m (more than 2 % or 1 mm apart); gaps: {}",
+        rt["gaps"]
     );
     assert_eq!(rt["timing"]["plant"]["rt"]["requested_priority"], 80);
 }

@@ -130,8 +130,9 @@ fn rejected_total(summary: &serde_json::Value) -> u64 {
     n
 }
 
-/// First safe-state tick after the injection at `at_ns`, counted from the tick in progress then.
-fn safe_after(truths: &[TruthFact], at_ns: u64) -> Option<u64> {
+/// First safe-state tick within `window` ticks of the injection at `at_ns`, counted from the tick
+/// in progress then (a safe tick much later is another event).
+fn safe_after(truths: &[TruthFact], at_ns: u64, window: u64) -> Option<u64> {
     let in_progress = truths
         .iter()
         .rev()
@@ -141,6 +142,7 @@ fn safe_after(truths: &[TruthFact], at_ns: u64) -> Option<u64> {
         .iter()
         .find(|t| t.tick >= in_progress && t.safe)
         .map(|t| t.tick - in_progress)
+        .filter(|&n| n <= window)
 }
 
 /// Applies the criteria of the module doc to one case.
@@ -250,7 +252,11 @@ pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
                         None => {}
                     }
                 }
-                safe_after_ticks = safe_after(&obs.truths, start);
+                // Ticks of the stall plus the timeout and some slack.
+                let window = (end.saturating_sub(start) as f64 / 1e6 / lim.periods_ms[0]) as u64
+                    + lim.timeout_ticks
+                    + 20;
+                safe_after_ticks = safe_after(&obs.truths, start, window);
             }
         }
         Fault::Load { .. } => {
@@ -277,7 +283,7 @@ pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
                 reasons.push("no failure time in the summary".into());
             }
             if *target != "plant" {
-                safe_after_ticks = inj.and_then(|(start, _)| safe_after(&obs.truths, start));
+                safe_after_ticks = inj.and_then(|(start, _)| safe_after(&obs.truths, start, 1000));
                 match safe_after_ticks {
                     Some(n) if n <= SAFE_WITHIN_TICKS => {}
                     Some(n) => reasons.push(format!(

@@ -3,8 +3,8 @@
 //!
 //! Inputs are taken exactly as each recorded command answered them, via `Header.state_seq`:
 //!
-//! - outer step n (the n-th `outer/velocity_ref` / `outer/status`, by `seq`): the pose of the
-//!   `plant/state` with `seq == state_seq`, at its `sim_time_s`, with Δt = the ticks since the
+//! - outer step n (the n-th `outer/velocity_ref` / `outer/status`, by `seq`): the pose and wheel
+//!   speeds of the `plant/state` with `seq == state_seq`, at its `sim_time_s`, with Δt = the ticks since the
 //!   previous step's `state_seq` / plant_hz (SPEC §4 "Time", exactly as the loop computed it,
 //!   `msgs::schedule::Schedule::step_dt`);
 //! - inner step n (`inner/torque` / `inner/status`): the wheel speeds of `plant/state`
@@ -23,7 +23,7 @@ use inner_loop::VelocityController;
 use msgs::messages::{InnerStatus, OuterStatus, PlantState, VelocityRef, WheelTorque};
 use msgs::schedule::{Schedule, StepTracker};
 use msgs::topics;
-use outer_loop::PositionController;
+use outer_loop::{Measured, PositionController};
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::path::Path;
@@ -212,7 +212,11 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
             schedule.outer_every(),
         );
         tracker.stepped(h.state_seq);
-        let o = pc.step(s.header.sim_time_s, [s.x, s.y, s.theta], dt);
+        let m = Measured {
+            pose: [s.x, s.y, s.theta],
+            wheel_speed: s.wheel_speed,
+        };
+        let o = pc.step(s.header.sim_time_s, &m, dt);
         report.outer_steps += 1;
         let mut c = Cmp {
             report: &mut report,

@@ -385,7 +385,8 @@ impl Collector {
         self.truths_seen >= self.n
     }
 
-    /// The trace: one row per tick with both state and truth, up to the first gap (or the
+    /// The trace: one row per tick with both state and truth, skipping ticks without either, up
+    /// to the end (or the
     /// diverged tick).
     fn rows(&mut self) -> Vec<TraceRow> {
         self.vrefs.sort_by_key(|v| v.0);
@@ -394,8 +395,10 @@ impl Collector {
         let mut vi = 0usize;
         let mut v_d = [0.0; 2];
         for k in 0..end {
+            // A tick whose state or truth never arrived (rejected as non-finite, or lost) has
+            // no row; the metrics are computed over the rows there are.
             let (Some(s), Some(t)) = (self.states[k as usize], self.truths[k as usize]) else {
-                break;
+                continue;
             };
             while vi < self.vrefs.len() && self.vrefs[vi].0 <= k {
                 v_d = self.vrefs[vi].1;
