@@ -155,6 +155,111 @@ pub mod stack_support {
         serde_json::from_str(line).unwrap_or_else(|e| panic!("bad JSON ({e}):\n{}", describe(o)))
     }
 
+    /// A `supervisor run --json` in the background, with its stderr read line by line
+    /// (`WMR_VERBOSE=1`, so the children's pids are printed).
+    pub struct Background {
+        /// The `supervisor run` process.
+        pub child: std::process::Child,
+        lines: std::sync::mpsc::Receiver<String>,
+        /// Every stderr line seen so far.
+        pub seen: Vec<String>,
+    }
+
+    impl Background {
+        /// Starts `supervisor run --json EXTRA…`.
+        pub fn start(extra: &[&str]) -> Background {
+            use std::io::{BufRead, BufReader};
+            let mut child = supervisor()
+                .args(["run", "--json"])
+                .args(extra)
+                .env("WMR_VERBOSE", "1")
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .expect("spawn supervisor run");
+            let err = child.stderr.take().expect("stderr");
+            let (tx, lines) = std::sync::mpsc::channel();
+            std::thread::spawn(move || {
+                for line in BufReader::new(err).lines().map_while(Result::ok) {
+                    if tx.send(line).is_err() {
+                        break;
+                    }
+                }
+            });
+            Background {
+                child,
+                lines,
+                seen: Vec::new(),
+            }
+        }
+
+        /// Reads stderr until a line contains `what` (60 s at most, then panics).
+        pub fn wait_for(&mut self, what: &str) {
+            loop {
+                match self.lines.recv_timeout(std::time::Duration::from_secs(60)) {
+                    Ok(l) => {
+                        let done = l.contains(what);
+                        self.seen.push(l);
+                        if done {
+                            return;
+                        }
+                    }
+                    Err(e) => panic!(
+                        "no line containing {what:?} ({e}); stderr so far:\n{}",
+                        self.seen.join("\n")
+                    ),
+                }
+            }
+        }
+
+        /// Waits until the stack has started.
+        pub fn wait_ready(&mut self) {
+            self.wait_for("): plant, inner_loop, outer_loop ready");
+        }
+
+        /// The pid of a loop process (from its `spawned` line).
+        pub fn pid(&self, process: &str) -> i32 {
+            let key = format!("{process} spawned (pid ");
+            self.seen
+                .iter()
+                .find_map(|l| {
+                    l.split_once(&key)
+                        .and_then(|(_, r)| r.trim_end_matches(')').parse().ok())
+                })
+                .unwrap_or_else(|| panic!("no pid of {process} in:\n{}", self.seen.join("\n")))
+        }
+
+        /// Sends `sig` (`-STOP`, `-KILL`, …) to the processes named.
+        pub fn signal(&self, processes: &[&str], sig: &str) {
+            for p in processes {
+                kill(self.pid(p), sig);
+            }
+        }
+
+        /// SIGSTOP of the processes named for `ms`, then SIGCONT.
+        pub fn stall(&self, processes: &[&str], ms: u64) {
+            self.signal(processes, "-STOP");
+            std::thread::sleep(std::time::Duration::from_millis(ms));
+            self.signal(processes, "-CONT");
+        }
+
+        /// Waits for the end; returns the output and every stderr line.
+        pub fn finish(mut self) -> (Output, String) {
+            let o = self.child.wait_with_output().expect("wait");
+            self.seen.extend(self.lines.try_iter());
+            (o, self.seen.join("\n"))
+        }
+    }
+
+    /// `kill SIG PID`, asserting that it was delivered.
+    pub fn kill(pid: i32, sig: &str) {
+        let s = Command::new("kill")
+            .args([sig, &pid.to_string()])
+            .status()
+            .expect("kill");
+        assert!(s.success(), "kill {sig} {pid}");
+    }
+
     /// /dev/shm entries whose name starts with `prefix`.
     pub fn shm_with_prefix(prefix: &str) -> Vec<String> {
         std::fs::read_dir("/dev/shm")

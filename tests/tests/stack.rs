@@ -3,11 +3,8 @@
 //! No test asserts a maximum time.
 
 use stack_tests::stack_support::{
-    describe, json, one_stack_at_a_time, scratch, shm_with_prefix, supervisor,
+    describe, json, kill, one_stack_at_a_time, scratch, shm_with_prefix, supervisor, Background,
 };
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Stdio};
-use std::sync::mpsc;
 use std::time::Duration;
 
 /// `supervisor sim --trace` and `supervisor run --clock lockstep --trace` with the same
@@ -143,86 +140,24 @@ fn two_stacks_at_once_do_not_cross_talk() {
     assert_ne!(r1, r2);
 }
 
-/// Starts a realtime run in the background; returns the child and a channel of its stderr lines.
-fn background_run(extra: &[&str]) -> (Child, mpsc::Receiver<String>) {
-    let mut child = supervisor()
-        .args(["run", "--json"])
-        .args(extra)
-        .env("WMR_VERBOSE", "1")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn supervisor run");
-    let err = child.stderr.take().expect("stderr");
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(err).lines().map_while(Result::ok) {
-            if tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    (child, rx)
-}
-
-/// Reads stderr lines until one contains `what`; returns every line seen so far.
-fn wait_for_line(rx: &mpsc::Receiver<String>, what: &str) -> Vec<String> {
-    let mut seen = Vec::new();
-    loop {
-        match rx.recv_timeout(Duration::from_secs(60)) {
-            Ok(l) => {
-                let done = l.contains(what);
-                seen.push(l);
-                if done {
-                    return seen;
-                }
-            }
-            Err(e) => panic!(
-                "no line containing {what:?} ({e}); stderr so far:\n{}",
-                seen.join("\n")
-            ),
-        }
-    }
-}
-
-fn pid_of(lines: &[String], process: &str) -> i32 {
-    let key = format!("{process} spawned (pid ");
-    lines
-        .iter()
-        .find_map(|l| {
-            l.split_once(&key)
-                .map(|(_, r)| r.trim_end_matches(')').to_string())
-        })
-        .and_then(|p| p.parse().ok())
-        .unwrap_or_else(|| panic!("no pid of {process} in:\n{}", lines.join("\n")))
-}
-
-fn kill(pid: i32, sig: &str) {
-    let s = std::process::Command::new("kill")
-        .args([sig, &pid.to_string()])
-        .status()
-        .expect("kill");
-    assert!(s.success(), "kill {sig} {pid}");
-}
-
 #[test]
 fn after_sigkill_the_next_run_starts_without_manual_cleanup() {
     let _one = one_stack_at_a_time();
-    let (mut child, rx) = background_run(&["--duration", "30"]);
-    let lines = wait_for_line(&rx, "ready");
-    let ready = wait_for_line(&rx, "): plant, inner_loop, outer_loop ready");
-    let prefix = ready
+    let mut run = Background::start(&["--duration", "30"]);
+    run.wait_ready();
+    let prefix = run
+        .seen
         .last()
         .and_then(|l| l.split_whitespace().nth(2))
         .expect("run prefix")
         .to_string();
     let loops: Vec<i32> = ["plant", "inner_loop", "outer_loop"]
         .iter()
-        .map(|p| pid_of(&lines, p))
+        .map(|p| run.pid(p))
         .collect();
     std::thread::sleep(Duration::from_millis(500));
-    kill(child.id() as i32, "-KILL");
-    let _ = child.wait();
+    kill(run.child.id() as i32, "-KILL");
+    let _ = run.child.wait();
     // The loops die with their parent (PR_SET_PDEATHSIG); wait until they are gone.
     for _ in 0..200 {
         if loops
@@ -264,14 +199,11 @@ fn after_sigkill_the_next_run_starts_without_manual_cleanup() {
 #[test]
 fn killing_the_inner_loop_puts_the_plant_in_its_safe_state() {
     let _one = one_stack_at_a_time();
-    let (child, rx) = background_run(&["--duration", "20"]);
-    let lines = wait_for_line(&rx, "): plant, inner_loop, outer_loop ready");
-    let inner = pid_of(&lines, "inner_loop");
+    let mut run = Background::start(&["--duration", "20"]);
+    run.wait_ready();
     std::thread::sleep(Duration::from_millis(1000));
-    kill(inner, "-KILL");
-    let o = child.wait_with_output().expect("wait");
-    let stderr: Vec<String> = rx.try_iter().collect();
-    let stderr = stderr.join("\n");
+    run.signal(&["inner_loop"], "-KILL");
+    let (o, stderr) = run.finish();
     assert_eq!(o.status.code(), Some(1), "stderr:\n{stderr}");
     assert!(
         stderr.contains("inner_loop exited (signal 9)"),
@@ -297,15 +229,13 @@ fn killing_the_inner_loop_puts_the_plant_in_its_safe_state() {
 #[test]
 fn a_silent_outer_loop_is_named_and_the_inner_loop_holds_zero() {
     let _one = one_stack_at_a_time();
-    let (child, rx) = background_run(&["--duration", "20"]);
-    let lines = wait_for_line(&rx, "): plant, inner_loop, outer_loop ready");
-    let outer = pid_of(&lines, "outer_loop");
+    let mut run = Background::start(&["--duration", "20"]);
+    run.wait_ready();
+    let outer = run.pid("outer_loop");
     std::thread::sleep(Duration::from_millis(500));
     // Stopped, not dead: only the age of its messages shows it.
-    kill(outer, "-STOP");
-    let o = child.wait_with_output().expect("wait");
-    let stderr: Vec<String> = rx.try_iter().collect();
-    let stderr = stderr.join("\n");
+    run.signal(&["outer_loop"], "-STOP");
+    let (o, stderr) = run.finish();
     assert_eq!(o.status.code(), Some(1), "stderr:\n{stderr}");
     assert!(
         stderr.contains("outer_loop stopped sending"),
@@ -331,16 +261,12 @@ fn a_paused_inner_loop_recovers_and_resim_reproduces_the_restarts() {
     let _one = one_stack_at_a_time();
     let log = scratch("paused_inner").join("run.mcap");
     let log_arg = log.to_string_lossy().into_owned();
-    let (child, rx) = background_run(&["--duration", "3", "--out", &log_arg]);
-    let lines = wait_for_line(&rx, "): plant, inner_loop, outer_loop ready");
-    let inner = pid_of(&lines, "inner_loop");
+    let mut run = Background::start(&["--duration", "3", "--out", &log_arg]);
+    run.wait_ready();
     std::thread::sleep(Duration::from_millis(1000));
-    kill(inner, "-STOP");
-    std::thread::sleep(Duration::from_millis(150));
-    kill(inner, "-CONT");
-    let o = child.wait_with_output().expect("wait");
-    let stderr: Vec<String> = rx.try_iter().collect();
-    assert!(o.status.success(), "stderr:\n{}", stderr.join("\n"));
+    run.stall(&["inner_loop"], 150);
+    let (o, stderr) = run.finish();
+    assert!(o.status.success(), "stderr:\n{stderr}");
     let j = json(&o);
     assert!(
         j["safety"]["safe_state_ticks"].as_u64().unwrap_or(0) > 0,

@@ -1,0 +1,277 @@
+//! Faults injected into the real binaries (SIGSTOP, SIGKILL, SIGUSR1 for NaN), checked by what
+//! they do in the recorded MCAP log and the summary: the safety rules by their effect, never by
+//! the time they took (the latency limits are judged by `supervisor faults` on the target
+//! machine, which these tests run but whose timing verdicts they do not assert).
+
+use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, supervisor, Background};
+use std::path::Path;
+use std::time::Duration;
+use supervisor::bus::BusMessage;
+use supervisor::replay;
+
+/// Every bus message of a log.
+fn bus(log: &Path) -> Vec<BusMessage> {
+    replay::load(log, "test", |_| true)
+        .unwrap_or_else(|e| panic!("{}: {e}", log.display()))
+        .bus
+        .into_iter()
+        .map(|(_, m)| m)
+        .collect()
+}
+
+/// The `gap` events of a log, as (kind, detail).
+fn gap_events(log: &Path) -> Vec<String> {
+    replay::load(log, "test", |_| false)
+        .expect("log")
+        .events
+        .into_iter()
+        .filter(|(_, e)| e.kind == "gap")
+        .map(|(_, e)| e.detail)
+        .collect()
+}
+
+fn resim_identical(log: &Path) {
+    let r = supervisor()
+        .args(["replay", "resim"])
+        .arg(log)
+        .output()
+        .expect("resim");
+    assert!(
+        r.status.success(),
+        "resim of {} is not identical:\n{}{}",
+        log.display(),
+        String::from_utf8_lossy(&r.stdout),
+        String::from_utf8_lossy(&r.stderr)
+    );
+}
+
+/// The velocity loop stopped for 100 ms, then the position loop for 200 ms, in one run. By their
+/// effect in the log:
+/// - every *plant/truth* tick in the safe state applies exactly zero torque, and the safe state
+///   is on exactly while the torque is older than the timeout (2 ticks), and off at the end;
+/// - every *inner/status* step with `ref_stale` used v_ref = 0 exactly;
+/// - the position loop held while the velocity loop was silent (counted), and its holds changed
+///   nothing: `replay resim`, which knows nothing of holds, reproduces every output bit for bit;
+/// - both stalls left `gap` events, counted in the summary.
+#[test]
+fn safety_rules_act_as_specified_on_a_real_run() {
+    let _one = one_stack_at_a_time();
+    let log = scratch("faults-safety").join("run.mcap");
+    let mut run = Background::start(&["--duration", "5", "--out", log.to_str().unwrap()]);
+    run.wait_ready();
+    std::thread::sleep(Duration::from_millis(1500));
+    run.stall(&["inner_loop"], 100);
+    std::thread::sleep(Duration::from_millis(1000));
+    run.stall(&["outer_loop"], 200);
+    let (o, stderr) = run.finish();
+    assert!(o.status.success(), "the run failed:\n{stderr}");
+    let j = json(&o);
+    let msgs = bus(&log);
+    let timeout = 2; // the default torque timeout at 1 kHz, ticks
+    let mut safe_ticks = 0;
+    let mut last_safe = None;
+    for m in &msgs {
+        if let BusMessage::PlantTruth(t) = m {
+            let safe = t.safe_state != 0;
+            assert_eq!(
+                safe,
+                t.torque_age_ticks > timeout,
+                "tick {}: safe_state {} with a torque {} ticks old",
+                t.header.state_seq,
+                t.safe_state,
+                t.torque_age_ticks
+            );
+            if safe {
+                safe_ticks += 1;
+                assert!(
+                    t.applied_torque.iter().all(|x| x.to_bits() == 0),
+                    "tick {}: safe state but torque {:?}",
+                    t.header.state_seq,
+                    t.applied_torque
+                );
+            }
+            last_safe = Some(safe);
+        }
+    }
+    assert!(
+        safe_ticks >= 90,
+        "only {safe_ticks} safe ticks for a 100 ms stall"
+    );
+    assert_eq!(last_safe, Some(false), "the plant is still safe at the end");
+    assert_eq!(
+        j["safety"]["safe_state_ticks"].as_u64(),
+        Some(safe_ticks),
+        "summary and log disagree"
+    );
+    let mut stale = 0;
+    for m in &msgs {
+        if let BusMessage::InnerStatus(s) = m {
+            if s.ref_stale != 0 {
+                stale += 1;
+                assert!(
+                    s.v_ref.iter().all(|x| x.to_bits() == 0),
+                    "stale step {} used v_ref {:?}",
+                    s.header.state_seq,
+                    s.v_ref
+                );
+            }
+        }
+    }
+    assert!(
+        stale >= 100,
+        "only {stale} stale-reference steps for a 200 ms stall"
+    );
+    let held = j["timing"]["outer_loop"]["safety_events"]
+        .as_u64()
+        .unwrap_or(0);
+    assert!(
+        held >= 1,
+        "the position loop never held: {}",
+        j["timing"]["outer_loop"]
+    );
+    resim_identical(&log);
+    let gaps = gap_events(&log);
+    for p in ["inner_loop", "outer_loop"] {
+        assert!(
+            gaps.iter()
+                .any(|g| g.starts_with(&format!("{p}: period gap"))),
+            "no gap event for {p}: {gaps:?}"
+        );
+        assert!(
+            j["gaps"]["count"][p].as_u64().unwrap_or(0) >= 1,
+            "{}",
+            j["gaps"]
+        );
+    }
+}
+
+/// The plant stopped for 100 ms catches up tick by tick with both loops closed: after the
+/// stall every tick is integrated with a torque answering it or the tick before (never the
+/// zero-torque state), the position loop steps every outer period of simulated time through
+/// the catch-up, and the run's tracking is not disturbed.
+#[test]
+fn a_stalled_plant_catches_up_with_the_loops_closed() {
+    let _one = one_stack_at_a_time();
+    let log = scratch("faults-plant").join("run.mcap");
+    let mut run = Background::start(&["--duration", "4", "--out", log.to_str().unwrap()]);
+    run.wait_ready();
+    std::thread::sleep(Duration::from_millis(1500));
+    run.stall(&["plant"], 100);
+    let (o, stderr) = run.finish();
+    assert!(o.status.success(), "the run failed:\n{stderr}");
+    let j = json(&o);
+    let msgs = bus(&log);
+    let mut worst_age = 0;
+    let mut outer_ticks = Vec::new();
+    for m in &msgs {
+        match m {
+            BusMessage::PlantTruth(t) => {
+                assert_eq!(t.safe_state, 0, "tick {} went safe", t.header.state_seq);
+                worst_age = worst_age.max(t.torque_age_ticks);
+            }
+            BusMessage::OuterStatus(s) => outer_ticks.push(s.header.state_seq),
+            _ => {}
+        }
+    }
+    assert!(
+        worst_age <= 2,
+        "a tick ran on a torque {worst_age} ticks old"
+    );
+    let widest = outer_ticks
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .max()
+        .unwrap_or(0);
+    assert!(
+        widest <= 12,
+        "the position loop skipped {widest} ticks of simulated time (catch-up outran it)"
+    );
+    assert!(
+        j["gaps"]["count"]["plant"].as_u64().unwrap_or(0) >= 1,
+        "no plant gap: {}",
+        j["gaps"]
+    );
+    resim_identical(&log);
+}
+
+/// All three loops stopped together for 100 ms (what a VM hiccup does), three times: the run
+/// finishes, every loop has a gap event, and the log re-simulates bit for bit.
+#[test]
+fn stalls_of_all_three_leave_a_trace_and_resim_bit_for_bit() {
+    let _one = one_stack_at_a_time();
+    let log = scratch("faults-all").join("run.mcap");
+    let mut run = Background::start(&["--duration", "4", "--out", log.to_str().unwrap()]);
+    run.wait_ready();
+    let all = ["plant", "inner_loop", "outer_loop"];
+    for _ in 0..3 {
+        std::thread::sleep(Duration::from_millis(500));
+        run.stall(&all, 100);
+    }
+    let (o, stderr) = run.finish();
+    assert!(o.status.success(), "the run failed:\n{stderr}");
+    let j = json(&o);
+    assert!(j["failure"].is_null());
+    let gaps = gap_events(&log);
+    for p in all {
+        assert!(
+            gaps.iter()
+                .filter(|g| g.starts_with(&format!("{p}: ")))
+                .count()
+                >= 3,
+            "fewer than 3 gap events for {p}: {gaps:?}"
+        );
+    }
+    resim_identical(&log);
+}
+
+/// `supervisor faults --quick --json`: every case runs and reports; the outcomes (not the
+/// latencies, which are the campaign's own verdict on this machine) are as the safety rules
+/// make them.
+#[test]
+fn the_quick_fault_campaign_runs_every_case() {
+    let _one = one_stack_at_a_time();
+    let dir = scratch("faults-quick");
+    let o = supervisor()
+        .args(["faults", "--quick", "--json", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("spawn supervisor faults");
+    let j = json(&o);
+    let cases = j["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 6, "{j}");
+    let case = |name: &str| {
+        cases
+            .iter()
+            .find(|c| c["case"]["name"] == name)
+            .unwrap_or_else(|| panic!("no case {name} in {j}"))
+    };
+    for name in ["clean", "stall-all-100ms", "stall-inner_loop-250ms"] {
+        let c = case(name);
+        assert_eq!(c["verdict"]["outcome"], "finished", "{name}: {c}");
+        assert_eq!(c["exit_code"], 0, "{name}");
+    }
+    assert!(
+        case("stall-inner_loop-250ms")["verdict"]["safe_after_ticks"].is_u64(),
+        "the plant never went safe while the velocity loop was stopped"
+    );
+    let k = case("kill-inner_loop");
+    assert_eq!(k["exit_code"], 1);
+    assert!(k["verdict"]["outcome"]
+        .as_str()
+        .unwrap_or("")
+        .contains("inner_loop exited"));
+    assert!(k["verdict"]["safe_after_ticks"].is_u64(), "{k}");
+    let n = case("nan-inner_loop");
+    assert_eq!(n["verdict"]["outcome"], "finished");
+    assert!(
+        n["verdict"]["rejected_non_finite"].as_u64().unwrap_or(0) >= 3,
+        "{n}"
+    );
+    let s = &case("kill-supervisor")["supervisor_kill"];
+    assert!(s["children_gone_ms"].is_number(), "a loop survived: {s}");
+    assert!(s["recovered_messages"].as_u64().unwrap_or(0) > 0, "{s}");
+    assert_eq!(s["next_run_exit"], 0);
+    assert_eq!(s["next_run_cleaned"], true);
+    assert_eq!(s["leftover_files"], 0);
+    assert!(dir.join("kill-inner_loop.mcap").exists());
+}
