@@ -202,6 +202,93 @@ pub trait Finite {
     fn is_finite(&self) -> bool;
 }
 
+/// A setter of one float field of a payload.
+pub type FieldSetter<T> = fn(&mut T, f64);
+
+/// Every floating-point field of a payload, by name, with a setter: the table the NaN/inf
+/// rejection tests and the fault injection walk (each field set to NaN or ±inf must make the
+/// payload non-finite). Keep it in step with the struct and its [`Finite`] impl.
+pub trait FloatFields: Sized + 'static {
+    /// `(field name, setter)` for every f64 in the payload.
+    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)];
+}
+
+impl FloatFields for PlantState {
+    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
+        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
+        ("x", |m, v| m.x = v),
+        ("y", |m, v| m.y = v),
+        ("theta", |m, v| m.theta = v),
+        ("wheel_speed[0]", |m, v| m.wheel_speed[0] = v),
+        ("wheel_speed[1]", |m, v| m.wheel_speed[1] = v),
+    ];
+}
+
+impl FloatFields for PlantTruth {
+    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
+        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
+        ("slip_long[0]", |m, v| m.slip_long[0] = v),
+        ("slip_long[1]", |m, v| m.slip_long[1] = v),
+        ("slip_lat", |m, v| m.slip_lat = v),
+        ("disturbance[0]", |m, v| m.disturbance[0] = v),
+        ("disturbance[1]", |m, v| m.disturbance[1] = v),
+        ("applied_torque[0]", |m, v| m.applied_torque[0] = v),
+        ("applied_torque[1]", |m, v| m.applied_torque[1] = v),
+    ];
+}
+
+impl FloatFields for WheelTorque {
+    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
+        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
+        ("torque[0]", |m, v| m.torque[0] = v),
+        ("torque[1]", |m, v| m.torque[1] = v),
+    ];
+}
+
+impl FloatFields for InnerStatus {
+    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
+        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
+        ("v_ref[0]", |m, v| m.v_ref[0] = v),
+        ("v_ref[1]", |m, v| m.v_ref[1] = v),
+        ("e_v[0]", |m, v| m.e_v[0] = v),
+        ("e_v[1]", |m, v| m.e_v[1] = v),
+        ("d_hat[0]", |m, v| m.d_hat[0] = v),
+        ("d_hat[1]", |m, v| m.d_hat[1] = v),
+    ];
+}
+
+impl FloatFields for VelocityRef {
+    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
+        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
+        ("v_ref[0]", |m, v| m.v_ref[0] = v),
+        ("v_ref[1]", |m, v| m.v_ref[1] = v),
+    ];
+}
+
+impl FloatFields for OuterStatus {
+    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
+        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
+        ("desired[0]", |m, v| m.desired[0] = v),
+        ("desired[1]", |m, v| m.desired[1] = v),
+        ("target[0]", |m, v| m.target[0] = v),
+        ("target[1]", |m, v| m.target[1] = v),
+        ("e_p[0]", |m, v| m.e_p[0] = v),
+        ("e_p[1]", |m, v| m.e_p[1] = v),
+        ("d_hat[0]", |m, v| m.d_hat[0] = v),
+        ("d_hat[1]", |m, v| m.d_hat[1] = v),
+    ];
+}
+
+impl FloatFields for Control {
+    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] =
+        &[("header.sim_time_s", |m, v| m.header.sim_time_s = v)];
+}
+
+impl FloatFields for Ready {
+    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] =
+        &[("header.sim_time_s", |m, v| m.header.sim_time_s = v)];
+}
+
 fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
@@ -276,6 +363,41 @@ impl Finite for Control {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every float field of every payload (the [`FloatFields`] tables), set to NaN, +inf or
+    /// −inf, makes the payload non-finite; the default payload (all zero) is finite; and the
+    /// tables are complete (as many f64 as the payload's size says).
+    #[test]
+    fn every_float_field_of_every_payload_is_checked() {
+        fn check<T: Finite + FloatFields + Default>(name: &str, floats: usize) {
+            assert!(T::default().is_finite(), "{name}::default()");
+            assert_eq!(
+                T::FLOAT_FIELDS.len(),
+                floats,
+                "{name}: a float field is not listed"
+            );
+            for (field, set) in T::FLOAT_FIELDS {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut m = T::default();
+                    set(&mut m, bad);
+                    assert!(!m.is_finite(), "{name}.{field} = {bad} passes");
+                    // The other fields stay finite: only this one is at fault.
+                    let mut ok = T::default();
+                    set(&mut ok, 1.5);
+                    assert!(ok.is_finite(), "{name}.{field} = 1.5 is rejected");
+                }
+            }
+        }
+        // f64 count: the header has one (sim_time_s); the rest as declared.
+        check::<PlantState>("PlantState", 6);
+        check::<PlantTruth>("PlantTruth", 8);
+        check::<WheelTorque>("WheelTorque", 3);
+        check::<InnerStatus>("InnerStatus", 7);
+        check::<VelocityRef>("VelocityRef", 3);
+        check::<OuterStatus>("OuterStatus", 9);
+        check::<Control>("Control", 1);
+        check::<Ready>("Ready", 1);
+    }
 
     #[test]
     fn non_finite_fields_are_detected() {

@@ -239,6 +239,9 @@ pub struct RecordOptions {
     pub source: String,
     /// Further `recording` metadata entries (e.g. clock mode, command line).
     pub extra: BTreeMap<String, String>,
+    /// Capacity of the queue in front of the writer thread ([`QUEUE_CAPACITY`]; the tests of
+    /// the loss path use a tiny one).
+    pub queue_capacity: usize,
 }
 
 /// The synchronous core: an open MCAP file with every channel registered.
@@ -538,7 +541,7 @@ impl Recorder {
     /// Creates the file (errors here are reported synchronously) and starts the writer thread.
     pub fn create(path: &Path, cfg: &Config, opts: RecordOptions) -> Result<Recorder, RecordError> {
         let mut log = McapLog::create(path, cfg, &opts)?;
-        let (tx, rx) = channel::bounded::<Cmd>(QUEUE_CAPACITY);
+        let (tx, rx) = channel::bounded::<Cmd>(opts.queue_capacity.max(1));
         let queue_full = Arc::new(AtomicU64::new(0));
         let qf = queue_full.clone();
         let started = Instant::now();
@@ -672,6 +675,7 @@ impl SimRecording {
                 lossless: true,
                 source: "sim".into(),
                 extra,
+                queue_capacity: QUEUE_CAPACITY,
             },
         )?;
         rec.event_at(0, "start", "supervisor sim: in-process lockstep simulation");
@@ -759,6 +763,7 @@ impl RunRecording {
                 lossless: false,
                 source: "run".into(),
                 extra: BTreeMap::from([("clock".to_string(), clock.name().to_string())]),
+                queue_capacity: QUEUE_CAPACITY,
             },
         )?;
         Ok(RunRecording {
@@ -876,6 +881,7 @@ mod tests {
             lossless: true,
             source: "test".into(),
             extra: BTreeMap::new(),
+            queue_capacity: QUEUE_CAPACITY,
         };
         let mut log = McapLog::create(&path, &Config::default(), &opts).unwrap();
         for seq in [0, 1, 5] {
@@ -893,6 +899,53 @@ mod tests {
         assert!(info.events[0]
             .detail
             .contains("3 message(s) never received before seq 5"));
+    }
+
+    /// The loss path: a realtime recorder whose queue is full drops instead of blocking, and
+    /// every drop is counted, in its statistics (what `supervisor run` prints) and in the log's
+    /// `drops` metadata, with written + dropped = offered.
+    #[test]
+    fn a_full_queue_drops_and_counts_every_message() {
+        let path = std::env::temp_dir().join(format!("wmr-drops-{}.mcap", std::process::id()));
+        let opts = RecordOptions {
+            time_base: TimeBase::Sim,
+            lossless: false,
+            source: "test".into(),
+            extra: BTreeMap::new(),
+            queue_capacity: 2,
+        };
+        let mut rec = Recorder::create(&path, &Config::default(), opts).unwrap();
+        let offered = 200_000u64;
+        for seq in 0..offered {
+            let mut s = msgs::messages::PlantState::default();
+            s.header.seq = seq;
+            s.header.sim_time_s = seq as f64 * 1e-3;
+            rec.message(0, &BusMessage::PlantState(s));
+        }
+        let dropped_live = rec.queue_full();
+        let stats = rec.finish().unwrap();
+        let info = crate::replay::info::info(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        assert!(
+            stats.queue_full > 0,
+            "nothing was dropped: the test proves nothing"
+        );
+        assert_eq!(stats.queue_full, dropped_live);
+        let written: u64 = info
+            .topics
+            .iter()
+            .filter(|t| t.topic == "plant/state")
+            .map(|t| t.messages)
+            .sum();
+        assert_eq!(
+            written + stats.queue_full,
+            offered,
+            "a message is unaccounted for"
+        );
+        assert_eq!(
+            info.metadata[META_DROPS]["recorder_queue_full"],
+            stats.queue_full.to_string()
+        );
     }
 
     #[test]

@@ -502,3 +502,134 @@ fn export_and_plot_a_sim_log() -> Result<()> {
     }
     Ok(())
 }
+
+/// A 1-million-message sim log holds exactly the messages the tick schedule makes, topic by
+/// topic (nothing lost, nothing doubled): plant 10 kHz, inner 10 kHz, outer 1 kHz, 24 s.
+#[test]
+fn a_million_message_log_holds_exactly_every_message() -> Result<()> {
+    let dir = scratch("million");
+    let log = dir.join("big.mcap");
+    record_sim(
+        &log,
+        &[
+            "--set",
+            "rates.plant_hz=10000",
+            "--set",
+            "rates.inner_hz=10000",
+            "--set",
+            "rates.outer_hz=1000",
+            "--duration",
+            "24",
+        ],
+    )?;
+    let o = supervisor(&["replay", "info", "--json", log.to_str().unwrap()]);
+    ensure!(o.status.success(), "info failed: {}", text(&o.stderr));
+    let info: serde_json::Value = serde_json::from_slice(&o.stdout)?;
+    let counts = topic_counts(&info);
+    let ticks = 240_000u64;
+    let outer = ticks / 10;
+    // The Foxglove poses: every ⌈plant_hz / 100⌉-th state and ⌈outer_hz / 100⌉-th outer step.
+    let poses = ticks / 100;
+    let expected: BTreeMap<String, u64> = [
+        ("plant/state", ticks),
+        ("plant/truth", ticks),
+        ("inner/torque", ticks),
+        ("inner/status", ticks),
+        ("outer/velocity_ref", outer),
+        ("outer/status", outer),
+        ("supervisor/control", 0),
+        ("/tf", poses),
+        ("/robot/pose", poses),
+        ("/reference/pose", outer / 10),
+    ]
+    .into_iter()
+    .map(|(t, n)| (t.to_string(), n))
+    .collect();
+    let events = counts.get("/supervisor/events").copied().unwrap_or(0);
+    let mut without_events = counts.clone();
+    without_events.remove("/supervisor/events");
+    ensure!(
+        without_events == expected,
+        "{without_events:?}\nvs\n{expected:?}"
+    );
+    let total = info["messages"].as_u64().unwrap_or(0);
+    ensure!(
+        total == expected.values().sum::<u64>() + events && total >= 1_000_000,
+        "total {total}"
+    );
+    Ok(())
+}
+
+/// Two `replay play` on one namespace: the second refuses with a message naming the first, and
+/// removes none of its files; the first plays on, and cleans up after itself at the end.
+#[test]
+fn a_second_player_on_the_same_namespace_refuses_and_removes_nothing() -> Result<()> {
+    let dir = scratch("play-twice");
+    let log = dir.join("sim.mcap");
+    record_sim(&log, &["--duration", "2"])?;
+    let name = format!("twice{}", std::process::id());
+    let ns = supervisor::replay::play::namespace(&name);
+    let files = || -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir("/dev/shm")
+            .map(|d| {
+                d.flatten()
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .filter(|n| n.starts_with(&ns.prefix))
+                    .collect()
+            })
+            .unwrap_or_default();
+        v.sort();
+        v
+    };
+    let mut first = Command::new(supervisor_bin())
+        .args(["replay", "play", "--loop", "--namespace", &name])
+        .arg(&log)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()?;
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    while files().len() < 3 {
+        ensure!(
+            std::time::Instant::now() < deadline,
+            "the first player made no files"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    let before = files();
+    let second = supervisor(&[
+        "replay",
+        "play",
+        "--namespace",
+        &name,
+        log.to_str().unwrap(),
+    ]);
+    let err = text(&second.stderr);
+    ensure!(second.status.code() == Some(1), "second player: {err}");
+    ensure!(
+        err.contains(&format!("namespace \"{name}\" is in use"))
+            && err.contains(&format!("pid {}", first.id())),
+        "unclear refusal: {err}"
+    );
+    let after = files();
+    ensure!(
+        before.iter().all(|f| after.contains(f)),
+        "the second player removed files of the first:\nbefore {before:?}\nafter {after:?}"
+    );
+    ensure!(first.try_wait()?.is_none(), "the first player stopped");
+    let s = Command::new("kill")
+        .args(["-INT", &first.id().to_string()])
+        .status()?;
+    ensure!(s.success());
+    let st = first.wait()?;
+    ensure!(st.success(), "first player after SIGINT: {st:?}");
+    ensure!(files().is_empty(), "files left: {:?}", files());
+    ensure!(
+        !std::env::temp_dir()
+            .join("wmr-replay")
+            .join(format!("{name}.lock"))
+            .exists(),
+        "lock file left"
+    );
+    Ok(())
+}

@@ -10,25 +10,26 @@ use std::time::Duration;
 /// `supervisor sim --trace` and `supervisor run --clock lockstep --trace` with the same
 /// options; returns both CSV texts.
 fn sim_and_lockstep(controller: &str, tag: &str) -> (String, String) {
+    sim_and_lockstep_with(&["--controller", controller], tag)
+}
+
+/// The same with any options.
+fn sim_and_lockstep_with(options: &[&str], tag: &str) -> (String, String) {
     let dir = scratch(tag);
     let sim_csv = dir.join("sim.csv");
     let run_csv = dir.join("run.csv");
     let o = supervisor()
-        .args(["sim", "--controller", controller, "--trace"])
+        .arg("sim")
+        .args(options)
+        .arg("--trace")
         .arg(&sim_csv)
         .output()
         .expect("spawn supervisor sim");
     assert!(o.status.success(), "sim failed:\n{}", describe(&o));
     let o = supervisor()
-        .args([
-            "run",
-            "--clock",
-            "lockstep",
-            "--json",
-            "--controller",
-            controller,
-            "--trace",
-        ])
+        .args(["run", "--clock", "lockstep", "--json"])
+        .args(options)
+        .arg("--trace")
         .arg(&run_csv)
         .output()
         .expect("spawn supervisor run");
@@ -44,6 +45,10 @@ fn sim_and_lockstep(controller: &str, tag: &str) -> (String, String) {
 
 fn assert_identical(sim: &str, run: &str) {
     assert_eq!(sim.lines().count(), 20_001, "20 s at 1 kHz plus the header");
+    assert_same(sim, run);
+}
+
+fn assert_same(sim: &str, run: &str) {
     if sim != run {
         let (i, (a, b)) = sim
             .lines()
@@ -60,6 +65,44 @@ fn lockstep_dob_is_bit_identical_to_sim() {
     let _one = one_stack_at_a_time();
     let (sim, run) = sim_and_lockstep("dob", "ls-dob");
     assert_identical(&sim, &run);
+}
+
+/// Lockstep equals sim also off the default schedule: an inner loop slower than the plant
+/// (the plant then waits for a torque on inner ticks only), a faster plant, RK4 substeps, and a
+/// torque limit (saturated torques fed back to the observer).
+#[test]
+fn lockstep_is_bit_identical_to_sim_at_other_rates_with_substeps_and_a_torque_limit() {
+    let _one = one_stack_at_a_time();
+    let cases: [(&str, &[&str], usize); 4] = [
+        (
+            "inner 500 Hz, plant 1 kHz",
+            &["--set", "rates.inner_hz=500"],
+            4000,
+        ),
+        (
+            "plant 2 kHz",
+            &[
+                "--set",
+                "rates.plant_hz=2000",
+                "--set",
+                "rates.inner_hz=2000",
+            ],
+            8000,
+        ),
+        ("3 RK4 substeps", &["--set", "plant.substeps=3"], 4000),
+        (
+            "torque limit 20 N·m",
+            &["--set", "controller.torque_limit_nm=20"],
+            4000,
+        ),
+    ];
+    for (i, (what, options, ticks)) in cases.into_iter().enumerate() {
+        let mut o = vec!["--duration", "4"];
+        o.extend_from_slice(options);
+        let (sim, run) = sim_and_lockstep_with(&o, &format!("ls-rates-{i}"));
+        assert_eq!(sim.lines().count(), ticks + 1, "{what}");
+        assert_same(&sim, &run);
+    }
 }
 
 #[test]

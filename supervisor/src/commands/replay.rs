@@ -160,10 +160,18 @@ pub fn run(a: &ReplayArgs) -> Result<(), Failure> {
                     println!("identical: every recorded output matches the current controllers bit for bit");
                     Ok(())
                 }
-                Some(d) => Err(Failure::Run(format!(
-                    "resim: {} output messages differ; first divergence: {d}",
-                    r.divergent_messages
-                ))),
+                Some(d) => {
+                    let fields: Vec<String> = r
+                        .divergent_fields
+                        .iter()
+                        .map(|(f, n)| format!("{f} ×{n}"))
+                        .collect();
+                    println!("differing values: {}", fields.join(", "));
+                    Err(Failure::Run(format!(
+                        "resim: {} output messages differ; first divergence: {d}",
+                        r.divergent_messages
+                    )))
+                }
             }
         }
         Verb::Recover { file, out } => {

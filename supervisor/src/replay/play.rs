@@ -6,8 +6,13 @@
 //! notify on the paired event service), inside their own namespace: iceoryx2 prefix `<NS>_` and
 //! root `$TMPDIR/wmr-replay/<NS>/iox`, so a live stack never sees them. A subscriber joins with
 //! `Namespace { prefix: "<NS>_", root: $TMPDIR/wmr-replay/<NS>/iox }`. Only bus topics are
-//! republished (the derived Foxglove topics and the events are not bus messages). At the end
-//! (or on SIGINT / SIGTERM) the ports are dropped and the namespace's files removed.
+//! republished (the derived Foxglove topics and the events are not bus messages). A namespace
+//! has one player at a time: `play` takes an exclusive lock (`flock`) on
+//! `$TMPDIR/wmr-replay/<NS>.lock` before it touches anything, and a second `play` on the same
+//! namespace refuses with a message naming the first one's pid. Files it did not create are
+//! never removed: at the start only the stale resources of dead nodes (a player that was
+//! killed) go, the iceoryx2 way; at the end (or on SIGINT / SIGTERM) its own ports and node are
+//! dropped, and the namespace's remaining files only when no live node (a subscriber) is left.
 
 use super::{load, ReplayError};
 use crate::bus::BusMessage;
@@ -133,10 +138,6 @@ pub fn cleanup(ns: &Namespace) {
     }
     if let Some(dir) = ns.root.parent() {
         let _ = std::fs::remove_dir_all(dir);
-        // `$TMPDIR/wmr-replay` itself, when no other namespace is in it.
-        if let Some(base) = dir.parent() {
-            let _ = std::fs::remove_dir(base);
-        }
     }
 }
 
@@ -173,6 +174,73 @@ pub fn validate(o: &PlayOptions) -> Result<(), String> {
     Ok(())
 }
 
+/// The exclusive right to one namespace (see the module doc); released on drop or death.
+pub struct NamespaceLock {
+    file: std::fs::File,
+    path: PathBuf,
+}
+
+impl NamespaceLock {
+    /// Takes the lock of namespace `name`, or says who holds it.
+    pub fn acquire(name: &str) -> Result<NamespaceLock, ReplayError> {
+        use std::io::{Read, Seek, Write};
+        use std::os::unix::fs::MetadataExt;
+        use std::os::unix::io::AsRawFd;
+        let base = std::env::temp_dir().join("wmr-replay");
+        std::fs::create_dir_all(&base).map_err(|e| ReplayError::Output {
+            path: base.clone(),
+            detail: e.to_string(),
+        })?;
+        let path = base.join(format!("{name}.lock"));
+        loop {
+            let mut file = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .map_err(|e| ReplayError::Output {
+                    path: path.clone(),
+                    detail: e.to_string(),
+                })?;
+            // SAFETY: flock on an fd this function owns.
+            if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+                let mut holder = String::new();
+                let _ = file.read_to_string(&mut holder);
+                return Err(ReplayError::Other(format!(
+                    "namespace {name:?} is in use by another `supervisor replay play` (pid {});                      wait for it to end or choose another with --namespace",
+                    holder.trim()
+                )));
+            }
+            // The file may have been removed (and a new one locked) by a player that just ended:
+            // then this lock is on a dead inode; start again.
+            let same = match (file.metadata(), std::fs::metadata(&path)) {
+                (Ok(a), Ok(b)) => a.ino() == b.ino() && a.dev() == b.dev(),
+                _ => false,
+            };
+            if !same {
+                continue;
+            }
+            let _ = file.set_len(0);
+            let _ = file.rewind();
+            let _ = write!(file, "{}", std::process::id());
+            return Ok(NamespaceLock { file, path });
+        }
+    }
+}
+
+impl Drop for NamespaceLock {
+    fn drop(&mut self) {
+        // Unlink while still holding the lock (then release it by closing), and
+        // `$TMPDIR/wmr-replay` itself when no other namespace is in it.
+        let _ = std::fs::remove_file(&self.path);
+        if let Some(base) = self.path.parent() {
+            let _ = std::fs::remove_dir(base);
+        }
+        let _ = &self.file;
+    }
+}
+
 /// Plays `input` with `o` (already [`validate`]d).
 pub fn play(input: &Path, o: &PlayOptions) -> Result<Played, ReplayError> {
     validate(o).map_err(ReplayError::Other)?;
@@ -198,6 +266,9 @@ pub fn play(input: &Path, o: &PlayOptions) -> Result<Played, ReplayError> {
     let t0 = window[0].0;
     let span_s = window[window.len() - 1].0 - t0;
     let ns = namespace(&o.namespace);
+    // One player per namespace; what a dead player left goes, a live subscriber's stays.
+    let _lock = NamespaceLock::acquire(&o.namespace)?;
+    crate::stack::namespace::remove_dead_nodes(&ns);
     std::fs::create_dir_all(&ns.root).map_err(|e| ReplayError::Output {
         path: ns.root.clone(),
         detail: e.to_string(),
@@ -262,6 +333,9 @@ pub fn play(input: &Path, o: &PlayOptions) -> Result<Played, ReplayError> {
         libc::signal(libc::SIGINT, old_int);
         libc::signal(libc::SIGTERM, old_term);
     }
-    cleanup(&ns);
+    // Our ports and node are gone; the rest is ours to remove only if nobody else is there.
+    if crate::stack::namespace::live_nodes(&ns) == 0 {
+        cleanup(&ns);
+    }
     result
 }

@@ -14,7 +14,9 @@
 //!   from the tick numbers as for the outer loop.
 //!
 //! On a lockstep (`sim`) log this is the simulator's own tick schedule, so the comparison is
-//! exact; on a realtime log it is exactly the input each command answered. Controllers are
+//! exact; on a realtime log it is exactly the input each command answered. The reference an
+//! `inner/status` says it used is also checked against the log: the recorded
+//! `outer/velocity_ref` answering its `v_ref_state_seq`, or exactly 0 on a stale step. Controllers are
 //! built from the recorded configuration. Every output field is compared with `f64::to_bits`.
 
 use super::{load, ReplayError};
@@ -76,6 +78,8 @@ pub struct ResimReport {
     pub restarts: u64,
     /// Output messages that differ in at least one field.
     pub divergent_messages: u64,
+    /// How many recorded values differ, per `topic.field`.
+    pub divergent_fields: BTreeMap<String, u64>,
     /// The earliest divergence (smallest `state_seq`, outer before inner), if any.
     pub first: Option<Divergence>,
 }
@@ -97,6 +101,11 @@ impl Cmp<'_> {
         self.report.fields_compared += 1;
         if recorded.to_bits() != recomputed.to_bits() {
             self.divergent = true;
+            *self
+                .report
+                .divergent_fields
+                .entry(format!("{topic}.{field}"))
+                .or_default() += 1;
             let d = Divergence {
                 topic,
                 seq: h.seq,
@@ -286,6 +295,17 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
         }
         if let Some(r) = &step.status {
             let t = topics::INNER_STATUS;
+            // The reference the loop says it used: the recorded `outer/velocity_ref` answering
+            // `v_ref_state_seq`, or exactly 0 on a stale step.
+            let expected = if r.ref_stale != 0 {
+                Some([0.0; 2])
+            } else {
+                v_refs.get(&r.v_ref_state_seq).copied()
+            };
+            if let Some(v) = expected {
+                c.field(t, &r.header, "v_ref_r", r.v_ref[0], v[0]);
+                c.field(t, &r.header, "v_ref_l", r.v_ref[1], v[1]);
+            }
             c.field(t, &r.header, "e_v_r", r.e_v[0], o.e_v[0]);
             c.field(t, &r.header, "e_v_l", r.e_v[1], o.e_v[1]);
             c.field(t, &r.header, "d_hat_r", r.d_hat[0], o.d_hat[0]);

@@ -98,8 +98,8 @@ fn alive(pid: u32) -> bool {
     }
 }
 
-/// Removes dead nodes of a namespace the iceoryx2 way.
-fn remove_dead_nodes(ns: &Namespace) {
+/// Removes dead nodes of a namespace the iceoryx2 way (their ports, services they alone held).
+pub fn remove_dead_nodes(ns: &Namespace) {
     set_log_level_from_env_or(LogLevel::Error);
     let Ok(cfg) = ns.iox_config() else { return };
     let _ = Node::<ipc::Service>::list(&cfg, |state| {
@@ -108,6 +108,20 @@ fn remove_dead_nodes(ns: &Namespace) {
         }
         CallbackProgression::Continue
     });
+}
+
+/// How many nodes of a namespace belong to a live process.
+pub fn live_nodes(ns: &Namespace) -> usize {
+    set_log_level_from_env_or(LogLevel::Error);
+    let Ok(cfg) = ns.iox_config() else { return 0 };
+    let mut n = 0;
+    let _ = Node::<ipc::Service>::list(&cfg, |state| {
+        if matches!(state, NodeState::Alive(_)) {
+            n += 1;
+        }
+        CallbackProgression::Continue
+    });
+    n
 }
 
 fn remove_run(prefix: &str, dir: &Path) -> usize {
