@@ -15,6 +15,7 @@
 //! reference (stale reference, restart after a gap). No clock, no I/O, no allocation.
 
 pub mod gate;
+pub mod impulse;
 
 use msgs::config::{Config, ControllerKind, RobotParams, Switching};
 use msgs::observer::DisturbanceObserver;

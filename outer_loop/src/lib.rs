@@ -18,6 +18,7 @@
 //! rules that decide when the loop steps, holds (cascade anti-windup) or restarts. No clock, no
 //! I/O, no allocation.
 
+pub mod disturbance;
 pub mod gate;
 pub mod trajectory;
 

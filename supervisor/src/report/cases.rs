@@ -1,0 +1,550 @@
+//! What the report runs, as data: the paper's four cases, the extra single cases and the
+//! sweeps, and [`plan`], which turns them into [`Job`]s.
+//!
+//! Theory of operation. A case is a list of dotted-key overrides of the base configuration;
+//! [`derive`] applies them through the same path as `--set` (so every derived configuration is
+//! validated), and [`plan`] walks [`PAPER`], [`EXTRAS`] and [`SWEEPS`] in that order, each on
+//! both scenarios. Adding a case or a sweep is adding one entry: the extras table of the
+//! markdown lists every extra, and a sweep's table, figure and one-line findings come from its
+//! entry alone. The discussion (`findings`) names the few entries it argues from by the
+//! constants below, so that renaming one is a compile error there and not a silent omission.
+
+use super::ReportError;
+use msgs::config::{Config, ControllerKind, Override, ScenarioKind};
+
+/// What a job belongs to.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Group {
+    /// One of the paper's four cases (traces kept for the figures).
+    Paper,
+    /// An extra single case (no slip, torque limit, SMC variants, switch mode...).
+    Extra,
+    /// A point of the sweep with this id, at parameter value `x`.
+    Sweep {
+        /// Sweep id (see [`SWEEPS`]).
+        sweep: &'static str,
+        /// Parameter value.
+        x: f64,
+    },
+}
+
+/// One simulation to run.
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// Unique id, e.g. `paper/oval/dob` or `slip/heart/smc/0.5`.
+    pub id: String,
+    /// Human description of the case.
+    pub label: String,
+    /// Paper case, extra case or sweep point.
+    pub group: Group,
+    /// The validated configuration.
+    pub cfg: Config,
+    /// Keep the trace and observer estimates (for figures).
+    pub capture: bool,
+}
+
+/// The two scenarios every case runs on, in report order.
+pub(super) const SCENARIOS: [ScenarioKind; 2] = [ScenarioKind::Oval, ScenarioKind::Heart];
+/// Both controllers, DOB first.
+pub(super) const BOTH: &[ControllerKind] = &[ControllerKind::Dob, ControllerKind::Smc];
+const DOB: &[ControllerKind] = &[ControllerKind::Dob];
+/// The look-ahead distances swept, m.
+pub(super) const L_VALUES: &[f64] = &[0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3];
+const OUTER: &[f64] = &[50.0, 100.0, 125.0, 200.0, 250.0, 500.0, 1000.0];
+
+/// One of the paper's four cases, with the paper's Table 1 entries for it.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct PaperCase {
+    /// Scenario.
+    pub scenario: ScenarioKind,
+    /// Controller.
+    pub controller: ControllerKind,
+    /// Table 1, "steady-state error (m)".
+    pub steady_error: &'static str,
+    /// Table 1, "overshoot (%)".
+    pub overshoot: &'static str,
+    /// Table 1, "oscillation".
+    pub oscillation: &'static str,
+}
+
+/// The paper's cases (its Figs. 3–6 and Table 1), in Table 1 order.
+pub(super) const PAPER: &[PaperCase] = &[
+    PaperCase {
+        scenario: ScenarioKind::Oval,
+        controller: ControllerKind::Dob,
+        steady_error: "almost zero",
+        overshoot: "no",
+        oscillation: "no",
+    },
+    PaperCase {
+        scenario: ScenarioKind::Oval,
+        controller: ControllerKind::Smc,
+        steady_error: "0.05",
+        overshoot: "no",
+        oscillation: "yes",
+    },
+    PaperCase {
+        scenario: ScenarioKind::Heart,
+        controller: ControllerKind::Dob,
+        steady_error: "almost zero",
+        overshoot: "10",
+        oscillation: "no",
+    },
+    PaperCase {
+        scenario: ScenarioKind::Heart,
+        controller: ControllerKind::Smc,
+        steady_error: "0.1",
+        overshoot: "40",
+        oscillation: "yes",
+    },
+];
+
+/// An extra single case, run on both scenarios.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ExtraCase {
+    /// Id suffix: the job is `extra/<scenario>/<name>`.
+    pub name: &'static str,
+    /// Description (the "case" column of §3).
+    pub label: &'static str,
+    /// Controller.
+    pub controller: ControllerKind,
+    /// Overrides of the base configuration.
+    pub sets: &'static [(&'static str, &'static str)],
+}
+
+/// The extra case without slip, disturbance and uncertainty (SPEC §4's zero-error check).
+pub(super) const EXTRA_NOMINAL: &str = "nominal";
+/// The extra case of the SMC with a slow inner loop (c_v = C1).
+pub(super) const EXTRA_SMC_SLOW_INNER: &str = "smc_slow_inner";
+
+/// The extra single cases, in the order of §3.
+pub(super) const EXTRAS: &[ExtraCase] = &[
+    ExtraCase {
+        name: EXTRA_NOMINAL,
+        label: "DOB, no slip, no disturbance, no uncertainty",
+        controller: ControllerKind::Dob,
+        sets: &[
+            ("plant.slip_scale", "0"),
+            ("plant.disturbance_scale", "0"),
+            ("plant.uncertainty", "0"),
+        ],
+    },
+    ExtraCase {
+        name: "noslip",
+        label: "DOB, no slip (disturbance and +20 % uncertainty kept)",
+        controller: ControllerKind::Dob,
+        sets: &[("plant.slip_scale", "0")],
+    },
+    ExtraCase {
+        name: "smc_noslip",
+        label: "SMC, no slip (disturbance and +20 % uncertainty kept)",
+        controller: ControllerKind::Smc,
+        sets: &[("plant.slip_scale", "0")],
+    },
+    ExtraCase {
+        name: "tau50",
+        label: "DOB, torque limit 50 N·m",
+        controller: ControllerKind::Dob,
+        sets: &[("controller.torque_limit_nm", "50")],
+    },
+    ExtraCase {
+        name: "tau100",
+        label: "DOB, torque limit 100 N·m",
+        controller: ControllerKind::Dob,
+        sets: &[("controller.torque_limit_nm", "100")],
+    },
+    ExtraCase {
+        name: EXTRA_SMC_SLOW_INNER,
+        label: "SMC with a slow inner loop, c_v = 2 (= C1)",
+        controller: ControllerKind::Smc,
+        sets: &[("controller.smc.c_v", "2")],
+    },
+    ExtraCase {
+        name: "smc_sat",
+        label: "SMC, boundary-layer saturation instead of sign",
+        controller: ControllerKind::Smc,
+        sets: &[("controller.smc.switching", "saturation")],
+    },
+    ExtraCase {
+        name: "switch",
+        label: "DOB, outer_mode = switch (closest reading of (28), γ = 0.05 m)",
+        controller: ControllerKind::Dob,
+        sets: &[("controller.outer_mode", "switch")],
+    },
+    ExtraCase {
+        name: "switch_smc",
+        label: "SMC, outer_mode = switch",
+        controller: ControllerKind::Smc,
+        sets: &[("controller.outer_mode", "switch")],
+    },
+];
+
+/// A sweep of SPEC §6: one key over values, on both scenarios, for the listed controllers.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// Id, also the figure's file stem (`figures/sweep_<id>.png`).
+    pub id: &'static str,
+    /// Title.
+    pub title: &'static str,
+    /// Parameter name with unit (axis label).
+    pub param: &'static str,
+    /// The dotted key swept.
+    pub key: &'static str,
+    /// Values (full report).
+    pub values: &'static [f64],
+    /// Values in `--quick` mode.
+    pub quick_values: &'static [f64],
+    /// Overrides fixed for the whole sweep.
+    pub fixed: &'static [(&'static str, &'static str)],
+    /// Controllers run.
+    pub controllers: &'static [ControllerKind],
+    /// Log x axis.
+    pub log_x: bool,
+    /// Skipped in `--quick` mode.
+    pub full_only: bool,
+    /// x is the look-ahead l: the DOB rows of the table add steady mean / l and the predicted
+    /// 2l·sin(α/2) (`Outcome::misalignment_m`).
+    pub lookahead_rows: bool,
+}
+
+/// The sweep of the slip scale.
+pub(super) const SWEEP_SLIP: &str = "slip";
+/// The sweep of l under full slip.
+pub(super) const SWEEP_LOOKAHEAD: &str = "lookahead";
+/// The sweep of l without slip.
+pub(super) const SWEEP_LOOKAHEAD_NOSLIP: &str = "lookahead_noslip";
+/// The sweep of the outer rate with the default plant and inner rates.
+pub(super) const SWEEP_OUTER_RATE: &str = "outer_rate";
+/// The sweep of the torque limit.
+pub(super) const SWEEP_TORQUE_LIMIT: &str = "torque_limit";
+/// The key a rate-grid sweep fixes to name its inner rate (§5.6 lists every such sweep).
+pub(super) const INNER_RATE_KEY: &str = "rates.inner_hz";
+
+/// The sweeps of SPEC §6 (and two that explain the results: l without slip, torque limit).
+pub const SWEEPS: &[Sweep] = &[
+    Sweep {
+        id: SWEEP_SLIP,
+        title: "Slip scale (SPEC §2 slip × s)",
+        param: "slip scale s (1)",
+        key: "plant.slip_scale",
+        values: &[0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0],
+        quick_values: &[0.0, 1.0],
+        fixed: &[],
+        controllers: BOTH,
+        log_x: false,
+        full_only: false,
+        lookahead_rows: false,
+    },
+    Sweep {
+        id: "uncertainty",
+        title: "Parameter uncertainty (plant masses and inertias × (1 + u))",
+        param: "uncertainty u (1)",
+        key: "plant.uncertainty",
+        values: &[-0.2, -0.1, 0.0, 0.1, 0.2],
+        quick_values: &[-0.2, 0.2],
+        fixed: &[],
+        controllers: BOTH,
+        log_x: false,
+        full_only: false,
+        lookahead_rows: false,
+    },
+    Sweep {
+        id: SWEEP_LOOKAHEAD,
+        title: "Look-ahead distance l, full slip",
+        param: "look-ahead l (m)",
+        key: "controller.lookahead_m",
+        values: L_VALUES,
+        quick_values: &[0.05, 0.1],
+        fixed: &[],
+        controllers: BOTH,
+        log_x: true,
+        full_only: false,
+        lookahead_rows: true,
+    },
+    Sweep {
+        id: SWEEP_LOOKAHEAD_NOSLIP,
+        title: "Look-ahead distance l, no slip (plant.slip_scale = 0)",
+        param: "look-ahead l (m)",
+        key: "controller.lookahead_m",
+        values: L_VALUES,
+        quick_values: &[0.1],
+        fixed: &[("plant.slip_scale", "0")],
+        controllers: DOB,
+        log_x: true,
+        full_only: false,
+        lookahead_rows: true,
+    },
+    Sweep {
+        id: SWEEP_OUTER_RATE,
+        title: "Outer-loop rate (plant and inner loop at 1000 Hz)",
+        param: "outer rate (Hz)",
+        key: "rates.outer_hz",
+        values: OUTER,
+        quick_values: &[100.0, 250.0],
+        fixed: &[],
+        controllers: BOTH,
+        log_x: true,
+        full_only: false,
+        lookahead_rows: false,
+    },
+    Sweep {
+        id: "rates_inner250",
+        title: "Outer rate with inner 250 Hz (plant 2000 Hz)",
+        param: "outer rate (Hz)",
+        key: "rates.outer_hz",
+        values: &[50.0, 125.0, 250.0],
+        quick_values: &[],
+        fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "250")],
+        controllers: BOTH,
+        log_x: true,
+        full_only: true,
+        lookahead_rows: false,
+    },
+    Sweep {
+        id: "rates_inner500",
+        title: "Outer rate with inner 500 Hz (plant 2000 Hz)",
+        param: "outer rate (Hz)",
+        key: "rates.outer_hz",
+        values: &[50.0, 100.0, 125.0, 250.0, 500.0],
+        quick_values: &[],
+        fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "500")],
+        controllers: BOTH,
+        log_x: true,
+        full_only: true,
+        lookahead_rows: false,
+    },
+    Sweep {
+        id: "rates_inner1000",
+        title: "Outer rate with inner 1000 Hz (plant 2000 Hz)",
+        param: "outer rate (Hz)",
+        key: "rates.outer_hz",
+        values: &[50.0, 100.0, 125.0, 200.0, 250.0, 500.0, 1000.0],
+        quick_values: &[],
+        fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "1000")],
+        controllers: BOTH,
+        log_x: true,
+        full_only: true,
+        lookahead_rows: false,
+    },
+    Sweep {
+        id: "rates_inner2000",
+        title: "Outer rate with inner 2000 Hz (plant 2000 Hz)",
+        param: "outer rate (Hz)",
+        key: "rates.outer_hz",
+        values: &[50.0, 100.0, 125.0, 200.0, 250.0, 500.0, 1000.0, 2000.0],
+        quick_values: &[],
+        fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "2000")],
+        controllers: BOTH,
+        log_x: true,
+        full_only: true,
+        lookahead_rows: false,
+    },
+    Sweep {
+        id: SWEEP_TORQUE_LIMIT,
+        title: "Wheel-torque limit (controller.torque_limit_nm)",
+        param: "torque limit (N·m)",
+        key: "controller.torque_limit_nm",
+        values: &[10.0, 20.0, 50.0, 100.0, 200.0, 500.0],
+        quick_values: &[50.0],
+        fixed: &[],
+        controllers: BOTH,
+        log_x: true,
+        full_only: false,
+        lookahead_rows: false,
+    },
+];
+
+impl Sweep {
+    /// The value this sweep fixes for `key`, if it fixes it.
+    pub(super) fn fixed_value(&self, key: &str) -> Option<&'static str> {
+        self.fixed.iter().find(|(k, _)| *k == key).map(|(_, v)| *v)
+    }
+}
+
+/// The job id of a paper case.
+pub(super) fn paper_id(sc: ScenarioKind, k: ControllerKind) -> String {
+    format!("paper/{}/{}", sc.name(), k.name())
+}
+
+/// The job id of an extra case.
+pub(super) fn extra_id(sc: ScenarioKind, name: &str) -> String {
+    format!("extra/{}/{name}", sc.name())
+}
+
+/// The controller's name in tables.
+pub(super) fn ctl_label(k: ControllerKind) -> &'static str {
+    match k {
+        ControllerKind::Dob => "DOB",
+        ControllerKind::Smc => "SMC",
+    }
+}
+
+/// A swept value as text: the value an override takes, and a table column head.
+pub(super) fn value_text(key: &str, x: f64) -> String {
+    if key.starts_with("rates.") {
+        format!("{}", x.round() as u64)
+    } else {
+        format!("{x}")
+    }
+}
+
+/// Base config with overrides applied through the same path as `--set` (and validated).
+pub(super) fn derive(
+    base: &Config,
+    id: &str,
+    sets: &[(&str, String)],
+) -> Result<Config, ReportError> {
+    let overrides: Vec<Override> = sets
+        .iter()
+        .map(|(k, v)| Override {
+            key: k.to_string(),
+            value: v.clone(),
+        })
+        .collect();
+    Config::from_toml_str(&base.to_toml(), "report base configuration", &overrides).map_err(
+        |source| ReportError::Config {
+            job: id.to_string(),
+            source,
+        },
+    )
+}
+
+/// The overrides every job starts with: its scenario and controller, then `sets`.
+fn case_sets<'a>(
+    sc: ScenarioKind,
+    k: ControllerKind,
+    sets: impl IntoIterator<Item = (&'a str, String)>,
+) -> Vec<(&'a str, String)> {
+    let mut s: Vec<(&str, String)> = vec![
+        ("scenario.name", sc.name().into()),
+        ("controller.kind", k.name().into()),
+    ];
+    s.extend(sets);
+    s
+}
+
+/// Every job of the report for `base` (`quick`: the paper cases, the extras and two or three
+/// points per sweep).
+pub fn plan(base: &Config, quick: bool) -> Result<Vec<Job>, ReportError> {
+    let mut jobs = paper_jobs(base)?;
+    jobs.extend(extra_jobs(base)?);
+    for sw in SWEEPS.iter().filter(|sw| !(quick && sw.full_only)) {
+        jobs.extend(sweep_jobs(base, sw, quick)?);
+    }
+    Ok(jobs)
+}
+
+fn paper_jobs(base: &Config) -> Result<Vec<Job>, ReportError> {
+    PAPER
+        .iter()
+        .map(|p| {
+            let id = paper_id(p.scenario, p.controller);
+            let cfg = derive(base, &id, &case_sets(p.scenario, p.controller, []))?;
+            Ok(Job {
+                label: format!("{} {}", p.scenario.name(), ctl_label(p.controller)),
+                id,
+                group: Group::Paper,
+                cfg,
+                capture: true,
+            })
+        })
+        .collect()
+}
+
+fn extra_jobs(base: &Config) -> Result<Vec<Job>, ReportError> {
+    let mut jobs = Vec::new();
+    for sc in SCENARIOS {
+        for e in EXTRAS {
+            let id = extra_id(sc, e.name);
+            let sets = e.sets.iter().map(|(a, b)| (*a, b.to_string()));
+            jobs.push(Job {
+                cfg: derive(base, &id, &case_sets(sc, e.controller, sets))?,
+                id,
+                label: e.label.to_string(),
+                group: Group::Extra,
+                capture: false,
+            });
+        }
+    }
+    Ok(jobs)
+}
+
+fn sweep_jobs(base: &Config, sw: &Sweep, quick: bool) -> Result<Vec<Job>, ReportError> {
+    let values = if quick { sw.quick_values } else { sw.values };
+    let mut jobs = Vec::new();
+    for sc in SCENARIOS {
+        for k in sw.controllers {
+            for &x in values {
+                let id = format!("{}/{}/{}/{}", sw.id, sc.name(), k.name(), x);
+                let sets = sw
+                    .fixed
+                    .iter()
+                    .map(|(a, b)| (*a, b.to_string()))
+                    .chain([(sw.key, value_text(sw.key, x))]);
+                jobs.push(Job {
+                    cfg: derive(base, &id, &case_sets(sc, *k, sets))?,
+                    label: format!("{} {} {} = {}", sc.name(), ctl_label(*k), sw.key, x),
+                    id,
+                    group: Group::Sweep { sweep: sw.id, x },
+                    capture: false,
+                });
+            }
+        }
+    }
+    Ok(jobs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_planned_job_is_valid_and_unique() {
+        let base = Config::default();
+        for quick in [true, false] {
+            let jobs = plan(&base, quick).unwrap();
+            let mut ids: Vec<&str> = jobs.iter().map(|j| j.id.as_str()).collect();
+            ids.sort_unstable();
+            let n = ids.len();
+            ids.dedup();
+            assert_eq!(ids.len(), n, "duplicate job ids");
+            assert!(jobs.iter().any(|j| j.group == Group::Paper));
+        }
+    }
+
+    #[test]
+    fn the_named_entries_exist() {
+        for id in [
+            SWEEP_SLIP,
+            SWEEP_LOOKAHEAD,
+            SWEEP_LOOKAHEAD_NOSLIP,
+            SWEEP_OUTER_RATE,
+            SWEEP_TORQUE_LIMIT,
+        ] {
+            assert_eq!(SWEEPS.iter().filter(|s| s.id == id).count(), 1, "{id}");
+        }
+        for name in [EXTRA_NOMINAL, EXTRA_SMC_SLOW_INNER] {
+            assert_eq!(
+                EXTRAS.iter().filter(|e| e.name == name).count(),
+                1,
+                "{name}"
+            );
+        }
+        assert!(SWEEPS
+            .iter()
+            .any(|s| s.fixed_value(INNER_RATE_KEY).is_some()));
+    }
+
+    #[test]
+    fn paper_cases_are_every_scenario_and_controller() {
+        for sc in SCENARIOS {
+            for k in BOTH {
+                let n = PAPER
+                    .iter()
+                    .filter(|p| p.scenario == sc && p.controller == *k)
+                    .count();
+                assert_eq!(n, 1, "{} {}", sc.name(), k.name());
+            }
+        }
+    }
+}
