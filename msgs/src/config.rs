@@ -114,6 +114,9 @@ pub enum OuterMode {
     Lookahead,
     /// Closest reading of (28): |e_p1| < γ is replaced by sign(e_p1)·γ inside h.
     Switch,
+    /// Beyond the paper (SPEC §4): `lookahead` with the advance rotated by the estimated crab
+    /// angle, so that M itself (not only P) tracks D under lateral slip.
+    Crab,
 }
 
 impl OuterMode {
@@ -122,6 +125,7 @@ impl OuterMode {
         match self {
             OuterMode::Lookahead => "lookahead",
             OuterMode::Switch => "switch",
+            OuterMode::Crab => "crab",
         }
     }
 }
@@ -376,6 +380,28 @@ impl Default for SmcGains {
     }
 }
 
+/// `[controller.crab]`: the crab-angle estimate of outer mode `crab` (SPEC §4).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CrabParams {
+    /// `controller.crab.tau_s`: time constant of the low-pass on M's body-frame velocity, s.
+    pub tau_s: f64,
+    /// `controller.crab.max_angle_rad`: the estimate is clipped to ± this, rad (< π/2).
+    pub max_angle_rad: f64,
+    /// `controller.crab.min_speed_mps`: below this filtered speed the estimate is held, m/s.
+    pub min_speed_mps: f64,
+}
+
+impl Default for CrabParams {
+    fn default() -> Self {
+        CrabParams {
+            tau_s: 0.05,
+            max_angle_rad: 0.8,
+            min_speed_mps: 0.1,
+        }
+    }
+}
+
 /// `[controller]`: which laws run and how.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -395,7 +421,13 @@ pub struct ControllerConfig {
     /// a guard against the singularity when P runs more than l ahead of D', m.
     pub h_floor_m: f64,
     /// `controller.torque_limit_nm`: symmetric wheel-torque saturation, N·m; absent = none.
+    /// Both loops know it: the velocity observer is fed the applied torque, and the position
+    /// loop rate-limits v_d to the wheel acceleration `accel_share` of it can give.
     pub torque_limit_nm: Option<f64>,
+    /// `controller.accel_share`: with a torque limit, the position loop changes v_d no faster
+    /// than `accel_share · torque_limit_nm / λ_max(M)` (rad/s²: the wheel acceleration that
+    /// share of the torque gives; the rest is left for the disturbances), in (0, 1].
+    pub accel_share: f64,
     /// `controller.stale_ref_ms`: in realtime, the inner loop holds v_d = 0 when the newest
     /// velocity reference answers a state older than this (simulated time), ms; at least one
     /// outer period. Absent: [`DEFAULT_STALE_REF_MS`] or two outer periods, whichever is longer
@@ -405,6 +437,8 @@ pub struct ControllerConfig {
     pub dob: DobGains,
     /// `[controller.smc]`.
     pub smc: SmcGains,
+    /// `[controller.crab]`.
+    pub crab: CrabParams,
 }
 
 impl Default for ControllerConfig {
@@ -417,9 +451,11 @@ impl Default for ControllerConfig {
             switch_gamma_m: 0.05,
             h_floor_m: 0.05,
             torque_limit_nm: None,
+            accel_share: 0.5,
             stale_ref_ms: None,
             dob: DobGains::default(),
             smc: SmcGains::default(),
+            crab: CrabParams::default(),
         }
     }
 }
@@ -767,6 +803,26 @@ impl Config {
                 Range::Positive,
             ),
             (
+                "controller.crab.tau_s",
+                self.controller.crab.tau_s,
+                Range::Positive,
+            ),
+            (
+                "controller.crab.max_angle_rad",
+                self.controller.crab.max_angle_rad,
+                Range::Positive,
+            ),
+            (
+                "controller.crab.min_speed_mps",
+                self.controller.crab.min_speed_mps,
+                Range::NonNegative,
+            ),
+            (
+                "controller.accel_share",
+                self.controller.accel_share,
+                Range::Positive,
+            ),
+            (
                 "metrics.settle_band_m",
                 self.metrics.settle_band_m,
                 Range::Positive,
@@ -792,6 +848,21 @@ impl Config {
             range.check(value).map_err(|m| (key.to_string(), m))?;
         }
         let err = |k: &str, m: String| Err((k.to_string(), m));
+        if self.controller.crab.max_angle_rad >= std::f64::consts::FRAC_PI_2 {
+            return err(
+                "controller.crab.max_angle_rad",
+                format!(
+                    "must be below π/2, got {}",
+                    self.controller.crab.max_angle_rad
+                ),
+            );
+        }
+        if self.controller.accel_share > 1.0 {
+            return err(
+                "controller.accel_share",
+                format!("must be at most 1, got {}", self.controller.accel_share),
+            );
+        }
         let r = &self.rates;
         for (key, hz) in [
             ("rates.plant_hz", r.plant_hz),

@@ -10,6 +10,12 @@
 //!   evaluated at M's error (e_p1 → l, invertible), and the desired point advanced by l along
 //!   the reference direction, `D' = D + l·ẋ_D / max(|ẋ_D|, v0)`, so that M (not P) tracks D.
 //! - `switch`: regulate M itself, with e_p1 replaced by sign(e_p1)·γ inside h when |e_p1| < γ.
+//! - `crab` (beyond the paper, SPEC §4): `lookahead` with the advance rotated by the crab angle
+//!   estimated from the poses ([`crab`]), `D' = D + l·R(−α̂)·ẋ_D / max(|ẋ_D|, v0)`, so that M
+//!   itself tracks D under lateral slip instead of sitting 2l·sin(α/2) off it.
+//!
+//! With a torque limit the position loop asks for no wheel speed the torque cannot reach: v_d
+//! changes by at most `accel_share · τ_max / λ_max(M)` per second ([`RateLimit`]).
 //!
 //! [`DobPosition`] is (24)–(27) with the sign of (26) corrected (§7.2) and the observer
 //! discretised as SPEC §3 says (`msgs::observer`); [`SmcPosition`] is the SPEC §5 baseline. Each
@@ -18,12 +24,15 @@
 //! rules that decide when the loop steps, holds (cascade anti-windup) or restarts. No clock, no
 //! I/O, no allocation.
 
+pub mod crab;
 pub mod disturbance;
 pub mod gate;
 pub mod trajectory;
 
+use crab::{CrabAngle, CrabEstimator};
 use msgs::config::{Config, ControllerKind, OuterMode, Switching};
 use msgs::observer::DisturbanceObserver;
+use msgs::robot::DynamicsCoeffs;
 use nalgebra::{Matrix2, Vector2};
 pub use trajectory::{RefSample, Trajectory};
 
@@ -43,7 +52,7 @@ pub struct PositionOutput {
     pub v_d: [f64; 2],
     /// The desired point D(t) of the scenario, m (what M must track; the metrics use it).
     pub desired: [f64; 2],
-    /// The point the law regulates towards: D' (lookahead) or D (switch), m.
+    /// The point the law regulates towards: D' (lookahead, crab) or D (switch), m.
     pub target: [f64; 2],
     /// The regulated error in the robot frame: e_P (lookahead) or e_p (switch), m.
     pub e_p: [f64; 2],
@@ -71,6 +80,8 @@ pub struct OuterGeometry {
     pub r: f64,
     /// Half track b, m.
     pub b: f64,
+    /// The crab estimate's parameters (mode `crab`).
+    pub crab: msgs::config::CrabParams,
 }
 
 /// What both laws need at one instant.
@@ -98,6 +109,15 @@ impl OuterGeometry {
             h_floor: cfg.controller.h_floor_m,
             r: cfg.robot.r,
             b: cfg.robot.b,
+            crab: cfg.controller.crab,
+        }
+    }
+
+    /// Mode `crab`: updates the estimator with the pose and returns α̂; other modes: 0.
+    fn crab_angle(&self, est: &mut CrabEstimator, pose: [f64; 3], dt: f64) -> CrabAngle {
+        match self.mode {
+            OuterMode::Crab => est.update(pose, dt),
+            _ => CrabAngle::default(),
         }
     }
 
@@ -132,10 +152,44 @@ impl OuterGeometry {
         )
     }
 
-    fn frame(&self, t: f64, pose: [f64; 3]) -> Frame {
+    /// The crab mode's advance: D' = D + l·R(−α̂)·u and its exact derivative, including the
+    /// rotation's rate α̂̇ (d/dt R(−α̂) = −α̂̇ J R(−α̂), J the 90° rotation).
+    pub fn crab_target(&self, s: &RefSample, a: CrabAngle) -> ([f64; 2], [f64; 2]) {
+        let (d, d_dot) = self.advanced_target(s);
+        // Near a stop of the reference (|ẋ_D| < 2 v0) the rotation fades out with the speed, as
+        // the advance itself does: there M's velocity is the slip's, not the path's.
+        let v = Vector2::from(s.v);
+        let speed = v.norm();
+        let v0 = self.v0;
+        let (w, w_dot) = if speed >= 2.0 * v0 {
+            (1.0, 0.0)
+        } else if speed <= v0 {
+            (0.0, 0.0)
+        } else {
+            ((speed - v0) / v0, v.dot(&Vector2::from(s.a)) / (speed * v0))
+        };
+        let a = CrabAngle {
+            alpha: a.alpha * w,
+            rate: a.rate * w + a.alpha * w_dot,
+        };
+        let off = Vector2::new(d[0] - s.p[0], d[1] - s.p[1]);
+        let off_dot = Vector2::new(d_dot[0] - s.v[0], d_dot[1] - s.v[1]);
+        let (sn, cs) = (-a.alpha).sin_cos();
+        let rot = Matrix2::new(cs, -sn, sn, cs);
+        let j = Matrix2::new(0.0, -1.0, 1.0, 0.0);
+        let off_r = rot * off;
+        let off_r_dot = rot * off_dot - j * off_r * a.rate;
+        (
+            [s.p[0] + off_r[0], s.p[1] + off_r[1]],
+            [s.v[0] + off_r_dot[0], s.v[1] + off_r_dot[1]],
+        )
+    }
+
+    fn frame(&self, t: f64, pose: [f64; 3], crab: CrabAngle) -> Frame {
         let s = self.trajectory.sample(t);
         let (target, target_dot) = match self.mode {
             OuterMode::Lookahead => self.advanced_target(&s),
+            OuterMode::Crab => self.crab_target(&s, crab),
             OuterMode::Switch => (s.p, s.v),
         };
         let (sin_t, cos_t) = pose[2].sin_cos();
@@ -144,7 +198,7 @@ impl OuterGeometry {
         let e_m = rot * Vector2::new(target[0] - pose[0], target[1] - pose[1]);
         let t_xdot = rot * Vector2::from(target_dot);
         let (e, e1_in_h) = match self.mode {
-            OuterMode::Lookahead => {
+            OuterMode::Lookahead | OuterMode::Crab => {
                 let floor = self.h_floor;
                 let e1 = if e_m[0].abs() < floor {
                     floor.copysign(e_m[0])
@@ -185,6 +239,7 @@ pub struct DobPosition {
     geometry: OuterGeometry,
     c2: f64,
     observer: DisturbanceObserver,
+    crab: CrabEstimator,
     /// T ẋ_D' and h at the previous sample: with the wheel speeds achieved since, (27)'s drift
     /// over the last interval.
     last: Option<(Vector2<f64>, Matrix2<f64>)>,
@@ -197,6 +252,7 @@ impl DobPosition {
             geometry,
             c2,
             observer: DisturbanceObserver::new(l2),
+            crab: CrabEstimator::new(geometry.crab),
             last: None,
         }
     }
@@ -205,13 +261,15 @@ impl DobPosition {
     /// sample.
     pub fn resume(&mut self) {
         self.observer.resume();
+        self.crab.resume();
         self.last = None;
     }
 
     /// One step at time `t` (s) from the measured pose and wheel speeds; `dt` (s) is the time
     /// elapsed since the previous step's sample (ignored on the first step).
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
-        let f = self.geometry.frame(t, m.pose);
+        let a = self.geometry.crab_angle(&mut self.crab, m.pose, dt);
+        let f = self.geometry.frame(t, m.pose, a);
         let (v_d, d_hat) = self.law(&f, m.wheel_speed, dt);
         PositionOutput {
             v_d,
@@ -259,6 +317,7 @@ pub struct SmcPosition {
     k_p: f64,
     switching: Switching,
     phi: f64,
+    crab: CrabEstimator,
 }
 
 impl SmcPosition {
@@ -276,13 +335,15 @@ impl SmcPosition {
             k_p,
             switching,
             phi,
+            crab: CrabEstimator::new(geometry.crab),
         }
     }
 
-    /// One step at time `t` from the measured pose (the wheel speeds and `dt` are unused:
-    /// static law).
-    pub fn step(&mut self, t: f64, m: &Measured, _dt: f64) -> PositionOutput {
-        let f = self.geometry.frame(t, m.pose);
+    /// One step at time `t` from the measured pose (the wheel speeds are unused: static law;
+    /// `dt` only feeds the crab estimate of mode `crab`).
+    pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
+        let a = self.geometry.crab_angle(&mut self.crab, m.pose, dt);
+        let f = self.geometry.frame(t, m.pose, a);
         let sw = f.e.map(|s| self.switching.apply(s, self.phi));
         let v = -(h_inv(&f.h) * (f.t_xdot + f.e * self.c_p + sw * self.k_p));
         PositionOutput {
@@ -295,13 +356,61 @@ impl SmcPosition {
     }
 }
 
-/// The position controller chosen by `controller.kind`.
+/// The v_d rate limit that keeps the position loop within the torque limit: each wheel's
+/// reference changes by at most `max_rate · Δt` per step (`controller.accel_share`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateLimit {
+    /// rad/s².
+    pub max_rate: f64,
+    prev: Option<[f64; 2]>,
+}
+
+impl RateLimit {
+    /// The limit of a configuration: `accel_share · torque_limit_nm / λ_max(M)` with the nominal
+    /// M (its largest eigenvalue, m11 + |m12|: the most inertia a torque on the wheels meets);
+    /// none without a torque limit.
+    pub fn from_config(cfg: &Config) -> Option<RateLimit> {
+        let limit = cfg.controller.torque_limit_nm?;
+        let c = DynamicsCoeffs::new(&cfg.robot);
+        Some(RateLimit {
+            max_rate: cfg.controller.accel_share * limit / (c.m11 + c.m12.abs()),
+            prev: None,
+        })
+    }
+
+    /// `v` limited to within `max_rate · dt` of the previous output (the first passes).
+    pub fn apply(&mut self, v: [f64; 2], dt: f64) -> [f64; 2] {
+        let out = match self.prev {
+            Some(p) if dt > 0.0 && dt.is_finite() => {
+                let m = self.max_rate * dt;
+                [
+                    p[0] + (v[0] - p[0]).clamp(-m, m),
+                    p[1] + (v[1] - p[1]).clamp(-m, m),
+                ]
+            }
+            _ => v,
+        };
+        self.prev = Some(out);
+        out
+    }
+}
+
+/// The position law chosen by `controller.kind`.
 #[derive(Debug, Clone, Copy)]
-pub enum PositionController {
+pub enum PositionLaw {
     /// (24)–(27).
     Dob(DobPosition),
     /// SPEC §5.
     Smc(SmcPosition),
+}
+
+/// The configured position controller: its law, and the v_d rate limit under a torque limit.
+#[derive(Debug, Clone, Copy)]
+pub struct PositionController {
+    /// The law.
+    pub law: PositionLaw,
+    /// With `controller.torque_limit_nm`.
+    pub limit: Option<RateLimit>,
 }
 
 impl PositionController {
@@ -309,32 +418,41 @@ impl PositionController {
     pub fn from_config(cfg: &Config) -> Self {
         let g = OuterGeometry::from_config(cfg);
         let c = &cfg.controller;
-        match c.kind {
-            ControllerKind::Dob => PositionController::Dob(DobPosition::new(g, c.dob.c2, c.dob.l2)),
-            ControllerKind::Smc => PositionController::Smc(SmcPosition::new(
+        let law = match c.kind {
+            ControllerKind::Dob => PositionLaw::Dob(DobPosition::new(g, c.dob.c2, c.dob.l2)),
+            ControllerKind::Smc => PositionLaw::Smc(SmcPosition::new(
                 g,
                 c.smc.c_p,
                 c.smc.k_p,
                 c.smc.switching,
                 c.smc.phi_p,
             )),
+        };
+        PositionController {
+            law,
+            limit: RateLimit::from_config(cfg),
         }
     }
 
     /// After a gap: the warm restart of the gate's `restart` rule (DOB: keep d̂_p, drop the
-    /// sample before the gap; SMC: nothing to do, it has no state).
+    /// sample before the gap; both: the crab estimate starts its differences again).
     pub fn resume(&mut self) {
-        if let PositionController::Dob(c) = self {
-            c.resume();
+        match &mut self.law {
+            PositionLaw::Dob(c) => c.resume(),
+            PositionLaw::Smc(c) => c.crab.resume(),
         }
     }
 
-    /// One step; see [`DobPosition::step`].
+    /// One step; see [`DobPosition::step`]. Under a torque limit v_d is rate-limited.
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
-        match self {
-            PositionController::Dob(c) => c.step(t, m, dt),
-            PositionController::Smc(c) => c.step(t, m, dt),
+        let mut o = match &mut self.law {
+            PositionLaw::Dob(c) => c.step(t, m, dt),
+            PositionLaw::Smc(c) => c.step(t, m, dt),
+        };
+        if let Some(l) = &mut self.limit {
+            o.v_d = l.apply(o.v_d, dt);
         }
+        o
     }
 }
 

@@ -18,8 +18,8 @@ pub struct RefSample {
 pub enum Trajectory {
     /// (34): x_D = 1 + sin t, y_D = cos t. Speed exactly 1 m/s.
     Oval,
-    /// (35) with correction §7.4 (last term cos(4πt/20)): period 40 s, zero speed at the cusp
-    /// t = 0, 40 s, …
+    /// (35) with correction §7.4 (last term cos(4πt/20)): period 40 s, zero speed at its two
+    /// cusps, the top (t = 0, 40 s, …) and the bottom (t = 20, 60 s, …).
     Heart,
 }
 
@@ -29,6 +29,19 @@ impl Trajectory {
         match s {
             ScenarioKind::Oval => Trajectory::Oval,
             ScenarioKind::Heart => Trajectory::Heart,
+        }
+    }
+
+    /// The instants in [0, `duration_s`] where the reference stops, |ẋ_D| = 0: the heart's cusps
+    /// at t = 20 k s (k = 0, 1, …); the oval has none. Used to take the cusps out of the
+    /// tracking metrics.
+    pub fn cusps(&self, duration_s: f64) -> Vec<f64> {
+        match self {
+            Trajectory::Oval => Vec::new(),
+            Trajectory::Heart => (0..)
+                .map(|k| 20.0 * k as f64)
+                .take_while(|&t| t <= duration_s + 1e-9)
+                .collect(),
         }
     }
 
@@ -89,6 +102,26 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The listed cusps are where the speed vanishes, and the speed vanishes nowhere else.
+    #[test]
+    fn cusps_are_exactly_the_zero_speed_instants() {
+        let h = Trajectory::Heart;
+        let cusps = h.cusps(80.0);
+        assert_eq!(cusps, vec![0.0, 20.0, 40.0, 60.0, 80.0]);
+        for &t in &cusps {
+            let v = h.sample(t).v;
+            assert!(v[0].hypot(v[1]) < 1e-12, "speed at {t}: {v:?}");
+        }
+        for i in 0..8000 {
+            let t = i as f64 * 0.01;
+            if cusps.iter().all(|c| (t - c).abs() > 0.5) {
+                let v = h.sample(t).v;
+                assert!(v[0].hypot(v[1]) > 0.05, "slow at {t}: {v:?}");
+            }
+        }
+        assert!(Trajectory::Oval.cusps(20.0).is_empty());
     }
 
     #[test]

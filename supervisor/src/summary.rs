@@ -80,6 +80,13 @@ pub fn metrics_table(m: &Metrics) -> String {
             format!("{:.5} m", m.error.steady_max_m),
         ),
         (
+            "tracking mean / max",
+            format!(
+                "{:.5} m / {:.5} m (steady state without ±2 s at cusps)",
+                m.error.tracking_mean_m, m.error.tracking_max_m
+            ),
+        ),
+        (
             "overshoot x / y",
             format!("{:.1} % / {:.1} %", m.overshoot_pct.x, m.overshoot_pct.y),
         ),
@@ -97,6 +104,10 @@ pub fn metrics_table(m: &Metrics) -> String {
         ),
         ("torque peak", format!("{:.3} N·m", m.torque_peak_nm)),
         ("effort", format!("{:.2} N²·m²·s", m.effort)),
+        (
+            "torque saturated",
+            format!("{:.1} % of ticks", 100.0 * m.torque_saturated_fraction),
+        ),
     ];
     let mut s = String::new();
     for (k, v) in rows {

@@ -79,7 +79,7 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
             cfg.controller.kind.name()
         ))
     })?;
-    let metrics = Metrics::compute(&rows, cfg.rates.plant_dt(), &cfg.metrics);
+    let metrics = Metrics::of(&rows, &cfg);
     let summary = SimSummary::new(&cfg, ticks, wall_s, metrics);
     if a.json {
         println!(

@@ -826,7 +826,7 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
     }
     drop(bus);
     let rows = col.rows();
-    let metrics = Metrics::compute(&rows, cfg.rates.plant_dt(), &cfg.metrics);
+    let metrics = Metrics::of(&rows, cfg);
     let wall_s = end_ns.saturating_sub(start_ns) as f64 / 1e9;
     take_deaths(dog.as_ref(), &mut first_death, &mut col, em);
     drop(dog);

@@ -1,0 +1,217 @@
+//! The crab-angle estimate of outer mode `crab` (SPEC §4, beyond the paper).
+//!
+//! Theory of operation. Under lateral slip the robot moves with a crab angle α between its
+//! heading θ and the direction of M's velocity: in the body frame M's velocity is
+//! (v_fwd, v_lat) with v_lat ≠ 0, α = atan2(v_lat, v_fwd). In `lookahead` mode the point P at l
+//! along the heading tracks D' = D + l·u (u the reference direction), which leaves M about
+//! 2l·sin(α/2) off D. `crab` advances D' along the heading the robot will have instead,
+//! D' = D + l·R(−α̂)·u, so that P − l·(heading) = D.
+//!
+//! α̂ comes from the measured poses, never from the observer's d̂_p2 (which also contains the
+//! motion of D' that α̂ itself causes: a loop that was measured to diverge in 0.15–3 s). Between
+//! two samples Δt apart, M's velocity is the chord (p_k − p_{k−1})/Δt expressed in the body frame
+//! at the mid heading (θ_{k−1} + θ_k)/2 — exact on a circular arc, so without lateral slip the
+//! estimate is 0 to rounding. Both components are low-passed (exact first order, time constant
+//! `controller.crab.tau_s`, so the filter is the same at every Δt), α̂ = atan2 of the filtered
+//! components, held while the filtered speed is below `controller.crab.min_speed_mps` (the
+//! direction of a standing robot means nothing), and clipped to ±`controller.crab.max_angle_rad`.
+//! The estimator also gives α̂'s rate over the last step, for the exact derivative of D'.
+//! Pure: no clock, no I/O, no allocation.
+
+use msgs::config::CrabParams;
+
+/// The estimate at one sample.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CrabAngle {
+    /// α̂, rad (positive: M moves to the robot's left of its heading).
+    pub alpha: f64,
+    /// dα̂/dt over the last step, rad/s.
+    pub rate: f64,
+}
+
+/// The pose-based crab-angle estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CrabEstimator {
+    params: CrabParams,
+    prev: Option<[f64; 3]>,
+    vel: Option<[f64; 2]>,
+    alpha: f64,
+}
+
+fn wrap_pi(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    a - tau * ((a + std::f64::consts::PI) / tau).floor()
+}
+
+impl CrabEstimator {
+    /// An estimator before its first pose (α̂ = 0).
+    pub fn new(params: CrabParams) -> Self {
+        CrabEstimator {
+            params,
+            prev: None,
+            vel: None,
+            alpha: 0.0,
+        }
+    }
+
+    /// The low-passed body-frame velocity of M (forward, lateral), m/s, once known.
+    pub fn velocity(&self) -> Option<[f64; 2]> {
+        self.vel
+    }
+
+    /// After a gap: the next pose starts the differences again (α̂ and the filtered velocity are
+    /// kept).
+    pub fn resume(&mut self) {
+        self.prev = None;
+    }
+
+    /// Takes the pose (x, y, θ) measured `dt` seconds after the previous one and returns the
+    /// estimate. The first pose (and a `dt` that is not positive and finite) changes nothing.
+    pub fn update(&mut self, pose: [f64; 3], dt: f64) -> CrabAngle {
+        let before = self.alpha;
+        if let Some(p) = self.prev.filter(|_| dt > 0.0 && dt.is_finite()) {
+            let (vx, vy) = ((pose[0] - p[0]) / dt, (pose[1] - p[1]) / dt);
+            let mid = p[2] + 0.5 * wrap_pi(pose[2] - p[2]);
+            let (s, c) = mid.sin_cos();
+            // T(θ_mid) of (21): world → body.
+            let body = [c * vx + s * vy, -s * vx + c * vy];
+            let k = 1.0 - (-dt / self.params.tau_s).exp();
+            let v = match self.vel {
+                None => body,
+                Some(f) => [f[0] + k * (body[0] - f[0]), f[1] + k * (body[1] - f[1])],
+            };
+            self.vel = Some(v);
+            if v[0].hypot(v[1]) >= self.params.min_speed_mps {
+                let m = self.params.max_angle_rad;
+                self.alpha = v[1].atan2(v[0]).clamp(-m, m);
+            }
+        }
+        if dt > 0.0 && dt.is_finite() || self.prev.is_none() {
+            self.prev = Some(pose);
+        }
+        let rate = if self.prev.is_some() && dt > 0.0 && dt.is_finite() {
+            (self.alpha - before) / dt
+        } else {
+            0.0
+        };
+        CrabAngle {
+            alpha: self.alpha,
+            rate,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> CrabParams {
+        CrabParams {
+            tau_s: 0.02,
+            max_angle_rad: 0.8,
+            min_speed_mps: 0.1,
+        }
+    }
+
+    /// A robot driving forward at 1 m/s while it slips sideways at a known 0.4 m/s, turning
+    /// at 0.5 rad/s: the estimate converges to atan2(0.4, 1).
+    #[test]
+    fn known_lateral_velocity_gives_its_crab_angle() {
+        let (fwd, lat, omega, dt) = (1.0, 0.4, 0.5, 0.004);
+        let mut est = CrabEstimator::new(params());
+        let mut pose = [0.0, 0.0, 0.3];
+        let mut last = CrabAngle::default();
+        for _ in 0..200 {
+            last = est.update(pose, dt);
+            // Exact motion over dt at constant body velocity and yaw rate (the chord of an arc
+            // points along the mid heading).
+            let th = pose[2];
+            let mid = th + 0.5 * omega * dt;
+            let chord = if omega.abs() > 0.0 {
+                2.0 * (0.5 * omega * dt).sin() / omega
+            } else {
+                dt
+            };
+            let (s, c) = mid.sin_cos();
+            pose[0] += chord * (c * fwd - s * lat);
+            pose[1] += chord * (s * fwd + c * lat);
+            pose[2] = th + omega * dt;
+        }
+        let want = f64::atan2(lat, fwd);
+        assert!(
+            (last.alpha - want).abs() < 1e-9,
+            "α̂ = {}, want {want}",
+            last.alpha
+        );
+        assert!(last.rate.abs() < 1e-6, "steady: rate {}", last.rate);
+        let v = est.velocity().unwrap();
+        // The chord of an arc is sin(x)/x of its length (x = ωΔt/2): speeds to 2e-7.
+        assert!((v[0] - fwd).abs() < 1e-6 && (v[1] - lat).abs() < 1e-6);
+    }
+
+    /// No lateral slip: the robot moves along its heading, on a curve: α̂ stays 0 to rounding.
+    #[test]
+    fn no_slip_gives_zero() {
+        let mut est = CrabEstimator::new(params());
+        let (mut x, mut y, mut th) = (0.0f64, 0.0f64, 0.0f64);
+        let (v, omega, dt) = (0.8, 1.3, 0.004);
+        for _ in 0..500 {
+            let a = est.update([x, y, th], dt);
+            assert!(a.alpha.abs() < 1e-9, "α̂ = {}", a.alpha);
+            let mid = th + 0.5 * omega * dt;
+            let chord = 2.0 * (0.5 * omega * dt).sin() / omega * v;
+            x += chord * mid.cos();
+            y += chord * mid.sin();
+            th += omega * dt;
+        }
+    }
+
+    /// The filter: a step in lateral velocity reaches 1 − e^{−t/τ} of its crab angle's tangent,
+    /// whatever the step length.
+    #[test]
+    fn low_pass_is_first_order_at_any_step() {
+        for dt in [0.001, 0.004, 0.02] {
+            let p = params();
+            let mut est = CrabEstimator::new(p);
+            let mut pose = [0.0, 0.0, 0.0];
+            // Forward 1 m/s to settle the filter.
+            for _ in 0..200 {
+                est.update(pose, dt);
+                pose[0] += dt;
+            }
+            // Then a lateral 0.5 m/s.
+            let n = (0.02 / dt).round() as usize; // one time constant
+            for _ in 0..n {
+                pose[0] += dt;
+                pose[1] += 0.5 * dt;
+                est.update(pose, dt);
+            }
+            let v = est.velocity().unwrap();
+            let want = 0.5 * (1.0 - (-1.0f64).exp());
+            assert!(
+                (v[1] - want).abs() < 1e-9,
+                "dt {dt}: v_lat {} vs {want}",
+                v[1]
+            );
+        }
+    }
+
+    #[test]
+    fn clipped_held_at_low_speed_and_first_pose_is_zero() {
+        let mut est = CrabEstimator::new(params());
+        assert_eq!(est.update([0.0, 0.0, 0.0], 0.004).alpha, 0.0, "first pose");
+        // Pure sideways motion: atan2 = π/2, clipped to 0.8.
+        let a = est.update([0.0, 0.004, 0.0], 0.004);
+        assert_eq!(a.alpha, 0.8);
+        assert!((a.rate - 0.8 / 0.004).abs() < 1e-9);
+        // Standing still: the filtered speed decays below 0.1 m/s eventually; α̂ is held.
+        let mut last = a;
+        for _ in 0..1000 {
+            last = est.update([0.0, 0.004, 0.0], 0.004);
+        }
+        assert_eq!(last.alpha, 0.8, "held");
+        assert!(est.velocity().unwrap()[1] < 0.1);
+        // No time passed: nothing changes.
+        assert_eq!(est.update([5.0, 5.0, 1.0], 0.0).alpha, 0.8);
+    }
+}
