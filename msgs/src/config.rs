@@ -390,14 +390,18 @@ pub struct CrabParams {
     pub max_angle_rad: f64,
     /// `controller.crab.min_speed_mps`: below this filtered speed the estimate is held, m/s.
     pub min_speed_mps: f64,
+    /// `controller.crab.full_speed_mps`: the rotation by α̂ is applied in full above this
+    /// reference speed and faded out linearly down to v0 (`advance_min_speed_mps`), m/s.
+    pub full_speed_mps: f64,
 }
 
 impl Default for CrabParams {
     fn default() -> Self {
         CrabParams {
-            tau_s: 0.05,
-            max_angle_rad: 0.8,
+            tau_s: 0.03,
+            max_angle_rad: 1.45,
             min_speed_mps: 0.1,
+            full_speed_mps: 0.8,
         }
     }
 }
@@ -816,6 +820,11 @@ impl Config {
                 "controller.crab.min_speed_mps",
                 self.controller.crab.min_speed_mps,
                 Range::NonNegative,
+            ),
+            (
+                "controller.crab.full_speed_mps",
+                self.controller.crab.full_speed_mps,
+                Range::Positive,
             ),
             (
                 "controller.accel_share",

@@ -14,9 +14,20 @@
 //! estimate is 0 to rounding. Both components are low-passed (exact first order, time constant
 //! `controller.crab.tau_s`, so the filter is the same at every Δt), α̂ = atan2 of the filtered
 //! components, held while the filtered speed is below `controller.crab.min_speed_mps` (the
-//! direction of a standing robot means nothing), and clipped to ±`controller.crab.max_angle_rad`.
+//! direction of a standing robot means nothing) and while it is beyond
+//! ±`controller.crab.max_angle_rad` (then M moves against the direction of travel, as while the
+//! robot turns round, which is no crab angle; holding keeps the estimate continuous).
 //! The estimator also gives α̂'s rate over the last step, for the exact derivative of D'.
-//! Pure: no clock, no I/O, no allocation.
+//!
+//! The drive direction ([`Direction`]). A differential-drive robot can follow a path forwards
+//! or backwards. Where the reference stops and leaves in the opposite direction (the heart's
+//! cusps), turning round on the spot under lateral slip sends P through the singular region of
+//! h (M beside D', e_p1 = 0) and the loop loses the robot; reversing does not. The direction
+//! s = ±1 is chosen each time the reference speed rises through v0 after a stop: s = +1 when
+//! the reference leaves within 90° of the heading, −1 otherwise, and held until the next stop.
+//! With s = −1 the controlled point P is l *behind* M along the heading (still l ahead along the
+//! direction of travel), `e_P = e_p − (s·l, 0)`, and α̂ is measured from the direction of
+//! travel, atan2(s·v_lat, s·v_fwd). Pure: no clock, no I/O, no allocation.
 
 use msgs::config::CrabParams;
 
@@ -36,6 +47,7 @@ pub struct CrabEstimator {
     prev: Option<[f64; 3]>,
     vel: Option<[f64; 2]>,
     alpha: f64,
+    sign: f64,
 }
 
 fn wrap_pi(a: f64) -> f64 {
@@ -51,6 +63,7 @@ impl CrabEstimator {
             prev: None,
             vel: None,
             alpha: 0.0,
+            sign: 1.0,
         }
     }
 
@@ -66,15 +79,26 @@ impl CrabEstimator {
     }
 
     /// Takes the pose (x, y, θ) measured `dt` seconds after the previous one and returns the
-    /// estimate. The first pose (and a `dt` that is not positive and finite) changes nothing.
+    /// estimate, for a robot driving forwards. The first pose (and a `dt` that is not positive
+    /// and finite) changes nothing.
     pub fn update(&mut self, pose: [f64; 3], dt: f64) -> CrabAngle {
+        self.update_in(pose, dt, 1.0)
+    }
+
+    /// The same for the drive direction `s` (±1): α̂ measured from the direction of travel
+    /// s·heading. After the direction changes the held estimate starts again from 0.
+    pub fn update_in(&mut self, pose: [f64; 3], dt: f64, s: f64) -> CrabAngle {
+        if s != self.sign {
+            self.sign = s;
+            self.alpha = 0.0;
+        }
         let before = self.alpha;
         if let Some(p) = self.prev.filter(|_| dt > 0.0 && dt.is_finite()) {
             let (vx, vy) = ((pose[0] - p[0]) / dt, (pose[1] - p[1]) / dt);
             let mid = p[2] + 0.5 * wrap_pi(pose[2] - p[2]);
-            let (s, c) = mid.sin_cos();
+            let (sn, cs) = mid.sin_cos();
             // T(θ_mid) of (21): world → body.
-            let body = [c * vx + s * vy, -s * vx + c * vy];
+            let body = [cs * vx + sn * vy, -sn * vx + cs * vy];
             let k = 1.0 - (-dt / self.params.tau_s).exp();
             let v = match self.vel {
                 None => body,
@@ -83,7 +107,14 @@ impl CrabEstimator {
             self.vel = Some(v);
             if v[0].hypot(v[1]) >= self.params.min_speed_mps {
                 let m = self.params.max_angle_rad;
-                self.alpha = v[1].atan2(v[0]).clamp(-m, m);
+                // From the direction of travel s·heading (continuous through ±90°, where the
+                // oval's crab angle goes). Beyond the bound the velocity is not a crab angle (the
+                // robot moves against its direction of travel, e.g. while it turns round):
+                // hold the last estimate rather than clip.
+                let a = (s * v[1]).atan2(s * v[0]);
+                if a.abs() <= m {
+                    self.alpha = a;
+                }
             }
         }
         if dt > 0.0 && dt.is_finite() || self.prev.is_none() {
@@ -101,6 +132,54 @@ impl CrabEstimator {
     }
 }
 
+/// The drive direction of mode `crab` (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Direction {
+    sign: f64,
+    stopped: bool,
+}
+
+impl Default for Direction {
+    fn default() -> Self {
+        Direction {
+            sign: 1.0,
+            stopped: true,
+        }
+    }
+}
+
+impl Direction {
+    /// Forwards, before the reference has moved.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The sign s = ±1 in force.
+    pub fn sign(&self) -> f64 {
+        self.sign
+    }
+
+    /// Given the reference velocity ẋ_D, the heading θ and v0: the direction, and whether it
+    /// has just changed.
+    pub fn update(&mut self, ref_v: [f64; 2], theta: f64, v0: f64) -> (f64, bool) {
+        let speed = ref_v[0].hypot(ref_v[1]);
+        if speed < v0 {
+            self.stopped = true;
+            return (self.sign, false);
+        }
+        if !self.stopped {
+            return (self.sign, false);
+        }
+        self.stopped = false;
+        let (sn, cs) = theta.sin_cos();
+        let along = ref_v[0] * cs + ref_v[1] * sn;
+        let s = if along >= 0.0 { 1.0 } else { -1.0 };
+        let changed = s != self.sign;
+        self.sign = s;
+        (s, changed)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -110,6 +189,7 @@ mod tests {
             tau_s: 0.02,
             max_angle_rad: 0.8,
             min_speed_mps: 0.1,
+            full_speed_mps: 0.4,
         }
     }
 
@@ -196,22 +276,79 @@ mod tests {
         }
     }
 
+    /// Driving backwards (heading opposite to the motion) the angle is measured from the
+    /// direction of travel: a backwards robot that slips to its right (its left as it travels)
+    /// has the same crab angle as a forwards one slipping to its left.
     #[test]
-    fn clipped_held_at_low_speed_and_first_pose_is_zero() {
+    fn backwards_crab_angle_is_measured_from_the_direction_of_travel() {
+        let mut est = CrabEstimator::new(params());
+        let dt = 0.004;
+        let mut pose = [0.0, 0.0, std::f64::consts::PI];
+        let mut a = CrabAngle::default();
+        for _ in 0..100 {
+            a = est.update_in(pose, dt, -1.0);
+            // Moving +x at 1 m/s while heading −x, and +y at 0.3 m/s.
+            pose[0] += dt;
+            pose[1] += 0.3 * dt;
+        }
+        assert!(
+            (a.alpha - f64::atan2(0.3, 1.0)).abs() < 1e-9,
+            "α̂ = {}",
+            a.alpha
+        );
+    }
+
+    #[test]
+    fn the_direction_is_chosen_when_the_reference_leaves_a_stop() {
+        let mut d = Direction::new();
+        assert_eq!(
+            d.update([0.05, 0.0], 0.0, 0.2),
+            (1.0, false),
+            "still stopped"
+        );
+        assert_eq!(d.update([1.0, 0.0], 0.0, 0.2), (1.0, false), "leaves ahead");
+        // Moving: a reference behind the heading does not flip it (no stop in between).
+        assert_eq!(d.update([-1.0, 0.0], 0.0, 0.2), (1.0, false));
+        // Through a stop, then away opposite to the heading: reverse.
+        assert_eq!(d.update([0.0, 0.0], 0.0, 0.2), (1.0, false));
+        assert_eq!(d.update([-0.5, 0.1], 0.0, 0.2), (-1.0, true));
+        assert_eq!(d.sign(), -1.0);
+        // Another stop, leaving ahead of the heading again: forwards.
+        d.update([0.0, 0.0], 0.0, 0.2);
+        assert_eq!(d.update([0.3, 0.0], 0.1, 0.2), (1.0, true));
+    }
+
+    #[test]
+    fn held_beyond_the_bound_and_at_low_speed_and_first_pose_is_zero() {
         let mut est = CrabEstimator::new(params());
         assert_eq!(est.update([0.0, 0.0, 0.0], 0.004).alpha, 0.0, "first pose");
-        // Pure sideways motion: atan2 = π/2, clipped to 0.8.
-        let a = est.update([0.0, 0.004, 0.0], 0.004);
-        assert_eq!(a.alpha, 0.8);
-        assert!((a.rate - 0.8 / 0.004).abs() < 1e-9);
-        // Standing still: the filtered speed decays below 0.1 m/s eventually; α̂ is held.
+        // 0.6 rad of crab (below the 0.8 bound): taken.
+        let (c, s) = (0.6f64.cos(), 0.6f64.sin());
+        let a = est.update([0.004 * c, 0.004 * s, 0.0], 0.004);
+        assert!((a.alpha - 0.6).abs() < 1e-12);
+        assert!((a.rate - 0.6 / 0.004).abs() < 1e-9);
+        // Then pure sideways motion (atan2 = π/2, beyond the bound): held, not clipped.
+        let mut p = [0.004 * c, 0.004 * s, 0.0];
         let mut last = a;
-        for _ in 0..1000 {
-            last = est.update([0.0, 0.004, 0.0], 0.004);
+        for _ in 0..200 {
+            p[1] += 0.004;
+            last = est.update(p, 0.004);
         }
-        assert_eq!(last.alpha, 0.8, "held");
+        assert!(
+            est.velocity().unwrap()[0] < 0.01,
+            "the filter has turned sideways"
+        );
+        // It followed the turn up to the bound, then held (no jump to the clip or beyond).
+        let held = last.alpha;
+        assert!(held > 0.7 && held <= 0.8, "α̂ = {held}");
+        assert_eq!(last.rate, 0.0);
+        // Standing still: the filtered speed decays below 0.1 m/s; α̂ is held.
+        for _ in 0..1000 {
+            last = est.update(p, 0.004);
+        }
+        assert_eq!(last.alpha, held, "held");
         assert!(est.velocity().unwrap()[1] < 0.1);
         // No time passed: nothing changes.
-        assert_eq!(est.update([5.0, 5.0, 1.0], 0.0).alpha, 0.8);
+        assert_eq!(est.update([5.0, 5.0, 1.0], 0.0).alpha, held);
     }
 }

@@ -29,7 +29,7 @@ pub mod disturbance;
 pub mod gate;
 pub mod trajectory;
 
-use crab::{CrabAngle, CrabEstimator};
+use crab::{CrabAngle, CrabEstimator, Direction};
 use msgs::config::{Config, ControllerKind, OuterMode, Switching};
 use msgs::observer::DisturbanceObserver;
 use msgs::robot::DynamicsCoeffs;
@@ -113,11 +113,23 @@ impl OuterGeometry {
         }
     }
 
-    /// Mode `crab`: updates the estimator with the pose and returns α̂; other modes: 0.
-    fn crab_angle(&self, est: &mut CrabEstimator, pose: [f64; 3], dt: f64) -> CrabAngle {
+    /// Mode `crab`: updates the drive direction and the estimator with the pose; returns α̂,
+    /// the direction s and whether it just changed. Other modes: (0, +1, false).
+    fn crab_angle(
+        &self,
+        est: &mut CrabEstimator,
+        dir: &mut Direction,
+        t: f64,
+        pose: [f64; 3],
+        dt: f64,
+    ) -> (CrabAngle, f64, bool) {
         match self.mode {
-            OuterMode::Crab => est.update(pose, dt),
-            _ => CrabAngle::default(),
+            OuterMode::Crab => {
+                let v = self.trajectory.sample(t).v;
+                let (s, flipped) = dir.update(v, pose[2], self.v0);
+                (est.update_in(pose, dt, s), s, flipped)
+            }
+            _ => (CrabAngle::default(), 1.0, false),
         }
     }
 
@@ -156,17 +168,23 @@ impl OuterGeometry {
     /// rotation's rate α̂̇ (d/dt R(−α̂) = −α̂̇ J R(−α̂), J the 90° rotation).
     pub fn crab_target(&self, s: &RefSample, a: CrabAngle) -> ([f64; 2], [f64; 2]) {
         let (d, d_dot) = self.advanced_target(s);
-        // Near a stop of the reference (|ẋ_D| < 2 v0) the rotation fades out with the speed, as
-        // the advance itself does: there M's velocity is the slip's, not the path's.
+        // Near a stop of the reference the rotation fades out with the speed, linearly from
+        // `controller.crab.full_speed_mps` down to v0, as the advance itself does below v0:
+        // there M's velocity is the slip's, not the path's.
         let v = Vector2::from(s.v);
         let speed = v.norm();
         let v0 = self.v0;
-        let (w, w_dot) = if speed >= 2.0 * v0 {
+        let full = self.crab.full_speed_mps.max(v0 * (1.0 + 1e-9));
+        let (w, w_dot) = if speed >= full {
             (1.0, 0.0)
         } else if speed <= v0 {
             (0.0, 0.0)
         } else {
-            ((speed - v0) / v0, v.dot(&Vector2::from(s.a)) / (speed * v0))
+            let span = full - v0;
+            (
+                (speed - v0) / span,
+                v.dot(&Vector2::from(s.a)) / (speed * span),
+            )
         };
         let a = CrabAngle {
             alpha: a.alpha * w,
@@ -185,7 +203,7 @@ impl OuterGeometry {
         )
     }
 
-    fn frame(&self, t: f64, pose: [f64; 3], crab: CrabAngle) -> Frame {
+    fn frame(&self, t: f64, pose: [f64; 3], crab: CrabAngle, s_dir: f64) -> Frame {
         let s = self.trajectory.sample(t);
         let (target, target_dot) = match self.mode {
             OuterMode::Lookahead => self.advanced_target(&s),
@@ -205,7 +223,7 @@ impl OuterGeometry {
                 } else {
                     e_m[0]
                 };
-                (e_m - Vector2::new(self.lookahead_m, 0.0), e1)
+                (e_m - Vector2::new(s_dir * self.lookahead_m, 0.0), e1)
             }
             OuterMode::Switch => {
                 let g = self.gamma;
@@ -240,6 +258,7 @@ pub struct DobPosition {
     c2: f64,
     observer: DisturbanceObserver,
     crab: CrabEstimator,
+    direction: Direction,
     /// T ẋ_D' and h at the previous sample: with the wheel speeds achieved since, (27)'s drift
     /// over the last interval.
     last: Option<(Vector2<f64>, Matrix2<f64>)>,
@@ -253,6 +272,7 @@ impl DobPosition {
             c2,
             observer: DisturbanceObserver::new(l2),
             crab: CrabEstimator::new(geometry.crab),
+            direction: Direction::new(),
             last: None,
         }
     }
@@ -268,8 +288,15 @@ impl DobPosition {
     /// One step at time `t` (s) from the measured pose and wheel speeds; `dt` (s) is the time
     /// elapsed since the previous step's sample (ignored on the first step).
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
-        let a = self.geometry.crab_angle(&mut self.crab, m.pose, dt);
-        let f = self.geometry.frame(t, m.pose, a);
+        let (a, s, flipped) =
+            self.geometry
+                .crab_angle(&mut self.crab, &mut self.direction, t, m.pose, dt);
+        if flipped {
+            // P moved to the other side of M: e_P jumps by 2l; not a disturbance.
+            self.observer.resume();
+            self.last = None;
+        }
+        let f = self.geometry.frame(t, m.pose, a, s);
         let (v_d, d_hat) = self.law(&f, m.wheel_speed, dt);
         PositionOutput {
             v_d,
@@ -318,6 +345,7 @@ pub struct SmcPosition {
     switching: Switching,
     phi: f64,
     crab: CrabEstimator,
+    direction: Direction,
 }
 
 impl SmcPosition {
@@ -336,14 +364,17 @@ impl SmcPosition {
             switching,
             phi,
             crab: CrabEstimator::new(geometry.crab),
+            direction: Direction::new(),
         }
     }
 
     /// One step at time `t` from the measured pose (the wheel speeds are unused: static law;
     /// `dt` only feeds the crab estimate of mode `crab`).
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
-        let a = self.geometry.crab_angle(&mut self.crab, m.pose, dt);
-        let f = self.geometry.frame(t, m.pose, a);
+        let (a, s, _) =
+            self.geometry
+                .crab_angle(&mut self.crab, &mut self.direction, t, m.pose, dt);
+        let f = self.geometry.frame(t, m.pose, a, s);
         let sw = f.e.map(|s| self.switching.apply(s, self.phi));
         let v = -(h_inv(&f.h) * (f.t_xdot + f.e * self.c_p + sw * self.k_p));
         PositionOutput {
