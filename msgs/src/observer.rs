@@ -262,6 +262,11 @@ mod tests {
     }
 
     #[test]
+    fn gain_is_what_it_was_built_with() {
+        assert_eq!(DisturbanceObserver::new(123.0).gain(), 123.0);
+    }
+
+    #[test]
     fn discrete_gain_tends_to_l() {
         let (a, k) = DisturbanceObserver::discrete_gains(300.0, 1e-7);
         assert!((k - 300.0).abs() < 1e-2, "K = {k}");

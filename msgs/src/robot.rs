@@ -75,6 +75,16 @@ mod tests {
     use super::*;
 
     #[test]
+    fn mass_matrix_and_wheel_yaw_rate() {
+        let p = RobotParams::default();
+        let c = DynamicsCoeffs::new(&p);
+        assert_eq!(c.mass_matrix(), [[c.m11, c.m12], [c.m12, c.m11]]);
+        // ω = r(φ̇R − φ̇L)/(2b) = 0.15·(5 − 2)/0.6
+        assert!((wheel_yaw_rate(&p, 5.0, 2.0) - 0.75).abs() < 1e-15);
+        assert!((wheel_yaw_rate(&p, 2.0, 5.0) + 0.75).abs() < 1e-15);
+    }
+
+    #[test]
     fn nominal_mass_matrix_matches_spec() {
         let c = DynamicsCoeffs::new(&RobotParams::default());
         assert!((c.m11 - 0.5275).abs() < 1e-4, "m11 = {}", c.m11);

@@ -166,6 +166,7 @@ mod tests {
     fn ticks_of_each_loop_and_the_reference_in_force() {
         let s = sched(1000, 500, 250);
         assert_eq!((s.inner_every(), s.outer_every()), (2, 4));
+        assert_eq!(s.plant_hz(), 1000);
         let inner: Vec<u64> = (0..9).filter(|&k| s.is_inner_tick(k)).collect();
         let outer: Vec<u64> = (0..9).filter(|&k| s.is_outer_tick(k)).collect();
         assert_eq!(inner, [0, 2, 4, 6, 8]);

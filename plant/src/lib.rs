@@ -292,6 +292,151 @@ mod tests {
         );
     }
 
+    /// SPEC §1–§2 written out again, independently of the model's code (its own slip and
+    /// disturbance signals, its own coefficients, M⁻¹ by Cramer's rule): the model's derivative
+    /// must agree term by term at several states, times, torques and signal scales.
+    fn spec_derivative(
+        p: &RobotParams,
+        k_slip: f64,
+        k_dist: f64,
+        t: f64,
+        s: [f64; 5],
+        tau: [f64; 2],
+    ) -> [f64; 5] {
+        let RobotParams {
+            m_g,
+            m_w,
+            i_g,
+            i_w,
+            i_d,
+            a,
+            b,
+            r,
+        } = *p;
+        let (x_th, w_r, w_l) = (s[2], s[3], s[4]);
+        let g = [k_slip * (1.0 + t.sin()), k_slip * (1.0 + t.cos())];
+        let gdd = [k_slip * t.cos(), -k_slip * t.sin()];
+        let eta = k_slip * t.sin();
+        let etadd = k_slip * t.cos();
+        let td = [k_dist * (1.0 + (0.2 * t).sin()), k_dist * (1.0 + (0.2 * t).cos())];
+        let fwd = r * (w_r + w_l) / 2.0 + (g[0] + g[1]) / 2.0;
+        let om = r * (w_r - w_l) / (2.0 * b) + (g[0] - g[1]) / (2.0 * b);
+        let m11 = m_g * (r * r / 4.0 + a * a * r * r / (4.0 * b * b))
+            + r * r / (4.0 * b * b) * (i_g + 2.0 * i_d)
+            + 2.0 * m_w * r * r
+            + i_w;
+        let m12 = m_g * (r * r / 4.0 - a * a * r * r / (4.0 * b * b))
+            - r * r / (4.0 * b * b) * (i_g + 2.0 * i_d);
+        let q1 = m_g * r / 4.0 * (1.0 + a * a / (b * b)) + r / (4.0 * b) * (i_g + 2.0 * i_d);
+        let q2 = m_g * r / 4.0 * (1.0 - a * a / (b * b)) - r / (4.0 * b) * (i_g + 2.0 * i_d);
+        let bw = m_g * r * r / (2.0 * b) * om;
+        let c = m_g * r / 2.0 * om;
+        let gg = m_g * a * r / (2.0 * b);
+        // τ − B v − Q γ̈ − C η̇ − G η̈ − τ_d, B = bw [[0, 1], [−1, 0]], G = gg (1, −1)
+        let rhs = [
+            tau[0] - bw * w_l - (q1 * gdd[0] + q2 * gdd[1]) - c * eta - gg * etadd - td[0],
+            tau[1] + bw * w_r - (q2 * gdd[0] + q1 * gdd[1]) - c * eta + gg * etadd - td[1],
+        ];
+        let det = m11 * m11 - m12 * m12;
+        [
+            fwd * x_th.cos() - eta * x_th.sin(),
+            fwd * x_th.sin() + eta * x_th.cos(),
+            om,
+            (m11 * rhs[0] - m12 * rhs[1]) / det,
+            (-m12 * rhs[0] + m11 * rhs[1]) / det,
+        ]
+    }
+
+    #[test]
+    fn derivative_is_spec_1_and_2_term_by_term() {
+        let p = RobotParams::default().with_mass_scale(0.2);
+        for (k_slip, k_dist) in [(1.0, 1.0), (0.7, 1.3), (0.0, 0.0), (2.0, 0.0)] {
+            let model = Model::with_params(
+                p,
+                Signals {
+                    slip_scale: k_slip,
+                    disturbance_scale: k_dist,
+                },
+            );
+            for (i, t) in [0.0, 0.3, 1.7, 4.4, 12.9].into_iter().enumerate() {
+                let s = [0.3 * i as f64, -1.1, 0.4 + i as f64, 3.0 - i as f64, -2.5 + 0.5 * i as f64];
+                let tau = [1.5 - i as f64, 0.25 * i as f64];
+                let want = spec_derivative(&p, k_slip, k_dist, t, s, tau);
+                let got = model.derivative(
+                    t,
+                    &StateVec::from_row_slice(&s),
+                    &Vector2::new(tau[0], tau[1]),
+                );
+                for j in 0..5 {
+                    assert!(
+                        (got[j] - want[j]).abs() < 1e-12 * (1.0 + want[j].abs()),
+                        "slip {k_slip} dist {k_dist} t {t} component {j}: {} vs {}",
+                        got[j],
+                        want[j]
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn signals_are_spec_2() {
+        let sig = Signals {
+            slip_scale: 0.5,
+            disturbance_scale: 2.0,
+        };
+        let t = 0.7f64;
+        let sl = sig.slip(t);
+        assert_eq!(sl.gamma_dot, [0.5 * (1.0 + t.sin()), 0.5 * (1.0 + t.cos())]);
+        assert_eq!(sl.gamma_ddot, [0.5 * t.cos(), -0.5 * t.sin()]);
+        assert_eq!(sl.eta_dot, 0.5 * t.sin());
+        assert_eq!(sl.eta_ddot, 0.5 * t.cos());
+        let td = sig.disturbance(t);
+        assert_eq!(td, [2.0 * (1.0 + (0.2 * t).sin()), 2.0 * (1.0 + (0.2 * t).cos())]);
+    }
+
+    /// A tick in n substeps is n RK4 steps of tick/n at the stage times t + i·tick/n.
+    #[test]
+    fn substeps_are_rk4_steps_at_their_own_times() {
+        let model = Model::with_params(
+            RobotParams::default().with_mass_scale(0.2),
+            Signals {
+                slip_scale: 1.0,
+                disturbance_scale: 1.0,
+            },
+        );
+        let s0 = State {
+            x: 0.1,
+            y: 0.2,
+            theta: 0.3,
+            w_r: 4.0,
+            w_l: -1.0,
+        };
+        let (t, tick, n) = (2.5, 0.01, 4u32);
+        let tau = [3.0, -2.0];
+        let got = model.advance(t, &s0, tau, tick, n).to_vec();
+        let h = tick / n as f64;
+        let mut v = s0.to_vec();
+        for i in 0..n {
+            v = model.rk4_step(t + i as f64 * h, &v, &Vector2::new(tau[0], tau[1]), h);
+        }
+        assert_eq!(got.map(f64::to_bits), v.map(f64::to_bits));
+        // And differs from one step of the whole tick (the substeps do something).
+        let one = model.advance(t, &s0, tau, tick, 1).to_vec();
+        assert!((one - got).norm() > 1e-12);
+    }
+
+    #[test]
+    fn state_finiteness_checks_every_component() {
+        let s = State::at_rest([1.0, 2.0, 3.0]);
+        assert!(s.is_finite());
+        for i in 0..5 {
+            let mut v = s.to_vec();
+            v[i] = f64::NAN;
+            assert!(!State::from_vec(&v).is_finite(), "component {i}");
+        }
+    }
+
     #[test]
     fn deterministic_bit_for_bit() {
         let model = Model::with_params(

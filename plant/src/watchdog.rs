@@ -169,6 +169,7 @@ mod tests {
     fn a_latched_safe_state_never_releases() {
         let mut w = TorqueWatchdog::new(20);
         w.offer(cmd(10, 2.0));
+        assert!(!w.is_latched());
         w.latch_safe();
         assert!(w.is_latched());
         w.offer(cmd(11, 2.0));
