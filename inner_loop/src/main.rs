@@ -108,9 +108,6 @@ impl Inner {
                 self.restarts += 1;
             }
             self.stats.woke(woke_ns);
-            self.stats
-                .wake_latency
-                .record(woke_ns.saturating_sub(s.header.publish_mono_ns));
             let t0 = mono_ns();
             let out = self.ctrl.step(s.wheel_speed, step.v_d, step.dt);
             let compute_ns = mono_ns().saturating_sub(t0);
@@ -143,14 +140,15 @@ impl Inner {
             self.seq += 1;
             self.cycles += 1;
             self.stale_steps += step.stale as u64;
+            // The deadline model: lateness = the state's age when the loop ran on it, then the
+            // work (law and publications), against the budget (default one inner period).
             let done = mono_ns();
-            self.stats.compute.record(done.saturating_sub(woke_ns));
-            // Its deadline: the torque must be out before the plant's next tick.
-            let period_ns = 1_000_000_000 / self.cfg.rates.plant_hz as u64;
-            if self.clock == ClockMode::Realtime
-                && done.saturating_sub(s.header.publish_mono_ns) > period_ns
-            {
-                self.stats.deadline_misses += 1;
+            let lateness = woke_ns.saturating_sub(s.header.publish_mono_ns);
+            let work = done.saturating_sub(woke_ns);
+            if self.clock == ClockMode::Realtime {
+                self.stats.cycle(lateness, work);
+            } else {
+                self.stats.compute.record(work);
             }
         }
         Ok(())
@@ -164,6 +162,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     let rx_control = Rx::<Control>::new(&node, topics::SUPERVISOR_CONTROL, 8, true)?;
     let mut tx_ready = Tx::new(&node, READY)?;
     rt_shell::fault::install();
+    let budget_ns = cfg.budgets_ns()[1];
     let mut inner = Inner {
         gate: InnerGate::from_config(&cfg, clock),
         ctrl: VelocityController::from_config(&cfg),
@@ -173,7 +172,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         clock,
         newest_ref: None,
         pending: VecDeque::with_capacity(64),
-        stats: LoopStats::new(),
+        stats: LoopStats::with_budget(budget_ns),
         stale_steps: 0,
         restarts: 0,
         cycles: 0,

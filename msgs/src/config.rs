@@ -496,6 +496,9 @@ pub struct LoopRt {
     pub priority: u8,
     /// CPU to pin the loop thread to; absent = no affinity.
     pub cpu: Option<usize>,
+    /// The loop's deadline budget, µs: a cycle misses its deadline when its start lateness plus
+    /// its compute time exceed it; absent = the loop's period.
+    pub budget_us: Option<u32>,
 }
 
 impl Default for LoopRt {
@@ -503,6 +506,7 @@ impl Default for LoopRt {
         LoopRt {
             priority: 80,
             cpu: None,
+            budget_us: None,
         }
     }
 }
@@ -532,6 +536,12 @@ pub struct RealtimeConfig {
     /// `realtime.supervisor.priority` (SCHED_FIFO, 0 = normal): the supervisor's watchdog
     /// thread, which puts the plant in its safe state as soon as a loop dies; `.cpu` pins it.
     pub supervisor: LoopRt,
+    /// `realtime.max_lag_ms`: when the plant falls further behind real time than this (its
+    /// tick k published later than start + k·period + this), the supervisor says so and the
+    /// run fails, unless `allow_lag`, ms.
+    pub max_lag_ms: u32,
+    /// `realtime.allow_lag`: only warn (once) when the plant falls behind `max_lag_ms`.
+    pub allow_lag: bool,
 }
 
 impl Default for RealtimeConfig {
@@ -540,22 +550,28 @@ impl Default for RealtimeConfig {
             plant: LoopRt {
                 priority: 80,
                 cpu: None,
+                budget_us: None,
             },
             inner: LoopRt {
                 priority: 79,
                 cpu: None,
+                budget_us: None,
             },
             outer: LoopRt {
                 priority: 70,
                 cpu: None,
+                budget_us: None,
             },
             mlockall: true,
             heartbeat_timeout_ms: 500,
             startup_timeout_ms: 10_000,
             gap_event_ms: 5,
+            max_lag_ms: 1000,
+            allow_lag: false,
             supervisor: LoopRt {
                 priority: 60,
                 cpu: None,
+                budget_us: None,
             },
         }
     }
@@ -719,6 +735,22 @@ impl Config {
             Some(ms) => s.ms_to_ticks(ms),
             None => s.ms_to_ticks(DEFAULT_STALE_REF_MS).max(2 * s.outer_every()),
         }
+    }
+
+    /// The deadline budgets of plant, inner loop and outer loop, ns: `realtime.<loop>.budget_us`
+    /// or the loop's period.
+    pub fn budgets_ns(&self) -> [u64; 3] {
+        let r = &self.rates;
+        let rt = &self.realtime;
+        let b = |l: &LoopRt, hz: u32| match l.budget_us {
+            Some(us) => us as u64 * 1000,
+            None => 1_000_000_000 / hz as u64,
+        };
+        [
+            b(&rt.plant, r.plant_hz),
+            b(&rt.inner, r.inner_hz),
+            b(&rt.outer, r.outer_hz),
+        ]
     }
 
     /// Serialises the resolved configuration as TOML (for logs and child processes).
@@ -971,6 +1003,18 @@ impl Config {
         }
         if self.realtime.gap_event_ms == 0 {
             return err("realtime.gap_event_ms", "must be positive".into());
+        }
+        if self.realtime.max_lag_ms == 0 {
+            return err("realtime.max_lag_ms", "must be positive".into());
+        }
+        for (key, rt) in [
+            ("realtime.plant", self.realtime.plant),
+            ("realtime.inner", self.realtime.inner),
+            ("realtime.outer", self.realtime.outer),
+        ] {
+            if rt.budget_us == Some(0) {
+                return err(&format!("{key}.budget_us"), "must be positive".into());
+            }
         }
         if self.duration_s() * self.rates.plant_hz as f64 > MAX_TICKS as f64 {
             return err(

@@ -158,7 +158,6 @@ impl Outer {
             };
             rx_state.drain_events()?;
             self.stats.woke(w.woke_ns);
-            self.stats.wake_latency.record(w.latency_ns());
             if process::stop_requested(rx_control)? {
                 return Ok(());
             }
@@ -173,11 +172,9 @@ impl Outer {
             if let Some(s) = newest {
                 self.offer(&s, newest_torque)?;
             }
-            let end = mono_ns();
-            self.stats.compute.record(end.saturating_sub(w.woke_ns));
-            if end > timer.next_deadline_ns() || w.latency_ns() >= period_ns {
-                self.stats.deadline_misses += 1;
-            }
+            // The deadline model: the timer's lateness plus the step, against the budget.
+            self.stats
+                .cycle(w.latency_ns(), mono_ns().saturating_sub(w.woke_ns));
         }
     }
 
@@ -222,6 +219,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     let rx_torque = Rx::<WheelTorque>::new(&node, topics::INNER_TORQUE, 64, false)?;
     let mut tx_ready = Tx::new(&node, READY)?;
     rt_shell::fault::install();
+    let budget_ns = cfg.budgets_ns()[2];
     let mut outer = Outer {
         schedule: Schedule::new(&cfg.rates),
         gate: OuterGate::from_config(&cfg, clock),
@@ -229,7 +227,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         tx_ref: Tx::new(&node, topics::OUTER_VELOCITY_REF)?,
         tx_status: Tx::new(&node, topics::OUTER_STATUS)?,
         cfg,
-        stats: LoopStats::new(),
+        stats: LoopStats::with_budget(budget_ns),
         cycles: 0,
         held: 0,
         restarts: 0,

@@ -318,7 +318,10 @@ mod tests {
         let gdd = [k_slip * t.cos(), -k_slip * t.sin()];
         let eta = k_slip * t.sin();
         let etadd = k_slip * t.cos();
-        let td = [k_dist * (1.0 + (0.2 * t).sin()), k_dist * (1.0 + (0.2 * t).cos())];
+        let td = [
+            k_dist * (1.0 + (0.2 * t).sin()),
+            k_dist * (1.0 + (0.2 * t).cos()),
+        ];
         let fwd = r * (w_r + w_l) / 2.0 + (g[0] + g[1]) / 2.0;
         let om = r * (w_r - w_l) / (2.0 * b) + (g[0] - g[1]) / (2.0 * b);
         let m11 = m_g * (r * r / 4.0 + a * a * r * r / (4.0 * b * b))
@@ -359,7 +362,13 @@ mod tests {
                 },
             );
             for (i, t) in [0.0, 0.3, 1.7, 4.4, 12.9].into_iter().enumerate() {
-                let s = [0.3 * i as f64, -1.1, 0.4 + i as f64, 3.0 - i as f64, -2.5 + 0.5 * i as f64];
+                let s = [
+                    0.3 * i as f64,
+                    -1.1,
+                    0.4 + i as f64,
+                    3.0 - i as f64,
+                    -2.5 + 0.5 * i as f64,
+                ];
                 let tau = [1.5 - i as f64, 0.25 * i as f64];
                 let want = spec_derivative(&p, k_slip, k_dist, t, s, tau);
                 let got = model.derivative(
@@ -392,7 +401,10 @@ mod tests {
         assert_eq!(sl.eta_dot, 0.5 * t.sin());
         assert_eq!(sl.eta_ddot, 0.5 * t.cos());
         let td = sig.disturbance(t);
-        assert_eq!(td, [2.0 * (1.0 + (0.2 * t).sin()), 2.0 * (1.0 + (0.2 * t).cos())]);
+        assert_eq!(
+            td,
+            [2.0 * (1.0 + (0.2 * t).sin()), 2.0 * (1.0 + (0.2 * t).cos())]
+        );
     }
 
     /// A tick in n substeps is n RK4 steps of tick/n at the stage times t + i·tick/n.

@@ -196,10 +196,6 @@ impl Plant {
         for k in 0..=n {
             let w = timer.wait();
             self.stats.woke(w.woke_ns);
-            self.stats.wake_latency.record(w.latency_ns());
-            if w.latency_ns() >= period_ns {
-                self.stats.deadline_misses += 1;
-            }
             let stop = self.poll_control()?;
             // Keep the reference listener drained every tick (it is only waited on when
             // catching up), so that its queue and socket never fill.
@@ -217,9 +213,10 @@ impl Plant {
                 return Ok(End::Stopped);
             }
             self.publish_state(k)?;
+            // The deadline model: the tick's lateness plus its work (integration and the
+            // publications) against the budget; the wait for the torque is not work.
             self.stats
-                .compute
-                .record(mono_ns().saturating_sub(w.woke_ns));
+                .cycle(w.latency_ns(), mono_ns().saturating_sub(w.woke_ns));
             // A whole period or more behind: catching up; close the position loop too.
             let catching_up = w.latency_ns() >= period_ns;
             let outer_tick = catching_up && self.schedule.is_outer_tick(k);
@@ -247,10 +244,6 @@ impl Plant {
                     }
                     wait_readable(&[fd, ref_fd], Some(until - now));
                 }
-            }
-            let end = mono_ns();
-            if end > timer.next_deadline_ns() {
-                self.stats.deadline_misses += 1;
             }
         }
         Ok(End::Stopped)
@@ -342,6 +335,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         },
     );
     rt_shell::fault::install();
+    let budget_ns = cfg.budgets_ns()[0];
     let mut p = Plant {
         schedule: Schedule::new(&cfg.rates),
         watchdog: TorqueWatchdog::from_config(&cfg),
@@ -359,7 +353,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         acked: 0,
         published_ns: vec![(u64::MAX, 0); RING],
         e2e: DurationHistogram::new(),
-        stats: LoopStats::new(),
+        stats: LoopStats::with_budget(budget_ns),
         safe_ticks: 0,
         cycles: 0,
     };

@@ -53,6 +53,20 @@ impl DurationHistogram {
         self.0.saturating_record(ns.clamp(1, MAX_NS));
     }
 
+    /// The recorded distribution as (µs, count) pairs, one per µs that holds samples (for
+    /// plots and CSV; done once at the end, it allocates).
+    pub fn buckets_us(&self) -> Vec<(u64, u64)> {
+        let mut out: Vec<(u64, u64)> = Vec::new();
+        for v in self.0.iter_recorded() {
+            let us = v.value_iterated_to() / 1000;
+            match out.last_mut() {
+                Some((b, n)) if *b == us => *n += v.count_at_value(),
+                _ => out.push((us, v.count_at_value())),
+            }
+        }
+        out
+    }
+
     /// The percentiles, µs.
     pub fn percentiles(&self) -> Percentiles {
         let h = &self.0;
@@ -79,9 +93,11 @@ pub struct LoopStats {
     pub wake_latency: DurationHistogram,
     /// Time from wake-up to the end of the cycle's work, ns.
     pub compute: DurationHistogram,
-    /// Cycles whose work ended after the next deadline (periodic loops), or that woke later
-    /// than one period after their deadline.
+    /// Cycles whose start lateness plus compute time exceeded the loop's budget
+    /// (`realtime.<loop>.budget_us`, default the period): counted here, never logged one by one.
     pub deadline_misses: u64,
+    /// The budget, ns.
+    pub budget_ns: u64,
     last_wake_ns: Option<u64>,
 }
 
@@ -99,7 +115,27 @@ impl LoopStats {
             wake_latency: DurationHistogram::new(),
             compute: DurationHistogram::new(),
             deadline_misses: 0,
+            budget_ns: u64::MAX,
             last_wake_ns: None,
+        }
+    }
+
+    /// The same with a deadline budget, ns.
+    pub fn with_budget(budget_ns: u64) -> Self {
+        LoopStats {
+            budget_ns,
+            ..Self::new()
+        }
+    }
+
+    /// One cycle: it started `lateness_ns` after its deadline (or its input's publication) and
+    /// computed for `compute_ns`. Records both and counts a miss when their sum exceeds the
+    /// budget. No allocation.
+    pub fn cycle(&mut self, lateness_ns: u64, compute_ns: u64) {
+        self.wake_latency.record(lateness_ns);
+        self.compute.record(compute_ns);
+        if lateness_ns.saturating_add(compute_ns) > self.budget_ns {
+            self.deadline_misses += 1;
         }
     }
 
@@ -119,12 +155,18 @@ impl LoopStats {
             wake_latency: self.wake_latency.percentiles(),
             compute: self.compute.percentiles(),
             deadline_misses: self.deadline_misses,
+            budget_us: if self.budget_ns == u64::MAX {
+                0.0
+            } else {
+                self.budget_ns as f64 / 1000.0
+            },
+            wake_histogram_us: self.wake_latency.buckets_us(),
         }
     }
 }
 
 /// Timing of one loop, as reported.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct LoopReport {
     /// Configured rate, Hz.
     pub rate_hz: f64,
@@ -135,8 +177,14 @@ pub struct LoopReport {
     pub wake_latency: Percentiles,
     /// Compute time per cycle.
     pub compute: Percentiles,
-    /// Deadline misses.
+    /// Deadline misses: cycles whose lateness + compute exceeded the budget.
     pub deadline_misses: u64,
+    /// The budget, µs (0: none).
+    #[serde(default)]
+    pub budget_us: f64,
+    /// The wake-up latency distribution, (µs, count) per µs that holds samples.
+    #[serde(default)]
+    pub wake_histogram_us: Vec<(u64, u64)>,
 }
 
 /// What one loop process reports at the end of a run.
@@ -189,6 +237,33 @@ impl ProcessReport {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cycle_misses_when_lateness_plus_compute_exceed_the_budget() {
+        let mut s = LoopStats::with_budget(1_000_000);
+        s.cycle(400_000, 500_000);
+        assert_eq!(s.deadline_misses, 0);
+        s.cycle(600_000, 500_000);
+        assert_eq!(s.deadline_misses, 1);
+        let r = s.report(1000.0);
+        assert_eq!(r.budget_us, 1000.0);
+        assert_eq!(r.wake_latency.count, 2);
+        assert_eq!(r.wake_histogram_us.iter().map(|b| b.1).sum::<u64>(), 2);
+        assert_eq!(LoopStats::new().report(1.0).budget_us, 0.0);
+    }
+
+    #[test]
+    fn buckets_are_per_microsecond() {
+        let mut h = DurationHistogram::new();
+        for ns in [1_200, 1_900, 5_000, 5_400, 123_456] {
+            h.record(ns);
+        }
+        let b = h.buckets_us();
+        assert_eq!(b.iter().map(|x| x.1).sum::<u64>(), 5);
+        assert_eq!(b[0], (1, 2));
+        assert_eq!(b[1], (5, 2));
+        assert_eq!(b[2].0, 123);
+    }
 
     #[test]
     fn percentiles_of_known_values() {

@@ -5,6 +5,8 @@
 pub mod bus;
 pub mod config_file;
 pub mod faults;
+pub mod latency;
+pub mod load;
 pub mod metrics;
 pub mod plots;
 pub mod proto;

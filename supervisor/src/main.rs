@@ -38,6 +38,9 @@ enum Command {
     /// Fault-injection campaign on the real stack: stalls, kills, NaN, CPU load; a table of
     /// what was detected, how fast the plant was safe, and whether each case passed.
     Faults(commands::faults::FaultsArgs),
+    /// Timing and jitter: the stack's wake-up latency beside cyclictest, idle and under load,
+    /// as histograms (PNG, CSV) and percentiles; `--max-rate` finds the highest rate it holds.
+    Latency(commands::latency::LatencyArgs),
 }
 
 /// Options that choose and adjust the configuration; shared by every command that runs.
@@ -89,6 +92,7 @@ fn main() -> ExitCode {
         Command::Report(a) => commands::report::run(a),
         Command::Bench(a) => commands::bench::run(a),
         Command::Faults(a) => commands::faults::run(a),
+        Command::Latency(a) => commands::latency::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

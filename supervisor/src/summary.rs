@@ -133,6 +133,8 @@ pub struct TimingSummary {
     pub supervisor_lost: std::collections::BTreeMap<String, u64>,
     /// Messages the supervisor rejected as non-finite, per topic.
     pub supervisor_rejected_non_finite: std::collections::BTreeMap<String, u64>,
+    /// Realtime: the largest lag of the plant behind real time, ms (see `stack::lag`).
+    pub plant_lag_max_ms: Option<f64>,
 }
 
 /// Safety counters of a multi-process run.
@@ -308,6 +310,9 @@ impl RunSummary {
                     );
                 }
             }
+        }
+        if let Some(l) = self.timing.plant_lag_max_ms {
+            let _ = writeln!(s, "  plant lag behind real time, max: {l:.3} ms");
         }
         if let Some(e) = &self.timing.end_to_end {
             let _ = writeln!(

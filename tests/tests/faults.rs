@@ -295,3 +295,56 @@ fn the_quick_fault_campaign_runs_every_case() {
     assert_eq!(s["leftover_files"], 0);
     assert!(dir.join("kill-inner_loop.mcap").exists());
 }
+
+/// The overrun policy by its effect: a plant stopped for 400 ms falls 0.4 s behind real time;
+/// with `realtime.max_lag_ms = 100` the run ends as failed (exit 1) with the one-line reason,
+/// and with `realtime.allow_lag = true` as well it only warns and finishes (exit 0).
+#[test]
+fn a_plant_behind_real_time_fails_the_run_unless_allowed() {
+    let _one = one_stack_at_a_time();
+    for allow in [false, true] {
+        let log = scratch(&format!("faults-lag-{allow}")).join("run.mcap");
+        let allow_set = format!("realtime.allow_lag={allow}");
+        let mut run = Background::start(&[
+            "--duration",
+            "3",
+            "--set",
+            "realtime.max_lag_ms=100",
+            "--set",
+            &allow_set,
+            "--out",
+            log.to_str().unwrap(),
+        ]);
+        run.wait_ready();
+        std::thread::sleep(Duration::from_millis(1000));
+        run.stall(&["plant"], 400);
+        let (o, err) = run.finish();
+        let said = err
+            .lines()
+            // The event as it happens: a failure, or a warning when allowed (a failure is then
+            // followed by the stop event it causes and the exit message, as every failure).
+            .filter(|l| {
+                l.contains("failure: plant cannot hold 1000 Hz on this machine")
+                    || l.contains("warning: plant cannot hold 1000 Hz on this machine")
+            })
+            .count();
+        assert_eq!(said, 1, "the overrun is said once, as it happens:\n{err}");
+        if allow {
+            assert_eq!(
+                o.status.code(),
+                Some(0),
+                "allowed lag must not fail:\n{err}"
+            );
+        } else {
+            assert_eq!(o.status.code(), Some(1), "{err}");
+            let j = json(&o);
+            assert!(
+                j["failure"]
+                    .as_str()
+                    .unwrap_or("")
+                    .contains("behind real time"),
+                "{j}"
+            );
+        }
+    }
+}

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod bench_stack;
 pub mod faults;
+pub mod latency;
 pub mod replay;
 pub mod report;
 pub mod run;

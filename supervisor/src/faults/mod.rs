@@ -213,69 +213,14 @@ impl RunChild {
     }
 }
 
-/// The CPU load of the load case: stress-ng at normal priority if installed, else two burner
-/// threads. Returns a handle that stops it when dropped.
-enum Load {
-    StressNg(std::process::Child),
-    Burner(
-        std::sync::Arc<std::sync::atomic::AtomicBool>,
-        Vec<std::thread::JoinHandle<()>>,
-    ),
-}
-
-impl Load {
-    fn start(ms: u64) -> Load {
-        let secs = ms.div_ceil(1000).max(1);
-        match Command::new("stress-ng")
-            .args(["--cpu", "2", "--timeout", &format!("{secs}s"), "--quiet"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-        {
-            Ok(c) => Load::StressNg(c),
-            Err(_) => {
-                let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-                let threads = (0..2)
-                    .map(|_| {
-                        let stop = stop.clone();
-                        std::thread::spawn(move || {
-                            let mut x = 0u64;
-                            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
-                                x = std::hint::black_box(x.wrapping_mul(6364136223846793005) + 1);
-                            }
-                        })
-                    })
-                    .collect();
-                Load::Burner(stop, threads)
-            }
-        }
-    }
-}
-
-impl Drop for Load {
-    fn drop(&mut self) {
-        match self {
-            Load::StressNg(c) => {
-                let _ = c.kill();
-                let _ = c.wait();
-            }
-            Load::Burner(stop, threads) => {
-                stop.store(true, std::sync::atomic::Ordering::Relaxed);
-                for t in threads.drain(..) {
-                    let _ = t.join();
-                }
-            }
-        }
-    }
-}
-
 /// The name of the load generator the load case will use.
 pub fn load_tool() -> String {
-    match Command::new("stress-ng").arg("--version").output() {
-        Ok(o) if o.status.success() => "stress-ng --cpu 2 (normal priority)".into(),
-        _ => "in-process burner threads ×2 (normal priority; stress-ng is not installed: \
-              apt-get install stress-ng)"
-            .into(),
+    if crate::load::stress_ng_available() {
+        "stress-ng --cpu 2 (normal priority)".into()
+    } else {
+        "in-process burner threads ×2 (normal priority; stress-ng is not installed: \
+         apt-get install stress-ng)"
+            .into()
     }
 }
 
@@ -398,7 +343,8 @@ impl CampaignOptions {
                 Fault::Load { ms } => {
                     sleep_until(at(case.at_s));
                     let start = mono_ns();
-                    let l = Load::start(*ms);
+                    let (l, _) =
+                        crate::load::Load::start(crate::load::LoadKind::Cpu, ms.div_ceil(1000));
                     sleep_until(start + ms * 1_000_000);
                     drop(l);
                     injections.push((start, mono_ns()));

@@ -20,6 +20,7 @@
 
 pub mod events;
 pub mod gaps;
+pub mod lag;
 pub mod namespace;
 pub mod pingpong;
 pub mod watchdog;
@@ -258,6 +259,9 @@ struct Collector {
     next_seq: BTreeMap<&'static str, u64>,
     /// Newest message time per process (plant, inner_loop, outer_loop), ns.
     last_seen: [u64; 3],
+    /// Realtime only: the overrun rule (from START on), and its first overrun.
+    lag: Option<lag::LagMonitor>,
+    overrun: Option<lag::Overrun>,
     /// Realtime only: the gap rules, and the gaps found but not yet emitted as events.
     gaps: Option<GapTracker>,
     new_gaps: Vec<gaps::Gap>,
@@ -292,6 +296,8 @@ impl Collector {
                     cfg.realtime.gap_event_ms as u64 * 1_000_000,
                 )
             }),
+            lag: None,
+            overrun: None,
             new_gaps: Vec::new(),
             gap_summary: GapSummary {
                 threshold_ms: cfg.realtime.gap_event_ms,
@@ -341,6 +347,13 @@ impl Collector {
                     self.states[i] = Some(*s);
                 }
                 self.step_of(0, &s.header);
+                if let Some(o) = self
+                    .lag
+                    .as_mut()
+                    .and_then(|l| l.state(k, s.header.publish_mono_ns))
+                {
+                    self.overrun.get_or_insert(o);
+                }
                 let d = self.trajectory.sample(self.schedule.time_of(k)).p;
                 let e = (d[0] - s.x).hypot(d[1] - s.y);
                 if e > self.bound_m && self.diverged.is_none() {
@@ -682,6 +695,14 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
             start_mono_ns: start_ns,
         });
         col.last_seen = [start_ns; 3];
+        if opts.clock == ClockMode::Realtime {
+            col.lag = Some(lag::LagMonitor::new(
+                start_ns,
+                1e9 / cfg.rates.plant_hz as f64,
+                cfg.realtime.max_lag_ms as u64 * 1_000_000,
+            ));
+        }
+        let mut overrun_said = false;
         let timeout_ns = cfg.realtime.heartbeat_timeout_ms as u64 * 1_000_000;
         let mut reason = String::from("the plant ran its last tick");
         let mut acked = 0;
@@ -708,26 +729,44 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
                 end_ns = now;
                 break;
             }
-            if let Some(f) = reap(&mut procs, em, false) {
-                failure = Some(f);
+            if let (Some(o), false) = (col.overrun, overrun_said) {
+                overrun_said = true;
+                let msg = lag::overrun_message(cfg.rates.plant_hz, &o, cfg.realtime.max_lag_ms);
+                if cfg.realtime.allow_lag {
+                    em.event(EventKind::Warning {
+                        message: format!("{msg}; running on (realtime.allow_lag)"),
+                    });
+                } else {
+                    failure = Some(msg);
+                }
+            }
+            let check = if failure.is_some() {
+                None
+            } else if let Some(f) = reap(&mut procs, em, false) {
+                Some(f)
             } else if let Some((_, d)) = &col.diverged {
-                failure = Some(d.clone());
+                Some(d.clone())
             } else if STOP_SIGNAL.load(Ordering::SeqCst) {
-                failure = Some("interrupted by a signal".into());
                 reason = "interrupted".into();
+                Some("interrupted by a signal".into())
             } else if now > start_ns && now.saturating_sub(prev_iter) < timeout_ns / 4 {
                 // (An iteration that comes late means the supervisor itself was starved of CPU;
                 // ages measured across it say nothing about the children.)
                 let oldest = (0..3).min_by_key(|&i| col.last_seen[i]).unwrap_or(0);
                 let age = now.saturating_sub(col.last_seen[oldest].max(start_ns));
-                if age > timeout_ns {
-                    failure = Some(format!(
+                (age > timeout_ns).then(|| {
+                    format!(
                         "{} stopped sending: no message for {} ms (realtime.heartbeat_timeout_ms = {})",
                         PROCESSES[oldest],
                         age / 1_000_000,
                         cfg.realtime.heartbeat_timeout_ms
-                    ));
-                }
+                    )
+                })
+            } else {
+                None
+            };
+            if check.is_some() {
+                failure = check;
             }
             if failure.is_some() {
                 end_ns = now;
@@ -802,6 +841,7 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
     }
     timing.end_to_end = timing.plant.as_ref().and_then(|p| p.end_to_end);
     timing.supervisor_received = col.received.clone();
+    timing.plant_lag_max_ms = col.lag.map(|l| l.worst_ns() as f64 / 1e6);
     timing.supervisor_lost = col.lost.clone();
     for (t, n) in [
         (bus.state.topic(), bus.state.rejected()),
