@@ -92,6 +92,9 @@ pub enum SeriesKind {
     Dashed,
     /// Solid line with a filled circle at every point (sweeps).
     LineMarkers,
+    /// Dashed line with an open circle at every point (sweeps: a second family of curves in
+    /// the same colours).
+    DashedMarkers,
     /// A cross at every point. A non-finite y puts the cross on the top edge of the panel:
     /// this is how sweeps mark a diverged run.
     Crosses,
@@ -223,6 +226,22 @@ pub struct SweepCurve {
     pub name: String,
     /// Points in parameter order.
     pub points: Vec<(f64, Option<f64>)>,
+    /// Colour; `None`: the palette colour of the curve's index.
+    pub color: Option<Rgb>,
+    /// Dashed line with open markers instead of a solid line with filled ones.
+    pub dashed: bool,
+}
+
+impl SweepCurve {
+    /// A solid curve in the palette colour of its index.
+    pub fn new(name: impl Into<String>, points: Vec<(f64, Option<f64>)>) -> SweepCurve {
+        SweepCurve {
+            name: name.into(),
+            points,
+            color: None,
+            dashed: false,
+        }
+    }
 }
 
 /// Figure (a) of the paper (its Figs. 3 and 5): the reference D (dashed, black) and M's path
@@ -335,7 +354,8 @@ pub fn observer_figure(
 }
 
 /// Figure (e): a metric against a swept parameter, one curve per `curves` entry (lines with
-/// markers over the runs that finished; a cross on the top edge for each diverged run).
+/// markers over the runs that finished, solid or dashed, in the curve's colour; a cross on the
+/// top edge for each diverged run).
 pub fn sweep_figure(
     title: &str,
     x_label: &str,
@@ -352,11 +372,16 @@ pub fn sweep_figure(
             .iter()
             .filter_map(|(x, y)| y.map(|y| (*x, y)))
             .collect();
+        let col = c.color.unwrap_or(color(i));
         series.push(Series {
             name: c.name.clone(),
             points: ok,
-            kind: SeriesKind::LineMarkers,
-            color: color(i),
+            kind: if c.dashed {
+                SeriesKind::DashedMarkers
+            } else {
+                SeriesKind::LineMarkers
+            },
+            color: col,
         });
         let bad: Vec<(f64, f64)> = c
             .points
@@ -369,7 +394,7 @@ pub fn sweep_figure(
                 name: String::new(),
                 points: bad,
                 kind: SeriesKind::Crosses,
-                color: color(i),
+                color: col,
             });
         }
     }
@@ -724,20 +749,33 @@ fn draw_panel(
         }
         let c = RGBColor(s.color.0, s.color.1, s.color.2);
         let style = ShapeStyle::from(&c).stroke_width(2);
+        let px = (
+            width.saturating_sub(label_y + 45).max(1) as f64 / (x1 - x0),
+            height.saturating_sub(label_x + 70).max(1) as f64 / (y1 - y0),
+        );
         let anno = match s.kind {
             SeriesKind::Line => chart
                 .draw_series(LineSeries::new(pts.iter().copied(), style))
                 .map_err(|e| draw_err(path, e))?,
-            SeriesKind::Dashed => {
-                let px = (
-                    width.saturating_sub(label_y + 45).max(1) as f64 / (x1 - x0),
-                    height.saturating_sub(label_x + 70).max(1) as f64 / (y1 - y0),
-                );
+            SeriesKind::Dashed => chart
+                .draw_series(
+                    dashes(pts, px, 12.0, 7.0)
+                        .into_iter()
+                        .map(|d| PathElement::new(d, style)),
+                )
+                .map_err(|e| draw_err(path, e))?,
+            SeriesKind::DashedMarkers => {
                 chart
                     .draw_series(
                         dashes(pts, px, 12.0, 7.0)
                             .into_iter()
                             .map(|d| PathElement::new(d, style)),
+                    )
+                    .map_err(|e| draw_err(path, e))?;
+                chart
+                    .draw_series(
+                        pts.iter()
+                            .map(|p| Circle::new(*p, 6, style.stroke_width(2))),
                     )
                     .map_err(|e| draw_err(path, e))?
             }
@@ -764,12 +802,19 @@ fn draw_panel(
             let kind = s.kind;
             anno.label(s.name.clone()).legend(move |(x, y)| {
                 let st = ShapeStyle::from(&c).stroke_width(3);
-                // A cross for crosses (one polyline through the centre), else a short line.
-                let path = match kind {
-                    SeriesKind::Crosses => vec![(6, -7), (20, 7), (13, 0), (6, 7), (20, -7)],
-                    _ => vec![(0, 0), (24, 0)],
+                // A cross for crosses (one polyline through the centre), two dashes for dashed
+                // kinds, else a short line.
+                let (a, b) = match kind {
+                    SeriesKind::Crosses => (
+                        vec![(6, -7), (20, 7), (13, 0), (6, 7), (20, -7)],
+                        Vec::new(),
+                    ),
+                    SeriesKind::Dashed | SeriesKind::DashedMarkers => {
+                        (vec![(0, 0), (9, 0)], vec![(15, 0), (24, 0)])
+                    }
+                    _ => (vec![(0, 0), (24, 0)], Vec::new()),
                 };
-                EmptyElement::at((x, y)) + PathElement::new(path, st)
+                EmptyElement::at((x, y)) + PathElement::new(a, st) + PathElement::new(b, st)
             });
         }
     }
@@ -830,10 +875,17 @@ mod tests {
             "test sweep",
             "l (m)",
             "error (m)",
-            &[SweepCurve {
-                name: "a".into(),
-                points: vec![(0.02, None), (0.05, Some(0.04)), (0.1, Some(0.08))],
-            }],
+            &[
+                SweepCurve::new(
+                    "a",
+                    vec![(0.02, None), (0.05, Some(0.04)), (0.1, Some(0.08))],
+                ),
+                SweepCurve {
+                    color: Some(BLACK_RGB),
+                    dashed: true,
+                    ..SweepCurve::new("b", vec![(0.02, Some(0.01)), (0.1, Some(0.02))])
+                },
+            ],
             false,
             true,
         );

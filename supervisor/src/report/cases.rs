@@ -1,13 +1,17 @@
-//! What the report runs, as data: the paper's four cases, the extra single cases and the
-//! sweeps, and [`plan`], which turns them into [`Job`]s.
+//! What the report runs, as data: the paper's four cases and the new controller beside them,
+//! the extra single cases and the sweeps, and [`plan`], which turns them into [`Job`]s.
 //!
 //! Theory of operation. A case is a list of dotted-key overrides of the base configuration;
 //! [`derive`] applies them through the same path as `--set` (so every derived configuration is
 //! validated), and [`plan`] walks [`PAPER`], [`EXTRAS`] and [`SWEEPS`] in that order, each on
-//! both scenarios. Adding a case or a sweep is adding one entry: the extras table of the
-//! markdown lists every extra, and a sweep's table, figure and one-line findings come from its
-//! entry alone. The discussion (`findings`) names the few entries it argues from by the
-//! constants below, so that renaming one is a compile error there and not a silent omission.
+//! both scenarios. A controller as the report runs it is a [`Variant`]: a kind and the
+//! overrides that make it ([`V_DOB`] the paper's proposed law as corrected, [`V_SMC`] the
+//! baseline, [`V_CRAB`] the DOB with `controller.outer_mode = crab`); the paper cases and the
+//! sweeps list variants, and every curve of a sweep is one (scenario, variant). Adding a case,
+//! a variant or a sweep is adding one entry: the extras table of the markdown lists every
+//! extra, and a sweep's table, figure and one-line findings come from its entry alone. The
+//! discussion (`findings`) names the few entries it argues from by the constants below, so
+//! that renaming one is a compile error there and not a silent omission.
 
 use super::ReportError;
 use msgs::config::{Config, ControllerKind, Override, ScenarioKind};
@@ -15,18 +19,57 @@ use msgs::config::{Config, ControllerKind, Override, ScenarioKind};
 /// What a job belongs to.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Group {
-    /// One of the paper's four cases (traces kept for the figures).
+    /// One of the paper's cases, or the new controller beside them (traces kept for the
+    /// figures).
     Paper,
     /// An extra single case (no slip, torque limit, SMC variants, switch mode...).
     Extra,
-    /// A point of the sweep with this id, at parameter value `x`.
+    /// A point of the sweep with this id, for one variant, at parameter value `x`.
     Sweep {
         /// Sweep id (see [`SWEEPS`]).
         sweep: &'static str,
+        /// [`Variant::name`] of the curve.
+        variant: &'static str,
         /// Parameter value.
         x: f64,
     },
 }
+
+/// A controller as the report runs it: a kind and the overrides that make it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Variant {
+    /// Id part of its jobs (`paper/oval/<name>`, `<sweep>/oval/<name>/<x>`).
+    pub name: &'static str,
+    /// Short label in tables and legends.
+    pub label: &'static str,
+    /// Controller.
+    pub controller: ControllerKind,
+    /// Overrides of the base configuration beyond `controller.kind`.
+    pub sets: &'static [(&'static str, &'static str)],
+}
+
+/// The paper's proposed controller as corrected (DOB, the base configuration's outer mode:
+/// `lookahead` by default).
+pub const V_DOB: Variant = Variant {
+    name: "dob",
+    label: "DOB",
+    controller: ControllerKind::Dob,
+    sets: &[],
+};
+/// The SMC baseline.
+pub const V_SMC: Variant = Variant {
+    name: "smc",
+    label: "SMC",
+    controller: ControllerKind::Smc,
+    sets: &[],
+};
+/// The new controller (SPEC §4, beyond the paper): the DOB with `controller.outer_mode = crab`.
+pub const V_CRAB: Variant = Variant {
+    name: "crab",
+    label: "DOB crab",
+    controller: ControllerKind::Dob,
+    sets: &[("controller.outer_mode", "crab")],
+};
 
 /// One simulation to run.
 #[derive(Debug, Clone)]
@@ -45,20 +88,26 @@ pub struct Job {
 
 /// The two scenarios every case runs on, in report order.
 pub(super) const SCENARIOS: [ScenarioKind; 2] = [ScenarioKind::Oval, ScenarioKind::Heart];
-/// Both controllers, DOB first.
-pub(super) const BOTH: &[ControllerKind] = &[ControllerKind::Dob, ControllerKind::Smc];
-const DOB: &[ControllerKind] = &[ControllerKind::Dob];
+/// Both of the paper's controllers, DOB first.
+pub(super) const BOTH: &[Variant] = &[V_DOB, V_SMC];
+/// The paper's controllers and the new one.
+pub(super) const ALL: &[Variant] = &[V_DOB, V_CRAB, V_SMC];
+const DOB: &[Variant] = &[V_DOB];
+const CRAB: &[Variant] = &[V_CRAB];
 /// The look-ahead distances swept, m.
 pub(super) const L_VALUES: &[f64] = &[0.02, 0.03, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3];
 const OUTER: &[f64] = &[50.0, 100.0, 125.0, 200.0, 250.0, 500.0, 1000.0];
 
-/// One of the paper's four cases, with the paper's Table 1 entries for it.
+/// One of the paper's four cases, with the paper's Table 1 entries for it, or the new
+/// controller beside them (the paper's entries "—").
 #[derive(Debug, Clone, Copy)]
 pub(super) struct PaperCase {
     /// Scenario.
     pub scenario: ScenarioKind,
     /// Controller.
-    pub controller: ControllerKind,
+    pub variant: Variant,
+    /// The "controller" column of Table 1.
+    pub label: &'static str,
     /// Table 1, "steady-state error (m)".
     pub steady_error: &'static str,
     /// Table 1, "overshoot (%)".
@@ -67,37 +116,61 @@ pub(super) struct PaperCase {
     pub oscillation: &'static str,
 }
 
-/// The paper's cases (its Figs. 3–6 and Table 1), in Table 1 order.
+/// The paper's cases (its Figs. 3–6 and Table 1), in Table 1 order, each scenario followed by
+/// the new controller (not in the paper).
 pub(super) const PAPER: &[PaperCase] = &[
     PaperCase {
         scenario: ScenarioKind::Oval,
-        controller: ControllerKind::Dob,
+        variant: V_DOB,
+        label: "proposed (DOB)",
         steady_error: "almost zero",
         overshoot: "no",
         oscillation: "no",
     },
     PaperCase {
         scenario: ScenarioKind::Oval,
-        controller: ControllerKind::Smc,
+        variant: V_SMC,
+        label: "SMC",
         steady_error: "0.05",
         overshoot: "no",
         oscillation: "yes",
     },
     PaperCase {
+        scenario: ScenarioKind::Oval,
+        variant: V_CRAB,
+        label: CRAB_LABEL,
+        steady_error: "—",
+        overshoot: "—",
+        oscillation: "—",
+    },
+    PaperCase {
         scenario: ScenarioKind::Heart,
-        controller: ControllerKind::Dob,
+        variant: V_DOB,
+        label: "proposed (DOB)",
         steady_error: "almost zero",
         overshoot: "10",
         oscillation: "no",
     },
     PaperCase {
         scenario: ScenarioKind::Heart,
-        controller: ControllerKind::Smc,
+        variant: V_SMC,
+        label: "SMC",
         steady_error: "0.1",
         overshoot: "40",
         oscillation: "yes",
     },
+    PaperCase {
+        scenario: ScenarioKind::Heart,
+        variant: V_CRAB,
+        label: CRAB_LABEL,
+        steady_error: "—",
+        overshoot: "—",
+        oscillation: "—",
+    },
 ];
+
+/// The new controller's name in Table 1.
+const CRAB_LABEL: &str = "new: crab (DOB, `outer_mode = crab`)";
 
 /// An extra single case, run on both scenarios.
 #[derive(Debug, Clone, Copy)]
@@ -196,16 +269,51 @@ pub struct Sweep {
     pub quick_values: &'static [f64],
     /// Overrides fixed for the whole sweep.
     pub fixed: &'static [(&'static str, &'static str)],
-    /// Controllers run.
-    pub controllers: &'static [ControllerKind],
+    /// Controllers run, one curve per scenario and variant.
+    pub variants: &'static [Variant],
     /// Log x axis.
     pub log_x: bool,
     /// Skipped in `--quick` mode.
     pub full_only: bool,
-    /// x is the look-ahead l: the DOB rows of the table add steady mean / l and the predicted
-    /// 2l·sin(α/2) (`Outcome::misalignment_m`).
+    /// x is the look-ahead l: the `lookahead`-mode DOB rows of the table add steady mean / l
+    /// and the predicted 2l·sin(α/2) (`Outcome::misalignment_m`).
     pub lookahead_rows: bool,
+    /// The table's rows per curve, in order (the first also names a divergence and its time).
+    pub rows: &'static [Measure],
+    /// The figure's panels, top to bottom.
+    pub panels: &'static [Measure],
 }
+
+/// A number a sweep shows per point (a table row, a figure panel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Measure {
+    /// `error.steady_mean_m`.
+    SteadyMean,
+    /// `error.steady_max_m`.
+    SteadyMax,
+    /// `error.tracking_mean_m` (the steady window without the cusps' ±2 s).
+    TrackingMean,
+    /// `error.tracking_max_m`.
+    TrackingMax,
+    /// `Outcome::cusp_max_m` (references with cusps only).
+    CuspMax,
+    /// `torque_peak_nm`.
+    PeakTorque,
+    /// `torque_saturated_fraction`.
+    Saturated,
+}
+
+/// The rows and panels of most sweeps.
+const STEADY_AND_PEAK: &[Measure] = &[Measure::SteadyMean, Measure::PeakTorque];
+/// The rows of the sweeps that compare tracking (the new controller's).
+const TRACKING_ROWS: &[Measure] = &[
+    Measure::SteadyMean,
+    Measure::SteadyMax,
+    Measure::TrackingMean,
+    Measure::TrackingMax,
+    Measure::CuspMax,
+    Measure::PeakTorque,
+];
 
 /// The sweep of the slip scale.
 pub(super) const SWEEP_SLIP: &str = "slip";
@@ -217,10 +325,15 @@ pub(super) const SWEEP_LOOKAHEAD_NOSLIP: &str = "lookahead_noslip";
 pub(super) const SWEEP_OUTER_RATE: &str = "outer_rate";
 /// The sweep of the torque limit.
 pub(super) const SWEEP_TORQUE_LIMIT: &str = "torque_limit";
+/// The sweep of l in outer mode crab.
+pub(super) const SWEEP_LOOKAHEAD_CRAB: &str = "lookahead_crab";
+/// The torque limit of the targets, N·m (a point of [`SWEEP_TORQUE_LIMIT`]).
+pub(super) const TARGET_TORQUE_NM: f64 = 20.0;
 /// The key a rate-grid sweep fixes to name its inner rate (§5.6 lists every such sweep).
 pub(super) const INNER_RATE_KEY: &str = "rates.inner_hz";
 
-/// The sweeps of SPEC §6 (and two that explain the results: l without slip, torque limit).
+/// The sweeps of SPEC §6 (and three that explain the results: l without slip, the torque
+/// limit, l of the new controller).
 pub const SWEEPS: &[Sweep] = &[
     Sweep {
         id: SWEEP_SLIP,
@@ -230,10 +343,12 @@ pub const SWEEPS: &[Sweep] = &[
         values: &[0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0],
         quick_values: &[0.0, 1.0],
         fixed: &[],
-        controllers: BOTH,
+        variants: BOTH,
         log_x: false,
         full_only: false,
         lookahead_rows: false,
+        rows: STEADY_AND_PEAK,
+        panels: STEADY_AND_PEAK,
     },
     Sweep {
         id: "uncertainty",
@@ -243,10 +358,12 @@ pub const SWEEPS: &[Sweep] = &[
         values: &[-0.2, -0.1, 0.0, 0.1, 0.2],
         quick_values: &[-0.2, 0.2],
         fixed: &[],
-        controllers: BOTH,
+        variants: BOTH,
         log_x: false,
         full_only: false,
         lookahead_rows: false,
+        rows: STEADY_AND_PEAK,
+        panels: STEADY_AND_PEAK,
     },
     Sweep {
         id: SWEEP_LOOKAHEAD,
@@ -256,10 +373,12 @@ pub const SWEEPS: &[Sweep] = &[
         values: L_VALUES,
         quick_values: &[0.05, 0.1],
         fixed: &[],
-        controllers: BOTH,
+        variants: BOTH,
         log_x: true,
         full_only: false,
         lookahead_rows: true,
+        rows: STEADY_AND_PEAK,
+        panels: STEADY_AND_PEAK,
     },
     Sweep {
         id: SWEEP_LOOKAHEAD_NOSLIP,
@@ -269,10 +388,12 @@ pub const SWEEPS: &[Sweep] = &[
         values: L_VALUES,
         quick_values: &[0.1],
         fixed: &[("plant.slip_scale", "0")],
-        controllers: DOB,
+        variants: DOB,
         log_x: true,
         full_only: false,
         lookahead_rows: true,
+        rows: STEADY_AND_PEAK,
+        panels: STEADY_AND_PEAK,
     },
     Sweep {
         id: SWEEP_OUTER_RATE,
@@ -282,10 +403,12 @@ pub const SWEEPS: &[Sweep] = &[
         values: OUTER,
         quick_values: &[100.0, 250.0],
         fixed: &[],
-        controllers: BOTH,
+        variants: BOTH,
         log_x: true,
         full_only: false,
         lookahead_rows: false,
+        rows: STEADY_AND_PEAK,
+        panels: STEADY_AND_PEAK,
     },
     Sweep {
         id: "rates_inner250",
@@ -295,10 +418,12 @@ pub const SWEEPS: &[Sweep] = &[
         values: &[50.0, 125.0, 250.0],
         quick_values: &[],
         fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "250")],
-        controllers: BOTH,
+        variants: BOTH,
         log_x: true,
         full_only: true,
         lookahead_rows: false,
+        rows: STEADY_AND_PEAK,
+        panels: STEADY_AND_PEAK,
     },
     Sweep {
         id: "rates_inner500",
@@ -308,10 +433,12 @@ pub const SWEEPS: &[Sweep] = &[
         values: &[50.0, 100.0, 125.0, 250.0, 500.0],
         quick_values: &[],
         fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "500")],
-        controllers: BOTH,
+        variants: BOTH,
         log_x: true,
         full_only: true,
         lookahead_rows: false,
+        rows: STEADY_AND_PEAK,
+        panels: STEADY_AND_PEAK,
     },
     Sweep {
         id: "rates_inner1000",
@@ -321,10 +448,12 @@ pub const SWEEPS: &[Sweep] = &[
         values: &[50.0, 100.0, 125.0, 200.0, 250.0, 500.0, 1000.0],
         quick_values: &[],
         fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "1000")],
-        controllers: BOTH,
+        variants: BOTH,
         log_x: true,
         full_only: true,
         lookahead_rows: false,
+        rows: STEADY_AND_PEAK,
+        panels: STEADY_AND_PEAK,
     },
     Sweep {
         id: "rates_inner2000",
@@ -334,23 +463,57 @@ pub const SWEEPS: &[Sweep] = &[
         values: &[50.0, 100.0, 125.0, 200.0, 250.0, 500.0, 1000.0, 2000.0],
         quick_values: &[],
         fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "2000")],
-        controllers: BOTH,
+        variants: BOTH,
         log_x: true,
         full_only: true,
         lookahead_rows: false,
+        rows: STEADY_AND_PEAK,
+        panels: STEADY_AND_PEAK,
     },
     Sweep {
         id: SWEEP_TORQUE_LIMIT,
         title: "Wheel-torque limit (controller.torque_limit_nm)",
         param: "torque limit (N·m)",
         key: "controller.torque_limit_nm",
-        values: &[10.0, 20.0, 50.0, 100.0, 200.0, 500.0],
-        quick_values: &[50.0],
+        values: &[5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 200.0, 500.0],
+        quick_values: &[20.0, 50.0],
         fixed: &[],
-        controllers: BOTH,
+        variants: ALL,
         log_x: true,
         full_only: false,
         lookahead_rows: false,
+        rows: &[
+            Measure::SteadyMean,
+            Measure::SteadyMax,
+            Measure::TrackingMean,
+            Measure::TrackingMax,
+            Measure::CuspMax,
+            Measure::Saturated,
+        ],
+        panels: &[
+            Measure::SteadyMean,
+            Measure::TrackingMax,
+            Measure::Saturated,
+        ],
+    },
+    Sweep {
+        id: SWEEP_LOOKAHEAD_CRAB,
+        title: "Look-ahead distance l of the new controller (outer_mode = crab), full slip",
+        param: "look-ahead l (m)",
+        key: "controller.lookahead_m",
+        values: L_VALUES,
+        quick_values: &[0.1],
+        fixed: &[],
+        variants: CRAB,
+        log_x: true,
+        full_only: false,
+        lookahead_rows: false,
+        rows: TRACKING_ROWS,
+        panels: &[
+            Measure::SteadyMean,
+            Measure::TrackingMax,
+            Measure::PeakTorque,
+        ],
     },
 ];
 
@@ -362,21 +525,13 @@ impl Sweep {
 }
 
 /// The job id of a paper case.
-pub(super) fn paper_id(sc: ScenarioKind, k: ControllerKind) -> String {
-    format!("paper/{}/{}", sc.name(), k.name())
+pub(super) fn paper_id(sc: ScenarioKind, v: &Variant) -> String {
+    format!("paper/{}/{}", sc.name(), v.name)
 }
 
 /// The job id of an extra case.
 pub(super) fn extra_id(sc: ScenarioKind, name: &str) -> String {
     format!("extra/{}/{name}", sc.name())
-}
-
-/// The controller's name in tables.
-pub(super) fn ctl_label(k: ControllerKind) -> &'static str {
-    match k {
-        ControllerKind::Dob => "DOB",
-        ControllerKind::Smc => "SMC",
-    }
 }
 
 /// A swept value as text: the value an override takes, and a table column head.
@@ -423,6 +578,17 @@ fn case_sets<'a>(
     s
 }
 
+/// The overrides of a variant's job: its scenario and controller, its own overrides, then
+/// `sets`.
+fn variant_sets<'a>(
+    sc: ScenarioKind,
+    v: &Variant,
+    sets: impl IntoIterator<Item = (&'a str, String)>,
+) -> Vec<(&'a str, String)> {
+    let own = v.sets.iter().map(|(a, b)| (*a, b.to_string()));
+    case_sets(sc, v.controller, own.chain(sets))
+}
+
 /// Every job of the report for `base` (`quick`: the paper cases, the extras and two or three
 /// points per sweep).
 pub fn plan(base: &Config, quick: bool) -> Result<Vec<Job>, ReportError> {
@@ -438,10 +604,10 @@ fn paper_jobs(base: &Config) -> Result<Vec<Job>, ReportError> {
     PAPER
         .iter()
         .map(|p| {
-            let id = paper_id(p.scenario, p.controller);
-            let cfg = derive(base, &id, &case_sets(p.scenario, p.controller, []))?;
+            let id = paper_id(p.scenario, &p.variant);
+            let cfg = derive(base, &id, &variant_sets(p.scenario, &p.variant, []))?;
             Ok(Job {
-                label: format!("{} {}", p.scenario.name(), ctl_label(p.controller)),
+                label: format!("{} {}", p.scenario.name(), p.variant.label),
                 id,
                 group: Group::Paper,
                 cfg,
@@ -473,19 +639,23 @@ fn sweep_jobs(base: &Config, sw: &Sweep, quick: bool) -> Result<Vec<Job>, Report
     let values = if quick { sw.quick_values } else { sw.values };
     let mut jobs = Vec::new();
     for sc in SCENARIOS {
-        for k in sw.controllers {
+        for v in sw.variants {
             for &x in values {
-                let id = format!("{}/{}/{}/{}", sw.id, sc.name(), k.name(), x);
+                let id = format!("{}/{}/{}/{}", sw.id, sc.name(), v.name, x);
                 let sets = sw
                     .fixed
                     .iter()
                     .map(|(a, b)| (*a, b.to_string()))
                     .chain([(sw.key, value_text(sw.key, x))]);
                 jobs.push(Job {
-                    cfg: derive(base, &id, &case_sets(sc, *k, sets))?,
-                    label: format!("{} {} {} = {}", sc.name(), ctl_label(*k), sw.key, x),
+                    cfg: derive(base, &id, &variant_sets(sc, v, sets))?,
+                    label: format!("{} {} {} = {}", sc.name(), v.label, sw.key, x),
                     id,
-                    group: Group::Sweep { sweep: sw.id, x },
+                    group: Group::Sweep {
+                        sweep: sw.id,
+                        variant: v.name,
+                        x,
+                    },
                     capture: false,
                 });
             }
@@ -520,6 +690,7 @@ mod tests {
             SWEEP_LOOKAHEAD_NOSLIP,
             SWEEP_OUTER_RATE,
             SWEEP_TORQUE_LIMIT,
+            SWEEP_LOOKAHEAD_CRAB,
         ] {
             assert_eq!(SWEEPS.iter().filter(|s| s.id == id).count(), 1, "{id}");
         }
@@ -538,13 +709,42 @@ mod tests {
     #[test]
     fn paper_cases_are_every_scenario_and_controller() {
         for sc in SCENARIOS {
-            for k in BOTH {
+            for v in ALL {
                 let n = PAPER
                     .iter()
-                    .filter(|p| p.scenario == sc && p.controller == *k)
+                    .filter(|p| p.scenario == sc && p.variant == *v)
                     .count();
-                assert_eq!(n, 1, "{} {}", sc.name(), k.name());
+                assert_eq!(n, 1, "{} {}", sc.name(), v.name);
             }
         }
+        let mut names: Vec<&str> = ALL.iter().map(|v| v.name).collect();
+        names.dedup();
+        assert_eq!(names.len(), ALL.len(), "variant names are ids");
+    }
+
+    /// The crab variant is outer mode crab, the others keep the base's mode; the torque-limit
+    /// sweep has the point of the targets.
+    #[test]
+    fn variants_make_their_configuration() {
+        let base = Config::default();
+        let jobs = plan(&base, false).unwrap();
+        let cfg = |id: &str| &jobs.iter().find(|j| j.id == id).unwrap().cfg;
+        use msgs::config::OuterMode;
+        assert_eq!(
+            cfg("paper/oval/crab").controller.outer_mode,
+            OuterMode::Crab
+        );
+        assert_eq!(
+            cfg("paper/heart/dob").controller.outer_mode,
+            base.controller.outer_mode
+        );
+        assert_eq!(cfg("paper/heart/crab").controller.kind, ControllerKind::Dob);
+        let t = cfg("torque_limit/heart/crab/20");
+        assert_eq!(t.controller.outer_mode, OuterMode::Crab);
+        assert_eq!(t.controller.torque_limit_nm, Some(TARGET_TORQUE_NM));
+        assert_eq!(
+            cfg("lookahead_crab/oval/crab/0.05").controller.lookahead_m,
+            0.05
+        );
     }
 }

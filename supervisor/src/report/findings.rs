@@ -1,34 +1,49 @@
 //! The generated discussion, §5 of the report, and the one-line findings under each sweep.
 //!
 //! Theory of operation. Every sentence either prints numbers taken from the outcomes or is
-//! chosen by a condition evaluated on them ("diverged", "below", "above"); nothing is assumed
-//! about a run that was not made (a missing run drops its sentence). [`findings`] writes the
-//! subsections 5.1–5.6, one function each; the entries they argue from are named by the
-//! constants of [`super::cases`]. [`sweep_findings`] depends on nothing but the sweep's own
-//! points, so a new sweep gets its findings for free.
+//! chosen by a condition evaluated on them ("diverged", "below", "above", "met"); nothing is
+//! assumed about a run that was not made (a missing run drops its sentence or its row).
+//! [`findings`] writes the subsections 5.1–5.7, one function each; the entries they argue from
+//! are named by the constants of [`super::cases`]. [`sweep_findings`] depends on nothing but
+//! the sweep's own points, so a new sweep gets its findings for free.
 
 use super::cases::{
-    ctl_label, value_text, Sweep, BOTH, EXTRA_NOMINAL, EXTRA_SMC_SLOW_INNER, INNER_RATE_KEY,
-    L_VALUES, SCENARIOS, SWEEPS, SWEEP_LOOKAHEAD, SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE,
-    SWEEP_SLIP, SWEEP_TORQUE_LIMIT,
+    value_text, Sweep, Variant, ALL, BOTH, EXTRA_NOMINAL, EXTRA_SMC_SLOW_INNER, INNER_RATE_KEY,
+    L_VALUES, PAPER, SCENARIOS, SWEEPS, SWEEP_LOOKAHEAD, SWEEP_LOOKAHEAD_CRAB,
+    SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE, SWEEP_SLIP, SWEEP_TORQUE_LIMIT, TARGET_TORQUE_NM,
+    V_CRAB, V_DOB, V_SMC,
 };
 use super::markdown::{m4, nm, status};
 use super::run::{extra, paper, sweep_point, sweep_points, Curve, Outcome};
-use msgs::config::{ControllerKind, ScenarioKind};
+use crate::metrics::CUSP_MARGIN_S;
+use crate::trace::TraceRow;
+use msgs::config::ScenarioKind;
+use outer_loop::Trajectory;
 use std::fmt::Write as _;
 
-/// Generated one-line conclusions under a sweep's table: per curve, which points diverged.
+/// Generated one-line conclusions under a sweep's table: per curve, which points diverged and
+/// when.
 pub(super) fn sweep_findings(w: &mut String, sw: &Sweep, curves: &[Curve<'_>]) {
-    for (sc, k, pts) in curves {
-        let (ok, bad) = split_finished(pts);
-        let name = format!("{} {}", sc.name(), ctl_label(*k));
+    for (sc, v, pts) in curves {
+        let (ok, _) = split_finished(pts);
+        let name = format!("{} {}", sc.name(), v.label);
+        let bad: Vec<String> = pts
+            .iter()
+            .filter_map(|(x, o)| {
+                o.diverged_t
+                    .map(|t| format!("{} (at t = {t:.2} s)", value_text(sw.key, *x)))
+            })
+            .collect();
         let line = if bad.is_empty() {
             format!("{name}: every point finished.")
         } else if ok.is_empty() {
-            format!("{name}: every point diverged.")
+            format!(
+                "{name}: every point diverged: {} = {}.",
+                sw.key,
+                bad.join(", ")
+            )
         } else {
-            let b: Vec<String> = bad.iter().map(|x| value_text(sw.key, *x)).collect();
-            format!("{name}: diverged at {} = {}.", sw.key, b.join(", "))
+            format!("{name}: diverged at {} = {}.", sw.key, bad.join(", "))
         };
         let _ = writeln!(w, "- {line}");
     }
@@ -55,16 +70,38 @@ pub(super) fn findings(w: &mut String, outcomes: &[Outcome]) {
     smc_baseline(w, outcomes);
     overshoot_and_oscillation(w, outcomes);
     loop_rates(w, outcomes);
+    new_controller(w, outcomes);
 }
 
 /// The DOB's oval paper run.
 fn dob_oval(outcomes: &[Outcome]) -> Option<&Outcome> {
-    paper(outcomes, ScenarioKind::Oval, ControllerKind::Dob)
+    paper(outcomes, ScenarioKind::Oval, &V_DOB)
 }
 
 /// The point of the look-ahead sweep (full slip, DOB) at l on `sc`.
 fn lookahead_point(outcomes: &[Outcome], sc: ScenarioKind, l: f64) -> Option<&Outcome> {
-    sweep_point(outcomes, SWEEP_LOOKAHEAD, sc, ControllerKind::Dob, l)
+    sweep_point(outcomes, SWEEP_LOOKAHEAD, sc, &V_DOB, l)
+}
+
+/// The heart's cusps within its paper run and the largest |ẋ_D| at them, m/s.
+fn heart_cusps(outcomes: &[Outcome]) -> Option<(Vec<f64>, f64)> {
+    let o = paper(outcomes, ScenarioKind::Heart, &V_DOB)?;
+    let traj = Trajectory::of(ScenarioKind::Heart);
+    let cusps = traj.cusps(o.job.cfg.duration_s());
+    let v = cusps
+        .iter()
+        .map(|c| {
+            let v = traj.sample(*c).v;
+            v[0].hypot(v[1])
+        })
+        .fold(0.0, f64::max);
+    Some((cusps, v))
+}
+
+/// "t = 0, 20, 40 s".
+fn times(ts: &[f64]) -> String {
+    let t: Vec<String> = ts.iter().map(|t| format!("{t}")).collect();
+    format!("t = {} s", t.join(", "))
 }
 
 /// §5.1: steady error ∝ l under slip.
@@ -87,7 +124,7 @@ fn steady_error_under_slip(w: &mut String, outcomes: &[Outcome]) {
     steady_error_without_slip(w, outcomes);
     prediction_matches(w, outcomes, &ratios);
     let not_zero = dob_oval(outcomes).is_some_and(|o| o.metrics.error.steady_mean_m > 0.01);
-    why_not_zero(w, not_zero);
+    why_not_zero(w, outcomes, not_zero);
 }
 
 fn steady_error_is_proportional_to_l(
@@ -127,7 +164,7 @@ fn steady_error_without_slip(w: &mut String, outcomes: &[Outcome]) {
                 outcomes,
                 SWEEP_LOOKAHEAD_NOSLIP,
                 ScenarioKind::Oval,
-                ControllerKind::Dob,
+                &V_DOB,
                 l,
             )
         })
@@ -148,16 +185,11 @@ fn steady_error_without_slip(w: &mut String, outcomes: &[Outcome]) {
             m4(o.metrics.error.steady_mean_m)
         );
     }
-    let slip_pts: Vec<String> = sweep_points(
-        outcomes,
-        SWEEP_SLIP,
-        ScenarioKind::Oval,
-        ControllerKind::Dob,
-    )
-    .into_iter()
-    .filter(|(_, o)| o.ok())
-    .map(|(x, o)| format!("{} m at s = {x}", m4(o.metrics.error.steady_mean_m)))
-    .collect();
+    let slip_pts: Vec<String> = sweep_points(outcomes, SWEEP_SLIP, ScenarioKind::Oval, &V_DOB)
+        .into_iter()
+        .filter(|(_, o)| o.ok())
+        .map(|(x, o)| format!("{} m at s = {x}", m4(o.metrics.error.steady_mean_m)))
+        .collect();
     if slip_pts.len() >= 2 {
         let _ = writeln!(
             w,
@@ -187,7 +219,7 @@ fn prediction_matches(w: &mut String, outcomes: &[Outcome], ratios: &[(f64, f64,
     );
 }
 
-fn why_not_zero(w: &mut String, not_zero: bool) {
+fn why_not_zero(w: &mut String, outcomes: &[Outcome], not_zero: bool) {
     if !not_zero {
         let _ = writeln!(
             w,
@@ -206,9 +238,19 @@ fn why_not_zero(w: &mut String, not_zero: bool) {
          heading of each run, to be compared with the measured steady error above it; the \
          no-slip sweep shows what happens when α vanishes. SPEC §2's physics warning also \
          applies: the oval's speed (1 m/s) equals max |η̇|, so at moments the wheels can only \
-         just compensate the sideways slip, and the heart's speed falls to zero at its upper cusp \
-         (t = 0, 40, 80 s) and at its lower tip (t = 20, 60 s), where any controller is pushed \
-         off by η̇ (the heart's error and torque peaks in the figures sit there).\n"
+         just compensate the sideways slip, and the heart's speed falls to zero at its cusps{}, \
+         where any controller is pushed off by η̇ (the heart's error and torque peaks in the \
+         figures sit there).\n",
+        match heart_cusps(outcomes) {
+            Some((c, v)) => format!(
+                " ({}; |ẋ_D| ≤ {v:.1e} m/s there; the upper point at the start and end of each \
+                 lap and the lower point half a lap later are both cusps — the lower point is \
+                 not a rounded tip: the reference stops there and leaves in the opposite \
+                 direction)",
+                times(&c)
+            ),
+            None => String::new(),
+        }
     );
     if not_zero {
         let _ = writeln!(
@@ -219,6 +261,22 @@ fn why_not_zero(w: &mut String, not_zero: bool) {
              printed cannot be run at all, and the `switch` mode, its closest reading, diverges \
              with the DOB where it diverges in §3.\n"
         );
+    }
+    let crab = paper(outcomes, ScenarioKind::Oval, &V_CRAB);
+    if let (Some(c), Some(d)) = (crab, dob_oval(outcomes)) {
+        let (ec, ed) = (c.metrics.error.steady_mean_m, d.metrics.error.steady_mean_m);
+        if c.ok() && ec < ed {
+            let _ = writeln!(
+                w,
+                "The new outer mode `crab` (SPEC §4, beyond the paper; §5.7) advances D' along \
+                 the direction rotated by the estimated crab angle, so that M rather than P sits \
+                 on the reference: on the oval its steady mean error is {:.1} mm against {:.1} mm \
+                 (the misalignment above removed, {:.0}× smaller).\n",
+                1e3 * ec,
+                1e3 * ed,
+                ed / ec
+            );
+        }
     }
 }
 
@@ -330,7 +388,7 @@ fn lookahead_rule(outcomes: &[Outcome], present: &[f64], steps: usize) -> Option
 fn torque_peaks(w: &mut String, outcomes: &[Outcome]) {
     let _ = writeln!(w, "### 5.3 Torque peaks of the observer-based inner loop\n");
     for sc in SCENARIOS {
-        if let Some(o) = paper(outcomes, sc, ControllerKind::Dob) {
+        if let Some(o) = paper(outcomes, sc, &V_DOB) {
             let _ = writeln!(
                 w,
                 "- {}: peak |τ| {} N·m in the first 0.1 s against a predicted M·(L1 + C1)·Δv_d \
@@ -355,21 +413,37 @@ fn torque_peaks(w: &mut String, outcomes: &[Outcome]) {
             .map(|o| 1000.0 * o.job.cfg.rates.outer_dt())
             .unwrap_or(f64::NAN),
     );
-    for k in BOTH {
-        smallest_torque_limit(w, outcomes, *k);
+    for v in ALL {
+        smallest_torque_limit(w, outcomes, v);
     }
     let _ = writeln!(
         w,
         "\nA finish is not good tracking: the steady errors of the torque-limit table show \
-         where a limit that is survived still costs accuracy. DOB divergence times on the heart \
-         under a limit: {} (its cusp, where the reference stops and turns, is at t = 40 s).\n",
-        heart_limit_divergences(outcomes)
+         where a limit that is survived still costs accuracy. Divergence times on the heart \
+         under a limit{}:",
+        match heart_cusps(outcomes) {
+            Some((c, _)) => format!(
+                " (its cusps, where the reference stops and leaves in the opposite direction, \
+                 are at {})",
+                times(&c)
+            ),
+            None => String::new(),
+        }
     );
+    for v in ALL {
+        let _ = writeln!(
+            w,
+            "- {}: {}.",
+            v.label,
+            heart_limit_divergences(outcomes, v)
+        );
+    }
+    let _ = writeln!(w);
 }
 
-/// One bullet of §5.3: the smallest swept torque limit with which `k` finishes both scenarios.
-fn smallest_torque_limit(w: &mut String, outcomes: &[Outcome], k: ControllerKind) {
-    let points = |sc: &ScenarioKind| sweep_points(outcomes, SWEEP_TORQUE_LIMIT, *sc, k);
+/// One bullet of §5.3: the smallest swept torque limit with which `v` finishes both scenarios.
+fn smallest_torque_limit(w: &mut String, outcomes: &[Outcome], v: &Variant) {
+    let points = |sc: &ScenarioKind| sweep_points(outcomes, SWEEP_TORQUE_LIMIT, *sc, v);
     let mut xs: Vec<f64> = SCENARIOS.iter().flat_map(&points).map(|(x, _)| x).collect();
     if xs.is_empty() {
         return;
@@ -386,24 +460,38 @@ fn smallest_torque_limit(w: &mut String, outcomes: &[Outcome], k: ControllerKind
         w,
         "- {} with `controller.torque_limit_nm`: the smallest swept limit that finishes on \
          both scenarios is {}.",
-        ctl_label(k),
+        v.label,
         smallest
             .map(|x| format!("{x} N·m"))
             .unwrap_or_else(|| "none".into())
     );
 }
 
-/// "x N·m at t = .. s" for each torque limit under which the DOB diverges on the heart.
-fn heart_limit_divergences(outcomes: &[Outcome]) -> String {
-    let t: Vec<String> = sweep_points(
-        outcomes,
-        SWEEP_TORQUE_LIMIT,
-        ScenarioKind::Heart,
-        ControllerKind::Dob,
-    )
-    .iter()
-    .filter_map(|(x, o)| o.diverged_t.map(|t| format!("{x} N·m at t = {t:.2} s")))
-    .collect();
+/// Where a divergence at `t` sits among the reference's cusps: in the initial approach (before
+/// the first cusp after the start) or how long after the last cusp before it.
+fn phase(cusps: &[f64], t: f64) -> String {
+    let later: Vec<f64> = cusps.iter().copied().filter(|c| *c > 0.0).collect();
+    match later.iter().rev().find(|c| **c <= t) {
+        Some(c) => format!("{:.2} s after the cusp at t = {c} s", t - c),
+        None => match later.first() {
+            Some(first) => format!(
+                "in the initial approach, before the first cusp after the start (t = {first} s)"
+            ),
+            None => "no cusp".into(),
+        },
+    }
+}
+
+/// "x N·m at t = .. s (phase)" for each torque limit under which `v` diverges on the heart.
+fn heart_limit_divergences(outcomes: &[Outcome], v: &Variant) -> String {
+    let cusps = heart_cusps(outcomes).map(|c| c.0).unwrap_or_default();
+    let t: Vec<String> = sweep_points(outcomes, SWEEP_TORQUE_LIMIT, ScenarioKind::Heart, v)
+        .iter()
+        .filter_map(|(x, o)| {
+            o.diverged_t
+                .map(|t| format!("{x} N·m at t = {t:.2} s ({})", phase(&cusps, t)))
+        })
+        .collect();
     if t.is_empty() {
         "none".to_string()
     } else {
@@ -416,7 +504,7 @@ fn smc_baseline(w: &mut String, outcomes: &[Outcome]) {
     let _ = writeln!(w, "### 5.4 The SMC baseline\n");
     for sc in SCENARIOS {
         if let (Some(s), Some(slow)) = (
-            paper(outcomes, sc, ControllerKind::Smc),
+            paper(outcomes, sc, &V_SMC),
             extra(outcomes, sc, EXTRA_SMC_SLOW_INNER),
         ) {
             let _ = writeln!(
@@ -444,11 +532,9 @@ fn smc_baseline(w: &mut String, outcomes: &[Outcome]) {
 /// §5.5: overshoot and oscillation in absolute terms.
 fn overshoot_and_oscillation(w: &mut String, outcomes: &[Outcome]) {
     let _ = writeln!(w, "### 5.5 Overshoot and oscillation\n");
-    for sc in SCENARIOS {
-        for k in BOTH {
-            if let Some(o) = paper(outcomes, sc, *k) {
-                overshoot_bullet(w, o);
-            }
+    for p in PAPER {
+        if let Some(o) = paper(outcomes, p.scenario, &p.variant) {
+            overshoot_bullet(w, o);
         }
     }
     oscillation_note(w, outcomes);
@@ -461,10 +547,9 @@ fn overshoot_bullet(w: &mut String, o: &Outcome) {
     let m = &o.metrics;
     let _ = writeln!(
         w,
-        "- {} {}: overshoot x {:.1} % of |e_x(0)| = {:.3} m is {:.3} m; y {:.1} % of \
+        "- {}: overshoot x {:.1} % of |e_x(0)| = {:.3} m is {:.3} m; y {:.1} % of \
          |e_y(0)| = {:.3} m is {:.3} m; {} zero crossings from t = {:.1} s; torque TV {:.0} N·m.",
-        o.job.cfg.scenario.name.name(),
-        ctl_label(o.job.cfg.controller.kind),
+        o.job.label,
         m.overshoot_pct.x,
         ex0,
         m.overshoot_pct.x / 100.0 * ex0,
@@ -488,8 +573,8 @@ fn lap_s(sc: ScenarioKind) -> f64 {
 /// §5.5, paragraph: crossings expected from rotation alone, SMC/DOB torque TV ratios.
 fn oscillation_note(w: &mut String, outcomes: &[Outcome]) {
     let tv = |sc| {
-        let d = paper(outcomes, sc, ControllerKind::Dob)?;
-        let s = paper(outcomes, sc, ControllerKind::Smc)?;
+        let d = paper(outcomes, sc, &V_DOB)?;
+        let s = paper(outcomes, sc, &V_SMC)?;
         Some(
             s.metrics.oscillation.torque_total_variation
                 / d.metrics.oscillation.torque_total_variation,
@@ -501,7 +586,7 @@ fn oscillation_note(w: &mut String, outcomes: &[Outcome]) {
         .collect();
     let expected: Vec<String> = SCENARIOS
         .iter()
-        .filter_map(|sc| paper(outcomes, *sc, ControllerKind::Dob).map(|o| (sc, o)))
+        .filter_map(|sc| paper(outcomes, *sc, &V_DOB).map(|o| (sc, o)))
         .map(|(sc, o)| {
             let window = o.job.cfg.duration_s() - o.metrics.oscillation.window_start_s;
             format!("{} ≈ {:.1}", sc.name(), 4.0 * window / lap_s(*sc))
@@ -542,8 +627,8 @@ fn loop_rates(w: &mut String, outcomes: &[Outcome]) {
     }
     for sw in SWEEPS {
         if let Some(inner) = sw.fixed_value(INNER_RATE_KEY) {
-            for k in BOTH {
-                rate_grid_bullet(w, outcomes, sw, inner, *k);
+            for v in BOTH {
+                rate_grid_bullet(w, outcomes, sw, inner, v);
             }
         }
     }
@@ -553,14 +638,75 @@ fn loop_rates(w: &mut String, outcomes: &[Outcome]) {
          the observers' `ż` exactly but kept L on the sampled e, which leaves the \
          estimation-error pole at 1 − L2·Δt: the outer loop then needed about 150–200 Hz and \
          diverged at 100 Hz and below, and the boundary was blamed on the loop delay. With the \
-         discrete gain K the pole is e^{{−L2·Δt}} at every rate, and what remains of a rate \
-         boundary above is the loop delay and the v_d held between outer steps.\n"
+         discrete gain K the pole is e^{{−L2·Δt}} ∈ (0, 1) at every rate: the observers' \
+         stability no longer depends on the loop rate. The rates still change the result, \
+         through the loop delay and the v_d held between outer steps; what the sweeps show:"
     );
+    rate_effect(w, outcomes);
+}
+
+/// §5.6, closing bullets: which swept DOB outer rates diverge (every rate-grid sweep
+/// included), and how the steady error and the peak torque of the default-rates sweep change
+/// from its fastest to its slowest finishing rate.
+fn rate_effect(w: &mut String, outcomes: &[Outcome]) {
+    let mut all = 0;
+    let mut diverged = Vec::new();
+    for sw in SWEEPS.iter().filter(|s| s.key == "rates.outer_hz") {
+        for sc in SCENARIOS {
+            for (x, o) in sweep_points(outcomes, sw.id, sc, &V_DOB) {
+                all += 1;
+                if !o.ok() {
+                    diverged.push(format!("{} {} at {x} Hz", sw.id, sc.name()));
+                }
+            }
+        }
+    }
+    if all == 0 {
+        return;
+    }
+    let _ = writeln!(
+        w,
+        "\n- DOB: {} of {all} swept outer-rate points diverge{}.",
+        diverged.len(),
+        if diverged.is_empty() {
+            ": no rate boundary is left within the swept range, down to its slowest rate"
+                .to_string()
+        } else {
+            format!(" ({})", diverged.join(", "))
+        }
+    );
+    for sc in SCENARIOS {
+        let pts: Vec<(f64, &Outcome)> = sweep_points(outcomes, SWEEP_OUTER_RATE, sc, &V_DOB)
+            .into_iter()
+            .filter(|(_, o)| o.ok())
+            .collect();
+        let (Some(slow), Some(fast)) = (
+            pts.iter().min_by(|a, b| a.0.total_cmp(&b.0)),
+            pts.iter().max_by(|a, b| a.0.total_cmp(&b.0)),
+        ) else {
+            continue;
+        };
+        if slow.0 == fast.0 {
+            continue;
+        }
+        let _ = writeln!(
+            w,
+            "- {} DOB, outer {} Hz → {} Hz: steady mean {} m → {} m, peak torque {} N·m → {} N·m.",
+            sc.name(),
+            fast.0,
+            slow.0,
+            m4(fast.1.metrics.error.steady_mean_m),
+            m4(slow.1.metrics.error.steady_mean_m),
+            nm(fast.1.metrics.torque_peak_nm),
+            nm(slow.1.metrics.torque_peak_nm),
+        );
+    }
+    let _ = writeln!(w);
 }
 
 /// One bullet of §5.6: the outer-rate sweep of the DOB on `sc`.
 fn outer_rate_bullet(w: &mut String, outcomes: &[Outcome], sc: ScenarioKind) {
-    let pts = sweep_points(outcomes, SWEEP_OUTER_RATE, sc, ControllerKind::Dob);
+    let pts = sweep_points(outcomes, SWEEP_OUTER_RATE, sc, &V_DOB);
     let (ok, bad) = split_finished(&pts);
     if ok.is_empty() && bad.is_empty() {
         return;
@@ -585,20 +731,14 @@ fn outer_rate_bullet(w: &mut String, outcomes: &[Outcome], sc: ScenarioKind) {
     );
 }
 
-/// One bullet of §5.6: a rate-grid sweep (inner rate `inner` Hz fixed) for `k`, the slowest
+/// One bullet of §5.6: a rate-grid sweep (inner rate `inner` Hz fixed) for `v`, the slowest
 /// outer rate that finishes on each scenario.
-fn rate_grid_bullet(
-    w: &mut String,
-    outcomes: &[Outcome],
-    sw: &Sweep,
-    inner: &str,
-    k: ControllerKind,
-) {
+fn rate_grid_bullet(w: &mut String, outcomes: &[Outcome], sw: &Sweep, inner: &str, v: &Variant) {
     let mut plant_hz = None;
     let slowest: Vec<String> = SCENARIOS
         .iter()
         .filter_map(|sc| {
-            let pts = sweep_points(outcomes, sw.id, *sc, k);
+            let pts = sweep_points(outcomes, sw.id, *sc, v);
             let first = pts.first()?;
             plant_hz.get_or_insert(first.1.job.cfg.rates.plant_hz);
             let ok = pts
@@ -619,7 +759,546 @@ fn rate_grid_bullet(
         w,
         "- {} with plant {plant_hz} Hz and inner {inner} Hz: slowest outer rate that \
          finishes: {}.",
-        ctl_label(k),
+        v.label,
         slowest.join(", ")
     );
+}
+
+/// §5.7: the new controller beside the paper's, against the issue's targets; the smallest
+/// torque limits; why the heart cannot be done at the target limit; its look-ahead sweep.
+fn new_controller(w: &mut String, outcomes: &[Outcome]) {
+    let _ = writeln!(
+        w,
+        "### 5.7 The new controller: outer mode `crab` (beyond the paper)\n"
+    );
+    crab_beside_lookahead(w, outcomes);
+    targets_table(w, outcomes);
+    smallest_limits_table(w, outcomes);
+    heart_under_the_target_limit(w, outcomes);
+    crab_lookahead_sweep(w, outcomes);
+}
+
+/// §5.7, first paragraph: the crab runs beside the `lookahead` ones, without a limit.
+fn crab_beside_lookahead(w: &mut String, outcomes: &[Outcome]) {
+    for sc in SCENARIOS {
+        let (Some(c), Some(d)) = (paper(outcomes, sc, &V_CRAB), paper(outcomes, sc, &V_DOB)) else {
+            continue;
+        };
+        let (ec, ed) = (&c.metrics.error, &d.metrics.error);
+        let _ = writeln!(
+            w,
+            "- {}, no torque limit: crab steady mean / max {:.1} / {:.1} mm, tracking mean / \
+             max {:.1} / {:.1} mm ({}); `lookahead` {:.1} / {:.1} mm and {:.1} / {:.1} mm ({}).",
+            sc.name(),
+            1e3 * ec.steady_mean_m,
+            1e3 * ec.steady_max_m,
+            1e3 * ec.tracking_mean_m,
+            1e3 * ec.tracking_max_m,
+            status(c),
+            1e3 * ed.steady_mean_m,
+            1e3 * ed.steady_max_m,
+            1e3 * ed.tracking_mean_m,
+            1e3 * ed.tracking_max_m,
+            status(d),
+        );
+    }
+    let _ = writeln!(w);
+}
+
+/// The first time after which |D − M| stays ≤ `band` to the end of `rows`, if the last sample
+/// is inside.
+fn settling_time(rows: &[TraceRow], band: f64) -> Option<f64> {
+    match rows.iter().rposition(|r| r.error_m() > band) {
+        None => rows.first().map(|r| r.t),
+        Some(i) => rows.get(i + 1).map(|r| r.t),
+    }
+}
+
+/// One row of the targets table: the measured text and whether the target is met.
+struct Check {
+    case: String,
+    target: String,
+    run: String,
+    measured: String,
+    met: bool,
+}
+
+/// `value(o) ≤ limit_mm` on a run that must have finished.
+fn at_most(
+    case: &str,
+    target: &str,
+    o: Option<&Outcome>,
+    limit_mm: f64,
+    value: impl Fn(&Outcome) -> Option<f64>,
+) -> Option<Check> {
+    let o = o?;
+    let (measured, met) = match o.diverged_t {
+        Some(t) => (format!("diverged at t = {t:.2} s"), false),
+        None => {
+            let v = 1e3 * value(o)?;
+            (
+                format!("{v:.1} mm ({:.2}× the bound)", v / limit_mm),
+                v <= limit_mm,
+            )
+        }
+    };
+    Some(Check {
+        case: case.into(),
+        target: format!("{target} ≤ {limit_mm} mm"),
+        run: o.job.id.clone(),
+        measured,
+        met,
+    })
+}
+
+/// §5.7, the targets of the issue as a met/not-met table.
+fn targets_table(w: &mut String, outcomes: &[Outcome]) {
+    let oval = paper(outcomes, ScenarioKind::Oval, &V_CRAB);
+    let heart = paper(outcomes, ScenarioKind::Heart, &V_CRAB);
+    let lim = |sc| sweep_point(outcomes, SWEEP_TORQUE_LIMIT, sc, &V_CRAB, TARGET_TORQUE_NM);
+    let (oval_l, heart_l) = (lim(ScenarioKind::Oval), lim(ScenarioKind::Heart));
+    let free = "no torque limit";
+    let limited = format!("torque limit {TARGET_TORQUE_NM} N·m");
+    let band = 0.02;
+    let mut rows: Vec<Check> = Vec::new();
+    let mut push = |c: Option<Check>| rows.extend(c);
+    push(at_most(
+        &format!("oval, {free}"),
+        "steady mean",
+        oval,
+        5.0,
+        |o| Some(o.metrics.error.steady_mean_m),
+    ));
+    push(at_most(
+        &format!("oval, {free}"),
+        "steady max",
+        oval,
+        10.0,
+        |o| Some(o.metrics.error.steady_max_m),
+    ));
+    push(oval.map(|o| {
+        let t = if o.ok() {
+            settling_time(&o.rows, band)
+        } else {
+            None
+        };
+        Check {
+            case: format!("oval, {free}"),
+            target: format!("settles within the {} cm band", 100.0 * band),
+            run: o.job.id.clone(),
+            measured: match (o.diverged_t, t) {
+                (Some(d), _) => format!("diverged at t = {d:.2} s"),
+                (None, Some(t)) => format!("from t = {t:.2} s"),
+                (None, None) => {
+                    let last = o
+                        .rows
+                        .iter()
+                        .rev()
+                        .take_while(|r| r.t >= 0.5 * o.job.cfg.duration_s());
+                    let over = last.filter(|r| r.error_m() > band).count();
+                    format!("never ({over} ticks of the last half outside)")
+                }
+            },
+            met: t.is_some(),
+        }
+    }));
+    push(at_most(
+        &format!("heart, {free}"),
+        "tracking mean",
+        heart,
+        5.0,
+        |o| Some(o.metrics.error.tracking_mean_m),
+    ));
+    push(at_most(
+        &format!("heart, {free}"),
+        "tracking max",
+        heart,
+        20.0,
+        |o| Some(o.metrics.error.tracking_max_m),
+    ));
+    push(at_most(
+        &format!("oval, {limited}"),
+        "steady mean",
+        oval_l,
+        8.0,
+        |o| Some(o.metrics.error.steady_mean_m),
+    ));
+    push(at_most(
+        &format!("oval, {limited}"),
+        "steady max",
+        oval_l,
+        30.0,
+        |o| Some(o.metrics.error.steady_max_m),
+    ));
+    push(heart_l.map(|o| Check {
+        case: format!("heart, {limited}"),
+        target: format!("finishes its {} s", o.job.cfg.duration_s()),
+        run: o.job.id.clone(),
+        measured: status(o).replace("**", ""),
+        met: o.ok(),
+    }));
+    push(at_most(
+        &format!("heart, {limited}"),
+        &format!("max error within ±{CUSP_MARGIN_S} s of the cusps"),
+        heart_l,
+        300.0,
+        |o| o.cusps.error_max_m,
+    ));
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        w,
+        "The issue's targets for the new controller, each checked on the run named (the paper's \
+         case with `outer_mode = crab`, or the point of the torque-limit sweep):\n"
+    );
+    let _ = writeln!(w, "| case | target | run | measured | met |");
+    let _ = writeln!(w, "|---|---|---|---|---|");
+    for c in &rows {
+        let _ = writeln!(
+            w,
+            "| {} | {} | `{}` | {} | {} |",
+            c.case,
+            c.target,
+            c.run,
+            c.measured,
+            if c.met { "met" } else { "**not met**" }
+        );
+    }
+    let met = rows.iter().filter(|c| c.met).count();
+    let _ = writeln!(w, "\n{met} of {} targets met.\n", rows.len());
+}
+
+/// A run "holds" its reference when it finishes with a steady max error at most this, m (the
+/// issue's bound on the heart's error at its cusps).
+const HOLD_BOUND_M: f64 = 0.3;
+
+/// Finished with steady max ≤ [`HOLD_BOUND_M`].
+fn holds(o: &Outcome) -> bool {
+    o.ok() && o.metrics.error.steady_max_m <= HOLD_BOUND_M
+}
+
+/// The smallest swept value whose point and every larger swept point pass `pass`, and the
+/// smallest that passes at all.
+fn smallest_passing(
+    pts: &[(f64, &Outcome)],
+    pass: impl Fn(&Outcome) -> bool,
+) -> (Option<f64>, Option<f64>) {
+    let mut sorted: Vec<(f64, bool)> = pts.iter().map(|(x, o)| (*x, pass(o))).collect();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let any = sorted.iter().find(|p| p.1).map(|p| p.0);
+    let from = sorted
+        .iter()
+        .rposition(|p| !p.1)
+        .map_or(sorted.first().map(|p| p.0), |i| {
+            sorted.get(i + 1).map(|p| p.0)
+        });
+    (from, any)
+}
+
+/// §5.7, the smallest torque limit at which each controller finishes each scenario, and at
+/// which it holds it.
+fn smallest_limits_table(w: &mut String, outcomes: &[Outcome]) {
+    let Some(sw) = SWEEPS.iter().find(|s| s.id == SWEEP_TORQUE_LIMIT) else {
+        return;
+    };
+    let any = ALL.iter().any(|v| {
+        SCENARIOS
+            .iter()
+            .any(|sc| !sweep_points(outcomes, sw.id, *sc, v).is_empty())
+    });
+    if !any {
+        return;
+    }
+    let _ = writeln!(
+        w,
+        "The smallest torque limit with which each controller finishes each scenario (runs its \
+         full 20 s / 80 s without diverging) and with which it holds it (finishes with a steady \
+         max error ≤ {HOLD_BOUND_M} m), from the `{}` sweep (§4):\n",
+        sw.id
+    );
+    let _ = writeln!(
+        w,
+        "| controller | oval: finishes | oval: holds | heart: finishes | heart: holds |"
+    );
+    let _ = writeln!(w, "|---|---|---|---|---|");
+    for v in ALL {
+        let mut cells: Vec<String> = Vec::new();
+        for sc in SCENARIOS {
+            let pts = sweep_points(outcomes, sw.id, sc, v);
+            let lo = pts.iter().map(|(x, _)| *x).fold(f64::INFINITY, f64::min);
+            let hi = pts
+                .iter()
+                .map(|(x, _)| *x)
+                .fold(f64::NEG_INFINITY, f64::max);
+            for pass in [(|o: &Outcome| o.ok()) as fn(&Outcome) -> bool, holds] {
+                cells.push(match smallest_passing(&pts, pass) {
+                    (_, None) if pts.is_empty() => "not run".into(),
+                    (_, None) => format!("none of {lo}–{hi} N·m"),
+                    (Some(from), Some(first)) if from == first => format!("{from} N·m"),
+                    (from, Some(first)) => format!(
+                        "{first} N·m, but not every larger one (all from {})",
+                        from.map(|x| format!("{x} N·m"))
+                            .unwrap_or_else(|| "none".into())
+                    ),
+                });
+            }
+        }
+        let _ = writeln!(w, "| {} | {} |", v.label, cells.join(" | "));
+    }
+    let _ = writeln!(w);
+}
+
+/// §5.7: why the heart fails under the target limit, from the runs: where its divergences sit
+/// (the initial approach or after a cusp), whether the oval is held at that limit, how much of
+/// the run the reference is slower than the slip, and the torque the unlimited run takes near
+/// the cusps against elsewhere.
+fn heart_under_the_target_limit(w: &mut String, outcomes: &[Outcome]) {
+    let Some(free) = paper(outcomes, ScenarioKind::Heart, &V_CRAB) else {
+        return;
+    };
+    let Some((cusps, _)) = heart_cusps(outcomes) else {
+        return;
+    };
+    let first_later = cusps.iter().copied().find(|c| *c > 0.0);
+    let _ = writeln!(
+        w,
+        "Why the heart cannot be done at {TARGET_TORQUE_NM} N·m, from the runs. First, at that \
+         limit:\n"
+    );
+    let at = |sc, v| sweep_point(outcomes, SWEEP_TORQUE_LIMIT, sc, v, TARGET_TORQUE_NM);
+    let mut in_approach = 0;
+    let mut heart_runs = 0;
+    for v in ALL {
+        let Some(o) = at(ScenarioKind::Heart, v) else {
+            continue;
+        };
+        heart_runs += 1;
+        if o.diverged_t
+            .is_some_and(|t| first_later.is_some_and(|c| t < c))
+        {
+            in_approach += 1;
+        }
+        let _ = writeln!(
+            w,
+            "- heart {} at {TARGET_TORQUE_NM} N·m: {}.",
+            v.label,
+            match o.diverged_t {
+                Some(t) => format!("diverged at t = {t:.2} s, {}", phase(&cusps, t)),
+                None => format!(
+                    "finished, max error within ±{CUSP_MARGIN_S} s of the cusps {} m, \
+                     saturated fraction {:.3}",
+                    o.cusps.error_max_m.map(m4).unwrap_or_else(|| "n/a".into()),
+                    o.metrics.torque_saturated_fraction
+                ),
+            }
+        );
+    }
+    let mut oval_held = 0;
+    let mut oval_runs = 0;
+    for v in ALL {
+        let Some(o) = at(ScenarioKind::Oval, v) else {
+            continue;
+        };
+        oval_runs += 1;
+        let held = holds(o);
+        oval_held += held as usize;
+        let _ = writeln!(
+            w,
+            "- oval {} at {TARGET_TORQUE_NM} N·m: {}.",
+            v.label,
+            match o.diverged_t {
+                Some(t) => format!("diverged at t = {t:.2} s"),
+                None => format!(
+                    "finished, {} (steady mean {} m, steady max {} m), saturated fraction {:.3}",
+                    if held { "held" } else { "not held" },
+                    m4(o.metrics.error.steady_mean_m),
+                    m4(o.metrics.error.steady_max_m),
+                    o.metrics.torque_saturated_fraction
+                ),
+            }
+        );
+    }
+    if heart_runs > 0 && in_approach == heart_runs {
+        let e0 = free.rows.first().map(TraceRow::error_m).unwrap_or(f64::NAN);
+        let _ = writeln!(
+            w,
+            "\nEvery controller is lost at {TARGET_TORQUE_NM} N·m before the heart's first cusp \
+             after the start: the limit fails the approach from the initial error ({e0:.2} m), \
+             before any cusp is reached{}.",
+            if oval_runs > 0 && oval_held == 0 {
+                format!(
+                    ", as it fails the oval, which none of the controllers holds at \
+                     {TARGET_TORQUE_NM} N·m (held: finished with steady max ≤ {HOLD_BOUND_M} m)"
+                )
+            } else {
+                String::new()
+            }
+        );
+    }
+    let _ = writeln!(
+        w,
+        "\nSecond, the cusps. Under the limits where the heart gets past its approach, the runs \
+         that still diverge do so after a cusp:\n"
+    );
+    for v in ALL {
+        let after: Vec<String> = sweep_points(outcomes, SWEEP_TORQUE_LIMIT, ScenarioKind::Heart, v)
+            .iter()
+            .filter_map(|(x, o)| {
+                let t = o.diverged_t?;
+                first_later
+                    .is_some_and(|c| t >= c)
+                    .then(|| format!("{x} N·m at t = {t:.2} s ({})", phase(&cusps, t)))
+            })
+            .collect();
+        let _ = writeln!(
+            w,
+            "- {}: {}.",
+            v.label,
+            if after.is_empty() {
+                "none".to_string()
+            } else {
+                after.join(", ")
+            }
+        );
+    }
+    if let Some(s) = &free.slow_reference {
+        let around: Vec<String> = s
+            .around_cusps
+            .iter()
+            .map(|(c, a, b)| {
+                if *a == 0.0 && *b == 0.0 {
+                    format!("t = {c} s: not slower there")
+                } else {
+                    format!("t = {c} s: from {a:.2} s before to {b:.2} s after")
+                }
+            })
+            .collect();
+        let _ = writeln!(
+            w,
+            "- The reference speed V = |ẋ_D| is below the lateral slip |η̇| (the slip the plant \
+             applied, `plant::Signals`) over {:.1} % of the heart's {} s; around each cusp, \
+             without a break: {}.",
+            100.0 * s.fraction,
+            free.job.cfg.duration_s(),
+            around.join("; ")
+        );
+    }
+    let c = &free.cusps;
+    if let (Some(pn), Some(pa), Some(mn), Some(ma)) = (
+        c.tau_p99_near_nm,
+        c.tau_p99_away_nm,
+        c.tau_max_near_nm,
+        c.tau_max_away_nm,
+    ) {
+        let _ =
+            writeln!(
+            w,
+            "- The unlimited crab run (`{}`) takes, within ±{CUSP_MARGIN_S} s of the cusps after \
+             the start, |τ| p99 {} N·m and max {} N·m; elsewhere (t > {CUSP_MARGIN_S} s) p99 {} \
+             N·m and max {} N·m. Peak wheel speed |φ̇| near the cusps {} rad/s, elsewhere {} \
+             rad/s.",
+            free.job.id,
+            nm(pn),
+            nm(mn),
+            nm(pa),
+            nm(ma),
+            c.wheel_max_near_rad_s.map(nm).unwrap_or_else(|| "n/a".into()),
+            c.wheel_max_away_rad_s.map(nm).unwrap_or_else(|| "n/a".into()),
+        );
+        let verdict = if pa <= TARGET_TORQUE_NM && pn > TARGET_TORQUE_NM {
+            format!(
+                "away from the cusps {TARGET_TORQUE_NM} N·m covers 99 % of what the unlimited \
+                 law asks for; within ±{CUSP_MARGIN_S} s of them its 99th percentile is {:.0}× \
+                 the limit",
+                pn / TARGET_TORQUE_NM
+            )
+        } else if pn > TARGET_TORQUE_NM {
+            format!(
+                "both near the cusps and away from them the unlimited law asks for more than \
+                 {TARGET_TORQUE_NM} N·m at its 99th percentile"
+            )
+        } else {
+            format!(
+                "the unlimited law's 99th percentile is within {TARGET_TORQUE_NM} N·m near the \
+                 cusps too, so the torque alone does not explain a failure there"
+            )
+        };
+        let _ = writeln!(
+            w,
+            "\nWhile V < |η̇|, M cannot follow D whatever the wheels do: its lateral velocity in \
+             the body frame is η̇, so the reference is left behind until it is faster than the \
+             slip again, and the only way the law keeps P (l ahead of M) near D' is to spin the \
+             robot fast enough that P's own lateral motion cancels η̇ (a yaw rate of the order \
+             of |η̇|/l), which takes wheel speeds and torques far above those of tracking. In \
+             the runs, {verdict}. (Under a limit the position loop also rate-limits v_d, so a \
+             limited run asks for less than the unlimited one: these percentiles are the \
+             unlimited law's demand, not a bound on what a limited law needs.)\n"
+        );
+    }
+}
+
+/// §5.7, the look-ahead sweep of the new controller.
+fn crab_lookahead_sweep(w: &mut String, outcomes: &[Outcome]) {
+    let mut lines = Vec::new();
+    for (sc, what, f) in [
+        (
+            ScenarioKind::Oval,
+            "steady mean",
+            (|o: &Outcome| o.metrics.error.steady_mean_m) as fn(&Outcome) -> f64,
+        ),
+        (ScenarioKind::Heart, "tracking mean", |o: &Outcome| {
+            o.metrics.error.tracking_mean_m
+        }),
+        (ScenarioKind::Heart, "tracking max", |o: &Outcome| {
+            o.metrics.error.tracking_max_m
+        }),
+    ] {
+        let pts = sweep_points(outcomes, SWEEP_LOOKAHEAD_CRAB, sc, &V_CRAB);
+        if pts.is_empty() {
+            continue;
+        }
+        let ok: Vec<(f64, f64)> = pts
+            .iter()
+            .filter(|(_, o)| o.ok())
+            .map(|(x, o)| (*x, f(o)))
+            .collect();
+        let bad: Vec<String> = pts
+            .iter()
+            .filter_map(|(x, o)| o.diverged_t.map(|t| format!("l = {x} m (t = {t:.2} s)")))
+            .collect();
+        let (Some(lo), Some(hi)) = (
+            ok.iter().min_by(|a, b| a.1.total_cmp(&b.1)),
+            ok.iter().max_by(|a, b| a.1.total_cmp(&b.1)),
+        ) else {
+            lines.push(format!("{}: every l diverged.", sc.name()));
+            continue;
+        };
+        lines.push(format!(
+            "{} {what}: from {:.1} mm (l = {} m) to {:.1} mm (l = {} m) over the {} l that \
+             finish{}",
+            sc.name(),
+            1e3 * lo.1,
+            lo.0,
+            1e3 * hi.1,
+            hi.0,
+            ok.len(),
+            if bad.is_empty() {
+                String::new()
+            } else {
+                format!("; diverged at {}", bad.join(", "))
+            }
+        ));
+    }
+    if lines.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        w,
+        "The look-ahead sweep of the new controller (`{SWEEP_LOOKAHEAD_CRAB}`, §4):\n"
+    );
+    for l in lines {
+        let _ = writeln!(w, "- {l}.");
+    }
+    let _ = writeln!(w);
 }

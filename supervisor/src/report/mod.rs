@@ -1,10 +1,12 @@
-//! The reproduction report: the paper's four cases, the sweeps of SPEC §6, REPRODUCTION.md
-//! and its figures.
+//! The reproduction report: the paper's four cases with the new controller (outer mode
+//! `crab`) beside them, the sweeps of SPEC §6, REPRODUCTION.md and its figures.
 //!
 //! Theory of operation. [`plan`] (`cases.rs`) turns a base configuration into a list of
 //! [`Job`]s, from the cases and sweeps it holds as data (each job a validated [`Config`]
 //! derived from the base by dotted-key overrides, exactly as `--set` does). [`execute`]
-//! (`run.rs`) runs each job with [`Simulator`] and scores it with [`Metrics`] (a diverged run is
+//! (`run.rs`) runs each job with [`Simulator`] and scores it with [`Metrics::of`] (the tracking
+//! figures without the cusps and the torque-saturated fraction need the job's configuration;
+//! a diverged run is
 //! an [`Outcome`] with `diverged = Some(..)`, not an error); [`run_all`] spreads the jobs over
 //! the cores with rayon. [`write_report`] (`markdown.rs`) draws the figures ([`crate::plots`])
 //! and writes the markdown, one function per section; the discussion of §5 and the one-line
@@ -25,10 +27,17 @@
 //! - `tau_peak_early_nm` / `tau_peak_late_nm`: peak |τ| over t < 0.1 s and over t ≥ 1 s.
 //! - `impulse_pred_nm`: max over outer ticks in t < 0.1 s of ‖M (L1 + C1) Δv_d‖∞ — the torque
 //!   step that (19) makes when v_d steps by Δv_d with z_v held (DOB only).
+//! - `cusps` ([`CuspWindows`]): the samples within ±2 s (`metrics::CUSP_MARGIN_S`) of every
+//!   cusp of the reference after the start (the heart's t = 20, 40, 60, 80 s) against those
+//!   after t = 2 s away from them: max |D − M| near the cusps ("max near cusps"), p99 and max of
+//!   |τ| and max wheel speed in each.
+//! - `slow_reference` ([`SlowReference`], captured jobs): the fraction of ticks with the
+//!   reference speed V = |ẋ_D| below the lateral slip |η̇| the plant applied, and around each
+//!   cusp the interval over which V < |η̇| holds without a break.
 //!
 //! [`Config`]: msgs::config::Config
 //! [`Simulator`]: crate::sim::Simulator
-//! [`Metrics`]: crate::metrics::Metrics
+//! [`Metrics::of`]: crate::metrics::Metrics::of
 
 mod cases;
 mod findings;
@@ -36,8 +45,9 @@ mod markdown;
 mod run;
 
 pub use cases::{plan, Group, Job, Sweep, SWEEPS};
+pub use cases::{Measure, Variant};
 pub use markdown::{write_report, ReportFiles};
-pub use run::{execute, run_all, Outcome};
+pub use run::{execute, run_all, CuspWindows, Outcome, SlowReference};
 
 use crate::plots::PlotError;
 use msgs::config::ConfigError;

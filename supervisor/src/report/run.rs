@@ -3,13 +3,14 @@
 //!
 //! Theory of operation. [`execute`] runs one job with [`Simulator`] to its end or its
 //! divergence (a diverged run is an [`Outcome`] with `diverged = Some(..)`, not an error),
-//! keeps the trace and, when the job asks for it, the observer estimates and the true d_p of
-//! (22) (`outer_loop::disturbance`), scores the trace with [`Metrics`] and adds the measures of
-//! the module doc of [`super`]. The physics of those measures comes from the control libraries;
+//! keeps the trace and, when the job asks for it, the observer estimates, the true d_p of
+//! (22) (`outer_loop::disturbance`) and the reference speed beside the lateral slip, scores the
+//! trace with [`Metrics::of`] (its cusps and its torque limit) and adds the measures of the
+//! module doc of [`super`]. The physics of those measures comes from the control libraries;
 //! this file only reads the trace.
 
-use super::cases::{extra_id, paper_id, Group, Job};
-use crate::metrics::Metrics;
+use super::cases::{extra_id, paper_id, Group, Job, Variant};
+use crate::metrics::{Metrics, CUSP_MARGIN_S};
 use crate::sim::{SimError, Simulator, TickRecord};
 use crate::trace::TraceRow;
 use inner_loop::impulse::torque_step_nm;
@@ -40,6 +41,10 @@ pub struct Outcome {
     pub tau_peak_late_nm: f64,
     /// Predicted initial torque impulse ‖M (L1 + C1) Δv_d‖∞ (DOB), N·m.
     pub impulse_pred_nm: f64,
+    /// The run near the reference's cusps against the rest (module doc of [`super`]).
+    pub cusps: CuspWindows,
+    /// The reference speed against the lateral slip, when captured.
+    pub slow_reference: Option<SlowReference>,
     /// The trace, when captured.
     pub rows: Vec<TraceRow>,
     /// (t, d̂_v) at inner ticks, when captured.
@@ -58,6 +63,121 @@ impl Outcome {
     /// Steady-state mean error when finished.
     pub fn steady(&self) -> Option<f64> {
         self.ok().then_some(self.metrics.error.steady_mean_m)
+    }
+}
+
+/// The samples within ±[`CUSP_MARGIN_S`] of the reference's cusps after the start (the start's
+/// own cusp holds the initial transient) against the samples after t = [`CUSP_MARGIN_S`] away
+/// from them. Every field is `None` where its window has no sample (the oval has no cusp).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CuspWindows {
+    /// Max |D − M| near the cusps, m.
+    pub error_max_m: Option<f64>,
+    /// 99th percentile of |τ| (both wheels) near the cusps, N·m.
+    pub tau_p99_near_nm: Option<f64>,
+    /// 99th percentile of |τ| away from them, N·m.
+    pub tau_p99_away_nm: Option<f64>,
+    /// Peak |τ| near the cusps, N·m.
+    pub tau_max_near_nm: Option<f64>,
+    /// Peak |τ| away from them, N·m.
+    pub tau_max_away_nm: Option<f64>,
+    /// Peak wheel speed |φ̇| near the cusps, rad/s.
+    pub wheel_max_near_rad_s: Option<f64>,
+    /// Peak wheel speed |φ̇| away from them, rad/s.
+    pub wheel_max_away_rad_s: Option<f64>,
+}
+
+/// Where the reference is slower than the lateral slip: V = |ẋ_D| < |η̇| (SPEC §2's physics
+/// warning: M then cannot follow D, its lateral velocity in the body frame is η̇ whatever the
+/// wheels do).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SlowReference {
+    /// Fraction of the run's ticks with V < |η̇|.
+    pub fraction: f64,
+    /// Per cusp of the reference within the run: (cusp t_c, s before it, s after it) — the
+    /// interval around t_c over which V < |η̇| holds without a break (0, 0 if it does not hold
+    /// at t_c).
+    pub around_cusps: Vec<(f64, f64, f64)>,
+}
+
+impl SlowReference {
+    /// From the samples (t, V, |η̇|) of a run and its cusps.
+    fn of(samples: &[(f64, f64, f64)], cusps: &[f64]) -> SlowReference {
+        if samples.is_empty() {
+            return SlowReference::default();
+        }
+        let slow = |i: usize| samples[i].1 < samples[i].2;
+        let n_slow = (0..samples.len()).filter(|&i| slow(i)).count();
+        let end = samples[samples.len() - 1].0;
+        let around_cusps = cusps
+            .iter()
+            .filter(|&&c| c <= end)
+            .map(|&c| {
+                let i = samples.partition_point(|s| s.0 < c).min(samples.len() - 1);
+                if !slow(i) {
+                    return (c, 0.0, 0.0);
+                }
+                let (mut a, mut b) = (i, i);
+                while a > 0 && slow(a - 1) {
+                    a -= 1;
+                }
+                while b + 1 < samples.len() && slow(b + 1) {
+                    b += 1;
+                }
+                (c, c - samples[a].0, samples[b].0 - c)
+            })
+            .collect();
+        SlowReference {
+            fraction: n_slow as f64 / samples.len() as f64,
+            around_cusps,
+        }
+    }
+}
+
+/// The 99th percentile (nearest rank) of `v`; `None` when empty.
+fn p99(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let k = ((0.99 * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+    let (_, x, _) = v.select_nth_unstable_by(k, f64::total_cmp);
+    Some(*x)
+}
+
+impl CuspWindows {
+    /// The windows of a trace whose reference has cusps at `cusps`.
+    fn of(rows: &[TraceRow], cusps: &[f64]) -> CuspWindows {
+        let later: Vec<f64> = cusps.iter().copied().filter(|c| *c > 0.0).collect();
+        if later.is_empty() {
+            return CuspWindows::default();
+        }
+        let near = |t: f64| later.iter().any(|c| (t - c).abs() <= CUSP_MARGIN_S);
+        let (mut n, mut a): (Vec<&TraceRow>, Vec<&TraceRow>) = (Vec::new(), Vec::new());
+        for r in rows {
+            if near(r.t) {
+                n.push(r);
+            } else if r.t > CUSP_MARGIN_S {
+                a.push(r);
+            }
+        }
+        let tau = |rs: &[&TraceRow]| -> Vec<f64> {
+            rs.iter()
+                .flat_map(|r| [r.tau_r.abs(), r.tau_l.abs()])
+                .collect()
+        };
+        let max = |v: Vec<f64>| v.into_iter().reduce(f64::max);
+        let wheel = |rs: &[&TraceRow]| -> Vec<f64> {
+            rs.iter().flat_map(|r| [r.w_r.abs(), r.w_l.abs()]).collect()
+        };
+        CuspWindows {
+            error_max_m: max(n.iter().map(|r| r.error_m()).collect()),
+            tau_p99_near_nm: p99(tau(&n)),
+            tau_p99_away_nm: p99(tau(&a)),
+            tau_max_near_nm: max(tau(&n)),
+            tau_max_away_nm: max(tau(&a)),
+            wheel_max_near_rad_s: max(wheel(&n)),
+            wheel_max_away_rad_s: max(wheel(&a)),
+        }
     }
 }
 
@@ -98,13 +218,19 @@ pub fn execute(job: &Job) -> Outcome {
         0.0
     };
     let b = cfg.robot.b;
+    let traj = Trajectory::of(cfg.scenario.name);
+    // (t, V = |ẋ_D|, |η̇|) per tick, when captured.
+    let mut speeds: Vec<(f64, f64, f64)> = Vec::new();
     let result = sim.run(|r| {
         rows.push(r.row());
         if job.capture {
             est.push(r, b, l_eff);
+            let v = traj.sample(r.t).v;
+            speeds.push((r.t, v[0].hypot(v[1]), r.slip.eta_dot.abs()));
         }
     });
-    let metrics = Metrics::compute(&rows, cfg.rates.plant_dt(), &cfg.metrics);
+    let metrics = Metrics::of(&rows, cfg);
+    let cusps = traj.cusps(cfg.duration_s());
     let (diverged, diverged_t) = match &result {
         Ok(_) => (None, None),
         Err(e) => (Some(e.to_string()), Some(divergence_time_s(e))),
@@ -119,6 +245,8 @@ pub fn execute(job: &Job) -> Outcome {
         tau_peak_early_nm: tau_peak_nm(&rows, |t| t < 0.1),
         tau_peak_late_nm: tau_peak_nm(&rows, |t| t >= 1.0),
         impulse_pred_nm: impulse_pred_nm(cfg, &rows),
+        cusps: CuspWindows::of(&rows, &cusps),
+        slow_reference: job.capture.then(|| SlowReference::of(&speeds, &cusps)),
         rows: if job.capture { rows } else { Vec::new() },
         d_v: est.d_v,
         d_p: est.d_p,
@@ -228,17 +356,21 @@ pub fn run_all(jobs: &[Job], progress: &indicatif::ProgressBar) -> Vec<Outcome> 
     done.into_iter().map(|(_, o)| o).collect()
 }
 
-/// A sweep's points on one scenario for one controller, in job order.
-pub(super) type Curve<'a> = (ScenarioKind, ControllerKind, Vec<(f64, &'a Outcome)>);
+/// A sweep's points on one scenario for one variant, in job order.
+pub(super) type Curve<'a> = (ScenarioKind, Variant, Vec<(f64, &'a Outcome)>);
 
 /// The outcome of the job `id`.
 pub(super) fn find<'a>(outcomes: &'a [Outcome], id: &str) -> Option<&'a Outcome> {
     outcomes.iter().find(|o| o.job.id == id)
 }
 
-/// The outcome of a paper case.
-pub(super) fn paper(outcomes: &[Outcome], sc: ScenarioKind, k: ControllerKind) -> Option<&Outcome> {
-    find(outcomes, &paper_id(sc, k))
+/// The outcome of a paper case (or of the new controller beside them).
+pub(super) fn paper<'a>(
+    outcomes: &'a [Outcome],
+    sc: ScenarioKind,
+    v: &Variant,
+) -> Option<&'a Outcome> {
+    find(outcomes, &paper_id(sc, v))
 }
 
 /// The outcome of an extra case (`cases::EXTRAS` by name).
@@ -250,23 +382,21 @@ pub(super) fn extra<'a>(
     find(outcomes, &extra_id(sc, name))
 }
 
-/// The points (x, outcome) of `sweep` on `sc` for `k`, in job order.
+/// The points (x, outcome) of `sweep` on `sc` for `v`, in job order.
 pub(super) fn sweep_points<'a>(
     outcomes: &'a [Outcome],
     sweep: &str,
     sc: ScenarioKind,
-    k: ControllerKind,
+    v: &Variant,
 ) -> Vec<(f64, &'a Outcome)> {
     outcomes
         .iter()
         .filter_map(|o| match o.job.group {
-            Group::Sweep { sweep: s, x }
-                if s == sweep
-                    && o.job.cfg.scenario.name == sc
-                    && o.job.cfg.controller.kind == k =>
-            {
-                Some((x, o))
-            }
+            Group::Sweep {
+                sweep: s,
+                variant,
+                x,
+            } if s == sweep && variant == v.name && o.job.cfg.scenario.name == sc => Some((x, o)),
             _ => None,
         })
         .collect()
@@ -277,10 +407,10 @@ pub(super) fn sweep_point<'a>(
     outcomes: &'a [Outcome],
     sweep: &str,
     sc: ScenarioKind,
-    k: ControllerKind,
+    v: &Variant,
     x: f64,
 ) -> Option<&'a Outcome> {
-    sweep_points(outcomes, sweep, sc, k)
+    sweep_points(outcomes, sweep, sc, v)
         .into_iter()
         .find(|(px, _)| (*px - x).abs() < 1e-12)
         .map(|(_, o)| o)
@@ -289,6 +419,33 @@ pub(super) fn sweep_point<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn percentile_is_nearest_rank() {
+        let v: Vec<f64> = (1..=200).map(f64::from).collect();
+        assert_eq!(p99(v), Some(198.0));
+        assert_eq!(p99(vec![3.0]), Some(3.0));
+        assert_eq!(p99(Vec::new()), None);
+    }
+
+    /// The slow interval around a cusp is measured without a break, on both sides.
+    #[test]
+    fn slow_reference_intervals() {
+        // 0.1 s samples over 10 s; V < |η̇| on [3.0, 5.5] and at 8.0 only.
+        let s: Vec<(f64, f64, f64)> = (0..=100)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                let slow = (3.0 - 1e-9..=5.5 + 1e-9).contains(&t) || (t - 8.0).abs() < 1e-9;
+                (t, if slow { 0.0 } else { 1.0 }, 0.5)
+            })
+            .collect();
+        let r = SlowReference::of(&s, &[4.0, 7.0, 20.0]);
+        assert!((r.fraction - 27.0 / 101.0).abs() < 1e-12);
+        assert_eq!(r.around_cusps.len(), 2);
+        let (c, a, b) = r.around_cusps[0];
+        assert!(c == 4.0 && (a - 1.0).abs() < 1e-9 && (b - 1.5).abs() < 1e-9);
+        assert_eq!(r.around_cusps[1], (7.0, 0.0, 0.0));
+    }
 
     #[test]
     fn wrap_is_in_range() {
