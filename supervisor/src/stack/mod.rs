@@ -594,9 +594,34 @@ pub fn run_stack(
     result
 }
 
+/// Where the loops run in lockstep. Its hand-offs are strictly sequential (state → position
+/// loop → velocity loop → torque → plant, one process at a time), so three processes sharing
+/// one CPU hand off by local context switches instead of cross-CPU wake-ups; measured on a
+/// 2-vCPU VM: 11× real time spread over both CPUs, 60× on one (BENCHMARKS.md). Every loop
+/// without an explicit `realtime.<loop>.cpu` is put on the last of the `ncpu` CPUs; explicit
+/// settings win. Realtime placement is left as configured.
+pub fn lockstep_placement(cfg: &Config, ncpu: usize) -> Config {
+    let mut placed = cfg.clone();
+    let cpu = ncpu.saturating_sub(1);
+    for l in [
+        &mut placed.realtime.plant,
+        &mut placed.realtime.inner,
+        &mut placed.realtime.outer,
+    ] {
+        l.cpu.get_or_insert(cpu);
+    }
+    placed
+}
+
 fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcome, LaunchError> {
     let cfg = &opts.cfg;
-    std::fs::write(run.config_file(), cfg.to_toml()).map_err(|e| {
+    let for_children = if opts.clock == ClockMode::Lockstep {
+        let ncpu = std::thread::available_parallelism().map_or(1, |n| n.get());
+        lockstep_placement(cfg, ncpu)
+    } else {
+        cfg.clone()
+    };
+    std::fs::write(run.config_file(), for_children.to_toml()).map_err(|e| {
         LaunchError::Setup(format!("cannot write {}: {e}", run.config_file().display()))
     })?;
     em.event(EventKind::Launch {
@@ -881,4 +906,26 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
         start_mono_ns: start_ns,
     };
     Ok(RunOutcome { summary, rows })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lockstep_puts_unplaced_loops_on_the_last_cpu_and_keeps_explicit_ones() {
+        let mut cfg = Config::default();
+        cfg.realtime.outer.cpu = Some(0);
+        let placed = lockstep_placement(&cfg, 4);
+        assert_eq!(placed.realtime.plant.cpu, Some(3));
+        assert_eq!(placed.realtime.inner.cpu, Some(3));
+        assert_eq!(placed.realtime.outer.cpu, Some(0), "an explicit CPU wins");
+        assert_eq!(placed.realtime.supervisor.cpu, None, "only the loops");
+        let one = lockstep_placement(&Config::default(), 1);
+        assert_eq!(one.realtime.plant.cpu, Some(0));
+        let mut back = placed.clone();
+        back.realtime.plant.cpu = cfg.realtime.plant.cpu;
+        back.realtime.inner.cpu = cfg.realtime.inner.cpu;
+        assert_eq!(back, cfg, "nothing else changes");
+    }
 }
