@@ -19,6 +19,9 @@ use supervisor::metrics::Metrics;
 use supervisor::sim::simulate;
 
 const TOL_M: f64 = 1e-4;
+
+/// Dotted-key overrides of the embedded configuration.
+type Sets = &'static [(&'static str, &'static str)];
 const REGENERATE: &str = "if the change is deliberate, regenerate the report at the repository \
     root with `cargo build --release --workspace && target/release/supervisor report` and \
     commit REPRODUCTION.md and figures/ with it";
@@ -85,7 +88,7 @@ fn close(what: &str, measured: f64, printed: f64) {
 #[test]
 fn table_1_matches_the_committed_report() {
     let doc = reproduction();
-    let cases: [(&str, &str, &[(&str, &str)]); 6] = [
+    let cases: [(&str, &str, Sets); 6] = [
         ("oval", "proposed (DOB)", &[]),
         ("oval", "SMC", &[("controller.kind", "smc")]),
         (
@@ -136,13 +139,13 @@ fn table_1_matches_the_committed_report() {
 #[test]
 fn no_slip_cases_match_the_committed_report_and_converge() {
     let doc = reproduction();
-    let nominal: &[(&str, &str)] = &[
+    let nominal: Sets = &[
         ("plant.slip_scale", "0"),
         ("plant.disturbance_scale", "0"),
         ("plant.uncertainty", "0"),
     ];
-    let no_slip: &[(&str, &str)] = &[("plant.slip_scale", "0")];
-    let cases: [(&str, &[(&str, &str)], &[(&str, &str)]); 3] = [
+    let no_slip: Sets = &[("plant.slip_scale", "0")];
+    let cases: [(&str, Sets, Sets); 3] = [
         ("DOB, no slip, no disturbance, no uncertainty", nominal, &[]),
         (
             "DOB, no slip (disturbance and +20 % uncertainty kept)",
