@@ -56,6 +56,9 @@ struct Report {
     ping_pong: PingPongReport,
     realtime: serde_json::Value,
     e2e_p50_over_ping_pong_p50: f64,
+    /// The inner loop's wake-up p99 (state published → loop running) over the bare one-way
+    /// wake-up p99 of the ping-pong.
+    inner_wake_p99_over_one_way_p99: Option<f64>,
 }
 
 fn machine() -> String {
@@ -105,8 +108,22 @@ pub fn stack(a: &BenchStackArgs) -> Result<(), Failure> {
     ] {
         l.cpu = Some(0);
     }
+    // The placement lockstep had before the loops were co-located by default: the plant on
+    // one CPU, both controllers on the other (only on a machine with two CPUs or more).
+    let mut spread = cfg.clone();
+    let ncpu = std::thread::available_parallelism().map_or(1, |n| n.get());
+    spread.realtime.plant.cpu.get_or_insert(0);
+    spread.realtime.inner.cpu.get_or_insert(1.min(ncpu - 1));
+    spread.realtime.outer.cpu.get_or_insert(1.min(ncpu - 1));
     let mut lockstep = Vec::new();
-    for (variant, c) in [("as configured", &cfg), ("all loops on CPU 0", &pinned)] {
+    for (variant, c) in [
+        (
+            "as configured (loops without a cpu share the last CPU)",
+            &cfg,
+        ),
+        ("all loops on CPU 0", &pinned),
+        ("spread: plant on CPU 0, loops on CPU 1", &spread),
+    ] {
         let mut f = Vec::new();
         for _ in 0..a.runs {
             f.push(run_once(c, ClockMode::Lockstep)?.sim.realtime_factor);
@@ -133,10 +150,12 @@ pub fn stack(a: &BenchStackArgs) -> Result<(), Failure> {
     let rt = run_once(&rt_cfg, ClockMode::Realtime)?;
     let e2e = rt.timing.end_to_end.unwrap_or_default();
     let ratio = e2e.p50_us / pp.rtt.p50_us.max(1e-9);
+    let inner_wake = rt.timing.inner_loop.as_ref().map(|r| r.timing.wake_latency);
+    let inner_p99_over_one_way_p99 = inner_wake.map(|w| w.p99_us / pp.one_way.p99_us.max(1e-9));
     let realtime = serde_json::json!({
         "duration_s": a.realtime_s,
         "end_to_end": e2e,
-        "inner_wake_latency": rt.timing.inner_loop.as_ref().map(|r| r.timing.wake_latency),
+        "inner_wake_latency": inner_wake,
         "plant_wake_latency": rt.timing.plant.as_ref().map(|r| r.timing.wake_latency),
         "outer_wake_latency": rt.timing.outer_loop.as_ref().map(|r| r.timing.wake_latency),
         "safe_state_ticks": rt.safety.safe_state_ticks,
@@ -148,6 +167,7 @@ pub fn stack(a: &BenchStackArgs) -> Result<(), Failure> {
         ping_pong: pp,
         realtime,
         e2e_p50_over_ping_pong_p50: ratio,
+        inner_wake_p99_over_one_way_p99: inner_p99_over_one_way_p99,
     };
     if a.json {
         println!(
@@ -175,6 +195,11 @@ pub fn stack(a: &BenchStackArgs) -> Result<(), Failure> {
         "bare iceoryx2 ping-pong ({} round trips at {:.0} Hz, SCHED_FIFO {}): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
         report.ping_pong.rounds, report.ping_pong.rate_hz, report.ping_pong.rt.priority, p.p50_us, p.p99_us, p.max_us
     );
+    let o = &report.ping_pong.one_way;
+    println!(
+        "bare iceoryx2 one-way wake-up (published → the other side running): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+        o.p50_us, o.p99_us, o.max_us
+    );
     println!(
         "stack end-to-end state → torque ({} samples): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs  ({:.2}x the bare round trip)",
         e2e.count, e2e.p50_us, e2e.p99_us, e2e.max_us, ratio
@@ -190,6 +215,12 @@ pub fn stack(a: &BenchStackArgs) -> Result<(), Failure> {
                 "{name:<11} wake-up latency min/p50/p99/p99.9/max: {:.1}/{:.1}/{:.1}/{:.1}/{:.1} µs",
                 w.min_us, w.p50_us, w.p99_us, w.p999_us, w.max_us
             );
+            if name == "inner_loop" {
+                println!(
+                    "            p99 = {:.2}x the bare one-way wake-up p99",
+                    w.p99_us / o.p99_us.max(1e-9)
+                );
+            }
         }
     }
     Ok(())

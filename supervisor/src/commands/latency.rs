@@ -122,8 +122,9 @@ pub fn run(a: &LatencyArgs) -> Result<(), Failure> {
         let rates = [1000, 2000, 4000, 5000, 8000, 10_000, 20_000];
         report.max_rate = Some(opts.max_rate(&rates, |t| {
             eprintln!(
-                "  {} Hz: {}",
+                "  {} Hz{}: {}",
                 t.hz,
+                if t.attempt > 1 { " (retry)" } else { "" },
                 if t.held {
                     "held".to_string()
                 } else {

@@ -149,17 +149,44 @@ pub struct RateTrial {
     pub plant_wake_p99_us: f64,
     /// Inner loop wake p99 (state published → running), µs.
     pub inner_wake_p99_us: f64,
+    /// Attempt at this rate (1, or 2 for the retry of a failed first run).
+    pub attempt: u32,
 }
 
 /// `--max-rate`'s answer.
 #[derive(Debug, Clone, Serialize)]
 pub struct MaxRate {
-    /// The highest rate held, Hz (None: not even the lowest).
+    /// The highest rate held, Hz, with every lower rate tried held too (None: not even the
+    /// lowest).
     pub highest_held_hz: Option<u32>,
+    /// Rates above `highest_held_hz` that held anyway (after a failure below them): not to be
+    /// relied on.
+    pub held_above: Vec<u32>,
     /// What limits the first rate that failed, one line.
     pub limit: Option<String>,
     /// Every rate tried.
     pub trials: Vec<RateTrial>,
+}
+
+/// The rate held (the highest up to which every rate's last attempt held) and the rates above
+/// it that held anyway. Pure, over the trials in the order run.
+pub fn judge_rates(trials: &[RateTrial]) -> (Option<u32>, Vec<u32>) {
+    // The last attempt at each rate decides it.
+    let mut last: Vec<&RateTrial> = Vec::new();
+    for t in trials {
+        match last.last_mut() {
+            Some(l) if l.hz == t.hz => *l = t,
+            _ => last.push(t),
+        }
+    }
+    let held = last.iter().take_while(|t| t.held).last().map(|t| t.hz);
+    let above = last
+        .iter()
+        .skip_while(|t| t.held)
+        .filter(|t| t.held)
+        .map(|t| t.hz)
+        .collect();
+    (held, above)
 }
 
 /// Everything.
@@ -386,6 +413,7 @@ impl LatencyOptions {
             plant_compute_p99_us: 0.0,
             plant_wake_p99_us: 0.0,
             inner_wake_p99_us: 0.0,
+            attempt: 1,
         };
         let j = match run_stack(self, &extra, &log) {
             Ok(j) => j,
@@ -430,23 +458,31 @@ impl LatencyOptions {
         t
     }
 
-    /// `--max-rate`: tries increasing rates until two in a row fail.
+    /// `--max-rate`: tries increasing rates until two in a row fail. A rate that fails is
+    /// tried once more (a shared VM stalls now and then: one stall is not the rate's limit);
+    /// the rate held is the highest one up to which every rate held.
     pub fn max_rate(&self, rates: &[u32], mut progress: impl FnMut(&RateTrial)) -> MaxRate {
         let mut trials: Vec<RateTrial> = Vec::new();
         let mut fails = 0;
         for &hz in rates {
-            let t = self.trial(hz);
+            let mut t = self.trial(hz);
             progress(&t);
+            if !t.held {
+                trials.push(t);
+                t = self.trial(hz);
+                t.attempt = 2;
+                progress(&t);
+            }
             fails = if t.held { 0 } else { fails + 1 };
             trials.push(t);
             if fails >= 2 {
                 break;
             }
         }
-        let highest_held_hz = trials.iter().filter(|t| t.held).map(|t| t.hz).max();
+        let (highest_held_hz, held_above) = judge_rates(&trials);
         let limit = trials
             .iter()
-            .find(|t| !t.held && highest_held_hz.is_none_or(|h| t.hz > h))
+            .find(|t| !t.held && t.attempt == 2 && highest_held_hz.is_none_or(|h| t.hz > h))
             .map(|t| {
                 let period_us = 1e6 / t.hz as f64;
                 let figs = [
@@ -468,6 +504,7 @@ impl LatencyOptions {
             });
         MaxRate {
             highest_held_hz,
+            held_above,
             limit,
             trials,
         }
@@ -572,8 +609,9 @@ impl LatencyReport {
             for t in &m.trials {
                 let _ = writeln!(
                     s,
-                    "  {:>6} Hz  {}  misses {:.2} %, lag {:.1} ms, e2e p99 {:.0} µs, plant compute p99 {:.0} µs, wake p99 plant {:.0} / inner {:.0} µs{}",
+                    "  {:>6} Hz{}  {}  misses {:.2} %, lag {:.1} ms, e2e p99 {:.0} µs, plant compute p99 {:.0} µs, wake p99 plant {:.0} / inner {:.0} µs{}",
                     t.hz,
+                    if t.attempt > 1 { " (retry)" } else { "        " },
                     if t.held { "held  " } else { "FAILED" },
                     100.0 * t.plant_miss_fraction,
                     t.plant_lag_max_ms,
@@ -591,10 +629,63 @@ impl LatencyReport {
                     .map(|h| format!("{h} Hz"))
                     .unwrap_or_else(|| "none".into())
             );
+            if !m.held_above.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "  held as well, above a rate that failed (not to be relied on): {:?} Hz",
+                    m.held_above
+                );
+            }
             if let Some(l) = &m.limit {
                 let _ = writeln!(s, "  limit: {l}");
             }
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod rate_tests {
+    use super::*;
+
+    fn t(hz: u32, held: bool, attempt: u32) -> RateTrial {
+        RateTrial {
+            hz,
+            held,
+            why: (!held).then(|| "missed".to_string()),
+            plant_miss_fraction: 0.0,
+            plant_lag_max_ms: 0.0,
+            end_to_end_p99_us: 0.0,
+            plant_compute_p99_us: 0.0,
+            plant_wake_p99_us: 0.0,
+            inner_wake_p99_us: 0.0,
+            attempt,
+        }
+    }
+
+    #[test]
+    fn the_rate_held_is_the_top_of_the_run_of_held_rates() {
+        // 8 kHz failed twice, 10 kHz held once after it: 5 kHz is what the machine holds.
+        let trials = [
+            t(1000, true, 1),
+            t(5000, true, 1),
+            t(8000, false, 1),
+            t(8000, false, 2),
+            t(10000, true, 1),
+            t(20000, false, 1),
+            t(20000, false, 2),
+        ];
+        assert_eq!(judge_rates(&trials), (Some(5000), vec![10000]));
+    }
+
+    #[test]
+    fn a_retry_that_holds_decides_the_rate() {
+        let trials = [t(1000, true, 1), t(2000, false, 1), t(2000, true, 2)];
+        assert_eq!(judge_rates(&trials), (Some(2000), vec![]));
+        assert_eq!(
+            judge_rates(&[t(1000, false, 1), t(1000, false, 2)]),
+            (None, vec![])
+        );
+        assert_eq!(judge_rates(&[]), (None, vec![]));
     }
 }

@@ -31,6 +31,10 @@ pub struct PingPongReport {
     pub rate_hz: f64,
     /// Round-trip time.
     pub rtt: Percentiles,
+    /// One way: from the ping's publication to the pong side running on it (woken by its
+    /// WaitSet, as `inner_loop` is by *plant/state*), stamped by the pong side on the same
+    /// CLOCK_MONOTONIC. What the inner loop's wake-up latency is compared with.
+    pub one_way: Percentiles,
     /// Priority in force on the ping side.
     pub rt: RtInForce,
     /// Round trips that got no answer within one period.
@@ -75,10 +79,13 @@ pub fn pong(ns: &Namespace, priority: u8) -> Result<(), IpcError> {
             }
             CallbackProgression::Continue
         });
-        while let Some(m) = rx.receive()? {
+        let woke = mono_ns();
+        while let Some(mut m) = rx.receive()? {
             if m.header.state_seq == u64::MAX {
                 done = true;
             } else {
+                // The answer carries when this side ran on the ping.
+                m.header.publish_mono_ns = woke;
                 tx.send(m)?;
             }
         }
@@ -163,6 +170,7 @@ fn ping_pong_in(
         let period_ns = (1e9 / rate_hz).round() as u64;
         let mut timer = PeriodicTimer::new(mono_ns() + 10_000_000, period_ns);
         let mut rtt = DurationHistogram::new();
+        let mut one_way = DurationHistogram::new();
         let mut timeouts = 0;
         for i in 0..(warmup + rounds) {
             timer.wait();
@@ -186,6 +194,7 @@ fn ping_pong_in(
                         answered = true;
                         if i >= warmup {
                             rtt.record(mono_ns() - t0);
+                            one_way.record(m.header.publish_mono_ns.saturating_sub(t0));
                         }
                     }
                 }
@@ -206,6 +215,7 @@ fn ping_pong_in(
             rounds,
             rate_hz,
             rtt: rtt.percentiles(),
+            one_way: one_way.percentiles(),
             rt: in_force,
             timeouts,
         })
