@@ -327,6 +327,8 @@ pub(super) const SWEEP_OUTER_RATE: &str = "outer_rate";
 pub(super) const SWEEP_TORQUE_LIMIT: &str = "torque_limit";
 /// The sweep of l in outer mode crab.
 pub(super) const SWEEP_LOOKAHEAD_CRAB: &str = "lookahead_crab";
+/// The position-loop gain C2 of the new controller.
+pub(super) const SWEEP_CRAB_C2: &str = "crab_c2";
 /// The torque limit of the targets, N·m (a point of [`SWEEP_TORQUE_LIMIT`]).
 pub(super) const TARGET_TORQUE_NM: f64 = 20.0;
 /// The key a rate-grid sweep fixes to name its inner rate (§5.6 lists every such sweep).
@@ -506,6 +508,25 @@ pub const SWEEPS: &[Sweep] = &[
         fixed: &[],
         variants: CRAB,
         log_x: true,
+        full_only: false,
+        lookahead_rows: false,
+        rows: TRACKING_ROWS,
+        panels: &[
+            Measure::SteadyMean,
+            Measure::TrackingMax,
+            Measure::PeakTorque,
+        ],
+    },
+    Sweep {
+        id: SWEEP_CRAB_C2,
+        title: "Position-loop gain C2 of the new controller (outer_mode = crab), full slip",
+        param: "C2 (1/s)",
+        key: "controller.dob.c2",
+        values: &[1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0],
+        quick_values: &[2.0, 6.0],
+        fixed: &[],
+        variants: CRAB,
+        log_x: false,
         full_only: false,
         lookahead_rows: false,
         rows: TRACKING_ROWS,

@@ -9,7 +9,7 @@
 
 use super::cases::{
     value_text, Sweep, Variant, ALL, BOTH, EXTRA_NOMINAL, EXTRA_SMC_SLOW_INNER, INNER_RATE_KEY,
-    L_VALUES, PAPER, SCENARIOS, SWEEPS, SWEEP_LOOKAHEAD, SWEEP_LOOKAHEAD_CRAB,
+    L_VALUES, PAPER, SCENARIOS, SWEEPS, SWEEP_CRAB_C2, SWEEP_LOOKAHEAD, SWEEP_LOOKAHEAD_CRAB,
     SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE, SWEEP_SLIP, SWEEP_TORQUE_LIMIT, TARGET_TORQUE_NM,
     V_CRAB, V_DOB, V_SMC,
 };
@@ -776,6 +776,7 @@ fn new_controller(w: &mut String, outcomes: &[Outcome]) {
     smallest_limits_table(w, outcomes);
     heart_under_the_target_limit(w, outcomes);
     crab_lookahead_sweep(w, outcomes);
+    crab_c2_sweep(w, outcomes);
 }
 
 /// §5.7, first paragraph: the crab runs beside the `lookahead` ones, without a limit.
@@ -1301,4 +1302,78 @@ fn crab_lookahead_sweep(w: &mut String, outcomes: &[Outcome]) {
         let _ = writeln!(w, "- {l}.");
     }
     let _ = writeln!(w);
+}
+
+/// §5.7, last: the C2 sweep of the new controller against the five targets without a torque
+/// limit (oval steady mean ≤ 5 mm, steady max ≤ 10 mm, settled within 2 cm; heart tracking mean
+/// ≤ 5 mm, tracking max ≤ 20 mm).
+fn crab_c2_sweep(w: &mut String, outcomes: &[Outcome]) {
+    let oval = sweep_points(outcomes, SWEEP_CRAB_C2, ScenarioKind::Oval, &V_CRAB);
+    let heart = sweep_points(outcomes, SWEEP_CRAB_C2, ScenarioKind::Heart, &V_CRAB);
+    if oval.is_empty() || heart.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        w,
+        "The position-loop gain of the new controller (`{SWEEP_CRAB_C2}`, §4; the paper's \
+         C2 = 2 is kept by every other run). Each value against the five targets without a \
+         torque limit:\n"
+    );
+    let _ = writeln!(
+        w,
+        "| C2 (1/s) | oval steady mean / max (mm) | oval settles | heart tracking mean / max (mm) | targets met |"
+    );
+    let _ = writeln!(w, "|---|---|---|---|---|");
+    let mut all = Vec::new();
+    for (x, o) in &oval {
+        let Some((_, h)) = heart.iter().find(|(hx, _)| hx == x) else {
+            continue;
+        };
+        let cell = |o: &Outcome, a: f64, b: f64| {
+            if o.ok() {
+                format!("{:.1} / {:.1}", 1e3 * a, 1e3 * b)
+            } else {
+                format!("diverged at t = {:.2} s", o.diverged_t.unwrap_or(f64::NAN))
+            }
+        };
+        let e = &o.metrics.error;
+        let he = &h.metrics.error;
+        let met = [
+            o.ok() && e.steady_mean_m <= 0.005,
+            o.ok() && e.steady_max_m <= 0.010,
+            o.ok() && o.metrics.settling_s.is_some(),
+            h.ok() && he.tracking_mean_m <= 0.005,
+            h.ok() && he.tracking_max_m <= 0.020,
+        ];
+        let n = met.iter().filter(|m| **m).count();
+        if n == met.len() {
+            all.push(format!("{x}"));
+        }
+        let _ = writeln!(
+            w,
+            "| {x} | {} | {} | {} | {n} of 5 |",
+            cell(o, e.steady_mean_m, e.steady_max_m),
+            o.metrics
+                .settling_s
+                .filter(|_| o.ok())
+                .map(|t| format!("from t = {t:.2} s"))
+                .unwrap_or_else(|| "no".into()),
+            cell(h, he.tracking_mean_m, he.tracking_max_m),
+        );
+    }
+    let _ = writeln!(
+        w,
+        "\n{}\n",
+        if all.is_empty() {
+            "No swept C2 meets all five targets without a torque limit.".to_string()
+        } else {
+            format!(
+                "All five targets without a torque limit are met at C2 = {} 1/s (a faster \
+                 position loop than the paper's 2 1/s; `--set controller.dob.c2=…`); the \
+                 torque-limit targets are not (the sweep above and the tables of this \
+                 section are at C2 = 2).",
+                all.join(", ")
+            )
+        }
+    );
 }
