@@ -54,7 +54,7 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
     let mut cfg = a.config.load()?;
     let mut duration = cfg.duration_s();
     if a.quick {
-        duration = duration.min(6.0);
+        duration = duration.min(plan::QUICK_DURATION_S);
         cfg.scenario.duration_s = Some(duration);
     }
     let mut cases = plan::plan(duration, a.quick);

@@ -84,13 +84,19 @@ impl Case {
     }
 }
 
+/// The longest run of `--quick`, s.
+pub const QUICK_DURATION_S: f64 = 8.0;
+
 /// The cases for a run of `duration_s`: the full campaign, or the `quick` subset.
 ///
 /// Stalls are injected three times, at 25, 30 and 35 % of the run (so the steady-state window,
 /// the last half, measures the recovery); kills at 30 %; NaN three times from 30 %; the load
-/// from 25 % for 40 % of the run.
+/// from 25 % for 40 % of the run. In the quick subset's short runs the stalls start at 12.5 %
+/// instead: a 250 ms zero-torque stall under slip needs about 2 s to be made up, which a stall
+/// at 35 % of 8 s would not leave before the steady window.
 pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
     let d = duration_s;
+    let stall_at = if quick { 0.125 } else { 0.25 };
     let mut cases = vec![Case {
         name: "clean".into(),
         fault: Fault::Clean,
@@ -110,7 +116,7 @@ pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
                 ms,
                 times: 3,
             },
-            at_s: 0.25 * d,
+            at_s: stall_at * d,
             every_s: 0.05 * d,
         }
     };
@@ -197,10 +203,11 @@ mod tests {
 
     #[test]
     fn quick_is_a_small_subset_and_labels_read_well() {
-        let q = plan(6.0, true);
+        let q = plan(QUICK_DURATION_S, true);
         assert_eq!(q.len(), 6);
         assert_eq!(q[1].label(), "SIGSTOP all three 100 ms ×3");
-        assert_eq!(q[1].at_s, 1.5);
+        assert_eq!(q[1].at_s, 1.0);
+        assert_eq!(plan(20.0, false)[1].at_s, 5.0);
         assert_eq!(q[3].label(), "SIGKILL inner_loop");
         assert_eq!(q[3].targets(), vec!["inner_loop"]);
     }
