@@ -39,7 +39,7 @@ use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, State};
 use rt_shell::args::{run_process, LoopArgs, Started};
 use rt_shell::clock::{mono_ns, PeriodicTimer};
-use rt_shell::ipc::{wait_readable, Rx, Tx, Waker, READY};
+use rt_shell::ipc::{wait_readable, wait_readable_mask, Rx, Tx, Waker, READY};
 use rt_shell::process::{self, fill_counts, Go};
 use rt_shell::rt::{self, RtRequest};
 use rt_shell::stats::{DurationHistogram, LoopStats, ProcessReport};
@@ -122,9 +122,23 @@ impl Plant {
         Ok(c.stop)
     }
 
+    /// SAFE and STOP pending, from shared memory only (the listener is drained by the waits).
+    fn peek_control(&mut self) -> anyhow::Result<bool> {
+        let c = process::peek_control(&self.rx_control)?;
+        if c.safe {
+            self.watchdog.latch_safe();
+        }
+        Ok(c.stop)
+    }
+
     /// Receives every pending torque; keeps the newest; records end-to-end latencies.
     fn drain_torques(&mut self) -> anyhow::Result<()> {
         self.rx_torque.drain_events()?;
+        self.receive_torques()
+    }
+
+    /// [`Self::drain_torques`] without draining the listener's events.
+    fn receive_torques(&mut self) -> anyhow::Result<()> {
         while let Some(m) = self.rx_torque.receive()? {
             let now = mono_ns();
             let (seq, t) = self.published_ns[m.header.state_seq as usize % RING];
@@ -278,7 +292,10 @@ impl Plant {
             }
             let woke = mono_ns();
             self.stats.woke(woke);
-            if self.poll_control()? {
+            // Lockstep is latency-bound by its sequential hand-offs: per tick, read control
+            // and torques from shared memory, and drain a listener (a system call) only when
+            // the wait says it was notified.
+            if self.peek_control()? {
                 return Ok(End::Stopped);
             }
             self.publish_state(k)?;
@@ -288,14 +305,17 @@ impl Plant {
             let wait_start = mono_ns();
             if self.schedule.is_inner_tick(k) {
                 loop {
-                    self.drain_torques()?;
+                    self.receive_torques()?;
                     if self.watchdog.answered(k) {
                         break;
                     }
-                    if self.poll_control()? {
+                    let woken = wait_readable_mask(&fds, Some(100_000_000));
+                    if woken & 1 != 0 {
+                        self.rx_torque.drain_events()?;
+                    }
+                    if woken & 2 != 0 && self.poll_control()? {
                         return Ok(End::Stopped);
                     }
-                    wait_readable(&fds, Some(100_000_000));
                 }
             }
             let waited = mono_ns().saturating_sub(wait_start);

@@ -324,6 +324,12 @@ impl Waker {
 /// nanosecond resolution (`ppoll`). Returns true when something is readable; EINTR counts as
 /// a timeout (the caller re-checks its flags).
 pub fn wait_readable(fds: &[i32], timeout_ns: Option<u64>) -> bool {
+    wait_readable_mask(fds, timeout_ns) != 0
+}
+
+/// Like [`wait_readable`], but says which: bit i is set when `fds[i]` is readable (0 on a
+/// timeout or EINTR). Lets a caller drain only the listeners that were notified.
+pub fn wait_readable_mask(fds: &[i32], timeout_ns: Option<u64>) -> u32 {
     let mut pfds = [libc::pollfd {
         fd: -1,
         events: 0,
@@ -348,5 +354,12 @@ pub fn wait_readable(fds: &[i32], timeout_ns: Option<u64>) -> bool {
             std::ptr::null(),
         )
     };
-    rc > 0
+    if rc <= 0 {
+        return 0;
+    }
+    pfds[..n]
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.revents != 0)
+        .fold(0, |m, (i, _)| m | (1 << i))
 }

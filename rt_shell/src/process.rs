@@ -72,6 +72,17 @@ pub fn poll_control(control: &Rx<Control>) -> Result<Commands, IpcError> {
     Ok(c)
 }
 
+/// The commands pending on the control topic, read from shared memory only: no system call,
+/// and its listener's events are left for the caller to drain when its fd wakes a wait.
+pub fn peek_control(control: &Rx<Control>) -> Result<Commands, IpcError> {
+    let mut c = Commands::default();
+    while let Some(m) = control.receive()? {
+        c.stop |= m.kind == control_kind::STOP;
+        c.safe |= m.kind == control_kind::SAFE;
+    }
+    Ok(c)
+}
+
 /// True when a STOP is pending on the control topic (non-blocking; drains its events).
 pub fn stop_requested(control: &Rx<Control>) -> Result<bool, IpcError> {
     Ok(poll_control(control)?.stop)
