@@ -597,7 +597,7 @@ pub fn run_stack(
 /// Where the loops run in lockstep. Its hand-offs are strictly sequential (state → position
 /// loop → velocity loop → torque → plant, one process at a time), so three processes sharing
 /// one CPU hand off by local context switches instead of cross-CPU wake-ups; measured on a
-/// 2-vCPU VM: 11× real time spread over both CPUs, 60× on one (BENCHMARKS.md). Every loop
+/// 2-vCPU VM: 27× real time spread over both CPUs, 46–56× on one (BENCHMARKS.md). Every loop
 /// without an explicit `realtime.<loop>.cpu` is put on the last of the `ncpu` CPUs; explicit
 /// settings win. Realtime placement is left as configured.
 pub fn lockstep_placement(cfg: &Config, ncpu: usize) -> Config {
