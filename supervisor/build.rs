@@ -5,12 +5,8 @@ use protox::prost::Message as _;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("cargo:rerun-if-changed=proto");
-    let protos = [
-        "proto/wmr/messages.proto",
-        "proto/wmr/events.proto",
-        "proto/foxglove/FrameTransform.proto",
-        "proto/foxglove/PoseInFrame.proto",
-    ];
+    let protos = ["proto/wmr/messages.proto", "proto/wmr/events.proto"];
+    // The Foxglove well-known schemas come from the Foxglove SDK (`foxglove::messages`).
     // include_imports: every transitive dependency (google/protobuf/timestamp.proto comes from
     // protox's built-in copy of the well-known types) is in the set, dependencies first.
     let fds = protox::compile(protos, ["proto"])?;

@@ -45,6 +45,15 @@ impl Trajectory {
         }
     }
 
+    /// The period of the path, s: D(t + T) = D(t) (oval 2π s, heart 40 s). One period drawn is
+    /// the whole path (the 3D view's reference line).
+    pub fn period_s(&self) -> f64 {
+        match self {
+            Trajectory::Oval => std::f64::consts::TAU,
+            Trajectory::Heart => 40.0,
+        }
+    }
+
     /// D(t), Ḋ(t), D̈(t).
     pub fn sample(&self, t: f64) -> RefSample {
         match self {
@@ -122,6 +131,28 @@ mod tests {
             }
         }
         assert!(Trajectory::Oval.cusps(20.0).is_empty());
+    }
+
+    /// D(t + T) = D(t), and T is the smallest such shift among its divisors by 2, 3 and 4.
+    #[test]
+    fn the_period_repeats_the_path() {
+        for traj in [Trajectory::Oval, Trajectory::Heart] {
+            let period = traj.period_s();
+            let apart = |t: f64, dt: f64| {
+                let (a, b) = (traj.sample(t).p, traj.sample(t + dt).p);
+                (a[0] - b[0]).hypot(a[1] - b[1])
+            };
+            for i in 0..100 {
+                let t = i as f64 * 0.37;
+                assert!(apart(t, period) < 1e-9, "{traj:?} at {t}");
+            }
+            for n in [2.0, 3.0, 4.0] {
+                let max = (0..100)
+                    .map(|i| apart(i as f64 * 0.37, period / n))
+                    .fold(0.0, f64::max);
+                assert!(max > 0.1, "{traj:?} repeats after T/{n}");
+            }
+        }
     }
 
     #[test]

@@ -13,6 +13,7 @@ pub mod proto;
 pub mod record;
 pub mod replay;
 pub mod report;
+pub mod scene;
 pub mod sim;
 pub mod stack;
 pub mod summary;

@@ -1,10 +1,12 @@
 //! Protobuf encoding of the bus for MCAP logs.
 //!
 //! `proto/wmr/*.proto` mirror `msgs::messages` field by field (two-element arrays split into
-//! `_r`/`_l` or `_x`/`_y`); `proto/foxglove/*.proto` restate the Foxglove well-known schemas the
-//! 3D panel understands. build.rs compiles them with protox (no system `protoc`) and prost-build.
-//! [`schema_for`] gives the MCAP schema data of one message: a FileDescriptorSet holding the
-//! file that defines it and all of that file's dependencies, dependencies first.
+//! `_r`/`_l` or `_x`/`_y`); build.rs compiles them with protox (no system `protoc`) and
+//! prost-build. The Foxglove well-known schemas the 3D panel understands (`foxglove.FrameTransform`,
+//! `foxglove.PoseInFrame`, `foxglove.SceneUpdate`) are the Foxglove SDK's own types and
+//! descriptors (`foxglove::messages`), not copies. [`schema_for`] gives the MCAP schema data of one
+//! message: a FileDescriptorSet holding the file that defines it and all of that file's
+//! dependencies, dependencies first.
 //!
 //! The conversions [`encode_bus`] / [`decode_bus`] are exact: doubles travel as binary64, so
 //! `decode_bus(encode_bus(m)) == m` bit for bit.
@@ -22,31 +24,31 @@ pub mod wmr {
     include!(concat!(env!("OUT_DIR"), "/wmr.rs"));
 }
 
-/// Generated from `proto/foxglove/*.proto` (MIT-licensed upstream schemas, see its LICENSE.md).
-#[allow(missing_docs, clippy::all)]
-pub mod foxglove {
-    include!(concat!(env!("OUT_DIR"), "/foxglove.rs"));
-}
+/// The Foxglove well-known message types, from the Foxglove SDK.
+pub use foxglove::messages as fg;
 
-/// Serialized FileDescriptorSet of every compiled file and its dependencies.
+/// Serialized FileDescriptorSet of every compiled `wmr` file and its dependencies.
 pub const DESCRIPTORS: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/descriptors.bin"));
 
 /// Topic of the supervisor's events ([`wmr::SupervisorEvent`]).
 pub const EVENTS_TOPIC: &str = "/supervisor/events";
-/// Topic of the robot's pose as a transform world → robot ([`foxglove::FrameTransform`]).
+/// Topic of the robot's pose as a transform world → robot ([`fg::FrameTransform`]).
 pub const TF_TOPIC: &str = "/tf";
-/// Topic of the robot's pose ([`foxglove::PoseInFrame`] in `world`).
+/// Topic of the robot's pose ([`fg::PoseInFrame`] in `world`).
 pub const ROBOT_POSE_TOPIC: &str = "/robot/pose";
-/// Topic of the reference point D(t) ([`foxglove::PoseInFrame`] in `world`).
+/// Topic of the reference point D(t) ([`fg::PoseInFrame`] in `world`).
 pub const REFERENCE_POSE_TOPIC: &str = "/reference/pose";
 /// Fixed frame of the Foxglove topics.
 pub const WORLD_FRAME: &str = "world";
 /// Frame of the robot (child of [`WORLD_FRAME`]).
 pub const ROBOT_FRAME: &str = "robot";
 
-/// The MCAP schema data for `full_name` (e.g. `"wmr.PlantState"`), or `None` if no compiled
-/// file defines it.
+/// The MCAP schema data for `full_name` (e.g. `"wmr.PlantState"`, `"foxglove.SceneUpdate"`), or
+/// `None` if neither a compiled file nor the SDK's well-known schemas define it.
 pub fn schema_for(full_name: &str) -> Option<Vec<u8>> {
+    if let Some(data) = well_known_schema(full_name) {
+        return Some(data);
+    }
     let all = FileDescriptorSet::decode(DESCRIPTORS).ok()?;
     let by_name: HashMap<&str, &FileDescriptorProto> =
         all.file.iter().map(|f| (f.name(), f)).collect();
@@ -73,6 +75,23 @@ pub fn schema_for(full_name: &str) -> Option<Vec<u8>> {
     let mut out = Vec::new();
     visit(root, &by_name, &mut HashSet::new(), &mut out)?;
     Some(FileDescriptorSet { file: out }.encode_to_vec())
+}
+
+/// The schema name of a Foxglove well-known type (`"foxglove.SceneUpdate"`).
+pub fn well_known_name<T: foxglove::Encode>() -> String {
+    T::get_schema().map(|s| s.name).unwrap_or_default()
+}
+
+/// The SDK's FileDescriptorSet of a Foxglove well-known schema this crate writes.
+fn well_known_schema(full_name: &str) -> Option<Vec<u8>> {
+    use foxglove::Encode;
+    let schema = match full_name {
+        "foxglove.FrameTransform" => fg::FrameTransform::get_schema(),
+        "foxglove.PoseInFrame" => fg::PoseInFrame::get_schema(),
+        "foxglove.SceneUpdate" => fg::SceneUpdate::get_schema(),
+        _ => None,
+    }?;
+    Some(schema.data.into_owned())
 }
 
 /// The protobuf full name of the schema of a bus topic.
@@ -301,33 +320,45 @@ pub fn decode_bus(schema: &str, data: &[u8]) -> Result<BusMessage, DecodeError> 
     })
 }
 
+/// Nanoseconds since the epoch of the log's time base → the SDK's Timestamp (seconds saturate
+/// at u32::MAX, year 2106).
+pub fn fg_timestamp(ns: u64) -> fg::Timestamp {
+    let sec = u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX);
+    fg::Timestamp::new(sec, (ns % 1_000_000_000) as u32)
+}
+
 /// World → robot transform at pose (x, y, θ), time `ns`.
-pub fn frame_transform(ns: u64, x: f64, y: f64, theta: f64) -> foxglove::FrameTransform {
-    foxglove::FrameTransform {
-        timestamp: Some(timestamp(ns)),
+pub fn frame_transform(ns: u64, x: f64, y: f64, theta: f64) -> fg::FrameTransform {
+    fg::FrameTransform {
+        timestamp: Some(fg_timestamp(ns)),
         parent_frame_id: WORLD_FRAME.into(),
         child_frame_id: ROBOT_FRAME.into(),
-        translation: Some(foxglove::Vector3 { x, y, z: 0.0 }),
+        translation: Some(fg::Vector3 { x, y, z: 0.0 }),
         rotation: Some(yaw(theta)),
     }
 }
 
 /// Pose (x, y, θ) in the world frame at time `ns`.
-pub fn pose_in_world(ns: u64, x: f64, y: f64, theta: f64) -> foxglove::PoseInFrame {
-    foxglove::PoseInFrame {
-        timestamp: Some(timestamp(ns)),
+pub fn pose_in_world(ns: u64, x: f64, y: f64, theta: f64) -> fg::PoseInFrame {
+    fg::PoseInFrame {
+        timestamp: Some(fg_timestamp(ns)),
         frame_id: WORLD_FRAME.into(),
-        pose: Some(foxglove::Pose {
-            position: Some(foxglove::Vector3 { x, y, z: 0.0 }),
-            orientation: Some(yaw(theta)),
-        }),
+        pose: Some(planar_pose(x, y, 0.0, theta)),
+    }
+}
+
+/// The pose at (x, y, z) rotated by θ about z.
+pub fn planar_pose(x: f64, y: f64, z: f64, theta: f64) -> fg::Pose {
+    fg::Pose {
+        position: Some(fg::Vector3 { x, y, z }),
+        orientation: Some(yaw(theta)),
     }
 }
 
 /// Rotation by θ about z (θ = 0 gives the identity, w = 1).
-fn yaw(theta: f64) -> foxglove::Quaternion {
+pub fn yaw(theta: f64) -> fg::Quaternion {
     let (s, c) = (theta / 2.0).sin_cos();
-    foxglove::Quaternion {
+    fg::Quaternion {
         x: 0.0,
         y: 0.0,
         z: s,
@@ -346,6 +377,7 @@ mod tests {
             "wmr.SupervisorEvent",
             "foxglove.FrameTransform",
             "foxglove.PoseInFrame",
+            "foxglove.SceneUpdate",
         ] {
             let fds = FileDescriptorSet::decode(&schema_for(name).unwrap()[..]).unwrap();
             assert!(!fds.file.is_empty(), "{name}");

@@ -23,7 +23,8 @@
 //! shifted to the Unix epoch by an offset measured once when the recorder starts.
 
 use crate::bus::BusMessage;
-use crate::proto::{self, foxglove, wmr};
+use crate::proto::{self, fg, wmr};
+use crate::scene::{Scene, SCENE_TOPIC};
 use crossbeam::channel::{self, RecvTimeoutError, Sender, TrySendError};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
@@ -46,6 +47,8 @@ pub const FLUSH_PERIOD: Duration = Duration::from_millis(100);
 pub const QUEUE_CAPACITY: usize = 1 << 16;
 /// The derived Foxglove pose topics are written at most at this rate, Hz.
 pub const POSE_TOPIC_MAX_HZ: u32 = 100;
+/// The scene ([`crate::scene::SCENE_TOPIC`]) is written at most at this rate, Hz.
+pub const SCENE_MAX_HZ: u32 = crate::scene::SCENE_MAX_HZ;
 /// At most this many `seq_gap` events are written on `/supervisor/events` as gaps happen.
 pub const MAX_GAP_EVENTS: u32 = 1000;
 /// Version of the log layout described in ARCHITECTURE.md "Log format".
@@ -253,10 +256,14 @@ pub struct McapLog {
     tf_ch: u16,
     robot_pose_ch: u16,
     reference_pose_ch: u16,
+    scene_ch: u16,
     seq: BTreeMap<u16, u32>,
     gaps: SeqGaps,
     tf_every: u64,
     reference_every: u64,
+    scene_every: u64,
+    scene: Scene,
+    last_pose: [f64; 3],
     time_base: TimeBase,
     buf: Vec<u8>,
     messages: u64,
@@ -283,42 +290,43 @@ impl McapLog {
             .library(concat!("supervisor ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::with_capacity(1 << 16, file))
             .map_err(werr)?;
-        let schema = |w: &mut Writer<_>, name: &str| -> Result<u16, RecordError> {
-            let data = proto::schema_for(name).ok_or_else(|| RecordError::Schema(name.into()))?;
-            w.add_schema(name, "protobuf", &data).map_err(werr)
+        // Every channel, with its schema, registered once.
+        let channel = |w: &mut Writer<_>, topic: &str, schema_name: &str| {
+            let data = proto::schema_for(schema_name)
+                .ok_or_else(|| RecordError::Schema(schema_name.into()))?;
+            let sid = w.add_schema(schema_name, "protobuf", &data).map_err(werr)?;
+            let id = w
+                .add_channel(sid, topic, "protobuf", &BTreeMap::new())
+                .map_err(werr)?;
+            Ok::<u16, RecordError>(id)
         };
         let mut bus_channels = BTreeMap::new();
         for topic in topics::ALL {
             let name = proto::schema_name_of_topic(topic)
                 .ok_or_else(|| RecordError::Schema(topic.into()))?;
-            let sid = schema(&mut w, name)?;
-            let cid = w
-                .add_channel(sid, topic, "protobuf", &BTreeMap::new())
-                .map_err(werr)?;
-            bus_channels.insert(topic, cid);
+            bus_channels.insert(topic, channel(&mut w, topic, name)?);
         }
-        let ev = schema(&mut w, &wmr::SupervisorEvent::full_name())?;
-        let events_ch = w
-            .add_channel(ev, proto::EVENTS_TOPIC, "protobuf", &BTreeMap::new())
-            .map_err(werr)?;
-        let tf = schema(&mut w, &foxglove::FrameTransform::full_name())?;
-        let tf_ch = w
-            .add_channel(tf, proto::TF_TOPIC, "protobuf", &BTreeMap::new())
-            .map_err(werr)?;
-        let pose = schema(&mut w, &foxglove::PoseInFrame::full_name())?;
-        let robot_pose_ch = w
-            .add_channel(pose, proto::ROBOT_POSE_TOPIC, "protobuf", &BTreeMap::new())
-            .map_err(werr)?;
-        let reference_pose_ch = w
-            .add_channel(
-                pose,
-                proto::REFERENCE_POSE_TOPIC,
-                "protobuf",
-                &BTreeMap::new(),
-            )
-            .map_err(werr)?;
+        let events_ch = channel(
+            &mut w,
+            proto::EVENTS_TOPIC,
+            &wmr::SupervisorEvent::full_name(),
+        )?;
+        let tf_ch = channel(
+            &mut w,
+            proto::TF_TOPIC,
+            &proto::well_known_name::<fg::FrameTransform>(),
+        )?;
+        let pose = proto::well_known_name::<fg::PoseInFrame>();
+        let robot_pose_ch = channel(&mut w, proto::ROBOT_POSE_TOPIC, &pose)?;
+        let reference_pose_ch = channel(&mut w, proto::REFERENCE_POSE_TOPIC, &pose)?;
+        let scene_ch = channel(
+            &mut w,
+            SCENE_TOPIC,
+            &proto::well_known_name::<fg::SceneUpdate>(),
+        )?;
         let tf_every = cfg.rates.plant_hz.div_ceil(POSE_TOPIC_MAX_HZ).max(1) as u64;
         let reference_every = cfg.rates.outer_hz.div_ceil(POSE_TOPIC_MAX_HZ).max(1) as u64;
+        let scene_every = cfg.rates.outer_hz.div_ceil(SCENE_MAX_HZ).max(1) as u64;
         let mut meta: BTreeMap<String, String> = BTreeMap::from([
             ("format_version".into(), FORMAT_VERSION.into()),
             ("source".into(), opts.source.clone()),
@@ -335,6 +343,7 @@ impl McapLog {
                 "reference_pose_every_outer_steps".into(),
                 reference_every.to_string(),
             ),
+            ("scene_every_outer_steps".into(), scene_every.to_string()),
         ]);
         if let TimeBase::Realtime { offset_ns } = opts.time_base {
             meta.insert("realtime_minus_monotonic_ns".into(), offset_ns.to_string());
@@ -362,10 +371,14 @@ impl McapLog {
             tf_ch,
             robot_pose_ch,
             reference_pose_ch,
+            scene_ch,
             seq: BTreeMap::new(),
             gaps: SeqGaps::default(),
             tf_every,
             reference_every,
+            scene_every,
+            scene: Scene::new(cfg),
+            last_pose: [0.0; 3],
             time_base: opts.time_base,
             buf: Vec::with_capacity(256),
             messages: 0,
@@ -406,7 +419,7 @@ impl McapLog {
         Ok(())
     }
 
-    /// Writes one bus message (and, decimated, its Foxglove pose messages).
+    /// Writes one bus message (and, decimated, its Foxglove pose and scene messages).
     pub fn bus(&mut self, log_time: u64, m: &BusMessage) -> Result<(), RecordError> {
         let topic = m.topic();
         let gap = self.gaps.see(topic, m.header().seq);
@@ -427,6 +440,9 @@ impl McapLog {
         proto::encode_bus(m, &mut self.buf);
         let ch = self.bus_channels[topic];
         self.put(ch, log_time, publish_time)?;
+        if let BusMessage::PlantState(s) = m {
+            self.last_pose = [s.x, s.y, s.theta];
+        }
         match m {
             BusMessage::PlantState(s) if s.header.seq % self.tf_every == 0 => {
                 self.buf.clear();
@@ -448,6 +464,17 @@ impl McapLog {
                 self.put(self.reference_pose_ch, log_time, publish_time)?;
             }
             _ => {}
+        }
+        // The scene: the newest pose, D and D' of this outer step.
+        if let BusMessage::OuterStatus(s) = m {
+            if s.header.seq % self.scene_every == 0 {
+                self.buf.clear();
+                self.scene
+                    .update(log_time, self.last_pose, s.desired, s.target)
+                    .encode(&mut self.buf)
+                    .ok();
+                self.put(self.scene_ch, log_time, publish_time)?;
+            }
         }
         Ok(())
     }

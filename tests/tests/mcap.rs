@@ -61,6 +61,10 @@ with open(sys.argv[1], "rb") as f:
         if channel.topic == "/tf":
             assert proto.parent_frame_id == "world" and proto.child_frame_id == "robot"
             assert abs(proto.rotation.w ** 2 + proto.rotation.z ** 2 - 1) < 1e-9
+        if channel.topic == "/scene":
+            ids = [e.id for e in proto.entities]
+            assert ids == ["robot", "reference_path", "desired_point", "lookahead_point"], ids
+            assert len(proto.entities[0].cylinders) == 2 and len(proto.entities[1].lines[0].points) == 200
         counts[channel.topic] += 1
 print(json.dumps(counts))
 "#;
@@ -91,10 +95,17 @@ fn python_mcap_reads_every_message_of_a_sim_log() -> Result<()> {
         "/tf",
         "/robot/pose",
         "/reference/pose",
+        "/scene",
         "/supervisor/events",
     ] {
         assert!(rust_counts.get(t).copied().unwrap_or(0) > 0, "{t} missing");
     }
+    // The scene: one update per ⌈outer_hz / 50⌉ = 5 outer steps.
+    assert_eq!(
+        rust_counts["/scene"],
+        rust_counts["outer/status"] / 5,
+        "{rust_counts:?}"
+    );
     // A truncated log, once recovered, is a valid file for the official (index-based) reader.
     let bytes = std::fs::read(&log)?;
     let cut = dir.join("cut.mcap");
@@ -116,6 +127,10 @@ fn python_mcap_reads_every_message_of_a_sim_log() -> Result<()> {
     let fixed_counts: BTreeMap<String, u64> = serde_json::from_slice(&o.stdout)?;
     let n = fixed_counts.get("plant/state").copied().unwrap_or(0);
     assert!(n > 0 && n < 3000, "recovered plant/state count {n}");
+    assert!(
+        fixed_counts.get("/scene").copied().unwrap_or(0) > 0,
+        "no scene in the recovered log: {fixed_counts:?}"
+    );
     Ok(())
 }
 
@@ -541,6 +556,8 @@ fn a_million_message_log_holds_exactly_every_message() -> Result<()> {
         ("/tf", poses),
         ("/robot/pose", poses),
         ("/reference/pose", outer / 10),
+        // The scene: every ⌈outer_hz / 50⌉ = 20th outer step.
+        ("/scene", outer / 20),
     ]
     .into_iter()
     .map(|(t, n)| (t.to_string(), n))
