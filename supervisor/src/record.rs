@@ -23,6 +23,7 @@
 //! shifted to the Unix epoch by an offset measured once when the recorder starts.
 
 use crate::bus::BusMessage;
+use crate::live::{ChannelSpec, LiveFeed, LiveForwarder};
 use crate::proto::{self, fg, wmr};
 use crate::scene::{Scene, SCENE_TOPIC};
 use crossbeam::channel::{self, RecvTimeoutError, Sender, TrySendError};
@@ -35,6 +36,7 @@ use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -171,6 +173,9 @@ pub enum RecordError {
     /// The writer thread panicked or vanished.
     #[error("the recorder's writer thread died")]
     WriterDied,
+    /// The live server (`--live`) could not start.
+    #[error(transparent)]
+    Live(#[from] crate::live::LiveError),
 }
 
 /// Per-topic sequence-gap counter: messages a publisher sent that were never received.
@@ -214,6 +219,8 @@ pub struct RecordStats {
     pub writer_cpu_s: f64,
     /// Wall time from the threaded recorder's creation to its end, s.
     pub wall_s: f64,
+    /// What the live server (`--live`) forwarded and dropped; `None` without one.
+    pub live: Option<crate::live::LiveStats>,
 }
 
 /// CPU time the calling thread has used, s.
@@ -245,6 +252,8 @@ pub struct RecordOptions {
     /// Capacity of the queue in front of the writer thread ([`QUEUE_CAPACITY`]; the tests of
     /// the loss path use a tiny one).
     pub queue_capacity: usize,
+    /// Also serve every channel live to Foxglove on this address (`--live`).
+    pub live: Option<SocketAddr>,
 }
 
 /// The synchronous core: an open MCAP file with every channel registered.
@@ -269,6 +278,8 @@ pub struct McapLog {
     messages: u64,
     dirty: bool,
     gap_events: u32,
+    specs: Vec<ChannelSpec>,
+    live: Option<LiveFeed>,
 }
 
 impl McapLog {
@@ -290,14 +301,23 @@ impl McapLog {
             .library(concat!("supervisor ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::with_capacity(1 << 16, file))
             .map_err(werr)?;
-        // Every channel, with its schema, registered once.
-        let channel = |w: &mut Writer<_>, topic: &str, schema_name: &str| {
+        // Every channel, registered once, with its spec kept for the live server.
+        let mut specs = Vec::new();
+        let mut channel = |w: &mut Writer<_>, topic: &str, schema_name: &str| {
             let data = proto::schema_for(schema_name)
                 .ok_or_else(|| RecordError::Schema(schema_name.into()))?;
             let sid = w.add_schema(schema_name, "protobuf", &data).map_err(werr)?;
             let id = w
                 .add_channel(sid, topic, "protobuf", &BTreeMap::new())
                 .map_err(werr)?;
+            specs.push(ChannelSpec {
+                id,
+                topic: topic.into(),
+                message_encoding: "protobuf".into(),
+                schema_name: schema_name.into(),
+                schema_encoding: "protobuf".into(),
+                schema_data: data,
+            });
             Ok::<u16, RecordError>(id)
         };
         let mut bus_channels = BTreeMap::new();
@@ -384,7 +404,19 @@ impl McapLog {
             messages: 0,
             dirty: false,
             gap_events: 0,
+            specs,
+            live: None,
         })
+    }
+
+    /// Every channel of the file, as the live server advertises them.
+    pub fn channel_specs(&self) -> &[ChannelSpec] {
+        &self.specs
+    }
+
+    /// From now on, offers every message written to `feed` as well (never blocking).
+    pub fn set_live(&mut self, feed: LiveFeed) {
+        self.live = Some(feed);
     }
 
     fn werr(&self, source: mcap::McapError) -> RecordError {
@@ -416,6 +448,9 @@ impl McapLog {
             })?;
         self.messages += 1;
         self.dirty = true;
+        if let Some(live) = &self.live {
+            live.offer(channel_id, log_time, &self.buf);
+        }
         Ok(())
     }
 
@@ -544,6 +579,7 @@ impl McapLog {
             bytes,
             writer_cpu_s: 0.0,
             wall_s: 0.0,
+            live: None,
         })
     }
 }
@@ -558,6 +594,7 @@ enum Cmd {
 pub struct Recorder {
     tx: Option<Sender<Cmd>>,
     thread: Option<JoinHandle<Result<RecordStats, RecordError>>>,
+    live: Option<LiveForwarder>,
     queue_full: Arc<AtomicU64>,
     time_base: TimeBase,
     lossless: bool,
@@ -568,6 +605,27 @@ impl Recorder {
     /// Creates the file (errors here are reported synchronously) and starts the writer thread.
     pub fn create(path: &Path, cfg: &Config, opts: RecordOptions) -> Result<Recorder, RecordError> {
         let mut log = McapLog::create(path, cfg, &opts)?;
+        let live = match opts.live {
+            Some(addr) => {
+                let name = format!("wmr-dob supervisor {} ({})", opts.source, path.display());
+                let started =
+                    crate::live::LiveServer::start(addr, &name, log.channel_specs(), None)
+                        .and_then(crate::live::feed);
+                match started {
+                    Ok((feed, forwarder)) => {
+                        log.set_live(feed);
+                        Some(forwarder)
+                    }
+                    Err(e) => {
+                        // Nothing was recorded: leave no half-written file behind.
+                        drop(log);
+                        let _ = std::fs::remove_file(path);
+                        return Err(e.into());
+                    }
+                }
+            }
+            None => None,
+        };
         let (tx, rx) = channel::bounded::<Cmd>(opts.queue_capacity.max(1));
         let queue_full = Arc::new(AtomicU64::new(0));
         let qf = queue_full.clone();
@@ -602,6 +660,7 @@ impl Recorder {
         Ok(Recorder {
             tx: Some(tx),
             thread: Some(thread),
+            live,
             queue_full,
             time_base: opts.time_base,
             lossless: opts.lossless,
@@ -617,6 +676,11 @@ impl Recorder {
     /// The time base of this recording.
     pub fn time_base(&self) -> TimeBase {
         self.time_base
+    }
+
+    /// Where the live server listens (`--live`), with the port it was given.
+    pub fn live_addr(&self) -> Option<SocketAddr> {
+        self.live.as_ref().map(|l| l.addr())
     }
 
     /// Bus messages dropped so far because the queue was full.
@@ -653,13 +717,16 @@ impl Recorder {
         self.send(Cmd::Metadata(name.into(), map), false);
     }
 
-    /// Drains the queue, writes `drops`, summary and index, and joins the writer.
+    /// Drains the queue, writes `drops`, summary and index, joins the writer, then stops the
+    /// live server (after the last message was offered to it).
     pub fn finish(mut self) -> Result<RecordStats, RecordError> {
         self.tx.take();
-        match self.thread.take().map(|t| t.join()) {
+        let result = match self.thread.take().map(|t| t.join()) {
             Some(Ok(r)) => r,
             _ => Err(RecordError::WriterDied),
-        }
+        };
+        let live = self.live.take().map(LiveForwarder::finish);
+        result.map(|stats| RecordStats { live, ..stats })
     }
 }
 
@@ -684,11 +751,13 @@ pub struct SimRecording {
 }
 
 impl SimRecording {
-    /// Creates `path`; `pace = Some(x)` slows the simulation to x × real time (x > 0).
+    /// Creates `path`; `pace = Some(x)` slows the simulation to x × real time (x > 0);
+    /// `live = Some(addr)` also serves every channel to Foxglove there.
     pub fn start(
         path: &Path,
         cfg: &Config,
         pace: Option<f64>,
+        live: Option<SocketAddr>,
     ) -> Result<SimRecording, RecordError> {
         let mut extra = BTreeMap::from([("clock".to_string(), "lockstep".to_string())]);
         if let Some(p) = pace {
@@ -703,6 +772,7 @@ impl SimRecording {
                 source: "sim".into(),
                 extra,
                 queue_capacity: QUEUE_CAPACITY,
+                live,
             },
         )?;
         rec.event_at(0, "start", "supervisor sim: in-process lockstep simulation");
@@ -713,6 +783,11 @@ impl SimRecording {
             started: Instant::now(),
             last_ns: 0,
         })
+    }
+
+    /// Where the live server listens (`--live`).
+    pub fn live_addr(&self) -> Option<SocketAddr> {
+        self.rec.live_addr()
     }
 
     /// Records one tick (and waits, when paced, until its time has come).
@@ -766,11 +841,13 @@ pub struct RunRecording {
 }
 
 impl RunRecording {
-    /// Creates `path` (and its directory).
+    /// Creates `path` (and its directory); `live = Some(addr)` also serves every channel to
+    /// Foxglove there.
     pub fn start(
         path: &Path,
         cfg: &Config,
         clock: msgs::config::ClockMode,
+        live: Option<SocketAddr>,
     ) -> Result<RunRecording, RecordError> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|source| RecordError::Create {
@@ -791,6 +868,7 @@ impl RunRecording {
                 source: "run".into(),
                 extra: BTreeMap::from([("clock".to_string(), clock.name().to_string())]),
                 queue_capacity: QUEUE_CAPACITY,
+                live,
             },
         )?;
         Ok(RunRecording {
@@ -802,6 +880,11 @@ impl RunRecording {
     /// Bus messages the recorder had to drop so far (queue full).
     pub fn queue_full(&self) -> u64 {
         self.rec.queue_full()
+    }
+
+    /// Where the live server listens (`--live`).
+    pub fn live_addr(&self) -> Option<SocketAddr> {
+        self.rec.live_addr()
     }
 
     /// Writes `drops`, summary and index.
@@ -909,6 +992,7 @@ mod tests {
             source: "test".into(),
             extra: BTreeMap::new(),
             queue_capacity: QUEUE_CAPACITY,
+            live: None,
         };
         let mut log = McapLog::create(&path, &Config::default(), &opts).unwrap();
         for seq in [0, 1, 5] {
@@ -940,6 +1024,7 @@ mod tests {
             source: "test".into(),
             extra: BTreeMap::new(),
             queue_capacity: 2,
+            live: None,
         };
         let mut rec = Recorder::create(&path, &Config::default(), opts).unwrap();
         let offered = 200_000u64;

@@ -168,15 +168,21 @@ pub mod stack_support {
     impl Background {
         /// Starts `supervisor run --json EXTRA…`.
         pub fn start(extra: &[&str]) -> Background {
+            let mut args = vec!["run", "--json"];
+            args.extend_from_slice(extra);
+            Background::spawn(&args)
+        }
+
+        /// Starts `supervisor ARGS…` (any command) with its stderr read line by line.
+        pub fn spawn(args: &[&str]) -> Background {
             use std::io::{BufRead, BufReader};
             let mut child = supervisor()
-                .args(["run", "--json"])
-                .args(extra)
+                .args(args)
                 .env("WMR_VERBOSE", "1")
                 .stdout(std::process::Stdio::piped())
                 .stderr(std::process::Stdio::piped())
                 .spawn()
-                .expect("spawn supervisor run");
+                .expect("spawn supervisor");
             let err = child.stderr.take().expect("stderr");
             let (tx, lines) = std::sync::mpsc::channel();
             std::thread::spawn(move || {
@@ -212,6 +218,15 @@ pub mod stack_support {
             }
         }
 
+        /// The last stderr line seen that contains `what`.
+        pub fn line_with(&self, what: &str) -> Option<&str> {
+            self.seen
+                .iter()
+                .rev()
+                .find(|l| l.contains(what))
+                .map(String::as_str)
+        }
+
         /// Waits until the stack has started.
         pub fn wait_ready(&mut self) {
             self.wait_for("): plant, inner_loop, outer_loop ready");
@@ -234,6 +249,11 @@ pub mod stack_support {
             for p in processes {
                 kill(self.pid(p), sig);
             }
+        }
+
+        /// Sends `sig` (`-INT`, …) to the background process itself.
+        pub fn signal_self(&self, sig: &str) {
+            kill(self.child.id() as i32, sig);
         }
 
         /// SIGSTOP of the processes named for `ms`, then SIGCONT.

@@ -16,3 +16,36 @@ pub enum Failure {
     /// The run itself failed: exit 1.
     Run(String),
 }
+
+/// The `--live [ADDR]` of a command, checked (a bad address is a usage error, exit 2).
+pub fn live_addr(arg: Option<&str>) -> Result<Option<std::net::SocketAddr>, Failure> {
+    arg.map(supervisor::live::parse_addr)
+        .transpose()
+        .map_err(Failure::Usage)
+}
+
+/// A recorder that did not start: an address the live server cannot listen on is a usage
+/// error (exit 2), anything else a run failure.
+pub fn record_failure(e: supervisor::record::RecordError) -> Failure {
+    match e {
+        supervisor::record::RecordError::Live(l) => Failure::Usage(l.to_string()),
+        other => Failure::Run(other.to_string()),
+    }
+}
+
+/// The line a viewer (or a test) reads the address from.
+pub fn print_live(addr: std::net::SocketAddr) {
+    eprintln!(
+        "live: Foxglove WebSocket server on ws://{addr} (Foxglove: Open connection → Foxglove \
+         WebSocket; layout: foxglove/layout.json)"
+    );
+}
+
+/// What the live side did, one line at the end.
+pub fn print_live_stats(l: &supervisor::live::LiveStats) {
+    eprintln!(
+        "live: {} messages forwarded to viewers ({} at most at once), {} dropped by the live \
+         queue (the log is not affected)",
+        l.forwarded, l.max_viewers, l.dropped
+    );
+}

@@ -24,6 +24,12 @@ pub struct RunArgs {
     /// Record every topic to this MCAP log (default: runs/<UTC date-time>.mcap).
     #[arg(long, value_name = "FILE.mcap")]
     pub out: Option<PathBuf>,
+    /// Also serve every recorded channel live over the Foxglove WebSocket protocol on ADDR
+    /// (default 127.0.0.1:8765; port 0 picks a free one); the address is printed. Open it in
+    /// Foxglove with "Open connection" → "Foxglove WebSocket". A slow viewer never costs the
+    /// log a message.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = supervisor::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
 }
 
 impl RunArgs {
@@ -40,6 +46,7 @@ impl RunArgs {
 /// Runs `supervisor run`.
 pub fn run(a: &RunArgs) -> Result<(), Failure> {
     let cfg = a.config.load()?;
+    let live = super::live_addr(a.live.as_deref())?;
     let bin_dir = stack::default_bin_dir().map_err(|e| Failure::Run(e.to_string()))?;
     stack::install_stop_signals();
     let opts = RunOptions {
@@ -51,12 +58,18 @@ pub fn run(a: &RunArgs) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(supervisor::record::default_out_path);
-    let mut rec = supervisor::record::RunRecording::start(&log, &opts.cfg, opts.clock)
-        .map_err(|e| Failure::Run(e.to_string()))?;
+    let mut rec = supervisor::record::RunRecording::start(&log, &opts.cfg, opts.clock, live)
+        .map_err(super::record_failure)?;
+    if let Some(addr) = rec.live_addr() {
+        super::print_live(addr);
+    }
     let out = stack::run_stack(&opts, Some(&mut rec)).map_err(|e| Failure::Run(e.to_string()))?;
     let st = rec
         .finish()
         .map_err(|e| Failure::Run(format!("recording failed: {e}")))?;
+    if let Some(l) = &st.live {
+        super::print_live_stats(l);
+    }
     eprintln!(
         "recorded {} messages to {} ({} bytes, {:.2} MB/s; {} dropped by the recorder's queue; \
          writer thread {:.2} s CPU = {:.1} % of one core)",

@@ -26,6 +26,11 @@ pub struct SimArgs {
     /// With --out: slow the simulation to X times real time (e.g. 1 = real time).
     #[arg(long, value_name = "X", requires = "out", value_parser = parse_pace)]
     pub pace: Option<f64>,
+    /// With --out: also serve every recorded channel live over the Foxglove WebSocket protocol
+    /// on ADDR (default 127.0.0.1:8765; port 0 picks a free one); the address is printed.
+    /// Without --pace the simulation is then paced at 1 (real time).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, requires = "out", default_missing_value = supervisor::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
 }
 
 /// `--pace`: a finite factor > 0.
@@ -47,13 +52,20 @@ pub fn write_trace(path: &std::path::Path, rows: &[trace::TraceRow]) -> Result<(
 /// Runs `supervisor sim`.
 pub fn run(a: &SimArgs) -> Result<(), Failure> {
     let cfg = a.config.load()?;
+    let live = super::live_addr(a.live.as_deref())?;
+    // Watching live: real time unless asked otherwise.
+    let pace = a.pace.or(live.map(|_| 1.0));
     let mut rows = Vec::with_capacity(cfg.ticks().min(1 << 20) as usize);
     let mut sim = Simulator::new(&cfg);
     let mut rec = match &a.out {
-        Some(p) => Some(
-            supervisor::record::SimRecording::start(p, &cfg, a.pace)
-                .map_err(|e| Failure::Run(e.to_string()))?,
-        ),
+        Some(p) => {
+            let rec = supervisor::record::SimRecording::start(p, &cfg, pace, live)
+                .map_err(super::record_failure)?;
+            if let Some(addr) = rec.live_addr() {
+                super::print_live(addr);
+            }
+            Some(rec)
+        }
         None => None,
     };
     let start = Instant::now();
@@ -66,8 +78,12 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     let wall_s = start.elapsed().as_secs_f64();
     if let Some(rec) = rec {
         let outcome = result.clone().map_err(|e| e.to_string());
-        rec.finish(outcome, wall_s)
+        let st = rec
+            .finish(outcome, wall_s)
             .map_err(|e| Failure::Run(format!("recording failed: {e}")))?;
+        if let Some(l) = &st.live {
+            super::print_live_stats(l);
+        }
     }
     if let Some(p) = &a.trace {
         write_trace(p, &rows)?;
