@@ -53,6 +53,14 @@ pub const POSE_TOPIC_MAX_HZ: u32 = 100;
 pub const SCENE_MAX_HZ: u32 = crate::scene::SCENE_MAX_HZ;
 /// At most this many `seq_gap` events are written on `/supervisor/events` as gaps happen.
 pub const MAX_GAP_EVENTS: u32 = 1000;
+/// The channels the recorder derives from the bus (and its events), besides the bus topics.
+pub const DERIVED_TOPICS: [&str; 5] = [
+    proto::EVENTS_TOPIC,
+    proto::TF_TOPIC,
+    proto::ROBOT_POSE_TOPIC,
+    proto::REFERENCE_POSE_TOPIC,
+    SCENE_TOPIC,
+];
 /// Version of the log layout described in ARCHITECTURE.md "Log format".
 pub const FORMAT_VERSION: &str = "1";
 

@@ -1,6 +1,6 @@
 //! Issue 10: the live view in Foxglove. A real WebSocket client speaking the Foxglove protocol
 //! (written here from the protocol's spec, not with the SDK) connects to `supervisor run
-//! --live` and `sim --live`, subscribes, and decodes what it gets with the
+//! --live`, `sim --live` and `replay play --live`, subscribes, and decodes what it gets with the
 //! schemas the server advertised (prost-reflect on the advertised FileDescriptorSets); the
 //! messages are compared byte for byte with the MCAP log. A viewer that subscribes to everything
 //! and then never reads leaves the log exactly as a run without a viewer. No test asserts a
@@ -64,6 +64,12 @@ struct Received {
 /// What the server sent.
 enum Incoming {
     Data(Received),
+    PlaybackState {
+        status: u8,
+        current_time: u64,
+        did_seek: bool,
+        request_id: String,
+    },
     Other,
 }
 
@@ -186,6 +192,18 @@ impl Viewer {
         Ok(())
     }
 
+    /// A playback control request (binary opcode 3): play or pause, speed, optional seek.
+    async fn playback(&mut self, play: bool, seek: Option<u64>, id: &str) -> Result<()> {
+        let mut b = vec![3u8, if play { 0 } else { 1 }];
+        b.extend_from_slice(&1.0f32.to_le_bytes());
+        b.push(seek.is_some() as u8);
+        b.extend_from_slice(&seek.unwrap_or(0).to_le_bytes());
+        b.extend_from_slice(&(id.len() as u32).to_le_bytes());
+        b.extend_from_slice(id.as_bytes());
+        self.ws.send(Message::Binary(b.into())).await?;
+        Ok(())
+    }
+
     async fn next(&mut self) -> Result<Incoming> {
         let Message::Binary(b) = self.frame().await? else {
             return Ok(Incoming::Other);
@@ -207,6 +225,17 @@ impl Viewer {
                     payload,
                     decoded,
                 }))
+            }
+            // PlaybackState: status u8, current time u64, speed f32, did seek u8, request id.
+            Some(5) => {
+                ensure!(b.len() >= 19, "short playback state");
+                let n = u32_at(15) as usize;
+                Ok(Incoming::PlaybackState {
+                    status: b[1],
+                    current_time: u64_at(2),
+                    did_seek: b[14] != 0,
+                    request_id: String::from_utf8_lossy(&b[19..19 + n]).into_owned(),
+                })
             }
             _ => Ok(Incoming::Other),
         }
@@ -558,6 +587,127 @@ fn a_viewer_that_never_reads_costs_the_log_nothing() -> Result<()> {
     Ok(())
 }
 
+/// `replay play FILE --live` streams the log's channels with their schemas and bytes; the
+/// app's pause and seek (the SDK's playback control) act on the player.
+#[test]
+fn replay_play_live_streams_the_log_and_obeys_pause_and_seek() -> Result<()> {
+    let dir = scratch("live-replay");
+    let log = dir.join("sim.mcap");
+    let o = supervisor()
+        .args(["sim", "--duration", "8", "--out", log.to_str().unwrap()])
+        .output()?;
+    ensure!(o.status.success(), "{}", describe(&o));
+    let mut bg = Background::spawn(&[
+        "replay",
+        "play",
+        log.to_str().unwrap(),
+        "--live",
+        "127.0.0.1:0",
+        "--namespace",
+        "live-test",
+    ]);
+    bg.wait_for(LIVE_LINE);
+    let addr = addr_from(bg.line_with(LIVE_LINE).unwrap());
+    let wanted = ["/tf", "/robot/pose", "plant/state"];
+    let (viewer, got, end_ns) = runtime().block_on(async {
+        let mut v = Viewer::connect(&addr, &TOPICS, None).await?;
+        let info = &v.server_info;
+        let caps: Vec<&str> = info["capabilities"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|c| c.as_str())
+            .collect();
+        ensure!(
+            caps.contains(&"playbackControl") && caps.contains(&"time"),
+            "{info}"
+        );
+        let ts = |k: &str| {
+            info[k]["sec"].as_u64().unwrap_or(0) * 1_000_000_000
+                + info[k]["nsec"].as_u64().unwrap_or(0)
+        };
+        let (start_ns, end_ns) = (ts("dataStartTime"), ts("dataEndTime"));
+        ensure!(end_ns > start_ns + 7_000_000_000, "{info}");
+        v.subscribe(&wanted).await?;
+        let mut got = v.collect(&wanted, 20).await?;
+
+        // Pause: the player answers with its state, paused.
+        v.playback(false, None, "pause-1").await?;
+        let paused_at = loop {
+            match v.next().await? {
+                Incoming::PlaybackState {
+                    status,
+                    current_time,
+                    request_id,
+                    ..
+                } if request_id == "pause-1" => {
+                    ensure!(status == 1, "status {status} after pause");
+                    break current_time;
+                }
+                Incoming::Data(r) => got.push(r),
+                _ => {}
+            }
+        };
+        // Seek 2 s before the end (well after where it paused) and play.
+        let target = end_ns - 2_000_000_000;
+        ensure!(target > paused_at + 1_000_000_000, "paused at {paused_at}");
+        v.playback(true, Some(target), "seek-1").await?;
+        let mut answered = false;
+        let first_after = loop {
+            match v.next().await? {
+                Incoming::PlaybackState {
+                    status,
+                    did_seek,
+                    current_time,
+                    request_id,
+                } if request_id == "seek-1" => {
+                    ensure!(
+                        status == 0 && did_seek,
+                        "status {status}, did_seek {did_seek}"
+                    );
+                    ensure!(
+                        current_time >= target,
+                        "at {current_time} after seeking to {target}"
+                    );
+                    answered = true;
+                }
+                Incoming::Data(r) if r.topic == "plant/state" => {
+                    // Nothing between the pause and the seek target is ever played.
+                    ensure!(
+                        r.log_time <= paused_at + 100_000_000 || r.log_time >= target,
+                        "played {} (paused at {paused_at}, seek to {target})",
+                        r.log_time
+                    );
+                    let t = r.log_time;
+                    got.push(r);
+                    if answered && t >= target {
+                        break t;
+                    }
+                }
+                Incoming::Data(r) => got.push(r),
+                _ => {}
+            }
+        };
+        ensure!(
+            first_after < target + 500_000_000,
+            "the first state after the seek is at {first_after}, target {target}"
+        );
+        Ok::<_, anyhow::Error>((v, got, end_ns))
+    })?;
+    ensure!(end_ns > 0);
+    check_decoded(&got)?;
+    same_as_log(&viewer, &got, &log)?;
+    bg.signal_self("-INT");
+    let (o, stderr) = bg.finish();
+    ensure!(o.status.success(), "{}\n{stderr}", describe(&o));
+    ensure!(
+        String::from_utf8_lossy(&o.stdout).contains("played "),
+        "{}",
+        describe(&o)
+    );
+    Ok(())
+}
+
 /// `supervisor sim --out … --live` (paced at real time by default) serves the same channels,
 /// and its scene holds the robot at the pose of plant/state.
 #[test]
@@ -620,6 +770,10 @@ fn bad_live_addresses_are_usage_errors() -> Result<()> {
         (
             vec!["sim", "--out", out.to_str().unwrap(), "--live", &busy],
             "cannot listen on",
+        ),
+        (
+            vec!["replay", "play", out.to_str().unwrap(), "--live", "nowhere"],
+            "no port",
         ),
     ] {
         let o = supervisor().args(&args).output()?;

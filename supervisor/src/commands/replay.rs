@@ -40,7 +40,9 @@ pub enum Verb {
         out: PathBuf,
     },
     /// Republish the recorded bus messages onto live iceoryx2 topics, paced by their log times,
-    /// under the namespace NS (iceoryx2 prefix `NS_`, root `$TMPDIR/wmr-replay/NS/iox`).
+    /// under the namespace NS (iceoryx2 prefix `NS_`, root `$TMPDIR/wmr-replay/NS/iox`); with
+    /// --live, also stream every recorded channel to the Foxglove app, which can pause, seek and
+    /// change the speed.
     Play {
         /// The log.
         file: PathBuf,
@@ -62,6 +64,13 @@ pub enum Verb {
         /// iceoryx2 namespace of the republished topics.
         #[arg(long, default_value = "replay", value_name = "NS")]
         namespace: String,
+        /// Also stream every recorded channel (bus, /tf, /robot/pose, /reference/pose, /scene,
+        /// /supervisor/events; or those of --topics) over the Foxglove WebSocket protocol on
+        /// ADDR (default 127.0.0.1:8765; port 0 picks a free one); the address is printed. The
+        /// app's play/pause, speed and seek control the player; at the end it waits (the app can
+        /// seek back) until Ctrl-C, unless --loop.
+        #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = supervisor::live::DEFAULT_ADDR)]
+        live: Option<String>,
     },
     /// Recorded controller inputs through the current controllers; exit 0 only if every output
     /// is identical bit for bit, else print the first divergence and exit 1.
@@ -125,7 +134,9 @@ pub fn run(a: &ReplayArgs) -> Result<(), Failure> {
             start,
             end,
             namespace,
+            live,
         } => {
+            let live = super::live_addr(live.as_deref())?;
             let o = replay::play::PlayOptions {
                 rate: *rate,
                 looped: *looped,
@@ -133,17 +144,24 @@ pub fn run(a: &ReplayArgs) -> Result<(), Failure> {
                 start_s: *start,
                 end_s: *end,
                 namespace: namespace.clone(),
+                live,
             };
             replay::play::validate(&o).map_err(Failure::Usage)?;
-            let p = replay::play::play(file, &o).map_err(fail)?;
+            let p = replay::play::play(file, &o, super::print_live).map_err(|e| match e {
+                ReplayError::Live(l) => Failure::Usage(l.to_string()),
+                other => fail(other),
+            })?;
             println!(
-                "played {} messages ({} pass{}, {:.3} s of log each) under iceoryx2 prefix {} (root {}){}",
+                "played {} messages ({} pass{}, {:.3} s of log each) under iceoryx2 prefix {} (root {}){}{}",
                 p.messages,
                 p.passes,
                 if p.passes == 1 { "" } else { "es" },
                 p.span_s,
                 p.prefix,
                 p.root.display(),
+                p.live
+                    .map(|a| format!(" and live on ws://{a}"))
+                    .unwrap_or_default(),
                 if p.interrupted { "; interrupted" } else { "" }
             );
             Ok(())

@@ -6,13 +6,15 @@
 //! | [`info`] | `info`: duration, topics, rates, schemas, drops, config, events |
 //! | [`export`] | `export --csv DIR`: one CSV per topic, columns named after the protobuf fields |
 //! | [`plot`] | `plot --out DIR`: the paper-style figures |
-//! | [`play`] | `play`: republish onto live iceoryx2 topics, paced by log time |
+//! | [`play`] | `play`: republish onto live iceoryx2 topics, paced by log time; `--live`: stream to Foxglove |
+//! | [`playhead`] | the pacing of `play`, pause, speed and seek, as a pure function of the wall clock |
 //! | [`resim`] | `resim`: recorded inputs through the current controllers, bit-for-bit diff |
 //! | [`recover`] | `recover OUT`: rewrite a crashed file into a valid one |
 
 pub mod export;
 pub mod info;
 pub mod play;
+pub mod playhead;
 pub mod plot;
 pub mod read;
 pub mod recover;
@@ -68,6 +70,9 @@ pub enum ReplayError {
         /// Why.
         detail: String,
     },
+    /// The live server (`play --live`) could not start.
+    #[error(transparent)]
+    Live(#[from] crate::live::LiveError),
     /// Anything else, one line.
     #[error("{0}")]
     Other(String),

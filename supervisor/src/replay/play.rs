@@ -1,12 +1,21 @@
 //! `replay play`: republishes the recorded bus messages onto live iceoryx2 topics, paced by
-//! their log times.
+//! their log times, and with `--live` streams every recorded channel to the Foxglove app.
+//!
+//! The pacing is [`super::playhead::Playhead`] (pure): messages go out in log-time order, each
+//! when the playhead reaches it, at `--rate`. With `--live ADDR` a Foxglove WebSocket server
+//! ([`crate::live::LiveServer`]) advertises the log's channels as recorded (topic, schema,
+//! encoding; all of them, or those of `--topics`) and gets each message as it is played, with its
+//! log time; the server offers the app the SDK's playback control over the window's time
+//! range, so play, pause, speed and seek in the app move the playhead, and it broadcasts the
+//! current log time. At the end of the window a `--live` player stays up, ended (the app can
+//! seek back or play again) until Ctrl-C; `--loop` starts over instead.
 //!
 //! The messages go out as the `msgs` payload types on the same service names as in a run
 //! (`plant/state`, …), through [`rt_shell::ipc`] (same QoS as the stack, each send followed by a
 //! notify on the paired event service), inside their own namespace: iceoryx2 prefix `<NS>_` and
 //! root `$TMPDIR/wmr-replay/<NS>/iox`, so a live stack never sees them. A subscriber joins with
 //! `Namespace { prefix: "<NS>_", root: $TMPDIR/wmr-replay/<NS>/iox }`. Only bus topics are
-//! republished (the derived Foxglove topics and the events are not bus messages). A namespace
+//! republished there (the derived Foxglove topics and the events are not bus messages). A namespace
 //! has one player at a time: `play` takes an exclusive lock (`flock`) on
 //! `$TMPDIR/wmr-replay/<NS>.lock` before it touches anything, and a second `play` on the same
 //! namespace refuses with a message naming the first one's pid. Files it did not create are
@@ -14,17 +23,33 @@
 //! killed) go, the iceoryx2 way; at the end (or on SIGINT / SIGTERM) its own ports and node are
 //! dropped, and the namespace's remaining files only when no live node (a subscriber) is left.
 
-use super::{load, ReplayError};
+use super::playhead::{Playhead, Request, Status};
+use super::read::{self, Flow, Item, ScanOutcome};
+use super::ReplayError;
 use crate::bus::BusMessage;
+use crate::live::{ChannelSpec, LiveServer, Playback};
+use crate::proto;
+use crate::record::mono_now_ns;
+use foxglove::websocket::{
+    PlaybackCommand, PlaybackControlRequest, PlaybackState, PlaybackStatus, ServerListener,
+};
 use msgs::messages::{
     Control, InnerStatus, OuterStatus, PlantState, PlantTruth, VelocityRef, WheelTorque,
 };
 use msgs::topics;
 use rt_shell::ipc::{Namespace, Tx};
 use std::io::IsTerminal;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
+
+/// The player never sleeps longer than this at once, so Ctrl-C and the app's requests act
+/// promptly.
+const POLL: Duration = Duration::from_millis(10);
+/// The current log time goes to the app at most this often (wall time), ns.
+const TIME_BROADCAST_NS: u64 = 20_000_000;
 
 /// What to play.
 #[derive(Debug, Clone)]
@@ -41,6 +66,8 @@ pub struct PlayOptions {
     pub end_s: Option<f64>,
     /// Namespace name (letters, digits, `-`).
     pub namespace: String,
+    /// Also stream every recorded channel to Foxglove on this address (`--live`).
+    pub live: Option<SocketAddr>,
 }
 
 /// What was played.
@@ -58,6 +85,8 @@ pub struct Played {
     pub root: PathBuf,
     /// Stopped by a signal.
     pub interrupted: bool,
+    /// The live server's address (`--live`).
+    pub live: Option<SocketAddr>,
 }
 
 static STOP: AtomicBool = AtomicBool::new(false);
@@ -159,11 +188,21 @@ pub fn validate(o: &PlayOptions) -> Result<(), String> {
         ));
     }
     for t in &o.topics {
-        if !topics::ALL.contains(&t.as_str()) {
-            return Err(format!(
-                "--topics: `{t}` is not a bus topic (one of {})",
-                topics::ALL.join(", ")
-            ));
+        let derived = o.live.is_some() && crate::record::DERIVED_TOPICS.contains(&t.as_str());
+        if !topics::ALL.contains(&t.as_str()) && !derived {
+            return Err(if o.live.is_some() {
+                format!(
+                    "--topics: `{t}` is not a recorded topic (one of {}, {})",
+                    topics::ALL.join(", "),
+                    crate::record::DERIVED_TOPICS.join(", ")
+                )
+            } else {
+                format!(
+                    "--topics: `{t}` is not a bus topic (one of {}; the Foxglove topics play \
+                     with --live)",
+                    topics::ALL.join(", ")
+                )
+            });
         }
     }
     if let (Some(s), Some(e)) = (o.start_s, o.end_s) {
@@ -241,30 +280,180 @@ impl Drop for NamespaceLock {
     }
 }
 
-/// Plays `input` with `o` (already [`validate`]d).
-pub fn play(input: &Path, o: &PlayOptions) -> Result<Played, ReplayError> {
+/// One message of the window: its log time, the bus message (bus topics) and where its
+/// recorded bytes are (`--live`).
+struct Entry {
+    log_ns: u64,
+    bus: Option<BusMessage>,
+    live: Option<(u16, usize, usize)>,
+}
+
+/// What `play` sends: the messages in log-time order, their bytes, the channels.
+struct Window {
+    entries: Vec<Entry>,
+    payload: Vec<u8>,
+    specs: Vec<ChannelSpec>,
+    outcome: ScanOutcome,
+}
+
+/// Reads the messages `o` selects: bus topics (decoded, for iceoryx2), and with `--live` every
+/// channel's raw bytes; then the `--start/--end` window, sorted by log time.
+fn load_window(input: &Path, o: &PlayOptions) -> Result<Window, ReplayError> {
+    let live = o.live.is_some();
+    let keep = |t: &str| {
+        if o.topics.is_empty() {
+            live || topics::ALL.contains(&t)
+        } else {
+            o.topics.iter().any(|x| x == t)
+        }
+    };
+    let mut w = Window {
+        entries: Vec::new(),
+        payload: Vec::new(),
+        specs: Vec::new(),
+        outcome: ScanOutcome::default(),
+    };
+    let mut err = None;
+    let mut index = 0u64;
+    w.outcome = read::scan(input, "load", |item| {
+        match item {
+            Item::Channel(c) if live && keep(&c.topic) => w.specs.push(ChannelSpec {
+                id: c.id,
+                topic: c.topic.clone(),
+                message_encoding: c.message_encoding.clone(),
+                schema_name: c.schema_name.clone(),
+                schema_encoding: c.schema_encoding.clone(),
+                schema_data: c.schema_data.to_vec(),
+            }),
+            Item::Message {
+                channel,
+                header,
+                data,
+            } => {
+                index += 1;
+                if !keep(&channel.topic) {
+                    return Flow::Continue;
+                }
+                let bus = if proto::schema_name_of_topic(&channel.topic).is_some() {
+                    match proto::decode_bus(&channel.schema_name, data) {
+                        Ok(m) => Some(m),
+                        Err(e) => {
+                            err = Some((channel.topic.clone(), e.to_string()));
+                            return Flow::Stop;
+                        }
+                    }
+                } else {
+                    None
+                };
+                let bytes = live.then(|| {
+                    let at = w.payload.len();
+                    w.payload.extend_from_slice(data);
+                    (channel.id, at, data.len())
+                });
+                if bus.is_some() || bytes.is_some() {
+                    w.entries.push(Entry {
+                        log_ns: header.log_time,
+                        bus,
+                        live: bytes,
+                    });
+                }
+            }
+            _ => {}
+        }
+        Flow::Continue
+    })?;
+    if let Some((topic, detail)) = err {
+        return Err(ReplayError::Decode {
+            path: input.to_path_buf(),
+            topic,
+            index,
+            detail,
+        });
+    }
+    let first = w.entries.iter().map(|e| e.log_ns).min().unwrap_or(0);
+    let rel = |t: u64| t.saturating_sub(first) as f64 * 1e-9;
+    w.entries.retain(|e| {
+        let t = rel(e.log_ns);
+        o.start_s.is_none_or(|s| t >= s) && o.end_s.is_none_or(|end| t <= end)
+    });
+    w.entries.sort_by_key(|e| e.log_ns);
+    Ok(w)
+}
+
+/// The app's playback requests, applied to the shared playhead.
+struct AppControl {
+    playhead: Arc<Mutex<Playhead>>,
+}
+
+fn lock(p: &Mutex<Playhead>) -> MutexGuard<'_, Playhead> {
+    p.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn playback_state(p: &Playhead, wall_ns: u64, did_seek: bool, id: Option<String>) -> PlaybackState {
+    PlaybackState {
+        status: match p.status() {
+            Status::Playing => PlaybackStatus::Playing,
+            Status::Paused => PlaybackStatus::Paused,
+            Status::Ended => PlaybackStatus::Ended,
+        },
+        current_time: p.now(wall_ns),
+        playback_speed: p.speed() as f32,
+        did_seek,
+        request_id: id,
+    }
+}
+
+impl ServerListener for AppControl {
+    fn on_playback_control_request(&self, r: PlaybackControlRequest) -> Option<PlaybackState> {
+        let wall = mono_now_ns();
+        let mut p = lock(&self.playhead);
+        let seeked = p.request(
+            Request {
+                play: r.playback_command == PlaybackCommand::Play,
+                speed: f64::from(r.playback_speed),
+                seek_ns: r.seek_time,
+            },
+            wall,
+        );
+        Some(playback_state(&p, wall, seeked, Some(r.request_id)))
+    }
+}
+
+/// Plays `input` with `o` (already [`validate`]d); `announce` gets the live server's address
+/// before the first message goes out.
+pub fn play(
+    input: &Path,
+    o: &PlayOptions,
+    announce: impl FnOnce(SocketAddr),
+) -> Result<Played, ReplayError> {
     validate(o).map_err(ReplayError::Other)?;
-    let keep = |t: &str| o.topics.is_empty() || o.topics.iter().any(|x| x == t);
-    let log = load(input, "load", keep)?;
-    if let Some(p) = log.outcome.problem_line(input) {
+    let w = load_window(input, o)?;
+    if let Some(p) = w.outcome.problem_line(input) {
         eprintln!("supervisor: warning: {p}; playing what could be read");
     }
-    let first = log.bus.iter().map(|(t, _)| *t).min().unwrap_or(0);
-    let rel = |t: u64| t.saturating_sub(first) as f64 * 1e-9;
-    let window: Vec<(f64, BusMessage)> = log
-        .bus
-        .iter()
-        .map(|(t, m)| (rel(*t), *m))
-        .filter(|(t, _)| o.start_s.is_none_or(|s| *t >= s) && o.end_s.is_none_or(|e| *t <= e))
-        .collect();
-    if window.is_empty() {
+    let (Some(first), Some(last)) = (w.entries.first(), w.entries.last()) else {
         return Err(ReplayError::Other(format!(
-            "{}: no bus message in the selected topics and time window",
+            "{}: no message in the selected topics and time window",
             input.display()
         )));
-    }
-    let t0 = window[0].0;
-    let span_s = window[window.len() - 1].0 - t0;
+    };
+    let (t0, t1) = (first.log_ns, last.log_ns);
+    let span_s = t1.saturating_sub(t0) as f64 * 1e-9;
+    let playhead = Arc::new(Mutex::new(Playhead::new(t0, t1, o.rate, mono_now_ns())));
+    let server = match o.live {
+        Some(addr) => {
+            let name = format!("wmr-dob supervisor replay play ({})", input.display());
+            let control = Playback {
+                listener: Arc::new(AppControl {
+                    playhead: playhead.clone(),
+                }),
+                start_ns: t0,
+                end_ns: t1,
+            };
+            Some(LiveServer::start(addr, &name, &w.specs, Some(control))?)
+        }
+        None => None,
+    };
     let ns = namespace(&o.namespace);
     // One player per namespace; what a dead player left goes, a live subscriber's stays.
     let _lock = NamespaceLock::acquire(&o.namespace)?;
@@ -279,6 +468,9 @@ pub fn play(input: &Path, o: &PlayOptions) -> Result<Played, ReplayError> {
         unsafe { libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t) };
     let old_term =
         unsafe { libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t) };
+    if let Some(s) = &server {
+        announce(s.addr());
+    }
     let result = (|| {
         let node = ns.node("replay_play").map_err(ipc_err)?;
         let mut pubs = Pubs::default();
@@ -286,10 +478,12 @@ pub fn play(input: &Path, o: &PlayOptions) -> Result<Played, ReplayError> {
             span_s,
             prefix: ns.prefix.clone(),
             root: ns.root.clone(),
+            live: server.as_ref().map(|s| s.addr()),
             ..Default::default()
         };
+        let n = w.entries.len();
         let pb = if std::io::stderr().is_terminal() {
-            let pb = indicatif::ProgressBar::new(window.len() as u64);
+            let pb = indicatif::ProgressBar::new(n as u64);
             if let Ok(s) = indicatif::ProgressStyle::with_template(
                 "play [{bar:40}] {pos}/{len} messages ({elapsed})",
             ) {
@@ -299,28 +493,70 @@ pub fn play(input: &Path, o: &PlayOptions) -> Result<Played, ReplayError> {
         } else {
             indicatif::ProgressBar::hidden()
         };
-        'passes: loop {
-            let started = Instant::now();
-            pb.set_position(0);
-            for (i, (t, m)) in window.iter().enumerate() {
-                if STOP.load(Ordering::Relaxed) {
-                    played.interrupted = true;
-                    break 'passes;
-                }
-                let due = Duration::from_secs_f64((t - t0) / o.rate);
-                let now = started.elapsed();
-                if due > now + Duration::from_micros(200) {
-                    std::thread::sleep(due - now);
-                }
-                pubs.send(&node, m)?;
-                played.messages += 1;
-                if i % 256 == 0 {
-                    pb.set_position(i as u64);
-                }
-            }
-            played.passes += 1;
-            if !o.looped {
+        let mut i = 0usize;
+        let mut time_sent_wall = 0u64;
+        loop {
+            if STOP.load(Ordering::Relaxed) {
+                played.interrupted = true;
                 break;
+            }
+            let wall = mono_now_ns();
+            let (seek, wait, status) = {
+                let mut p = lock(&playhead);
+                let seek = p.take_seek();
+                let wait = w.entries.get(i).and_then(|e| p.wait_ns(e.log_ns, wall));
+                (seek, wait, p.status())
+            };
+            if let Some(t) = seek {
+                i = w.entries.partition_point(|e| e.log_ns < t);
+                if let Some(s) = &server {
+                    s.broadcast_time(t);
+                }
+                continue;
+            }
+            if i == n {
+                if status == Status::Ended {
+                    std::thread::sleep(POLL);
+                    continue;
+                }
+                played.passes += 1;
+                pb.set_position(n as u64);
+                let mut p = lock(&playhead);
+                if o.looped {
+                    p.restart(wall);
+                } else if server.is_some() {
+                    p.end(wall);
+                } else {
+                    break;
+                }
+                if let Some(s) = &server {
+                    s.broadcast_playback_state(playback_state(&p, wall, o.looped, None));
+                }
+                continue;
+            }
+            match wait {
+                None => std::thread::sleep(POLL),
+                Some(ns) if ns > 200_000 => {
+                    std::thread::sleep(Duration::from_nanos(ns).min(POLL));
+                }
+                Some(_) => {
+                    let e = &w.entries[i];
+                    if let Some(m) = &e.bus {
+                        pubs.send(&node, m)?;
+                    }
+                    if let (Some(s), Some((ch, at, len))) = (&server, e.live) {
+                        if wall.saturating_sub(time_sent_wall) >= TIME_BROADCAST_NS {
+                            s.broadcast_time(e.log_ns);
+                            time_sent_wall = wall;
+                        }
+                        s.log(ch, e.log_ns, &w.payload[at..at + len]);
+                    }
+                    played.messages += 1;
+                    i += 1;
+                    if i.is_multiple_of(256) {
+                        pb.set_position(i as u64);
+                    }
+                }
             }
         }
         pb.finish_and_clear();
@@ -328,6 +564,9 @@ pub fn play(input: &Path, o: &PlayOptions) -> Result<Played, ReplayError> {
         drop(node);
         Ok(played)
     })();
+    if let Some(s) = server {
+        s.stop();
+    }
     // SAFETY: restoring the previous dispositions.
     unsafe {
         libc::signal(libc::SIGINT, old_int);
