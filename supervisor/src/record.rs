@@ -23,7 +23,9 @@
 //! shifted to the Unix epoch by an offset measured once when the recorder starts.
 
 use crate::bus::BusMessage;
-use crate::proto::{self, foxglove, wmr};
+use crate::live::{ChannelSpec, LiveFeed, LiveForwarder};
+use crate::proto::{self, fg, wmr};
+use crate::scene::{Scene, SCENE_TOPIC};
 use crossbeam::channel::{self, RecvTimeoutError, Sender, TrySendError};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
@@ -34,6 +36,7 @@ use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -46,8 +49,18 @@ pub const FLUSH_PERIOD: Duration = Duration::from_millis(100);
 pub const QUEUE_CAPACITY: usize = 1 << 16;
 /// The derived Foxglove pose topics are written at most at this rate, Hz.
 pub const POSE_TOPIC_MAX_HZ: u32 = 100;
+/// The scene ([`crate::scene::SCENE_TOPIC`]) is written at most at this rate, Hz.
+pub const SCENE_MAX_HZ: u32 = crate::scene::SCENE_MAX_HZ;
 /// At most this many `seq_gap` events are written on `/supervisor/events` as gaps happen.
 pub const MAX_GAP_EVENTS: u32 = 1000;
+/// The channels the recorder derives from the bus (and its events), besides the bus topics.
+pub const DERIVED_TOPICS: [&str; 5] = [
+    proto::EVENTS_TOPIC,
+    proto::TF_TOPIC,
+    proto::ROBOT_POSE_TOPIC,
+    proto::REFERENCE_POSE_TOPIC,
+    SCENE_TOPIC,
+];
 /// Version of the log layout described in ARCHITECTURE.md "Log format".
 pub const FORMAT_VERSION: &str = "1";
 
@@ -168,6 +181,9 @@ pub enum RecordError {
     /// The writer thread panicked or vanished.
     #[error("the recorder's writer thread died")]
     WriterDied,
+    /// The live server (`--live`) could not start.
+    #[error(transparent)]
+    Live(#[from] crate::live::LiveError),
 }
 
 /// Per-topic sequence-gap counter: messages a publisher sent that were never received.
@@ -211,6 +227,8 @@ pub struct RecordStats {
     pub writer_cpu_s: f64,
     /// Wall time from the threaded recorder's creation to its end, s.
     pub wall_s: f64,
+    /// What the live server (`--live`) forwarded and dropped; `None` without one.
+    pub live: Option<crate::live::LiveStats>,
 }
 
 /// CPU time the calling thread has used, s.
@@ -242,6 +260,8 @@ pub struct RecordOptions {
     /// Capacity of the queue in front of the writer thread ([`QUEUE_CAPACITY`]; the tests of
     /// the loss path use a tiny one).
     pub queue_capacity: usize,
+    /// Also serve every channel live to Foxglove on this address (`--live`).
+    pub live: Option<SocketAddr>,
 }
 
 /// The synchronous core: an open MCAP file with every channel registered.
@@ -253,15 +273,21 @@ pub struct McapLog {
     tf_ch: u16,
     robot_pose_ch: u16,
     reference_pose_ch: u16,
+    scene_ch: u16,
     seq: BTreeMap<u16, u32>,
     gaps: SeqGaps,
     tf_every: u64,
     reference_every: u64,
+    scene_every: u64,
+    scene: Scene,
+    last_pose: [f64; 3],
     time_base: TimeBase,
     buf: Vec<u8>,
     messages: u64,
     dirty: bool,
     gap_events: u32,
+    specs: Vec<ChannelSpec>,
+    live: Option<LiveFeed>,
 }
 
 impl McapLog {
@@ -283,42 +309,52 @@ impl McapLog {
             .library(concat!("supervisor ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::with_capacity(1 << 16, file))
             .map_err(werr)?;
-        let schema = |w: &mut Writer<_>, name: &str| -> Result<u16, RecordError> {
-            let data = proto::schema_for(name).ok_or_else(|| RecordError::Schema(name.into()))?;
-            w.add_schema(name, "protobuf", &data).map_err(werr)
+        // Every channel, registered once, with its spec kept for the live server.
+        let mut specs = Vec::new();
+        let mut channel = |w: &mut Writer<_>, topic: &str, schema_name: &str| {
+            let data = proto::schema_for(schema_name)
+                .ok_or_else(|| RecordError::Schema(schema_name.into()))?;
+            let sid = w.add_schema(schema_name, "protobuf", &data).map_err(werr)?;
+            let id = w
+                .add_channel(sid, topic, "protobuf", &BTreeMap::new())
+                .map_err(werr)?;
+            specs.push(ChannelSpec {
+                id,
+                topic: topic.into(),
+                message_encoding: "protobuf".into(),
+                schema_name: schema_name.into(),
+                schema_encoding: "protobuf".into(),
+                schema_data: data,
+            });
+            Ok::<u16, RecordError>(id)
         };
         let mut bus_channels = BTreeMap::new();
         for topic in topics::ALL {
             let name = proto::schema_name_of_topic(topic)
                 .ok_or_else(|| RecordError::Schema(topic.into()))?;
-            let sid = schema(&mut w, name)?;
-            let cid = w
-                .add_channel(sid, topic, "protobuf", &BTreeMap::new())
-                .map_err(werr)?;
-            bus_channels.insert(topic, cid);
+            bus_channels.insert(topic, channel(&mut w, topic, name)?);
         }
-        let ev = schema(&mut w, &wmr::SupervisorEvent::full_name())?;
-        let events_ch = w
-            .add_channel(ev, proto::EVENTS_TOPIC, "protobuf", &BTreeMap::new())
-            .map_err(werr)?;
-        let tf = schema(&mut w, &foxglove::FrameTransform::full_name())?;
-        let tf_ch = w
-            .add_channel(tf, proto::TF_TOPIC, "protobuf", &BTreeMap::new())
-            .map_err(werr)?;
-        let pose = schema(&mut w, &foxglove::PoseInFrame::full_name())?;
-        let robot_pose_ch = w
-            .add_channel(pose, proto::ROBOT_POSE_TOPIC, "protobuf", &BTreeMap::new())
-            .map_err(werr)?;
-        let reference_pose_ch = w
-            .add_channel(
-                pose,
-                proto::REFERENCE_POSE_TOPIC,
-                "protobuf",
-                &BTreeMap::new(),
-            )
-            .map_err(werr)?;
+        let events_ch = channel(
+            &mut w,
+            proto::EVENTS_TOPIC,
+            &wmr::SupervisorEvent::full_name(),
+        )?;
+        let tf_ch = channel(
+            &mut w,
+            proto::TF_TOPIC,
+            &proto::well_known_name::<fg::FrameTransform>(),
+        )?;
+        let pose = proto::well_known_name::<fg::PoseInFrame>();
+        let robot_pose_ch = channel(&mut w, proto::ROBOT_POSE_TOPIC, &pose)?;
+        let reference_pose_ch = channel(&mut w, proto::REFERENCE_POSE_TOPIC, &pose)?;
+        let scene_ch = channel(
+            &mut w,
+            SCENE_TOPIC,
+            &proto::well_known_name::<fg::SceneUpdate>(),
+        )?;
         let tf_every = cfg.rates.plant_hz.div_ceil(POSE_TOPIC_MAX_HZ).max(1) as u64;
         let reference_every = cfg.rates.outer_hz.div_ceil(POSE_TOPIC_MAX_HZ).max(1) as u64;
+        let scene_every = cfg.rates.outer_hz.div_ceil(SCENE_MAX_HZ).max(1) as u64;
         let mut meta: BTreeMap<String, String> = BTreeMap::from([
             ("format_version".into(), FORMAT_VERSION.into()),
             ("source".into(), opts.source.clone()),
@@ -335,6 +371,7 @@ impl McapLog {
                 "reference_pose_every_outer_steps".into(),
                 reference_every.to_string(),
             ),
+            ("scene_every_outer_steps".into(), scene_every.to_string()),
         ]);
         if let TimeBase::Realtime { offset_ns } = opts.time_base {
             meta.insert("realtime_minus_monotonic_ns".into(), offset_ns.to_string());
@@ -362,16 +399,32 @@ impl McapLog {
             tf_ch,
             robot_pose_ch,
             reference_pose_ch,
+            scene_ch,
             seq: BTreeMap::new(),
             gaps: SeqGaps::default(),
             tf_every,
             reference_every,
+            scene_every,
+            scene: Scene::new(cfg),
+            last_pose: [0.0; 3],
             time_base: opts.time_base,
             buf: Vec::with_capacity(256),
             messages: 0,
             dirty: false,
             gap_events: 0,
+            specs,
+            live: None,
         })
+    }
+
+    /// Every channel of the file, as the live server advertises them.
+    pub fn channel_specs(&self) -> &[ChannelSpec] {
+        &self.specs
+    }
+
+    /// From now on, offers every message written to `feed` as well (never blocking).
+    pub fn set_live(&mut self, feed: LiveFeed) {
+        self.live = Some(feed);
     }
 
     fn werr(&self, source: mcap::McapError) -> RecordError {
@@ -403,10 +456,13 @@ impl McapLog {
             })?;
         self.messages += 1;
         self.dirty = true;
+        if let Some(live) = &self.live {
+            live.offer(channel_id, log_time, &self.buf);
+        }
         Ok(())
     }
 
-    /// Writes one bus message (and, decimated, its Foxglove pose messages).
+    /// Writes one bus message (and, decimated, its Foxglove pose and scene messages).
     pub fn bus(&mut self, log_time: u64, m: &BusMessage) -> Result<(), RecordError> {
         let topic = m.topic();
         let gap = self.gaps.see(topic, m.header().seq);
@@ -427,6 +483,9 @@ impl McapLog {
         proto::encode_bus(m, &mut self.buf);
         let ch = self.bus_channels[topic];
         self.put(ch, log_time, publish_time)?;
+        if let BusMessage::PlantState(s) = m {
+            self.last_pose = [s.x, s.y, s.theta];
+        }
         match m {
             BusMessage::PlantState(s) if s.header.seq % self.tf_every == 0 => {
                 self.buf.clear();
@@ -448,6 +507,17 @@ impl McapLog {
                 self.put(self.reference_pose_ch, log_time, publish_time)?;
             }
             _ => {}
+        }
+        // The scene: the newest pose, D and D' of this outer step.
+        if let BusMessage::OuterStatus(s) = m {
+            if s.header.seq % self.scene_every == 0 {
+                self.buf.clear();
+                self.scene
+                    .update(log_time, self.last_pose, s.desired, s.target)
+                    .encode(&mut self.buf)
+                    .ok();
+                self.put(self.scene_ch, log_time, publish_time)?;
+            }
         }
         Ok(())
     }
@@ -517,6 +587,7 @@ impl McapLog {
             bytes,
             writer_cpu_s: 0.0,
             wall_s: 0.0,
+            live: None,
         })
     }
 }
@@ -531,6 +602,7 @@ enum Cmd {
 pub struct Recorder {
     tx: Option<Sender<Cmd>>,
     thread: Option<JoinHandle<Result<RecordStats, RecordError>>>,
+    live: Option<LiveForwarder>,
     queue_full: Arc<AtomicU64>,
     time_base: TimeBase,
     lossless: bool,
@@ -541,6 +613,27 @@ impl Recorder {
     /// Creates the file (errors here are reported synchronously) and starts the writer thread.
     pub fn create(path: &Path, cfg: &Config, opts: RecordOptions) -> Result<Recorder, RecordError> {
         let mut log = McapLog::create(path, cfg, &opts)?;
+        let live = match opts.live {
+            Some(addr) => {
+                let name = format!("wmr-dob supervisor {} ({})", opts.source, path.display());
+                let started =
+                    crate::live::LiveServer::start(addr, &name, log.channel_specs(), None)
+                        .and_then(crate::live::feed);
+                match started {
+                    Ok((feed, forwarder)) => {
+                        log.set_live(feed);
+                        Some(forwarder)
+                    }
+                    Err(e) => {
+                        // Nothing was recorded: leave no half-written file behind.
+                        drop(log);
+                        let _ = std::fs::remove_file(path);
+                        return Err(e.into());
+                    }
+                }
+            }
+            None => None,
+        };
         let (tx, rx) = channel::bounded::<Cmd>(opts.queue_capacity.max(1));
         let queue_full = Arc::new(AtomicU64::new(0));
         let qf = queue_full.clone();
@@ -575,6 +668,7 @@ impl Recorder {
         Ok(Recorder {
             tx: Some(tx),
             thread: Some(thread),
+            live,
             queue_full,
             time_base: opts.time_base,
             lossless: opts.lossless,
@@ -590,6 +684,11 @@ impl Recorder {
     /// The time base of this recording.
     pub fn time_base(&self) -> TimeBase {
         self.time_base
+    }
+
+    /// Where the live server listens (`--live`), with the port it was given.
+    pub fn live_addr(&self) -> Option<SocketAddr> {
+        self.live.as_ref().map(|l| l.addr())
     }
 
     /// Bus messages dropped so far because the queue was full.
@@ -626,13 +725,16 @@ impl Recorder {
         self.send(Cmd::Metadata(name.into(), map), false);
     }
 
-    /// Drains the queue, writes `drops`, summary and index, and joins the writer.
+    /// Drains the queue, writes `drops`, summary and index, joins the writer, then stops the
+    /// live server (after the last message was offered to it).
     pub fn finish(mut self) -> Result<RecordStats, RecordError> {
         self.tx.take();
-        match self.thread.take().map(|t| t.join()) {
+        let result = match self.thread.take().map(|t| t.join()) {
             Some(Ok(r)) => r,
             _ => Err(RecordError::WriterDied),
-        }
+        };
+        let live = self.live.take().map(LiveForwarder::finish);
+        result.map(|stats| RecordStats { live, ..stats })
     }
 }
 
@@ -657,11 +759,13 @@ pub struct SimRecording {
 }
 
 impl SimRecording {
-    /// Creates `path`; `pace = Some(x)` slows the simulation to x × real time (x > 0).
+    /// Creates `path`; `pace = Some(x)` slows the simulation to x × real time (x > 0);
+    /// `live = Some(addr)` also serves every channel to Foxglove there.
     pub fn start(
         path: &Path,
         cfg: &Config,
         pace: Option<f64>,
+        live: Option<SocketAddr>,
     ) -> Result<SimRecording, RecordError> {
         let mut extra = BTreeMap::from([("clock".to_string(), "lockstep".to_string())]);
         if let Some(p) = pace {
@@ -676,6 +780,7 @@ impl SimRecording {
                 source: "sim".into(),
                 extra,
                 queue_capacity: QUEUE_CAPACITY,
+                live,
             },
         )?;
         rec.event_at(0, "start", "supervisor sim: in-process lockstep simulation");
@@ -686,6 +791,11 @@ impl SimRecording {
             started: Instant::now(),
             last_ns: 0,
         })
+    }
+
+    /// Where the live server listens (`--live`).
+    pub fn live_addr(&self) -> Option<SocketAddr> {
+        self.rec.live_addr()
     }
 
     /// Records one tick (and waits, when paced, until its time has come).
@@ -739,11 +849,13 @@ pub struct RunRecording {
 }
 
 impl RunRecording {
-    /// Creates `path` (and its directory).
+    /// Creates `path` (and its directory); `live = Some(addr)` also serves every channel to
+    /// Foxglove there.
     pub fn start(
         path: &Path,
         cfg: &Config,
         clock: msgs::config::ClockMode,
+        live: Option<SocketAddr>,
     ) -> Result<RunRecording, RecordError> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|source| RecordError::Create {
@@ -764,6 +876,7 @@ impl RunRecording {
                 source: "run".into(),
                 extra: BTreeMap::from([("clock".to_string(), clock.name().to_string())]),
                 queue_capacity: QUEUE_CAPACITY,
+                live,
             },
         )?;
         Ok(RunRecording {
@@ -775,6 +888,11 @@ impl RunRecording {
     /// Bus messages the recorder had to drop so far (queue full).
     pub fn queue_full(&self) -> u64 {
         self.rec.queue_full()
+    }
+
+    /// Where the live server listens (`--live`).
+    pub fn live_addr(&self) -> Option<SocketAddr> {
+        self.rec.live_addr()
     }
 
     /// Writes `drops`, summary and index.
@@ -882,6 +1000,7 @@ mod tests {
             source: "test".into(),
             extra: BTreeMap::new(),
             queue_capacity: QUEUE_CAPACITY,
+            live: None,
         };
         let mut log = McapLog::create(&path, &Config::default(), &opts).unwrap();
         for seq in [0, 1, 5] {
@@ -913,6 +1032,7 @@ mod tests {
             source: "test".into(),
             extra: BTreeMap::new(),
             queue_capacity: 2,
+            live: None,
         };
         let mut rec = Recorder::create(&path, &Config::default(), opts).unwrap();
         let offered = 200_000u64;
