@@ -842,7 +842,10 @@ impl SimRecording {
 ///
 /// Realtime runs use the [`TimeBase::Realtime`] base (receive instant); lockstep runs the
 /// [`TimeBase::Sim`] base, like `supervisor sim`, and their events take the log time of the
-/// latest message. Never lossless: the supervisor's loop must not wait for the disk.
+/// latest message. A realtime recording never blocks (the supervisor's loop must not wait for
+/// the disk: a full queue drops and counts). A lockstep recording is lossless: when the writer
+/// falls behind, the supervisor's loop waits for it, holds back its *supervisor/progress*, and
+/// the plant's flow control makes the whole stack wait too, so simulated time loses nothing.
 pub struct RunRecording {
     rec: Recorder,
     last_log_time: u64,
@@ -872,10 +875,10 @@ impl RunRecording {
             cfg,
             RecordOptions {
                 time_base,
-                lossless: false,
+                lossless: clock == msgs::config::ClockMode::Lockstep,
                 source: "run".into(),
                 extra: BTreeMap::from([("clock".to_string(), clock.name().to_string())]),
-                queue_capacity: QUEUE_CAPACITY,
+                queue_capacity: queue_capacity_from_env(),
                 live,
             },
         )?;
@@ -899,6 +902,17 @@ impl RunRecording {
     pub fn finish(self) -> Result<RecordStats, RecordError> {
         self.rec.finish()
     }
+}
+
+/// The run recorder's queue capacity: [`QUEUE_CAPACITY`], or the positive integer in the
+/// environment variable `WMR_RECORDER_QUEUE` (a test hook: a tiny queue makes the loss path of
+/// a realtime recording, and the back-pressure of a lockstep one, happen on any machine).
+fn queue_capacity_from_env() -> usize {
+    std::env::var("WMR_RECORDER_QUEUE")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .filter(|n| *n > 0)
+        .unwrap_or(QUEUE_CAPACITY)
 }
 
 /// Flattens a JSON value into dotted keys (`plant.period.p99_ns = …`).

@@ -6,6 +6,8 @@ use stack_tests::stack_support::{
     describe, json, kill, one_stack_at_a_time, scratch, shm_with_prefix, supervisor, Background,
 };
 use std::time::Duration;
+use supervisor::bus::BusMessage;
+use supervisor::replay;
 
 /// `supervisor sim --trace` and `supervisor run --clock lockstep --trace` with the same
 /// options; returns both CSV texts.
@@ -332,4 +334,79 @@ fn a_paused_inner_loop_recovers_and_resim_reproduces_the_restarts() {
         .and_then(|n| n.trim().parse().ok())
         .unwrap_or_else(|| panic!("no restart count in:\n{out}"));
     assert!(restarts >= 1, "no restart recorded after the pause:\n{out}");
+}
+
+/// A lockstep recording loses nothing, even when its writer lags: with a 16-message recorder
+/// queue (`WMR_RECORDER_QUEUE`, so that the writer lags on any machine; a realtime recording
+/// with it drops, see below) and the loops spread over both CPUs (where a 30 s run used to drop
+/// 18–42 k of its ~145 k messages with the normal queue), the recorder's queue drops nothing and
+/// the log holds every plant state. Lockstep records losslessly: a writer that lags holds back
+/// the supervisor's progress, and the plant's flow control waits for it.
+#[test]
+fn a_lockstep_recording_loses_nothing_when_its_writer_lags() {
+    let _one = one_stack_at_a_time();
+    let log = scratch("lockstep-lossless").join("run.mcap");
+    let spread = [
+        "--set",
+        "realtime.plant.cpu=0",
+        "--set",
+        "realtime.inner.cpu=1",
+        "--set",
+        "realtime.outer.cpu=1",
+    ];
+    let o = supervisor()
+        .args(["run", "--clock", "lockstep", "--json", "--duration", "30"])
+        .args(spread)
+        .arg("--out")
+        .arg(&log)
+        .env("WMR_RECORDER_QUEUE", "16")
+        .output()
+        .expect("spawn supervisor run");
+    assert!(o.status.success(), "{}", describe(&o));
+    let info = supervisor::replay::info::info(&log).expect("replay info");
+    let drops = info
+        .metadata
+        .get(supervisor::record::META_DROPS)
+        .cloned()
+        .unwrap_or_default();
+    assert_eq!(
+        drops
+            .get(supervisor::record::QUEUE_FULL_KEY)
+            .map(String::as_str),
+        Some("0"),
+        "{drops:?}"
+    );
+    let states = replay::load(&log, "test", |_| true)
+        .expect("load")
+        .bus
+        .iter()
+        .filter(|(_, m)| matches!(m, BusMessage::PlantState(_)))
+        .count();
+    assert_eq!(states, 30_000);
+}
+
+/// The counterpart: a realtime recording never blocks the supervisor, so with a one-message
+/// queue it drops, and counts what it dropped in the log's metadata.
+#[test]
+fn a_realtime_recording_with_a_tiny_queue_drops_and_counts() {
+    let _one = one_stack_at_a_time();
+    let log = scratch("realtime-tiny-queue").join("run.mcap");
+    let o = supervisor()
+        .args(["run", "--json", "--duration", "2", "--out"])
+        .arg(&log)
+        .env("WMR_RECORDER_QUEUE", "1")
+        .output()
+        .expect("spawn supervisor run");
+    assert!(o.status.success(), "{}", describe(&o));
+    let info = supervisor::replay::info::info(&log).expect("replay info");
+    let drops = info
+        .metadata
+        .get(supervisor::record::META_DROPS)
+        .cloned()
+        .unwrap_or_default();
+    let n: u64 = drops
+        .get(supervisor::record::QUEUE_FULL_KEY)
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    assert!(n > 0, "a 1-message queue dropped nothing: {drops:?}");
 }
