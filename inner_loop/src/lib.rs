@@ -332,4 +332,229 @@ mod tests {
         let m = DynamicsCoeffs::new(&RobotParams::default());
         assert!((out.tau[0] + 30.0 * (m.m11 + m.m12)).abs() < 1e-12);
     }
+
+    /// SPEC §1's M and B for the nominal parameters, restated from the formulas (not from
+    /// `DynamicsCoeffs`): (m11, m12, mG r²/(2b)).
+    fn spec_m_and_b_coeff() -> (f64, f64, f64) {
+        let (m_g, m_w, i_g, i_w, i_d, a, b, r) = (10.0, 2.0, 4.0, 0.1, 0.05, 0.2, 0.3, 0.15);
+        let m11 = m_g * (r * r / 4.0 + a * a * r * r / (4.0 * b * b))
+            + r * r / (4.0 * b * b) * (i_g + 2.0 * i_d)
+            + 2.0 * m_w * r * r
+            + i_w;
+        let m12 = m_g * (r * r / 4.0 - a * a * r * r / (4.0 * b * b))
+            - r * r / (4.0 * b * b) * (i_g + 2.0 * i_d);
+        (m11, m12, m_g * r * r / (2.0 * b))
+    }
+
+    /// `B e − M x` of (19) written out component by component, with B from the measured wheel
+    /// speeds `v` (ω = r(vR − vL)/(2b), B = mG r²/(2b) ω [[0, 1], [−1, 0]]).
+    fn spec_b_e_minus_m_x(v: [f64; 2], e: [f64; 2], x: [f64; 2]) -> [f64; 2] {
+        let (m11, m12, bc) = spec_m_and_b_coeff();
+        let omega = 0.15 * (v[0] - v[1]) / (2.0 * 0.3);
+        let bw = bc * omega;
+        [
+            bw * e[1] - (m11 * x[0] + m12 * x[1]),
+            -bw * e[0] - (m12 * x[0] + m11 * x[1]),
+        ]
+    }
+
+    fn assert_close(got: [f64; 2], want: [f64; 2], what: &str) {
+        for i in 0..2 {
+            assert!(
+                (got[i] - want[i]).abs() <= 1e-12 * (1.0 + want[i].abs()),
+                "{what}[{i}]: got {}, want {}",
+                got[i],
+                want[i]
+            );
+        }
+    }
+
+    /// The first step of the DOB law (d̂_v = 0) is exactly (19)'s `(B − M C1) e_v`, with the
+    /// robot turning (vR ≠ vL, so B ≠ 0 and its antisymmetry shows) and unequal wheel errors.
+    #[test]
+    fn dob_first_step_is_law_19_with_the_measured_yaw_rate() {
+        let c1 = 2.0;
+        let mut ctl = DobVelocity::new(RobotParams::default(), c1, 200.0, None);
+        let (v, v_d) = ([5.0, 2.0], [4.0, 3.5]);
+        let e = [1.0, -1.5];
+        let out = ctl.step(v, v_d, 1e-3);
+        assert_eq!(out.e_v, e);
+        assert_eq!(out.d_hat, [0.0; 2], "d̂ starts at 0");
+        let want = spec_b_e_minus_m_x(v, e, [c1 * e[0], c1 * e[1]]);
+        assert_close(out.tau, want, "τ");
+        // The B term is not negligible here, so the check above sees its sign.
+        let (_, _, bc) = spec_m_and_b_coeff();
+        assert!(bc * 0.75 * 1.5 > 0.4);
+    }
+
+    /// On a later step, (19)'s `− M d̂_v` term: τ = (B − M C1) e_v − M d̂_v with the d̂_v the
+    /// step reports, and d̂_v is the observer recurrence of SPEC §3 fed (20)'s drift
+    /// `−M⁻¹B e + M⁻¹τ` of the previous step (recomputed here from its τ and e).
+    #[test]
+    fn dob_later_step_subtracts_m_times_the_estimate() {
+        let (c1, l1, dt) = (2.0, 200.0, 1e-3);
+        let mut ctl = DobVelocity::new(RobotParams::default(), c1, l1, None);
+        let (v0, v_d) = ([5.0, 2.0], [4.0, 3.5]);
+        let first = ctl.step(v0, v_d, dt);
+        let v1 = [4.2, 3.0];
+        let out = ctl.step(v1, v_d, dt);
+        let e1 = [v1[0] - v_d[0], v1[1] - v_d[1]];
+        assert_eq!(out.e_v, e1);
+        // Drift over the first step: M⁻¹(τ0 − B(v0) e0), from the 2×2 inverse by hand.
+        let (m11, m12, bc) = spec_m_and_b_coeff();
+        let det = m11 * m11 - m12 * m12;
+        let bw = bc * 0.15 * (v0[0] - v0[1]) / 0.6;
+        let e0 = first.e_v;
+        let rhs = [
+            first.tau[0] - bw * e0[1],
+            first.tau[1] + bw * e0[0],
+        ];
+        let drift = [
+            (m11 * rhs[0] - m12 * rhs[1]) / det,
+            (-m12 * rhs[0] + m11 * rhs[1]) / det,
+        ];
+        let a = (-l1 * dt).exp();
+        let k = (1.0 - a) / dt;
+        let d_hat = [
+            k * (e1[0] - e0[0]) - (1.0 - a) * drift[0],
+            k * (e1[1] - e0[1]) - (1.0 - a) * drift[1],
+        ];
+        assert_close(out.d_hat, d_hat, "d̂");
+        assert!(d_hat[0].abs() > 1.0 && d_hat[1].abs() > 1.0);
+        let x = [c1 * e1[0] + d_hat[0], c1 * e1[1] + d_hat[1]];
+        assert_close(out.tau, spec_b_e_minus_m_x(v1, e1, x), "τ");
+    }
+
+    /// The torque limit clamps each wheel to [−limit, limit], both signs, and leaves a torque
+    /// inside it untouched.
+    #[test]
+    fn torque_limit_clamps_both_signs_and_passes_small_torques() {
+        let limit = 0.5;
+        let mut ctl = DobVelocity::new(RobotParams::default(), 2.0, 200.0, Some(limit));
+        // At rest, e = (−10, 10): (19) gives τ = −2 M e, far beyond the limit on both sides.
+        let out = ctl.step([0.0, 0.0], [10.0, -10.0], 1e-3);
+        assert_eq!(out.tau, [limit, -limit]);
+        let mut ctl = DobVelocity::new(RobotParams::default(), 2.0, 200.0, Some(limit));
+        let out = ctl.step([0.0, 0.0], [-10.0, 10.0], 1e-3);
+        assert_eq!(out.tau, [-limit, limit]);
+        let mut ctl = DobVelocity::new(RobotParams::default(), 2.0, 200.0, Some(limit));
+        let mut free = DobVelocity::new(RobotParams::default(), 2.0, 200.0, None);
+        let small = ctl.step([0.0, 0.0], [0.1, 0.05], 1e-3);
+        assert_eq!(small.tau, free.step([0.0, 0.0], [0.1, 0.05], 1e-3).tau);
+        assert!(small.tau[0].abs() < limit && small.tau[0] != 0.0);
+    }
+
+    /// `resume` (the warm restart after a gap) keeps d̂_v: the next step reports the held
+    /// estimate however much e_v jumped across the gap, and the step after that follows the
+    /// recurrence again from that sample. Without the resume the jump is read as a disturbance.
+    #[test]
+    fn dob_resume_holds_the_estimate_across_a_gap() {
+        let run_up = |ctl: &mut DobVelocity| {
+            let mut last = VelocityOutput::default();
+            for k in 0..20 {
+                let v = [3.0 + 0.01 * k as f64, 1.0 - 0.02 * k as f64];
+                last = ctl.step(v, [3.0, 1.0], 1e-3);
+            }
+            last
+        };
+        let mut ctl = DobVelocity::new(RobotParams::default(), 2.0, 200.0, None);
+        let held = run_up(&mut ctl).d_hat;
+        assert!(held[0] != 0.0 && held[1] != 0.0);
+        let mut cold = ctl;
+        ctl.resume();
+        let after = ctl.step([0.0, 5.0], [3.0, 1.0], 0.1);
+        assert_eq!(after.d_hat, held, "held through the gap");
+        let not_resumed = cold.step([0.0, 5.0], [3.0, 1.0], 0.1);
+        assert!((not_resumed.d_hat[0] - held[0]).abs() > 1.0);
+        // The same through the enum the shells use.
+        let mut vc = VelocityController::Dob(DobVelocity::new(
+            RobotParams::default(),
+            2.0,
+            200.0,
+            None,
+        ));
+        if let VelocityController::Dob(c) = &mut vc {
+            run_up(c);
+        }
+        vc.resume();
+        assert_eq!(vc.step([0.0, 5.0], [3.0, 1.0], 0.1).d_hat, held);
+        // SMC has no state: resume changes nothing.
+        let mut smc = VelocityController::Smc(SmcVelocity::new(
+            RobotParams::default(),
+            2.0,
+            30.0,
+            Switching::Sign,
+            0.5,
+            None,
+        ));
+        let before = smc.step([2.0, 1.0], [1.0, 1.5], 1e-3);
+        smc.resume();
+        assert_eq!(smc.step([2.0, 1.0], [1.0, 1.5], 1e-3), before);
+    }
+
+    /// SPEC §5's SMC law `τ = B e_v − M (C_v e_v + K_v sw(e_v))` with B ≠ 0, C_v ≠ 0, the
+    /// boundary layer (one wheel inside it, one outside) and a reference that is not zero, so
+    /// that e_v = v − v_d, not v + v_d.
+    #[test]
+    fn smc_step_is_the_spec_law() {
+        let (c_v, k_v, phi) = (2.0, 30.0, 0.5);
+        let mut c = SmcVelocity::new(
+            RobotParams::default(),
+            c_v,
+            k_v,
+            Switching::Saturation,
+            phi,
+            None,
+        );
+        let (v, v_d) = ([5.0, 2.0], [4.8, 3.0]);
+        let e = [0.2, -1.0];
+        let out = c.step(v, v_d, 1e-3);
+        for i in 0..2 {
+            assert!((out.e_v[i] - e[i]).abs() < 1e-12);
+        }
+        assert_eq!(out.d_hat, [0.0; 2]);
+        let sw = [0.2 / phi, -1.0];
+        let x = [c_v * e[0] + k_v * sw[0], c_v * e[1] + k_v * sw[1]];
+        let want = spec_b_e_minus_m_x(v, out.e_v, x);
+        for i in 0..2 {
+            assert!((out.tau[i] - want[i]).abs() < 1e-9, "τ[{i}]");
+        }
+        // With a torque limit the same law is clamped.
+        let mut lim = SmcVelocity::new(
+            RobotParams::default(),
+            c_v,
+            k_v,
+            Switching::Saturation,
+            phi,
+            Some(1.0),
+        );
+        let t = lim.step(v, v_d, 1e-3).tau;
+        assert_eq!(t, [want[0].clamp(-1.0, 1.0), want[1].clamp(-1.0, 1.0)]);
+    }
+
+    /// `from_config` builds the configured law with the configured gains, and the enum's step is
+    /// that law's step (not a default output).
+    #[test]
+    fn velocity_controller_from_config_steps_the_configured_law() {
+        let mut cfg = Config::default();
+        cfg.controller.dob.c1 = 3.0;
+        cfg.controller.torque_limit_nm = None;
+        let mut vc = VelocityController::from_config(&cfg);
+        assert!(matches!(vc, VelocityController::Dob(_)));
+        let (v, v_d) = ([5.0, 2.0], [4.0, 3.5]);
+        let out = vc.step(v, v_d, 1e-3);
+        let e = [1.0, -1.5];
+        assert_close(out.tau, spec_b_e_minus_m_x(v, e, [3.0, -4.5]), "DOB τ");
+        assert_eq!(out.e_v, e);
+
+        cfg.controller.kind = ControllerKind::Smc;
+        cfg.controller.smc.c_v = 1.0;
+        cfg.controller.smc.k_v = 10.0;
+        cfg.controller.smc.switching = Switching::Sign;
+        let mut vc = VelocityController::from_config(&cfg);
+        assert!(matches!(vc, VelocityController::Smc(_)));
+        let out = vc.step(v, v_d, 1e-3);
+        let x = [1.0 * e[0] + 10.0, 1.0 * e[1] - 10.0];
+        assert_close(out.tau, spec_b_e_minus_m_x(v, e, x), "SMC τ");
+    }
 }
