@@ -405,10 +405,7 @@ mod tests {
         let det = m11 * m11 - m12 * m12;
         let bw = bc * 0.15 * (v0[0] - v0[1]) / 0.6;
         let e0 = first.e_v;
-        let rhs = [
-            first.tau[0] - bw * e0[1],
-            first.tau[1] + bw * e0[0],
-        ];
+        let rhs = [first.tau[0] - bw * e0[1], first.tau[1] + bw * e0[0]];
         let drift = [
             (m11 * rhs[0] - m12 * rhs[1]) / det,
             (-m12 * rhs[0] + m11 * rhs[1]) / det,
@@ -467,12 +464,8 @@ mod tests {
         let not_resumed = cold.step([0.0, 5.0], [3.0, 1.0], 0.1);
         assert!((not_resumed.d_hat[0] - held[0]).abs() > 1.0);
         // The same through the enum the shells use.
-        let mut vc = VelocityController::Dob(DobVelocity::new(
-            RobotParams::default(),
-            2.0,
-            200.0,
-            None,
-        ));
+        let mut vc =
+            VelocityController::Dob(DobVelocity::new(RobotParams::default(), 2.0, 200.0, None));
         if let VelocityController::Dob(c) = &mut vc {
             run_up(c);
         }
