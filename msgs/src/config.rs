@@ -1144,4 +1144,362 @@ mod tests {
         let back = Config::from_toml_str(&c.to_toml(), EMBEDDED, &[]).unwrap();
         assert_eq!(c, back);
     }
+
+    /// Every rule of [`Config::validate`] at its boundary: the last accepted value passes and
+    /// the first rejected one fails, naming its key (the `tests/config` fixtures check the
+    /// messages of clearly wrong files; this checks where each line is drawn).
+    #[test]
+    fn validate_draws_each_line_where_it_says() {
+        type Edit = fn(&mut Config);
+        let cases: &[(&str, Edit, Edit)] = &[
+            ("robot.m_g", |c| c.robot.m_g = 1e-9, |c| c.robot.m_g = 0.0),
+            ("robot.a", |c| c.robot.a = 0.0, |c| c.robot.a = -1e-9),
+            (
+                "plant.uncertainty",
+                |c| c.plant.uncertainty = -0.999,
+                |c| c.plant.uncertainty = -1.0,
+            ),
+            (
+                "plant.slip_scale",
+                |c| c.plant.slip_scale = 0.0,
+                |c| c.plant.slip_scale = f64::INFINITY,
+            ),
+            (
+                "scenario.duration_s",
+                |c| c.scenario.duration_s = Some(0.001),
+                |c| c.scenario.duration_s = Some(0.0),
+            ),
+            (
+                "scenario.duration_s",
+                |c| c.scenario.duration_s = Some(0.0005),
+                |c| c.scenario.duration_s = Some(0.0004),
+            ),
+            (
+                "scenario.duration_s",
+                |c| c.scenario.duration_s = Some(MAX_TICKS as f64 / 1000.0),
+                |c| c.scenario.duration_s = Some(MAX_TICKS as f64 / 1000.0 + 0.01),
+            ),
+            (
+                "controller.torque_limit_nm",
+                |c| c.controller.torque_limit_nm = Some(1e-9),
+                |c| c.controller.torque_limit_nm = Some(f64::NAN),
+            ),
+            (
+                "controller.crab.max_angle_rad",
+                |c| c.controller.crab.max_angle_rad = 1.5707,
+                |c| c.controller.crab.max_angle_rad = std::f64::consts::FRAC_PI_2,
+            ),
+            (
+                "controller.accel_share",
+                |c| c.controller.accel_share = 1.0,
+                |c| c.controller.accel_share = 1.0 + 1e-9,
+            ),
+            (
+                "rates.plant_hz",
+                |c| c.rates.plant_hz = 1000,
+                |c| c.rates.plant_hz = 0,
+            ),
+            (
+                "rates.inner_hz",
+                |c| c.rates.inner_hz = 500,
+                |c| c.rates.inner_hz = 300,
+            ),
+            (
+                "rates.outer_hz",
+                |c| c.rates.outer_hz = 200,
+                |c| c.rates.outer_hz = 400,
+            ),
+            (
+                "rates.outer_hz",
+                |c| {
+                    c.rates.inner_hz = 500;
+                    c.rates.outer_hz = 500;
+                },
+                |c| {
+                    c.rates.inner_hz = 500;
+                    c.rates.outer_hz = 1000;
+                },
+            ),
+            (
+                "rates.outer_hz",
+                |c| {
+                    c.rates.plant_hz = 1200;
+                    c.rates.inner_hz = 400;
+                    c.rates.outer_hz = 200;
+                },
+                |c| {
+                    c.rates.plant_hz = 1200;
+                    c.rates.inner_hz = 400;
+                    c.rates.outer_hz = 300;
+                },
+            ),
+            (
+                "plant.substeps",
+                |c| c.plant.substeps = 1,
+                |c| c.plant.substeps = 0,
+            ),
+            (
+                "plant.torque_timeout_ms",
+                |c| {
+                    c.rates.inner_hz = 250;
+                    c.plant.torque_timeout_ms = Some(4);
+                },
+                |c| {
+                    c.rates.inner_hz = 250;
+                    c.plant.torque_timeout_ms = Some(3);
+                },
+            ),
+            (
+                "controller.stale_ref_ms",
+                |c| c.controller.stale_ref_ms = Some(4),
+                |c| c.controller.stale_ref_ms = Some(3),
+            ),
+            (
+                "realtime.inner.priority",
+                |c| c.realtime.inner.priority = 99,
+                |c| c.realtime.inner.priority = 100,
+            ),
+            (
+                "realtime.supervisor.priority",
+                |c| c.realtime.supervisor.priority = 99,
+                |c| c.realtime.supervisor.priority = 100,
+            ),
+            (
+                "realtime.heartbeat_timeout_ms",
+                |c| c.realtime.heartbeat_timeout_ms = 1,
+                |c| c.realtime.heartbeat_timeout_ms = 0,
+            ),
+            (
+                "realtime.startup_timeout_ms",
+                |c| c.realtime.startup_timeout_ms = 1,
+                |c| c.realtime.startup_timeout_ms = 0,
+            ),
+            (
+                "realtime.gap_event_ms",
+                |c| c.realtime.gap_event_ms = 1,
+                |c| c.realtime.gap_event_ms = 0,
+            ),
+            (
+                "realtime.max_lag_ms",
+                |c| c.realtime.max_lag_ms = 1,
+                |c| c.realtime.max_lag_ms = 0,
+            ),
+            (
+                "realtime.outer.budget_us",
+                |c| c.realtime.outer.budget_us = Some(1),
+                |c| c.realtime.outer.budget_us = Some(0),
+            ),
+        ];
+        assert_eq!(Config::default().validate(), Ok(()));
+        for (key, ok, bad) in cases {
+            let mut c = Config::default();
+            ok(&mut c);
+            assert_eq!(c.validate(), Ok(()), "{key}: the last accepted value");
+            let mut c = Config::default();
+            bad(&mut c);
+            match c.validate() {
+                Err((k, _)) => assert_eq!(&k, key),
+                Ok(()) => panic!("{key}: the first rejected value passes"),
+            }
+        }
+    }
+
+    /// The three ranges, at their edges and on non-finite values, with the message naming the
+    /// value.
+    #[test]
+    fn ranges_reject_exactly_their_complement() {
+        for r in [Range::Positive, Range::NonNegative, Range::AboveMinusOne] {
+            for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                assert!(r.check(v).unwrap_err().contains("finite"));
+            }
+            assert_eq!(r.check(1.0), Ok(()));
+        }
+        assert_eq!(Range::Positive.check(1e-300), Ok(()));
+        assert_eq!(Range::Positive.check(0.0), Err("must be > 0, got 0".into()));
+        assert!(Range::Positive.check(-1.0).is_err());
+        assert_eq!(Range::NonNegative.check(0.0), Ok(()));
+        assert_eq!(
+            Range::NonNegative.check(-0.5),
+            Err("must be >= 0, got -0.5".into())
+        );
+        assert_eq!(Range::AboveMinusOne.check(-0.5), Ok(()));
+        assert_eq!(
+            Range::AboveMinusOne.check(-1.0),
+            Err("must be > -1, got -1".into())
+        );
+        assert!(Range::AboveMinusOne.check(-2.0).is_err());
+    }
+
+    #[test]
+    fn error_display_is_one_line_with_or_without_a_key() {
+        let e = ConfigError {
+            origin: "f.toml".into(),
+            key: "plant.slip_scale".into(),
+            message: "must be >= 0, got -1".into(),
+        };
+        assert_eq!(
+            e.to_string(),
+            "f.toml: plant.slip_scale: must be >= 0, got -1"
+        );
+        let e = ConfigError {
+            key: String::new(),
+            ..e
+        };
+        assert_eq!(e.to_string(), "f.toml: must be >= 0, got -1");
+        // A TOML syntax error: no key, the document named, the parser's message on one line.
+        let e = Config::from_toml_str("[plant\nslip_scale = 1\n", "bad.toml", &[]).unwrap_err();
+        assert_eq!((e.origin.as_str(), e.key.as_str()), ("bad.toml", ""));
+        assert!(!e.message.is_empty() && !e.message.contains('\n'), "{e}");
+        assert_eq!(one_line("a\n  b\tc "), "a b c");
+    }
+
+    /// `name()` is the spelling of the config file (serde's), for every variant; SPEC §6's
+    /// start poses and run lengths.
+    #[test]
+    fn names_poses_and_durations() {
+        fn serde_name<T: Serialize>(v: T) -> String {
+            #[derive(Serialize)]
+            struct W<T> {
+                v: T,
+            }
+            let t = toml::to_string(&W { v }).unwrap();
+            t.trim()
+                .trim_start_matches("v = ")
+                .trim_matches('"')
+                .to_string()
+        }
+        for k in [ScenarioKind::Oval, ScenarioKind::Heart] {
+            assert_eq!(k.name(), serde_name(k));
+        }
+        for k in [ControllerKind::Dob, ControllerKind::Smc] {
+            assert_eq!(k.name(), serde_name(k));
+        }
+        for k in [OuterMode::Lookahead, OuterMode::Switch, OuterMode::Crab] {
+            assert_eq!(k.name(), serde_name(k));
+        }
+        for k in [ClockMode::Realtime, ClockMode::Lockstep] {
+            assert_eq!(k.name(), serde_name(k));
+        }
+        assert_eq!(ScenarioKind::Oval.name(), "oval");
+        assert_eq!(ScenarioKind::Oval.start_pose(), [0.7, 1.2, 0.0]);
+        assert_eq!(ScenarioKind::Heart.start_pose(), [-1.2, 4.0, 0.0]);
+        assert_eq!(ScenarioKind::Oval.default_duration_s(), 20.0);
+        assert_eq!(ScenarioKind::Heart.default_duration_s(), 80.0);
+        let mut c = Config::default();
+        c.scenario.name = ScenarioKind::Heart;
+        assert_eq!((c.duration_s(), c.ticks()), (80.0, 80_000));
+        c.scenario.duration_s = Some(1.5);
+        c.rates.plant_hz = 2000;
+        assert_eq!((c.duration_s(), c.ticks()), (1.5, 3000));
+    }
+
+    #[test]
+    fn switching_functions() {
+        let sign = Switching::Sign;
+        assert_eq!(sign.apply(0.3, 0.5), 1.0);
+        assert_eq!(sign.apply(-1e-9, 0.5), -1.0);
+        assert_eq!(sign.apply(0.0, 0.5), 0.0);
+        let sat = Switching::Saturation;
+        assert_eq!(sat.apply(0.2, 0.5), 0.4);
+        assert_eq!(sat.apply(-0.2, 0.5), -0.4);
+        assert_eq!(sat.apply(3.0, 0.5), 1.0);
+        assert_eq!(sat.apply(-3.0, 0.5), -1.0);
+    }
+
+    /// SPEC §2's uncertainty: masses and inertias × (1 + u), geometry unchanged.
+    #[test]
+    fn mass_scale_scales_masses_and_inertias_only() {
+        let p = RobotParams::default();
+        let q = p.with_mass_scale(0.2);
+        assert_eq!(
+            [q.m_g, q.m_w, q.i_g, q.i_w, q.i_d],
+            [10.0 * 1.2, 2.0 * 1.2, 4.0 * 1.2, 0.1 * 1.2, 0.05 * 1.2]
+        );
+        assert_eq!((q.a, q.b, q.r), (p.a, p.b, p.r));
+        let q = p.with_mass_scale(-0.5);
+        assert_eq!(q.m_g, 5.0);
+    }
+
+    #[test]
+    fn rate_periods_and_tick_ratios() {
+        let r = Rates {
+            plant_hz: 2000,
+            inner_hz: 500,
+            outer_hz: 250,
+        };
+        assert_eq!(
+            (r.plant_dt(), r.inner_dt(), r.outer_dt()),
+            (0.0005, 0.002, 0.004)
+        );
+        assert_eq!((r.inner_every(), r.outer_every()), (4, 8));
+    }
+
+    #[test]
+    fn budgets_default_to_the_period_or_take_budget_us() {
+        let mut c = Config::default();
+        assert_eq!(c.budgets_ns(), [1_000_000, 1_000_000, 4_000_000]);
+        c.rates.inner_hz = 500;
+        c.realtime.plant.budget_us = Some(300);
+        assert_eq!(c.budgets_ns(), [300_000, 2_000_000, 4_000_000]);
+    }
+
+    /// `--set` parsing, values as TOML or bare words, nested tables created on the way, a value
+    /// in the way of a table named, and errors blamed on the override that caused them.
+    #[test]
+    fn overrides_parse_apply_and_are_blamed() {
+        let o = Override::parse(" plant.slip_scale = 0.5 ").unwrap();
+        assert_eq!(
+            (o.key.as_str(), o.value.as_str()),
+            ("plant.slip_scale", "0.5")
+        );
+        assert_eq!(o.origin(), "--set plant.slip_scale=0.5");
+        assert_eq!(o.toml_value(), toml::Value::Float(0.5));
+        let w = Override::parse("controller.kind=smc").unwrap();
+        assert_eq!(w.toml_value(), toml::Value::String("smc".into()));
+        for bad in ["plant.slip_scale", "=1", "  =1"] {
+            let e = Override::parse(bad).unwrap_err();
+            assert_eq!(e.origin, format!("--set {bad}"));
+            assert!(e.message.contains("KEY=VALUE"));
+        }
+        let mut root = toml::Table::new();
+        Override::parse("a.b.c=3")
+            .unwrap()
+            .apply(&mut root)
+            .unwrap();
+        assert_eq!(root["a"]["b"]["c"], toml::Value::Integer(3));
+        let e = Override::parse("a.b.c.d=1")
+            .unwrap()
+            .apply(&mut root)
+            .unwrap_err();
+        assert_eq!(e.key, "a.b.c");
+        assert_eq!(e.message, "is a value, not a table");
+        assert_eq!(e.origin, "--set a.b.c.d=1");
+        // Through the whole path: the value reaches the Config.
+        let sets = [Override::parse("rates.inner_hz=500").unwrap()];
+        let c = Config::from_toml_str("[plant]\nslip_scale = 0.25\n", "f.toml", &sets).unwrap();
+        assert_eq!((c.plant.slip_scale, c.rates.inner_hz), (0.25, 500));
+        // Blame: an override of the key, of a table above it, or of a key below it.
+        let sets = [
+            Override::parse("plant.slip_scale=1").unwrap(),
+            Override::parse("rates={ plant_hz = 1000, inner_hz = 300 }").unwrap(),
+        ];
+        assert_eq!(
+            origin_of("rates.inner_hz", "f.toml", &sets),
+            "--set rates={ plant_hz = 1000, inner_hz = 300 }"
+        );
+        assert_eq!(
+            origin_of("plant", "f.toml", &sets),
+            "--set plant.slip_scale=1"
+        );
+        assert_eq!(
+            origin_of("plant.slip_scale", "f.toml", &sets),
+            "--set plant.slip_scale=1"
+        );
+        assert_eq!(origin_of("robot.m_g", "f.toml", &sets), "f.toml");
+        assert_eq!(origin_of("", "f.toml", &sets), "f.toml");
+        assert_eq!(origin_of("pla", "f.toml", &sets), "f.toml");
+        let e = Config::from_toml_str("", "f.toml", &sets[1..]).unwrap_err();
+        assert_eq!(e.key, "rates.inner_hz");
+        assert_eq!(e.origin, sets[1].origin());
+    }
 }
