@@ -635,4 +635,454 @@ mod tests {
         let bound = e0.unwrap() * (-2.0_f64 * 3.0).exp() * 1.5 + 1e-3;
         assert!(e < bound, "dt = {dt}: |e_P| = {e}, bound {bound}");
     }
+
+    // ---- The laws against SPEC §4–§5 restated with plain arithmetic (r = 0.15 m, b = 0.3 m). ----
+
+    const R: f64 = 0.15;
+    const B: f64 = 0.3;
+
+    /// h of (22), written out from SPEC §4.
+    fn spec_h(e1: f64, e2: f64) -> [[f64; 2]; 2] {
+        [
+            [(e2 / B - 1.0) * R / 2.0, -(e2 / B + 1.0) * R / 2.0],
+            [-e1 * R / (2.0 * B), e1 * R / (2.0 * B)],
+        ]
+    }
+
+    /// T of (21) applied to a world vector.
+    fn spec_t(theta: f64, w: [f64; 2]) -> [f64; 2] {
+        let (s, c) = theta.sin_cos();
+        [c * w[0] + s * w[1], -s * w[0] + c * w[1]]
+    }
+
+    /// Tᵀ: body → world.
+    fn spec_t_inv(theta: f64, w: [f64; 2]) -> [f64; 2] {
+        let (s, c) = theta.sin_cos();
+        [c * w[0] - s * w[1], s * w[0] + c * w[1]]
+    }
+
+    /// The oval (34) and the look-ahead advance of SPEC §4 at speed 1 m/s > v0:
+    /// D' = D + l ẋ_D, ẋ_D' = ẋ_D + l ẍ_D (the oval's ẍ_D is normal to ẋ_D). Returns (D, D', ẋ_D').
+    fn spec_oval_advanced(t: f64, l: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let (s, c) = t.sin_cos();
+        let d = [1.0 + s, c];
+        (d, [d[0] + l * c, d[1] - l * s], [c - l * s, -s - l * c])
+    }
+
+    /// `h v = −rhs` to rounding, i.e. v = −h⁻¹ rhs.
+    fn assert_h_v_is_minus(h: [[f64; 2]; 2], v: [f64; 2], rhs: [f64; 2]) {
+        for i in 0..2 {
+            let hv = h[i][0] * v[0] + h[i][1] * v[1];
+            assert!(
+                (hv + rhs[i]).abs() < 1e-9 * (1.0 + rhs[i].abs()),
+                "row {i}: h v = {hv}, −rhs = {}",
+                -rhs[i]
+            );
+        }
+    }
+
+    fn config(mode: OuterMode, kind: ControllerKind) -> Config {
+        let mut cfg = Config::default();
+        cfg.controller.outer_mode = mode;
+        cfg.controller.kind = kind;
+        cfg.controller.smc.c_p = 1.5;
+        cfg.controller.smc.k_p = 0.3;
+        cfg.controller.smc.switching = Switching::Saturation;
+        cfg.controller.smc.phi_p = 0.05;
+        cfg
+    }
+
+    fn measured(pose: [f64; 3]) -> Measured {
+        Measured {
+            pose,
+            wheel_speed: [0.0; 2],
+        }
+    }
+
+    #[test]
+    fn geometry_takes_every_key_of_the_configuration() {
+        let mut cfg = Config::default();
+        cfg.scenario.name = msgs::config::ScenarioKind::Heart;
+        cfg.controller.outer_mode = OuterMode::Switch;
+        cfg.controller.lookahead_m = 0.3;
+        cfg.controller.advance_min_speed_mps = 0.15;
+        cfg.controller.switch_gamma_m = 0.07;
+        cfg.controller.h_floor_m = 0.02;
+        cfg.controller.crab.tau_s = 0.5;
+        cfg.robot.r = 0.2;
+        cfg.robot.b = 0.4;
+        let g = OuterGeometry::from_config(&cfg);
+        assert_eq!(g.trajectory, Trajectory::Heart);
+        assert_eq!(g.mode, OuterMode::Switch);
+        assert_eq!(
+            (g.lookahead_m, g.v0, g.gamma, g.h_floor, g.r, g.b),
+            (0.3, 0.15, 0.07, 0.02, 0.2, 0.4)
+        );
+        assert_eq!(g.crab, cfg.controller.crab);
+    }
+
+    /// SPEC §5's position law in lookahead mode: v = −h⁻¹ (T ẋ_D' + C_p e_P + K_p sat(e_P/φ)),
+    /// e_P = e_p − (l, 0), h at M's error; one component inside the boundary layer, one outside.
+    #[test]
+    fn smc_lookahead_is_the_spec_law() {
+        let cfg = config(OuterMode::Lookahead, ControllerKind::Smc);
+        let mut c = SmcPosition::new(
+            OuterGeometry::from_config(&cfg),
+            1.5,
+            0.3,
+            Switching::Saturation,
+            0.05,
+        );
+        let (t, l) = (1.3, 0.1);
+        let pose = [1.5, 0.6, 0.4];
+        let out = c.step(t, &measured(pose), 0.004);
+        let (d, dp, dp_dot) = spec_oval_advanced(t, l);
+        let e_m = spec_t(pose[2], [dp[0] - pose[0], dp[1] - pose[1]]);
+        let e = [e_m[0] - l, e_m[1]];
+        for i in 0..2 {
+            assert!((out.desired[i] - d[i]).abs() < 1e-12);
+            assert!((out.target[i] - dp[i]).abs() < 1e-12);
+            assert!((out.e_p[i] - e[i]).abs() < 1e-12);
+        }
+        assert_eq!(out.d_hat, [0.0; 2]);
+        let sat = |x: f64| (x / 0.05).clamp(-1.0, 1.0);
+        assert!(
+            e[0].abs() > 0.05 || e[1].abs() > 0.05,
+            "one outside the layer"
+        );
+        let t_x = spec_t(pose[2], dp_dot);
+        let rhs = [
+            t_x[0] + 1.5 * e[0] + 0.3 * sat(e[0]),
+            t_x[1] + 1.5 * e[1] + 0.3 * sat(e[1]),
+        ];
+        assert_h_v_is_minus(spec_h(e_m[0], e_m[1]), out.v_d, rhs);
+    }
+
+    /// Switch mode regulates M itself towards D (no advance), and inside h replaces e_p1 by
+    /// sign(e_p1)·γ when |e_p1| < γ (both signs); outside the band h uses e_p1 itself.
+    #[test]
+    fn switch_mode_replaces_small_e_p1_by_gamma_inside_h() {
+        let cfg = config(OuterMode::Switch, ControllerKind::Smc);
+        let g = OuterGeometry::from_config(&cfg);
+        let (t, theta): (f64, f64) = (0.7, 0.4);
+        let (s, c) = t.sin_cos();
+        let (d, d_dot) = ([1.0 + s, c], [c, -s]);
+        for (e_m, e1_in_h) in [
+            ([0.02, -0.1], 0.05),
+            ([-0.02, 0.08], -0.05),
+            ([0.2, 0.01], 0.2),
+            ([-0.3, 0.0], -0.3),
+        ] {
+            let off = spec_t_inv(theta, e_m);
+            let pose = [d[0] - off[0], d[1] - off[1], theta];
+            let mut law = SmcPosition::new(g, 1.5, 0.3, Switching::Saturation, 0.05);
+            let out = law.step(t, &measured(pose), 0.004);
+            assert_eq!(out.target, out.desired);
+            for i in 0..2 {
+                assert!((out.target[i] - d[i]).abs() < 1e-12);
+                assert!(
+                    (out.e_p[i] - e_m[i]).abs() < 1e-12,
+                    "e = e_p in switch mode"
+                );
+            }
+            let sat = |x: f64| (x / 0.05).clamp(-1.0, 1.0);
+            let t_x = spec_t(theta, d_dot);
+            let rhs = [
+                t_x[0] + 1.5 * e_m[0] + 0.3 * sat(e_m[0]),
+                t_x[1] + 1.5 * e_m[1] + 0.3 * sat(e_m[1]),
+            ];
+            assert_h_v_is_minus(spec_h(e1_in_h, e_m[1]), out.v_d, rhs);
+        }
+    }
+
+    /// Lookahead mode keeps |e_p1| inside h at least `h_floor_m` (sign kept), and uses e_p1
+    /// itself above it.
+    #[test]
+    fn lookahead_floor_guards_h() {
+        let cfg = config(OuterMode::Lookahead, ControllerKind::Smc);
+        let g = OuterGeometry::from_config(&cfg);
+        let (t, theta, l) = (2.1, -0.3, 0.1);
+        let (_, dp, dp_dot) = spec_oval_advanced(t, l);
+        for (e_m, e1_in_h) in [
+            ([0.01, 0.03], 0.05),
+            ([-0.01, 0.03], -0.05),
+            ([0.07, -0.02], 0.07),
+        ] {
+            let off = spec_t_inv(theta, e_m);
+            let pose = [dp[0] - off[0], dp[1] - off[1], theta];
+            let mut law = SmcPosition::new(g, 1.5, 0.3, Switching::Saturation, 0.05);
+            let out = law.step(t, &measured(pose), 0.004);
+            let e = [e_m[0] - l, e_m[1]];
+            let sat = |x: f64| (x / 0.05).clamp(-1.0, 1.0);
+            let t_x = spec_t(theta, dp_dot);
+            let rhs = [
+                t_x[0] + 1.5 * e[0] + 0.3 * sat(e[0]),
+                t_x[1] + 1.5 * e[1] + 0.3 * sat(e[1]),
+            ];
+            assert_h_v_is_minus(spec_h(e1_in_h, e_m[1]), out.v_d, rhs);
+        }
+    }
+
+    /// (24)–(27) through `DobPosition::step`: the first step is −h⁻¹(T ẋ_D' + C2 e_P) (d̂_p = 0);
+    /// the second's d̂_p is SPEC §3's recurrence with the drift T ẋ_D' + h v of the first
+    /// sample and the wheel speeds measured at the second, and its v_d is (24) + (26) with it.
+    #[test]
+    fn dob_steps_are_24_to_27() {
+        let cfg = config(OuterMode::Lookahead, ControllerKind::Dob);
+        let (c2, l2, l, dt) = (2.0, 300.0, 0.1, 0.004);
+        let mut c = DobPosition::new(OuterGeometry::from_config(&cfg), c2, l2);
+        let frame_at = |t: f64, pose: [f64; 3]| {
+            let (_, dp, dp_dot) = spec_oval_advanced(t, l);
+            let e_m = spec_t(pose[2], [dp[0] - pose[0], dp[1] - pose[1]]);
+            (
+                [e_m[0] - l, e_m[1]],
+                spec_h(e_m[0], e_m[1]),
+                spec_t(pose[2], dp_dot),
+            )
+        };
+        let (t0, pose0) = (1.0, [1.6, 0.5, 0.2]);
+        let out0 = c.step(t0, &measured(pose0), dt);
+        let (e0, h0, tx0) = frame_at(t0, pose0);
+        assert_eq!(out0.d_hat, [0.0; 2]);
+        assert_h_v_is_minus(h0, out0.v_d, [tx0[0] + c2 * e0[0], tx0[1] + c2 * e0[1]]);
+
+        let (t1, pose1) = (t0 + dt, [1.603, 0.497, 0.21]);
+        let wheels = [2.5, 1.5];
+        let out1 = c.step(
+            t1,
+            &Measured {
+                pose: pose1,
+                wheel_speed: wheels,
+            },
+            dt,
+        );
+        let (e1, h1, tx1) = frame_at(t1, pose1);
+        let drift = [
+            tx0[0] + h0[0][0] * wheels[0] + h0[0][1] * wheels[1],
+            tx0[1] + h0[1][0] * wheels[0] + h0[1][1] * wheels[1],
+        ];
+        let a = (-l2 * dt).exp();
+        let k = (1.0 - a) / dt;
+        let d_hat = [
+            k * (e1[0] - e0[0]) - (1.0 - a) * drift[0],
+            k * (e1[1] - e0[1]) - (1.0 - a) * drift[1],
+        ];
+        for i in 0..2 {
+            assert!(
+                (out1.d_hat[i] - d_hat[i]).abs() < 1e-9 * (1.0 + d_hat[i].abs()),
+                "d̂[{i}] = {}, want {}",
+                out1.d_hat[i],
+                d_hat[i]
+            );
+        }
+        assert!(d_hat[0].abs() > 0.1 && d_hat[1].abs() > 0.1);
+        assert_h_v_is_minus(
+            h1,
+            out1.v_d,
+            [
+                tx1[0] + c2 * e1[0] + d_hat[0],
+                tx1[1] + c2 * e1[1] + d_hat[1],
+            ],
+        );
+    }
+
+    /// `resume` keeps d̂_p through a gap in which the pose jumped: the next step reports the
+    /// held estimate (without the resume, the jump is read as a disturbance); the same through
+    /// `PositionController`.
+    #[test]
+    fn dob_resume_holds_the_estimate() {
+        let cfg = config(OuterMode::Lookahead, ControllerKind::Dob);
+        let dt = 0.004;
+        let run_up = |pc: &mut PositionController| {
+            let mut last = PositionOutput::default();
+            for k in 0..30 {
+                let t = k as f64 * dt;
+                let pose = [0.7 + 0.5 * t, 1.2 - 0.3 * t, 0.1 * t];
+                last = pc.step(
+                    t,
+                    &Measured {
+                        pose,
+                        wheel_speed: [1.0, 2.0],
+                    },
+                    dt,
+                );
+            }
+            last
+        };
+        let mut pc = PositionController::from_config(&cfg);
+        assert!(matches!(pc.law, PositionLaw::Dob(_)));
+        let held = run_up(&mut pc).d_hat;
+        assert!(held[0].abs() > 1e-3 && held[1].abs() > 1e-3, "{held:?}");
+        let mut cold = pc;
+        pc.resume();
+        let jumped = measured([0.2, 1.9, 0.5]);
+        assert_eq!(pc.step(0.2, &jumped, 0.1).d_hat, held);
+        let d = cold.step(0.2, &jumped, 0.1).d_hat;
+        assert!(
+            (d[0] - held[0]).abs() > 1e-2,
+            "without resume: {d:?} vs {held:?}"
+        );
+    }
+
+    /// Mode `crab` with the SMC law: `PositionController::resume` restarts the crab estimate's
+    /// differences, so a pose jump across the gap is not read as a lateral velocity; the
+    /// target is then the crab advance with the held α̂ and zero rate.
+    #[test]
+    fn smc_crab_resume_restarts_the_crab_differences() {
+        let cfg = config(OuterMode::Crab, ControllerKind::Smc);
+        let g = OuterGeometry::from_config(&cfg);
+        let dt = 0.004;
+        let mut pc = PositionController::from_config(&cfg);
+        assert!(matches!(pc.law, PositionLaw::Smc(_)));
+        // Drive along the heading (0) at 1 m/s while slipping left at 0.3 m/s.
+        let mut pose = [0.7, 1.2, 0.0];
+        let mut t = 0.0;
+        for _ in 0..100 {
+            pc.step(t, &measured(pose), dt);
+            pose[0] += dt;
+            pose[1] += 0.3 * dt;
+            t += dt;
+        }
+        let held = match &pc.law {
+            PositionLaw::Smc(c) => {
+                let mut est = c.crab;
+                est.update_in(pose, 0.0, 1.0).alpha
+            }
+            PositionLaw::Dob(_) => unreachable!(),
+        };
+        assert!((held - 0.3f64.atan()).abs() < 1e-6, "α̂ = {held}");
+        let mut cold = pc;
+        pc.resume();
+        let jumped = [pose[0] + 0.5, pose[1] + 0.2, 0.0];
+        let out = pc.step(t, &measured(jumped), dt);
+        let want = g.crab_target(
+            &g.trajectory.sample(t),
+            CrabAngle {
+                alpha: held,
+                rate: 0.0,
+            },
+        );
+        assert_eq!(out.target, want.0);
+        let other = cold.step(t, &measured(jumped), dt);
+        assert_ne!(other.target, out.target, "without resume the jump moves α̂");
+    }
+
+    /// The rate limit: λ_max(M) = m11 + |m12| of SPEC §1's M (nominal), `accel_share · τ_max /
+    /// λ_max` rad/s², each wheel clamped to the previous output ± max_rate·Δt, the first
+    /// output and one without elapsed time passed through.
+    #[test]
+    fn rate_limit_from_the_torque_limit() {
+        let mut cfg = Config::default();
+        assert_eq!(RateLimit::from_config(&cfg), None);
+        cfg.controller.torque_limit_nm = Some(2.0);
+        cfg.controller.accel_share = 0.5;
+        let (m_g, m_w, i_g, i_w, i_d, a, b, r) = (10.0, 2.0, 4.0, 0.1, 0.05, 0.2, 0.3, 0.15);
+        let m11 = m_g * (r * r / 4.0 + a * a * r * r / (4.0 * b * b))
+            + r * r / (4.0 * b * b) * (i_g + 2.0 * i_d)
+            + 2.0 * m_w * r * r
+            + i_w;
+        let m12: f64 = m_g * (r * r / 4.0 - a * a * r * r / (4.0 * b * b))
+            - r * r / (4.0 * b * b) * (i_g + 2.0 * i_d);
+        let want = 0.5 * 2.0 / (m11 + m12.abs());
+        let mut rl = RateLimit::from_config(&cfg).unwrap();
+        assert!(
+            (rl.max_rate - want).abs() < 1e-12,
+            "{} vs {want}",
+            rl.max_rate
+        );
+        rl.max_rate = 100.0;
+        assert_eq!(rl.apply([5.0, -5.0], 0.01), [5.0, -5.0], "first passes");
+        assert_eq!(rl.apply([5.5, -5.5], 0.01), [5.5, -5.5], "within 1 rad/s");
+        assert_eq!(
+            rl.apply([9.0, -9.0], 0.01),
+            [6.5, -6.5],
+            "clamped, both signs"
+        );
+        assert_eq!(rl.apply([0.0, 0.0], 0.02), [4.5, -4.5]);
+        assert_eq!(rl.apply([1.0, 2.0], 0.0), [1.0, 2.0], "no time: passed");
+        assert_eq!(rl.apply([9.0, 9.0], f64::NAN), [9.0, 9.0]);
+        assert_eq!(rl.apply([0.0, 0.0], 0.001), [8.9, 8.9]);
+    }
+
+    /// `PositionController::step` is the law's step, rate-limited under a torque limit.
+    #[test]
+    fn position_controller_steps_the_law_then_limits() {
+        let mut cfg = config(OuterMode::Lookahead, ControllerKind::Smc);
+        let g = OuterGeometry::from_config(&cfg);
+        let mut law = SmcPosition::new(g, 1.5, 0.3, Switching::Saturation, 0.05);
+        let mut pc = PositionController::from_config(&cfg);
+        assert!(pc.limit.is_none());
+        let m = measured([1.5, 0.6, 0.4]);
+        assert_eq!(pc.step(1.3, &m, 0.004), law.step(1.3, &m, 0.004));
+
+        cfg.controller.torque_limit_nm = Some(1.0);
+        let mut pc = PositionController::from_config(&cfg);
+        let max = pc.limit.unwrap().max_rate * 0.004;
+        let first = pc.step(0.0, &measured([0.7, 1.2, 0.0]), 0.004);
+        let free = law.step(0.004, &measured([0.2, 1.9, 2.0]), 0.004);
+        let second = pc.step(0.004, &measured([0.2, 1.9, 2.0]), 0.004);
+        for i in 0..2 {
+            assert!((free.v_d[i] - first.v_d[i]).abs() > max, "the limit acts");
+            assert!(((second.v_d[i] - first.v_d[i]).abs() - max).abs() < 1e-12);
+        }
+        assert_eq!(second.e_p, free.e_p, "only v_d is limited");
+    }
+
+    /// The crab advance: without α̂ it is the look-ahead advance; at full speed it is that
+    /// advance rotated by −α̂ about D; below v0 the rotation is gone; and its derivative is
+    /// exact (finite differences of the position along a varying α̂ with its rate), through
+    /// the fade between v0 and `full_speed_mps` near the heart's cusps.
+    #[test]
+    fn crab_target_rotates_the_advance_and_its_derivative_is_exact() {
+        let g = OuterGeometry {
+            trajectory: Trajectory::Heart,
+            ..geometry(OuterMode::Crab)
+        };
+        let zero = CrabAngle::default();
+        let oval = Trajectory::Oval.sample(0.9);
+        assert_eq!(g.crab_target(&oval, zero), g.advanced_target(&oval));
+        let alpha: f64 = 0.4;
+        let (dp, _) = g.crab_target(&oval, CrabAngle { alpha, rate: 0.0 });
+        let (adv, _) = g.advanced_target(&oval);
+        let off = [adv[0] - oval.p[0], adv[1] - oval.p[1]];
+        let (s, c) = (-alpha).sin_cos();
+        let want = [
+            oval.p[0] + c * off[0] - s * off[1],
+            oval.p[1] + s * off[0] + c * off[1],
+        ];
+        assert!((dp[0] - want[0]).abs() < 1e-12 && (dp[1] - want[1]).abs() < 1e-12);
+        let cusp = Trajectory::Heart.sample(20.0);
+        assert_eq!(
+            g.crab_target(&cusp, CrabAngle { alpha, rate: 1.0 }),
+            g.advanced_target(&cusp)
+        );
+        let a_of = |t: f64| CrabAngle {
+            alpha: 0.3 * (2.0 * t).sin(),
+            rate: 0.6 * (2.0 * t).cos(),
+        };
+        let mut faded = 0;
+        for i in 0..400 {
+            let t = 18.0 + i as f64 * 0.01;
+            let speed = {
+                let v = Trajectory::Heart.sample(t).v;
+                v[0].hypot(v[1])
+            };
+            if speed > g.v0 && speed < g.crab.full_speed_mps {
+                faded += 1;
+            }
+            let hh = 1e-6;
+            let (pa, _) = g.crab_target(&Trajectory::Heart.sample(t - hh), a_of(t - hh));
+            let (pb, _) = g.crab_target(&Trajectory::Heart.sample(t + hh), a_of(t + hh));
+            let (_, d) = g.crab_target(&Trajectory::Heart.sample(t), a_of(t));
+            for k in 0..2 {
+                let fd = (pb[k] - pa[k]) / (2.0 * hh);
+                assert!(
+                    (fd - d[k]).abs() < 1e-4,
+                    "t = {t}, k = {k}: {fd} vs {}",
+                    d[k]
+                );
+            }
+        }
+        assert!(faded > 20, "the fade band was crossed ({faded} samples)");
+    }
 }
