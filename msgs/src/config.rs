@@ -1502,4 +1502,27 @@ mod tests {
         assert_eq!(e.key, "rates.inner_hz");
         assert_eq!(e.origin, sets[1].origin());
     }
+
+    /// A configuration far from the default survives `to_toml` and back (the children get
+    /// theirs this way): every section, optional keys set.
+    #[test]
+    fn non_default_config_round_trips() {
+        let mut c = Config::default();
+        c.scenario.name = ScenarioKind::Heart;
+        c.scenario.duration_s = Some(12.5);
+        c.robot.m_g = 11.0;
+        c.plant.torque_timeout_ms = Some(7);
+        c.rates.inner_hz = 500;
+        c.controller.kind = ControllerKind::Smc;
+        c.controller.outer_mode = OuterMode::Crab;
+        c.controller.torque_limit_nm = Some(3.5);
+        c.controller.smc.switching = Switching::Saturation;
+        c.metrics.settle_band_m = 0.03;
+        c.realtime.inner.cpu = Some(1);
+        c.realtime.allow_lag = true;
+        assert_eq!(c.validate(), Ok(()));
+        let text = c.to_toml();
+        assert!(text.contains("heart") && text.contains("crab"), "{text}");
+        assert_eq!(Config::from_toml_str(&text, EMBEDDED, &[]).unwrap(), c);
+    }
 }
