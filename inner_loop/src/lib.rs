@@ -502,15 +502,15 @@ mod tests {
         let (v, v_d) = ([5.0, 2.0], [4.8, 3.0]);
         let e = [0.2, -1.0];
         let out = c.step(v, v_d, 1e-3);
-        for i in 0..2 {
-            assert!((out.e_v[i] - e[i]).abs() < 1e-12);
+        for (got, want) in out.e_v.iter().zip(e) {
+            assert!((got - want).abs() < 1e-12, "e_v {got}, want {want}");
         }
         assert_eq!(out.d_hat, [0.0; 2]);
         let sw = [0.2 / phi, -1.0];
         let x = [c_v * e[0] + k_v * sw[0], c_v * e[1] + k_v * sw[1]];
         let want = spec_b_e_minus_m_x(v, out.e_v, x);
-        for i in 0..2 {
-            assert!((out.tau[i] - want[i]).abs() < 1e-9, "τ[{i}]");
+        for (i, (got, w)) in out.tau.iter().zip(want).enumerate() {
+            assert!((got - w).abs() < 1e-9, "τ[{i}] = {got}, want {w}");
         }
         // With a torque limit the same law is clamped.
         let mut lim = SmcVelocity::new(

@@ -1186,7 +1186,7 @@ mod tests {
             ),
             (
                 "controller.crab.max_angle_rad",
-                |c| c.controller.crab.max_angle_rad = 1.5707,
+                |c| c.controller.crab.max_angle_rad = std::f64::consts::FRAC_PI_2 - 1e-4,
                 |c| c.controller.crab.max_angle_rad = std::f64::consts::FRAC_PI_2,
             ),
             (

@@ -867,12 +867,10 @@ mod tests {
             k * (e1[0] - e0[0]) - (1.0 - a) * drift[0],
             k * (e1[1] - e0[1]) - (1.0 - a) * drift[1],
         ];
-        for i in 0..2 {
+        for (i, (got, want)) in out1.d_hat.iter().zip(d_hat).enumerate() {
             assert!(
-                (out1.d_hat[i] - d_hat[i]).abs() < 1e-9 * (1.0 + d_hat[i].abs()),
-                "d̂[{i}] = {}, want {}",
-                out1.d_hat[i],
-                d_hat[i]
+                (got - want).abs() < 1e-9 * (1.0 + want.abs()),
+                "d̂[{i}] = {got}, want {want}"
             );
         }
         assert!(d_hat[0].abs() > 0.1 && d_hat[1].abs() > 0.1);
