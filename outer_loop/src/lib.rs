@@ -1085,4 +1085,50 @@ mod tests {
         }
         assert!(faded > 20, "the fade band was crossed ({faded} samples)");
     }
+
+    /// The crab rotation's fade between v0 and `full_speed_mps`: at a reference speed between
+    /// them the advance is rotated by −α̂·(|ẋ_D| − v0)/(full − v0) (its value; the derivative is
+    /// checked above), and with `full_speed_mps` at or below v0 (which `validate` allows) the
+    /// rotation is off up to v0 inclusive and full just above it, without a division by zero.
+    #[test]
+    fn crab_rotation_fades_linearly_and_survives_full_speed_below_v0() {
+        let g = geometry(OuterMode::Crab);
+        let (v0, full, l) = (g.v0, g.crab.full_speed_mps, g.lookahead_m);
+        assert_eq!((v0, full, l), (0.2, 0.8, 0.1));
+        let alpha = 0.4;
+        let at = |g: &OuterGeometry, speed: f64| {
+            let s = RefSample {
+                p: [1.0, 2.0],
+                v: [speed, 0.0],
+                a: [0.3, -0.7],
+            };
+            let (dp, d_dot) = g.crab_target(&s, CrabAngle { alpha, rate: 0.0 });
+            assert!(d_dot.iter().all(|x| x.is_finite()));
+            // The advance is l along the path (+x), rotated: its angle is the rotation.
+            let off = [dp[0] - 1.0, dp[1] - 2.0];
+            assert!((off[0].hypot(off[1]) - l).abs() < 1e-12);
+            off[1].atan2(off[0])
+        };
+        for speed in [0.35, 0.5, 0.65] {
+            let want = -alpha * (speed - v0) / (full - v0);
+            let got = at(&g, speed);
+            assert!((got - want).abs() < 1e-12, "speed {speed}: {got} vs {want}");
+        }
+        assert!(
+            (at(&g, 0.9) + alpha).abs() < 1e-12,
+            "full above full_speed_mps"
+        );
+        let low = OuterGeometry {
+            crab: msgs::config::CrabParams {
+                full_speed_mps: 0.1,
+                ..g.crab
+            },
+            ..g
+        };
+        assert_eq!(at(&low, v0), 0.0, "no rotation at v0 itself");
+        assert!(
+            (at(&low, v0 * 1.001) + alpha).abs() < 1e-12,
+            "full just above v0"
+        );
+    }
 }
