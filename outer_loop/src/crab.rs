@@ -351,4 +351,83 @@ mod tests {
         // No time passed: nothing changes.
         assert_eq!(est.update([5.0, 5.0, 1.0], 0.0).alpha, held);
     }
+
+    /// The heading wraps at ±π between two poses (measured headings are in (−π, π]): the mid
+    /// heading is taken across the wrap, so a robot driving straight along θ ≈ π without slip
+    /// still has α̂ = 0 and its forward speed positive.
+    #[test]
+    fn heading_wrap_between_poses_is_not_a_turn() {
+        let mut est = CrabEstimator::new(params());
+        let dt = 0.004;
+        let pi = std::f64::consts::PI;
+        // Turning slowly through θ = π while moving along the heading at 1 m/s.
+        let mut th: f64 = pi - 0.02;
+        let (mut x, mut y) = (0.0, 0.0);
+        for _ in 0..20 {
+            let wrapped = if th > pi { th - 2.0 * pi } else { th };
+            let a = est.update([x, y, wrapped], dt);
+            assert!(a.alpha.abs() < 1e-6, "θ = {th}: α̂ = {}", a.alpha);
+            let mid = th + 0.001;
+            x += dt * mid.cos();
+            y += dt * mid.sin();
+            th += 0.002;
+        }
+        assert!(th > pi + 0.01, "the heading did cross π");
+        let v = est.velocity().unwrap();
+        assert!((v[0] - 1.0).abs() < 1e-3 && v[1].abs() < 1e-3, "{v:?}");
+    }
+
+    /// A sample without elapsed time (dt = 0, negative or NaN) changes nothing: not the
+    /// estimate, not its rate (0, never 0/0), not the filtered velocity, and it does not become
+    /// the pose the next difference starts from.
+    #[test]
+    fn samples_without_elapsed_time_are_ignored_entirely() {
+        let dt = 0.004;
+        let run = |bad: Option<f64>| {
+            let mut est = CrabEstimator::new(params());
+            let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+            let mut p = [0.0, 0.0, 0.0];
+            for _ in 0..50 {
+                est.update(p, dt);
+                p[0] += dt * c;
+                p[1] += dt * s;
+            }
+            let before = (est.update(p, dt), est.velocity());
+            if let Some(b) = bad {
+                let a = est.update([5.0, -5.0, 1.0], b);
+                assert_eq!(a.alpha, before.0.alpha, "dt = {b}");
+                assert_eq!(a.rate, 0.0, "dt = {b}");
+                assert_eq!(est.velocity(), before.1, "dt = {b}");
+            }
+            p[0] += dt * c;
+            p[1] += dt * s;
+            (est.update(p, dt), est.velocity())
+        };
+        let clean = run(None);
+        for bad in [0.0, -dt, f64::NAN, f64::INFINITY] {
+            assert_eq!(run(Some(bad)), clean, "dt = {bad}");
+        }
+        assert!((clean.0.alpha - 0.3).abs() < 1e-9);
+    }
+
+    /// The direction chosen when the reference leaves a stop is the sign of the reference's
+    /// component along the heading, for headings and directions all round (none at exactly
+    /// 90°): forwards iff the angle between them is below 90°.
+    #[test]
+    fn direction_is_the_sign_of_the_reference_along_the_heading() {
+        for i in 0..12 {
+            let theta = -3.0 + 0.5 * i as f64;
+            for j in 0..10 {
+                let phi = -2.9 + 0.61 * j as f64;
+                let v = [0.5 * phi.cos(), 0.5 * phi.sin()];
+                let want = if (phi - theta).cos() > 0.0 { 1.0 } else { -1.0 };
+                let mut d = Direction::new();
+                assert_eq!(d.sign(), 1.0, "forwards before the reference moves");
+                let (s, changed) = d.update(v, theta, 0.2);
+                assert_eq!(s, want, "θ = {theta}, direction {phi}");
+                assert_eq!(changed, want < 0.0);
+                assert_eq!(d.sign(), want);
+            }
+        }
+    }
 }
