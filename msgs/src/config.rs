@@ -393,15 +393,20 @@ pub struct CrabParams {
     /// `controller.crab.full_speed_mps`: the rotation by α̂ is applied in full above this
     /// reference speed and faded out linearly down to v0 (`advance_min_speed_mps`), m/s.
     pub full_speed_mps: f64,
+    /// `controller.crab.flip_angle_rad`: with the reference at full speed, α̂ follows M's
+    /// velocity past ±`max_angle_rad` and the drive direction reverses when |α̂| passes this,
+    /// rad, in (π/2, π]; π: never.
+    pub flip_angle_rad: f64,
 }
 
 impl Default for CrabParams {
     fn default() -> Self {
         CrabParams {
-            tau_s: 0.03,
+            tau_s: 0.06,
             max_angle_rad: 1.45,
             min_speed_mps: 0.1,
             full_speed_mps: 0.8,
+            flip_angle_rad: 1.6,
         }
     }
 }
@@ -455,7 +460,7 @@ impl Default for ControllerConfig {
             switch_gamma_m: 0.05,
             h_floor_m: 0.05,
             torque_limit_nm: None,
-            accel_share: 0.5,
+            accel_share: 0.9,
             stale_ref_ms: None,
             dob: DobGains::default(),
             smc: SmcGains::default(),
@@ -898,6 +903,13 @@ impl Config {
                 ),
             );
         }
+        let flip = self.controller.crab.flip_angle_rad;
+        if !(flip > std::f64::consts::FRAC_PI_2 && flip <= std::f64::consts::PI) {
+            return err(
+                "controller.crab.flip_angle_rad",
+                format!("must be above π/2 and at most π, got {flip}"),
+            );
+        }
         if self.controller.accel_share > 1.0 {
             return err(
                 "controller.accel_share",
@@ -1188,6 +1200,16 @@ mod tests {
                 "controller.crab.max_angle_rad",
                 |c| c.controller.crab.max_angle_rad = std::f64::consts::FRAC_PI_2 - 1e-4,
                 |c| c.controller.crab.max_angle_rad = std::f64::consts::FRAC_PI_2,
+            ),
+            (
+                "controller.crab.flip_angle_rad",
+                |c| c.controller.crab.flip_angle_rad = std::f64::consts::PI,
+                |c| c.controller.crab.flip_angle_rad = std::f64::consts::FRAC_PI_2,
+            ),
+            (
+                "controller.crab.flip_angle_rad",
+                |c| c.controller.crab.flip_angle_rad = std::f64::consts::FRAC_PI_2 + 1e-4,
+                |c| c.controller.crab.flip_angle_rad = std::f64::consts::PI + 1e-9,
             ),
             (
                 "controller.accel_share",

@@ -122,6 +122,21 @@ impl DisturbanceObserver {
         }
     }
 
+    /// Adds `delta` to the estimate held or last given (nothing before the first sample).
+    pub fn shift(&mut self, delta: [f64; 2]) {
+        match &mut self.memory {
+            Memory::Empty => {}
+            Memory::Held(d) => {
+                d[0] += delta[0];
+                d[1] += delta[1];
+            }
+            Memory::Sample(p) => {
+                p.d_hat[0] += delta[0];
+                p.d_hat[1] += delta[1];
+            }
+        }
+    }
+
     /// Forgets everything: the next estimate is 0 again.
     pub fn reset(&mut self) {
         self.memory = Memory::Empty;
@@ -131,6 +146,26 @@ impl DisturbanceObserver {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `shift` moves the estimate held or last given, and the recurrence goes on from there;
+    /// before the first sample there is nothing to shift.
+    #[test]
+    fn shift_moves_the_estimate_and_the_recurrence_continues_from_it() {
+        let mut o = DisturbanceObserver::new(100.0);
+        o.shift([5.0, 5.0]);
+        assert_eq!(o.estimate([1.0, 2.0], 0.01, [0.0; 2]), [0.0; 2]);
+        let mut p = o;
+        o.shift([0.5, -0.25]);
+        let a = o.estimate([1.5, 2.5], 0.01, [0.1, 0.2]);
+        let b = p.estimate([1.5, 2.5], 0.01, [0.1, 0.2]);
+        let (pole, _) = DisturbanceObserver::discrete_gains(100.0, 0.01);
+        assert!((a[0] - b[0] - pole * 0.5).abs() < 1e-12);
+        assert!((a[1] - b[1] + pole * 0.25).abs() < 1e-12);
+        o.resume();
+        o.shift([1.0, 1.0]);
+        let held = o.estimate([9.0, 9.0], 0.01, [0.0; 2]);
+        assert_eq!(held, [a[0] + 1.0, a[1] + 1.0]);
+    }
 
     /// `ė = f + d` sampled exactly as the observer assumes, with a drift that changes every step
     /// and a constant unknown d: the estimation error shrinks by exactly e^{−LΔt} per step, for

@@ -27,7 +27,24 @@
 //! the reference leaves within 90° of the heading, −1 otherwise, and held until the next stop.
 //! With s = −1 the controlled point P is l *behind* M along the heading (still l ahead along the
 //! direction of travel), `e_P = e_p − (s·l, 0)`, and α̂ is measured from the direction of
-//! travel, atan2(s·v_lat, s·v_fwd). Pure: no clock, no I/O, no allocation.
+//! travel, atan2(s·v_lat, s·v_fwd).
+//!
+//! Reversing at ±90° ([`CrabEstimator::update_reversing`]). Where the lateral slip is as fast
+//! as the path (the oval: |η̇| = |ẋ_D| = 1 m/s at t = π/2 + kπ), M must move straight sideways,
+//! α = ±90°. The crab angle that lets M follow D solves sin α = η̇/|ẋ_D|, which has two
+//! branches that touch there. Staying in forward drive (|α| ≤ 90°) means α turns back with a
+//! kink: the heading's rate jumps by 2·|α̇| (2 rad/s on the oval, 8 rad/s between the wheels),
+//! and the loop asks for 500–1 000 N·m for a few ticks twice a lap. The smooth branch carries
+//! α on through ±90°, so the robot drives backwards for half a lap and forwards for the other
+//! half while its heading turns at a constant rate, and its wheel speeds change smoothly
+//! (measured on the oval after the transient: at most 19 N·m between the reversals, and a pulse
+//! of 100–120 N·m for a few ticks at each reversal without a torque limit, where the small v_d
+//! step of the changed h meets the velocity observer; under a 20 N·m limit it holds 6.7/12 mm).
+//! So while the reference is at full speed
+//! (`full_speed_mps`) α̂ follows M's velocity past `max_angle_rad`, and when |α̂| passes
+//! `flip_angle_rad` (a little over π/2, for hysteresis) the drive direction s reverses and
+//! α̂ → α̂ ∓ π: the direction of M's velocity and α̂'s rate are unchanged, e_P is unchanged, only
+//! P moves to M's other side. Pure: no clock, no I/O, no allocation.
 
 use msgs::config::CrabParams;
 
@@ -46,6 +63,7 @@ pub struct CrabEstimator {
     params: CrabParams,
     prev: Option<[f64; 3]>,
     vel: Option<[f64; 2]>,
+    yaw_rate: Option<f64>,
     alpha: f64,
     sign: f64,
 }
@@ -62,9 +80,16 @@ impl CrabEstimator {
             params,
             prev: None,
             vel: None,
+            yaw_rate: None,
             alpha: 0.0,
             sign: 1.0,
         }
+    }
+
+    /// The low-passed yaw rate θ̇ of the poses (same filter), rad/s, once known: with the wheel
+    /// speeds it gives the yaw rate of the slip.
+    pub fn yaw_rate(&self) -> Option<f64> {
+        self.yaw_rate
     }
 
     /// The low-passed body-frame velocity of M (forward, lateral), m/s, once known.
@@ -86,8 +111,34 @@ impl CrabEstimator {
     }
 
     /// The same for the drive direction `s` (±1): α̂ measured from the direction of travel
-    /// s·heading. After the direction changes the held estimate starts again from 0.
+    /// s·heading, held beyond ±`max_angle_rad`. After the direction changes the held estimate
+    /// starts again from 0.
     pub fn update_in(&mut self, pose: [f64; 3], dt: f64, s: f64) -> CrabAngle {
+        self.step(pose, dt, s, false)
+    }
+
+    /// The same while the drive direction may reverse (the reference at full speed): α̂ follows
+    /// the velocity beyond ±`max_angle_rad`, and past ±`flip_angle_rad` the direction of travel
+    /// reverses, α̂ → α̂ ∓ π (module doc). Returns the estimate in the direction now in force and
+    /// whether it reversed; the caller reverses its [`Direction`] with it.
+    pub fn update_reversing(&mut self, pose: [f64; 3], dt: f64, s: f64) -> (CrabAngle, bool) {
+        let a = self.step(pose, dt, s, true);
+        if a.alpha.abs() > self.params.flip_angle_rad {
+            self.sign = -self.sign;
+            self.alpha = wrap_pi(self.alpha + std::f64::consts::PI);
+            // The direction of M's velocity did not move: α̂'s rate is unchanged.
+            return (
+                CrabAngle {
+                    alpha: self.alpha,
+                    rate: a.rate,
+                },
+                true,
+            );
+        }
+        (a, false)
+    }
+
+    fn step(&mut self, pose: [f64; 3], dt: f64, s: f64, free: bool) -> CrabAngle {
         if s != self.sign {
             self.sign = s;
             self.alpha = 0.0;
@@ -95,7 +146,8 @@ impl CrabEstimator {
         let before = self.alpha;
         if let Some(p) = self.prev.filter(|_| dt > 0.0 && dt.is_finite()) {
             let (vx, vy) = ((pose[0] - p[0]) / dt, (pose[1] - p[1]) / dt);
-            let mid = p[2] + 0.5 * wrap_pi(pose[2] - p[2]);
+            let turn = wrap_pi(pose[2] - p[2]);
+            let mid = p[2] + 0.5 * turn;
             let (sn, cs) = mid.sin_cos();
             // T(θ_mid) of (21): world → body.
             let body = [cs * vx + sn * vy, -sn * vx + cs * vy];
@@ -105,14 +157,15 @@ impl CrabEstimator {
                 Some(f) => [f[0] + k * (body[0] - f[0]), f[1] + k * (body[1] - f[1])],
             };
             self.vel = Some(v);
+            let w = turn / dt;
+            self.yaw_rate = Some(self.yaw_rate.map_or(w, |f| f + k * (w - f)));
             if v[0].hypot(v[1]) >= self.params.min_speed_mps {
-                let m = self.params.max_angle_rad;
                 // From the direction of travel s·heading (continuous through ±90°, where the
-                // oval's crab angle goes). Beyond the bound the velocity is not a crab angle (the
-                // robot moves against its direction of travel, e.g. while it turns round):
-                // hold the last estimate rather than clip.
+                // oval's crab angle goes). Beyond ±max_angle, unless the direction may reverse,
+                // the velocity is not a crab angle (the robot moves against its direction of
+                // travel, e.g. while it turns round): hold the last estimate rather than clip.
                 let a = (s * v[1]).atan2(s * v[0]);
-                if a.abs() <= m {
+                if free || a.abs() <= self.params.max_angle_rad {
                     self.alpha = a;
                 }
             }
@@ -121,7 +174,7 @@ impl CrabEstimator {
             self.prev = Some(pose);
         }
         let rate = if self.prev.is_some() && dt > 0.0 && dt.is_finite() {
-            (self.alpha - before) / dt
+            wrap_pi(self.alpha - before) / dt
         } else {
             0.0
         };
@@ -152,6 +205,11 @@ impl Direction {
     /// Forwards, before the reference has moved.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Reverses the direction in force (the crab angle passed ±`flip_angle_rad`).
+    pub fn reverse(&mut self) {
+        self.sign = -self.sign;
     }
 
     /// The sign s = ±1 in force.
@@ -190,6 +248,87 @@ mod tests {
             max_angle_rad: 0.8,
             min_speed_mps: 0.1,
             full_speed_mps: 0.4,
+            flip_angle_rad: 1.7,
+        }
+    }
+
+    /// Moves `pose` over `dt` at the body velocity (fwd, lat) and yaw rate ω (exact arc).
+    fn advance(pose: &mut [f64; 3], fwd: f64, lat: f64, omega: f64, dt: f64) {
+        let th = pose[2];
+        let mid = th + 0.5 * omega * dt;
+        let chord = if omega.abs() > 0.0 {
+            2.0 * (0.5 * omega * dt).sin() / omega
+        } else {
+            dt
+        };
+        let (s, c) = mid.sin_cos();
+        pose[0] += chord * (c * fwd - s * lat);
+        pose[1] += chord * (s * fwd + c * lat);
+        pose[2] = th + omega * dt;
+    }
+
+    /// The oval's smooth branch: M's velocity turns at 1 rad/s in the body frame, α = t, from
+    /// 1.2 rad on through ±90° to 2.4 rad. `update_reversing` follows it past max_angle (0.8),
+    /// reverses exactly once, where α passes flip_angle (1.7), to α − π, with the rate
+    /// continuous; `update_in` holds at the last angle within max_angle instead.
+    #[test]
+    fn reversing_follows_the_smooth_branch_through_ninety_degrees() {
+        let dt = 0.002;
+        let mut est = CrabEstimator::new(params());
+        let mut held = CrabEstimator::new(params());
+        let mut pose = [0.0, 0.0, 0.0];
+        let (mut s, mut reversals) = (1.0f64, 0);
+        let mut prev_rate: Option<f64> = None;
+        for i in 0..600 {
+            let alpha = 1.2 + i as f64 * dt;
+            let (a, rev) = est.update_reversing(pose, dt, s);
+            let h = held.update_in(pose, dt, 1.0);
+            if rev {
+                reversals += 1;
+                s = -s;
+                assert!(alpha > 1.7, "reversed at {alpha}");
+            }
+            if i > 200 {
+                // Filtered (τ = 20 ms): α̂ lags the true α by about τ·α̇.
+                let want = if s > 0.0 {
+                    alpha
+                } else {
+                    alpha - std::f64::consts::PI
+                };
+                assert!(
+                    (a.alpha - want + 0.02).abs() < 2e-3,
+                    "{alpha}: α̂ {}",
+                    a.alpha
+                );
+                assert!((a.rate - 1.0).abs() < 0.05, "rate {}", a.rate);
+                if let Some(r) = prev_rate {
+                    assert!((a.rate - r).abs() < 1e-3, "rate jumps at {alpha}");
+                }
+                prev_rate = Some(a.rate);
+                assert!(
+                    h.alpha.abs() <= 0.8 + 1e-12,
+                    "update_in holds within max_angle"
+                );
+            }
+            advance(&mut pose, alpha.cos(), alpha.sin(), -0.5, dt);
+        }
+        assert_eq!(reversals, 1);
+        assert!(est.yaw_rate().is_some_and(|w| (w + 0.5).abs() < 1e-9));
+    }
+
+    /// α̂ never passes flip_angle: no reversal, the same estimate as `update_in` while within
+    /// max_angle.
+    #[test]
+    fn reversing_without_reaching_the_flip_angle_changes_nothing() {
+        let dt = 0.004;
+        let mut a = CrabEstimator::new(params());
+        let mut b = CrabEstimator::new(params());
+        let mut pose = [0.0, 0.0, 0.3];
+        for _ in 0..300 {
+            let (x, rev) = a.update_reversing(pose, dt, 1.0);
+            assert!(!rev);
+            assert_eq!(x, b.update_in(pose, dt, 1.0));
+            advance(&mut pose, 1.0, 0.5, 0.3, dt);
         }
     }
 

@@ -127,7 +127,15 @@ impl OuterGeometry {
             OuterMode::Crab => {
                 let v = self.trajectory.sample(t).v;
                 let (s, flipped) = dir.update(v, pose[2], self.v0);
-                (est.update_in(pose, dt, s), s, flipped)
+                let never = self.crab.flip_angle_rad >= std::f64::consts::PI;
+                if flipped || never || v[0].hypot(v[1]) < self.crab.full_speed_mps {
+                    return (est.update_in(pose, dt, s), s, flipped);
+                }
+                let (a, reversed) = est.update_reversing(pose, dt, s);
+                if reversed {
+                    dir.reverse();
+                }
+                (a, dir.sign(), reversed)
             }
             _ => (CrabAngle::default(), 1.0, false),
         }
@@ -245,6 +253,11 @@ impl OuterGeometry {
     }
 }
 
+/// The yaw rate the wheels give without slip, r(φ̇R − φ̇L)/(2b) of (1), rad/s.
+fn wheel_yaw_rate_of(g: &OuterGeometry, wheel_speed: [f64; 2]) -> f64 {
+    g.r * (wheel_speed[0] - wheel_speed[1]) / (2.0 * g.b)
+}
+
 /// h⁻¹ in closed form; h is invertible whenever its e_p1 ≠ 0, which both modes guarantee.
 fn h_inv(h: &Matrix2<f64>) -> Matrix2<f64> {
     let det = h[(0, 0)] * h[(1, 1)] - h[(0, 1)] * h[(1, 0)];
@@ -295,6 +308,16 @@ impl DobPosition {
             // P moved to the other side of M: e_P jumps by 2l; not a disturbance.
             self.observer.resume();
             self.last = None;
+            // d_p2 = −ω_s e_p1 − η̇ of (22), ω_s the slip's yaw rate, and e_p1 ≈ s·l jumps by
+            // 2·s·l (s the new sign): shift d̂_p2 by what the flip itself changes, with ω_s =
+            // θ̇ (poses) − the wheels' yaw rate; else the law sees a 2·ω_s·l step in d̂_p2 and
+            // asks for a yaw-rate step of 2·ω_s (measured: 1 000 N·m impulses on the oval).
+            if let Some(w) = self.crab.yaw_rate() {
+                let g = &self.geometry;
+                let w_slip = w - wheel_yaw_rate_of(g, m.wheel_speed);
+                self.observer
+                    .shift([0.0, -w_slip * 2.0 * s * g.lookahead_m]);
+            }
         }
         let f = self.geometry.frame(t, m.pose, a, s);
         let (v_d, d_hat) = self.law(&f, m.wheel_speed, dt);

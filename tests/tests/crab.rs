@@ -5,7 +5,7 @@ use anyhow::{ensure, Result};
 use msgs::config::{Config, Override, EMBEDDED};
 use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, supervisor};
 use supervisor::metrics::Metrics;
-use supervisor::sim::simulate;
+use supervisor::sim::{simulate, Simulator};
 
 fn config(sets: &[(&str, &str)]) -> Config {
     let o: Vec<Override> = sets
@@ -76,6 +76,77 @@ fn crab_beats_lookahead_under_slip() -> Result<()> {
         b.error.steady_mean_m,
         a.error.steady_mean_m
     );
+    Ok(())
+}
+
+/// The oval under all of SPEC §2 with a 20 N·m torque limit: `crab` meets issue 8's limited
+/// targets (steady mean ≤ 8 mm, max ≤ 30 mm) because it reverses its drive direction where the
+/// crab angle passes ±90° (`flip_angle_rad`). Without reversing (`flip_angle_rad = π`) the same
+/// run misses the max target (measured 78 mm): the kink at ±90° asks for more than 20 N·m.
+#[test]
+fn crab_holds_the_oval_at_twenty_newton_metres_by_reversing() -> Result<()> {
+    let run = |sets: &[(&str, &str)]| -> Result<Metrics> {
+        let mut all = vec![
+            ("controller.outer_mode", "crab"),
+            ("controller.torque_limit_nm", "20"),
+        ];
+        all.extend_from_slice(sets);
+        let c = config(&all);
+        let rows = simulate(&c).map_err(|e| anyhow::anyhow!("{e}"))?;
+        Ok(Metrics::of(&rows, &c))
+    };
+    let m = run(&[])?;
+    ensure!(
+        m.error.steady_mean_m <= 0.008 && m.error.steady_max_m <= 0.030,
+        "steady {} / {} m",
+        m.error.steady_mean_m,
+        m.error.steady_max_m
+    );
+    ensure!(m.settling_s.is_some(), "never settles within the band");
+    let pi = std::f64::consts::PI.to_string();
+    let fixed = run(&[("controller.crab.flip_angle_rad", pi.as_str())])?;
+    ensure!(
+        fixed.error.steady_max_m > 0.030,
+        "without reversing the target is met too: {} m",
+        fixed.error.steady_max_m
+    );
+    Ok(())
+}
+
+/// The robot reverses twice a lap on the oval (α = ±90° at t = π/2 + kπ), and between the
+/// reversals no torque pulse is left: without a torque limit, after the initial transient, the
+/// torque stays below 25 N·m except within 50 ms of a reversal.
+#[test]
+fn crab_reverses_twice_a_lap_without_kink_impulses() -> Result<()> {
+    let c = config(&[("controller.outer_mode", "crab")]);
+    let mut rows = Vec::new();
+    Simulator::new(&c)
+        .run(|r| rows.push(*r))
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    // A reversal puts P on M's other side: the target D' jumps by about 2l.
+    let targets: Vec<(f64, [f64; 2])> = rows
+        .iter()
+        .filter_map(|r| r.outer.map(|o| (r.t, o.target)))
+        .collect();
+    let jumps: Vec<f64> = targets
+        .windows(2)
+        .filter(|w| (w[1].1[0] - w[0].1[0]).hypot(w[1].1[1] - w[0].1[1]) > 0.15)
+        .map(|w| w[1].0)
+        .collect();
+    // 20 s: from the first ±90° after the transient (t ≈ 4.7 s), every π s.
+    ensure!(jumps.len() >= 5, "reversals at {jumps:?}");
+    for w in jumps.windows(2) {
+        let gap = w[1] - w[0];
+        ensure!(
+            (gap - std::f64::consts::PI).abs() < 0.3,
+            "reversals {jumps:?} not half a lap apart"
+        );
+    }
+    for r in rows.iter().filter(|r| r.t > 4.0) {
+        let near = jumps.iter().any(|j| (r.t - j).abs() < 0.05);
+        let peak = r.tau[0].abs().max(r.tau[1].abs());
+        ensure!(near || peak < 25.0, "{peak} N·m at t = {}", r.t);
+    }
     Ok(())
 }
 

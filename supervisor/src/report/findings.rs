@@ -772,6 +772,19 @@ fn new_controller(w: &mut String, outcomes: &[Outcome]) {
         "### 5.7 The new controller: outer mode `crab` (beyond the paper)\n"
     );
     crab_beside_lookahead(w, outcomes);
+    let _ = writeln!(
+        w,
+        "\nOn the oval the lateral slip η̇ = sin t is as fast as the path (1 m/s) at t = π/2 + kπ, \
+         where M must move straight sideways (α = ±90°). There the two crab angles that let M \
+         follow D (sin α = η̇/|ẋ_D|) meet: staying in forward drive turns α back with a kink, a \
+         step of 2 rad/s in the heading's rate that a torque limit cannot follow; `crab` carries \
+         α on and reverses its drive direction (`controller.crab.flip_angle_rad`), so the robot \
+         drives backwards for half of each lap. The `torque_limit` sweep shows what that buys \
+         under a limit. On the heart the reference is faster than the slip except near its \
+         cusps, and the recovery after each cusp is sensitive to every parameter (see the \
+         tracking max along the C2 and look-ahead sweeps below): the heart's tracking max is a \
+         property of a chaotic transient, not a smooth function of the gains.\n"
+    );
     targets_table(w, outcomes);
     smallest_limits_table(w, outcomes);
     heart_under_the_target_limit(w, outcomes);

@@ -813,7 +813,12 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
          advance of D' is rotated by a crab angle α̂ estimated from successive measured poses \
          (M's body-frame velocity low-passed with τ = {} s, clipped to ±{} rad, held below \
          {} m/s, the rotation faded in up to {} m/s), never from the observer's d̂_p2; the robot \
-         reverses through the heart's cusps instead of turning round on the spot. With a torque \
+         reverses through the heart's cusps instead of turning round on the spot, and, with the \
+         reference at full speed, where α̂ passes ±{} rad (the oval's ±90° points, where the \
+         lateral slip is as fast as the path) it reverses its drive direction too, following the \
+         smooth branch of the crab angle instead of the kink that turning back in forward drive \
+         takes; d̂_p2 is shifted by the −ω_s·e_p1 change that the reversal itself makes (ω_s \
+         the slip's yaw rate, poses minus wheels). With a torque \
          limit the position loop rate-limits v_d to the share {} of the wheel acceleration the \
          limit can give (`controller.accel_share`).\n\
          - **Lockstep schedule**: plant tick {} ms with RK4 ({} substep(s)), inner loop every \
@@ -834,6 +839,7 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
         c.crab.max_angle_rad,
         c.crab.min_speed_mps,
         c.crab.full_speed_mps,
+        c.crab.flip_angle_rad,
         c.accel_share,
         1000.0 * base.rates.plant_dt(),
         base.plant.substeps,
