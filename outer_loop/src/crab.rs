@@ -40,11 +40,11 @@
 //! (measured on the oval after the transient: at most 19 N·m between the reversals, and a pulse
 //! of 100–120 N·m for a few ticks at each reversal without a torque limit, where the small v_d
 //! step of the changed h meets the velocity observer; under a 20 N·m limit it holds 6.7/12 mm).
-//! So while the reference is at full speed
-//! (`full_speed_mps`) α̂ follows M's velocity past `max_angle_rad`, and when |α̂| passes
-//! `flip_angle_rad` (a little over π/2, for hysteresis) the drive direction s reverses and
-//! α̂ → α̂ ∓ π: the direction of M's velocity and α̂'s rate are unchanged, e_P is unchanged, only
-//! P moves to M's other side. Pure: no clock, no I/O, no allocation.
+//! So while the reference is at full speed (`full_speed_mps`) and M is within l of D
+//! (tracking, not in a transient) α̂ follows M's velocity past `max_angle_rad`, and when |α̂|
+//! passes `flip_angle_rad` (a little over π/2, for hysteresis) the drive direction s reverses
+//! and α̂ → α̂ ∓ π: the direction of M's velocity and α̂'s rate are unchanged, e_P is unchanged,
+//! only P moves to M's other side. Pure: no clock, no I/O, no allocation.
 
 use msgs::config::CrabParams;
 

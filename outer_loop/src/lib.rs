@@ -125,10 +125,13 @@ impl OuterGeometry {
     ) -> (CrabAngle, f64, bool) {
         match self.mode {
             OuterMode::Crab => {
-                let v = self.trajectory.sample(t).v;
+                let r = self.trajectory.sample(t);
+                let v = r.v;
                 let (s, flipped) = dir.update(v, pose[2], self.v0);
                 let never = self.crab.flip_angle_rad >= std::f64::consts::PI;
-                if flipped || never || v[0].hypot(v[1]) < self.crab.full_speed_mps {
+                // Reverse only while tracking: M within l of D and the reference at full speed.
+                let far = (r.p[0] - pose[0]).hypot(r.p[1] - pose[1]) > self.lookahead_m;
+                if flipped || never || far || v[0].hypot(v[1]) < self.crab.full_speed_mps {
                     return (est.update_in(pose, dt, s), s, flipped);
                 }
                 let (a, reversed) = est.update_reversing(pose, dt, s);
