@@ -252,7 +252,8 @@ mod tests {
         }
     }
 
-    /// Moves `pose` over `dt` at the body velocity (fwd, lat) and yaw rate ω (exact arc).
+    /// Moves `pose` over `dt` at the body velocity (fwd, lat) and yaw rate ω: the exact arc
+    /// (its chord points along the mid heading).
     fn advance(pose: &mut [f64; 3], fwd: f64, lat: f64, omega: f64, dt: f64) {
         let th = pose[2];
         let mid = th + 0.5 * omega * dt;
@@ -342,19 +343,7 @@ mod tests {
         let mut last = CrabAngle::default();
         for _ in 0..200 {
             last = est.update(pose, dt);
-            // Exact motion over dt at constant body velocity and yaw rate (the chord of an arc
-            // points along the mid heading).
-            let th = pose[2];
-            let mid = th + 0.5 * omega * dt;
-            let chord = if omega.abs() > 0.0 {
-                2.0 * (0.5 * omega * dt).sin() / omega
-            } else {
-                dt
-            };
-            let (s, c) = mid.sin_cos();
-            pose[0] += chord * (c * fwd - s * lat);
-            pose[1] += chord * (s * fwd + c * lat);
-            pose[2] = th + omega * dt;
+            advance(&mut pose, fwd, lat, omega, dt);
         }
         let want = f64::atan2(lat, fwd);
         assert!(
