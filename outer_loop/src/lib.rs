@@ -527,6 +527,64 @@ mod tests {
         })
     }
 
+    /// Poses on the oval's reference (offset `off` m sideways in the world x direction) with
+    /// the crab angle α = 1.2 + t rad, passing ±90° as on the smooth branch: the drive
+    /// directions `crab_angle` returns over 0.8 s at 250 Hz.
+    fn crab_directions(g: &OuterGeometry, off: f64) -> Vec<(f64, f64, bool)> {
+        let (mut est, mut dir) = (CrabEstimator::new(g.crab), Direction::new());
+        let dt = 0.004;
+        (0..200)
+            .map(|i| {
+                let t = i as f64 * dt;
+                let r = g.trajectory.sample(t);
+                let psi = r.v[1].atan2(r.v[0]);
+                let pose = [r.p[0] + off, r.p[1], psi - (1.2 + t)];
+                let (a, s, changed) = g.crab_angle(&mut est, &mut dir, t, pose, dt);
+                (a.alpha, s, changed)
+            })
+            .collect()
+    }
+
+    /// Tracking (M on D, the oval at full speed): the direction reverses exactly once, after
+    /// α̂ passed flip_angle, to α̂ − π within the next half turn. Far from D (0.2 m > l) or with
+    /// flip_angle = π it never reverses and α̂ is held within max_angle.
+    #[test]
+    fn crab_reverses_only_while_tracking_at_full_speed() {
+        let g = geometry(OuterMode::Crab);
+        let on = crab_directions(&g, 0.0);
+        let flips: Vec<usize> = (0..on.len()).filter(|&i| on[i].2).collect();
+        assert_eq!(flips.len(), 1, "{flips:?}");
+        let k = flips[0];
+        assert!(
+            on[k - 1].0 > 1.5 && on[k - 1].0 <= g.crab.flip_angle_rad,
+            "{:?}",
+            on[k - 1]
+        );
+        assert!(
+            (on[k].0 + std::f64::consts::PI - on[k - 1].0).abs() < 0.1,
+            "{:?}",
+            on[k]
+        );
+        assert!(on[..k].iter().all(|x| x.1 == 1.0) && on[k..].iter().all(|x| x.1 == -1.0));
+        for off in [0.2, -0.2] {
+            let far = crab_directions(&g, off);
+            assert!(
+                far.iter().all(|x| !x.2 && x.1 == 1.0),
+                "reversed {off} m off D"
+            );
+        }
+        let mut never = g;
+        never.crab.flip_angle_rad = std::f64::consts::PI;
+        let held = crab_directions(&never, 0.0);
+        assert!(held
+            .iter()
+            .all(|x| !x.2 && x.0.abs() <= g.crab.max_angle_rad + 1e-12));
+        // Below full speed (full_speed above the oval's 1 m/s) it holds as well.
+        let mut slow = g;
+        slow.crab.full_speed_mps = 1.5;
+        assert!(crab_directions(&slow, 0.0).iter().all(|x| !x.2));
+    }
+
     #[test]
     fn h_inverse_is_inverse_and_det_matches_spec() {
         let g = geometry(OuterMode::Lookahead);

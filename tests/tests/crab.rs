@@ -115,7 +115,7 @@ fn crab_holds_the_oval_at_twenty_newton_metres_by_reversing() -> Result<()> {
 
 /// The robot reverses twice a lap on the oval (α = ±90° at t = π/2 + kπ), and between the
 /// reversals no torque pulse is left: without a torque limit, after the initial transient, the
-/// torque stays below 25 N·m except within 50 ms of a reversal.
+/// torque stays below 25 N·m except within 50 ms of a reversal, and below 300 N·m there.
 #[test]
 fn crab_reverses_twice_a_lap_without_kink_impulses() -> Result<()> {
     let c = config(&[("controller.outer_mode", "crab")]);
@@ -146,6 +146,9 @@ fn crab_reverses_twice_a_lap_without_kink_impulses() -> Result<()> {
         let near = jumps.iter().any(|j| (r.t - j).abs() < 0.05);
         let peak = r.tau[0].abs().max(r.tau[1].abs());
         ensure!(near || peak < 25.0, "{peak} N·m at t = {}", r.t);
+        // At a reversal a short pulse (100–120 N·m measured); 1 000 N·m without the shift of
+        // d̂_p2 by the −ω_s·e_p1 change that the reversal makes.
+        ensure!(peak < 300.0, "{peak} N·m at the reversal at t = {}", r.t);
     }
     Ok(())
 }
