@@ -130,7 +130,7 @@ impl OuterGeometry {
                 let (s, flipped) = dir.update(v, pose[2], self.v0);
                 let never = self.crab.flip_angle_rad >= std::f64::consts::PI;
                 // Reverse only while tracking: M within l of D and the reference at full speed.
-                let far = (r.p[0] - pose[0]).hypot(r.p[1] - pose[1]) > self.lookahead_m;
+                let far = (r.p[0] - pose[0]).hypot(r.p[1] - pose[1]) > std::env::var("WMR_G").ok().and_then(|g| g.parse::<f64>().ok()).unwrap_or(1.0) * self.lookahead_m;
                 if flipped || never || far || v[0].hypot(v[1]) < self.crab.full_speed_mps {
                     return (est.update_in(pose, dt, s), s, flipped);
                 }
@@ -583,6 +583,45 @@ mod tests {
         let mut slow = g;
         slow.crab.full_speed_mps = 1.5;
         assert!(crab_directions(&slow, 0.0).iter().all(|x| !x.2));
+    }
+
+    /// At a reversal d̂_p2 moves by exactly what the reversal changes in d_p2 = −ω_s·e_p1 − η̇
+    /// of (22): e_p1 ≈ s·l flips, so d̂_p2 → d̂_p2 − 2·ω_s·s·l (s the new sign), with ω_s the
+    /// poses' yaw rate (here −2 rad/s) minus the wheels', r(φ̇R − φ̇L)/(2b) = 0.5 rad/s.
+    #[test]
+    fn a_reversal_shifts_d_hat_p2_by_the_slip_yaw_rate_term() {
+        let g = geometry(OuterMode::Crab);
+        let mut c = DobPosition::new(g, 2.0, 300.0);
+        let dt = 0.004;
+        let wheels = [3.0, 1.0];
+        let mut prev: Option<PositionOutput> = None;
+        let mut seen = 0;
+        for i in 0..200 {
+            let t = i as f64 * dt;
+            let r = g.trajectory.sample(t);
+            let psi = r.v[1].atan2(r.v[0]);
+            let m = Measured {
+                pose: [r.p[0], r.p[1], psi - (1.2 + t)],
+                wheel_speed: wheels,
+            };
+            let o = c.step(t, &m, dt);
+            if let Some(p) = prev {
+                let jump = (o.target[0] - p.target[0]).hypot(o.target[1] - p.target[1]);
+                if jump > 1.5 * g.lookahead_m {
+                    seen += 1;
+                    let w_slip = -2.0 - g.r * (wheels[0] - wheels[1]) / (2.0 * g.b);
+                    let want = -w_slip * 2.0 * -1.0 * g.lookahead_m;
+                    assert!((o.d_hat[0] - p.d_hat[0]).abs() < 1e-12, "d̂_p1 kept");
+                    assert!(
+                        (o.d_hat[1] - p.d_hat[1] - want).abs() < 1e-6,
+                        "d̂_p2 moved {} for {want}",
+                        o.d_hat[1] - p.d_hat[1]
+                    );
+                }
+            }
+            prev = Some(o);
+        }
+        assert_eq!(seen, 1);
     }
 
     #[test]
