@@ -130,7 +130,7 @@ impl OuterGeometry {
                 let (s, flipped) = dir.update(v, pose[2], self.v0);
                 let never = self.crab.flip_angle_rad >= std::f64::consts::PI;
                 // Reverse only while tracking: M within l of D and the reference at full speed.
-                let far = (r.p[0] - pose[0]).hypot(r.p[1] - pose[1]) > std::env::var("WMR_G").ok().and_then(|g| g.parse::<f64>().ok()).unwrap_or(1.0) * self.lookahead_m;
+                let far = (r.p[0] - pose[0]).hypot(r.p[1] - pose[1]) > self.lookahead_m;
                 if flipped || never || far || v[0].hypot(v[1]) < self.crab.full_speed_mps {
                     return (est.update_in(pose, dt, s), s, flipped);
                 }
