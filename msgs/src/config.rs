@@ -188,6 +188,9 @@ pub struct ScenarioConfig {
     pub name: ScenarioKind,
     /// `scenario.duration_s`: run length in s; absent = the scenario's own (20 s, 80 s).
     pub duration_s: Option<f64>,
+    /// `scenario.start_pose`: the robot's start pose [x, y, θ] (m, m, rad); absent = the
+    /// scenario's own (SPEC §6).
+    pub start_pose: Option<[f64; 3]>,
 }
 
 /// `[robot]`: the nominal parameters of SPEC §1 (what the controllers know).
@@ -715,6 +718,13 @@ impl Config {
             .unwrap_or_else(|| self.scenario.name.default_duration_s())
     }
 
+    /// Start pose (x, y, θ): `scenario.start_pose`, or the scenario's own (SPEC §6).
+    pub fn start_pose(&self) -> [f64; 3] {
+        self.scenario
+            .start_pose
+            .unwrap_or_else(|| self.scenario.name.start_pose())
+    }
+
     /// Number of plant ticks in the run.
     pub fn ticks(&self) -> u64 {
         (self.duration_s() * self.rates.plant_hz as f64).round() as u64
@@ -886,6 +896,14 @@ impl Config {
         ];
         if let Some(d) = self.scenario.duration_s {
             checks.push(("scenario.duration_s", d, Range::Positive));
+        }
+        if let Some(p) = self.scenario.start_pose {
+            if let Some(bad) = p.iter().find(|v| !v.is_finite()) {
+                return Err((
+                    "scenario.start_pose".to_string(),
+                    format!("must be three finite numbers [x, y, θ], got {bad}"),
+                ));
+            }
         }
         if let Some(l) = self.controller.torque_limit_nm {
             checks.push(("controller.torque_limit_nm", l, Range::Positive));

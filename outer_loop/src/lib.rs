@@ -610,7 +610,9 @@ mod tests {
                 if jump > 1.5 * g.lookahead_m {
                     seen += 1;
                     let w_slip = -2.0 - g.r * (wheels[0] - wheels[1]) / (2.0 * g.b);
-                    let want = -w_slip * 2.0 * -1.0 * g.lookahead_m;
+                    // The new sign is s = −1: shift −ω_s·2·s·l = 2·ω_s·l.
+                    let s_new = -1.0;
+                    let want = -w_slip * 2.0 * s_new * g.lookahead_m;
                     assert!((o.d_hat[0] - p.d_hat[0]).abs() < 1e-12, "d̂_p1 kept");
                     assert!(
                         (o.d_hat[1] - p.d_hat[1] - want).abs() < 1e-6,

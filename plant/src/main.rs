@@ -360,7 +360,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         schedule: Schedule::new(&cfg.rates),
         watchdog: TorqueWatchdog::from_config(&cfg),
         model: Model::from_config(&cfg),
-        state: State::at_rest(cfg.scenario.name.start_pose()),
+        state: State::at_rest(cfg.start_pose()),
         cfg,
         tx_state,
         tx_truth,

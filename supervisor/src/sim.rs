@@ -130,7 +130,7 @@ impl Simulator {
             outer_gate: OuterGate::from_config(cfg, ClockMode::Lockstep),
             inner_gate: InnerGate::from_config(cfg, ClockMode::Lockstep),
             watchdog: TorqueWatchdog::from_config(cfg),
-            state: State::at_rest(cfg.scenario.name.start_pose()),
+            state: State::at_rest(cfg.start_pose()),
             newest_ref: None,
             v_d: [0.0; 2],
             v_d_state_seq: 0,

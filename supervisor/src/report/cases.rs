@@ -183,7 +183,15 @@ pub(super) struct ExtraCase {
     pub controller: ControllerKind,
     /// Overrides of the base configuration.
     pub sets: &'static [(&'static str, &'static str)],
+    /// Only on this scenario (None: on both).
+    pub only: Option<ScenarioKind>,
 }
+
+/// The extra cases on the heart at the target torque limit, started on the reference (at its
+/// cusp, heading along the direction it leaves in, no initial error): DOB and crab.
+pub(super) const EXTRA_ONREF: &str = "onref_tau20";
+/// See [`EXTRA_ONREF`].
+pub(super) const EXTRA_ONREF_CRAB: &str = "onref_tau20_crab";
 
 /// The extra case without slip, disturbance and uncertainty (SPEC §4's zero-error check).
 pub(super) const EXTRA_NOMINAL: &str = "nominal";
@@ -201,54 +209,84 @@ pub(super) const EXTRAS: &[ExtraCase] = &[
             ("plant.disturbance_scale", "0"),
             ("plant.uncertainty", "0"),
         ],
+        only: None,
     },
     ExtraCase {
         name: "noslip",
         label: "DOB, no slip (disturbance and +20 % uncertainty kept)",
         controller: ControllerKind::Dob,
         sets: &[("plant.slip_scale", "0")],
+        only: None,
     },
     ExtraCase {
         name: "smc_noslip",
         label: "SMC, no slip (disturbance and +20 % uncertainty kept)",
         controller: ControllerKind::Smc,
         sets: &[("plant.slip_scale", "0")],
+        only: None,
     },
     ExtraCase {
         name: "tau50",
         label: "DOB, torque limit 50 N·m",
         controller: ControllerKind::Dob,
         sets: &[("controller.torque_limit_nm", "50")],
+        only: None,
     },
     ExtraCase {
         name: "tau100",
         label: "DOB, torque limit 100 N·m",
         controller: ControllerKind::Dob,
         sets: &[("controller.torque_limit_nm", "100")],
+        only: None,
     },
     ExtraCase {
         name: EXTRA_SMC_SLOW_INNER,
         label: "SMC with a slow inner loop, c_v = 2 (= C1)",
         controller: ControllerKind::Smc,
         sets: &[("controller.smc.c_v", "2")],
+        only: None,
     },
     ExtraCase {
         name: "smc_sat",
         label: "SMC, boundary-layer saturation instead of sign",
         controller: ControllerKind::Smc,
         sets: &[("controller.smc.switching", "saturation")],
+        only: None,
     },
     ExtraCase {
         name: "switch",
         label: "DOB, outer_mode = switch (closest reading of (28), γ = 0.05 m)",
         controller: ControllerKind::Dob,
         sets: &[("controller.outer_mode", "switch")],
+        only: None,
     },
     ExtraCase {
         name: "switch_smc",
         label: "SMC, outer_mode = switch",
         controller: ControllerKind::Smc,
         sets: &[("controller.outer_mode", "switch")],
+        only: None,
+    },
+    ExtraCase {
+        name: EXTRA_ONREF,
+        label: "DOB, torque limit 20 N·m, started on the reference at its cusp, (0, 5, π/2)",
+        controller: ControllerKind::Dob,
+        sets: &[
+            ("controller.torque_limit_nm", "20"),
+            ("scenario.start_pose", "[0.0, 5.0, 1.5707963267948966]"),
+        ],
+        only: Some(ScenarioKind::Heart),
+    },
+    ExtraCase {
+        name: EXTRA_ONREF_CRAB,
+        label: "DOB crab, torque limit 20 N·m, started on the reference at its cusp, (0, 5, π/2)",
+        controller: ControllerKind::Dob,
+        sets: &[
+            ("controller.torque_limit_nm", "20"),
+            ("scenario.start_pose", "[0.0, 5.0, 1.5707963267948966]"),
+            ("controller.outer_mode", "crab"),
+        ],
+        only: Some(ScenarioKind::Heart),
     },
 ];
 
@@ -641,7 +679,7 @@ fn paper_jobs(base: &Config) -> Result<Vec<Job>, ReportError> {
 fn extra_jobs(base: &Config) -> Result<Vec<Job>, ReportError> {
     let mut jobs = Vec::new();
     for sc in SCENARIOS {
-        for e in EXTRAS {
+        for e in EXTRAS.iter().filter(|e| e.only.is_none_or(|o| o == sc)) {
             let id = extra_id(sc, e.name);
             let sets = e.sets.iter().map(|(a, b)| (*a, b.to_string()));
             jobs.push(Job {
@@ -715,7 +753,12 @@ mod tests {
         ] {
             assert_eq!(SWEEPS.iter().filter(|s| s.id == id).count(), 1, "{id}");
         }
-        for name in [EXTRA_NOMINAL, EXTRA_SMC_SLOW_INNER] {
+        for name in [
+            EXTRA_NOMINAL,
+            EXTRA_SMC_SLOW_INNER,
+            EXTRA_ONREF,
+            EXTRA_ONREF_CRAB,
+        ] {
             assert_eq!(
                 EXTRAS.iter().filter(|e| e.name == name).count(),
                 1,

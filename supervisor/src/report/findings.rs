@@ -8,10 +8,10 @@
 //! the sweep's own points, so a new sweep gets its findings for free.
 
 use super::cases::{
-    value_text, Sweep, Variant, ALL, BOTH, EXTRA_NOMINAL, EXTRA_SMC_SLOW_INNER, INNER_RATE_KEY,
-    L_VALUES, PAPER, SCENARIOS, SWEEPS, SWEEP_CRAB_C2, SWEEP_LOOKAHEAD, SWEEP_LOOKAHEAD_CRAB,
-    SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE, SWEEP_SLIP, SWEEP_TORQUE_LIMIT, TARGET_TORQUE_NM,
-    V_CRAB, V_DOB, V_SMC,
+    value_text, Sweep, Variant, ALL, BOTH, EXTRA_NOMINAL, EXTRA_ONREF, EXTRA_ONREF_CRAB,
+    EXTRA_SMC_SLOW_INNER, INNER_RATE_KEY, L_VALUES, PAPER, SCENARIOS, SWEEPS, SWEEP_CRAB_C2,
+    SWEEP_LOOKAHEAD, SWEEP_LOOKAHEAD_CRAB, SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE, SWEEP_SLIP,
+    SWEEP_TORQUE_LIMIT, TARGET_TORQUE_NM, V_CRAB, V_DOB, V_SMC,
 };
 use super::markdown::{m4, nm, status};
 use super::run::{extra, paper, sweep_point, sweep_points, Curve, Outcome};
@@ -1133,22 +1133,58 @@ fn heart_under_the_target_limit(w: &mut String, outcomes: &[Outcome]) {
             }
         );
     }
+    // The same limit started on the reference (no initial error): is it the approach?
+    let onref: Vec<(&str, &Outcome)> = [("DOB", EXTRA_ONREF), ("DOB crab", EXTRA_ONREF_CRAB)]
+        .iter()
+        .filter_map(|(l, n)| extra(outcomes, ScenarioKind::Heart, n).map(|o| (*l, o)))
+        .collect();
+    let onref_lost = !onref.is_empty() && onref.iter().all(|(_, o)| o.diverged_t.is_some());
     if heart_runs > 0 && in_approach == heart_runs {
         let e0 = free.rows.first().map(TraceRow::error_m).unwrap_or(f64::NAN);
-        let _ = writeln!(
-            w,
-            "\nEvery controller is lost at {TARGET_TORQUE_NM} N·m before the heart's first cusp \
-             after the start: the limit fails the approach from the initial error ({e0:.2} m), \
-             before any cusp is reached{}.",
-            if oval_runs > 0 && oval_held == 0 {
-                format!(
-                    ", as it fails the oval, which none of the controllers holds at \
-                     {TARGET_TORQUE_NM} N·m (held: finished with steady max ≤ {HOLD_BOUND_M} m)"
-                )
-            } else {
-                String::new()
-            }
-        );
+        let oval = if oval_runs > 0 && oval_held == 0 {
+            format!(
+                ", as it fails the oval, which none of the controllers holds at \
+                 {TARGET_TORQUE_NM} N·m (held: finished with steady max ≤ {HOLD_BOUND_M} m)"
+            )
+        } else {
+            String::new()
+        };
+        if onref.is_empty() {
+            let _ = writeln!(
+                w,
+                "\nEvery controller is lost at {TARGET_TORQUE_NM} N·m before the heart's first \
+                 cusp after the start, in the approach from the initial error ({e0:.2} m){oval}."
+            );
+        } else {
+            let each: Vec<String> = onref
+                .iter()
+                .map(|(l, o)| match o.diverged_t {
+                    Some(t) => format!("{l} diverged at t = {t:.2} s"),
+                    None => format!(
+                        "{l} finished (max error within ±{CUSP_MARGIN_S} s of the cusps {} m)",
+                        o.cusps.error_max_m.map(m4).unwrap_or_else(|| "n/a".into())
+                    ),
+                })
+                .collect();
+            let _ = writeln!(
+                w,
+                "\nEvery controller is lost at {TARGET_TORQUE_NM} N·m before the heart's first \
+                 cusp after the start{oval}. Started on the reference instead, at its cusp with \
+                 the heading it leaves in and no initial error (the extra cases of §3): {}. {}",
+                each.join("; "),
+                if onref_lost {
+                    format!(
+                        "So the initial error ({e0:.2} m) is not the cause: leaving the cusp at \
+                         t = 0 under the slip already loses the robot at this limit."
+                    )
+                } else {
+                    format!(
+                        "So at this limit it is the approach from the initial error ({e0:.2} m) \
+                         that fails."
+                    )
+                }
+            );
+        }
     }
     let _ = writeln!(
         w,
