@@ -897,14 +897,6 @@ impl Config {
         if let Some(d) = self.scenario.duration_s {
             checks.push(("scenario.duration_s", d, Range::Positive));
         }
-        if let Some(p) = self.scenario.start_pose {
-            if let Some(bad) = p.iter().find(|v| !v.is_finite()) {
-                return Err((
-                    "scenario.start_pose".to_string(),
-                    format!("must be three finite numbers [x, y, θ], got {bad}"),
-                ));
-            }
-        }
         if let Some(l) = self.controller.torque_limit_nm {
             checks.push(("controller.torque_limit_nm", l, Range::Positive));
         }
@@ -919,6 +911,16 @@ impl Config {
                     "must be below π/2, got {}",
                     self.controller.crab.max_angle_rad
                 ),
+            );
+        }
+        if let Some(bad) = self
+            .scenario
+            .start_pose
+            .and_then(|p| p.into_iter().find(|v| !v.is_finite()))
+        {
+            return err(
+                "scenario.start_pose",
+                format!("must be three finite numbers [x, y, θ], got {bad}"),
             );
         }
         let flip = self.controller.crab.flip_angle_rad;
@@ -1218,6 +1220,11 @@ mod tests {
                 "controller.crab.max_angle_rad",
                 |c| c.controller.crab.max_angle_rad = std::f64::consts::FRAC_PI_2 - 1e-4,
                 |c| c.controller.crab.max_angle_rad = std::f64::consts::FRAC_PI_2,
+            ),
+            (
+                "scenario.start_pose",
+                |c| c.scenario.start_pose = Some([0.0, 5.0, -1e300]),
+                |c| c.scenario.start_pose = Some([0.0, 5.0, f64::INFINITY]),
             ),
             (
                 "controller.crab.flip_angle_rad",

@@ -113,19 +113,19 @@ impl OuterGeometry {
         }
     }
 
-    /// Mode `crab`: updates the drive direction and the estimator with the pose; returns α̂,
-    /// the direction s and whether it just changed. Other modes: (0, +1, false).
+    /// Mode `crab`: updates the drive direction and the estimator with the pose, given the
+    /// reference sample `r` of this instant; returns α̂, the direction s and whether it just
+    /// changed. Other modes: (0, +1, false).
     fn crab_angle(
         &self,
         est: &mut CrabEstimator,
         dir: &mut Direction,
-        t: f64,
+        r: &RefSample,
         pose: [f64; 3],
         dt: f64,
     ) -> (CrabAngle, f64, bool) {
         match self.mode {
             OuterMode::Crab => {
-                let r = self.trajectory.sample(t);
                 let v = r.v;
                 let (s, flipped) = dir.update(v, pose[2], self.v0);
                 let never = self.crab.flip_angle_rad >= std::f64::consts::PI;
@@ -214,11 +214,10 @@ impl OuterGeometry {
         )
     }
 
-    fn frame(&self, t: f64, pose: [f64; 3], crab: CrabAngle, s_dir: f64) -> Frame {
-        let s = self.trajectory.sample(t);
+    fn frame(&self, s: &RefSample, pose: [f64; 3], crab: CrabAngle, s_dir: f64) -> Frame {
         let (target, target_dot) = match self.mode {
-            OuterMode::Lookahead => self.advanced_target(&s),
-            OuterMode::Crab => self.crab_target(&s, crab),
+            OuterMode::Lookahead => self.advanced_target(s),
+            OuterMode::Crab => self.crab_target(s, crab),
             OuterMode::Switch => (s.p, s.v),
         };
         let (sin_t, cos_t) = pose[2].sin_cos();
@@ -304,9 +303,10 @@ impl DobPosition {
     /// One step at time `t` (s) from the measured pose and wheel speeds; `dt` (s) is the time
     /// elapsed since the previous step's sample (ignored on the first step).
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
+        let r = self.geometry.trajectory.sample(t);
         let (a, s, flipped) =
             self.geometry
-                .crab_angle(&mut self.crab, &mut self.direction, t, m.pose, dt);
+                .crab_angle(&mut self.crab, &mut self.direction, &r, m.pose, dt);
         if flipped {
             // P moved to the other side of M: e_P jumps by 2l; not a disturbance.
             self.observer.resume();
@@ -322,7 +322,7 @@ impl DobPosition {
                     .shift([0.0, -w_slip * 2.0 * s * g.lookahead_m]);
             }
         }
-        let f = self.geometry.frame(t, m.pose, a, s);
+        let f = self.geometry.frame(&r, m.pose, a, s);
         let (v_d, d_hat) = self.law(&f, m.wheel_speed, dt);
         PositionOutput {
             v_d,
@@ -397,10 +397,11 @@ impl SmcPosition {
     /// One step at time `t` from the measured pose (the wheel speeds are unused: static law;
     /// `dt` only feeds the crab estimate of mode `crab`).
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
+        let r = self.geometry.trajectory.sample(t);
         let (a, s, _) =
             self.geometry
-                .crab_angle(&mut self.crab, &mut self.direction, t, m.pose, dt);
-        let f = self.geometry.frame(t, m.pose, a, s);
+                .crab_angle(&mut self.crab, &mut self.direction, &r, m.pose, dt);
+        let f = self.geometry.frame(&r, m.pose, a, s);
         let sw = f.e.map(|s| self.switching.apply(s, self.phi));
         let v = -(h_inv(&f.h) * (f.t_xdot + f.e * self.c_p + sw * self.k_p));
         PositionOutput {
@@ -539,7 +540,7 @@ mod tests {
                 let r = g.trajectory.sample(t);
                 let psi = r.v[1].atan2(r.v[0]);
                 let pose = [r.p[0] + off, r.p[1], psi - (1.2 + t)];
-                let (a, s, changed) = g.crab_angle(&mut est, &mut dir, t, pose, dt);
+                let (a, s, changed) = g.crab_angle(&mut est, &mut dir, &r, pose, dt);
                 (a.alpha, s, changed)
             })
             .collect()

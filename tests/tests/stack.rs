@@ -363,19 +363,7 @@ fn a_lockstep_recording_loses_nothing_when_its_writer_lags() {
         .output()
         .expect("spawn supervisor run");
     assert!(o.status.success(), "{}", describe(&o));
-    let info = supervisor::replay::info::info(&log).expect("replay info");
-    let drops = info
-        .metadata
-        .get(supervisor::record::META_DROPS)
-        .cloned()
-        .unwrap_or_default();
-    assert_eq!(
-        drops
-            .get(supervisor::record::QUEUE_FULL_KEY)
-            .map(String::as_str),
-        Some("0"),
-        "{drops:?}"
-    );
+    assert_eq!(queue_full(&log), Some(0));
     let states = replay::load(&log, "test", |_| true)
         .expect("load")
         .bus
@@ -398,15 +386,16 @@ fn a_realtime_recording_with_a_tiny_queue_drops_and_counts() {
         .output()
         .expect("spawn supervisor run");
     assert!(o.status.success(), "{}", describe(&o));
-    let info = supervisor::replay::info::info(&log).expect("replay info");
-    let drops = info
-        .metadata
-        .get(supervisor::record::META_DROPS)
-        .cloned()
-        .unwrap_or_default();
-    let n: u64 = drops
-        .get(supervisor::record::QUEUE_FULL_KEY)
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(0);
-    assert!(n > 0, "a 1-message queue dropped nothing: {drops:?}");
+    let n = queue_full(&log).expect("the log counts its queue-full drops");
+    assert!(n > 0, "a 1-message queue dropped nothing");
+}
+
+/// The recorder's queue-full count in a log's `drops` metadata (None: not recorded).
+fn queue_full(log: &std::path::Path) -> Option<u64> {
+    let info = supervisor::replay::info::info(log).expect("replay info");
+    info.metadata
+        .get(supervisor::record::META_DROPS)?
+        .get(supervisor::record::QUEUE_FULL_KEY)?
+        .parse()
+        .ok()
 }
