@@ -1,9 +1,9 @@
 //! `inner_loop`: the velocity-loop process.
 //!
 //! Shell around the pure velocity controllers of `inner_loop` (lib), equations (19)–(20) for DOB.
-//! Woken by every new `plant/state` through its paired iceoryx2 event (a WaitSet on the
-//! listeners of `plant/state`, `outer/velocity_ref` and `supervisor/control`; each callback drains
-//! its listener). No polling, no timed sleep.
+//! Woken by every new `plant/state` through its paired iceoryx2 event (one `ppoll` on the
+//! listeners of `plant/state`, `outer/velocity_ref` and `supervisor/control`; only the listeners
+//! that were notified are drained). No polling, no timed sleep.
 //!
 //! Every state received goes through the pure [`inner_loop::gate::InnerGate`], which decides
 //! whether the loop steps, with which reference and Δt, and whether it restarts first (the
@@ -13,11 +13,11 @@
 //! - `realtime`: states that arrive together are coalesced: only the newest is used; v_d is
 //!   the newest `outer/velocity_ref`, or 0 when it is older than `controller.stale_ref_ms`.
 //! - `lockstep`: states are taken in order; on state k the loop waits for the reference of the
-//!   last outer tick, exactly the v_d in force in `supervisor sim`.
+//!   last outer tick, exactly the v_d in force in `supervisor sim` (on outer ticks the plant does
+//!   not notify the state: that reference's event wakes the loop).
 
 use anyhow::Context;
 use clap::Parser;
-use iceoryx2::prelude::*;
 use inner_loop::gate::{InnerDecision, InnerGate, RefSample};
 use inner_loop::VelocityController;
 use msgs::config::{ClockMode, Config};
@@ -27,7 +27,7 @@ use msgs::messages::{
 use msgs::topics;
 use rt_shell::args::{run_process, LoopArgs, Started};
 use rt_shell::clock::mono_ns;
-use rt_shell::ipc::{Rx, Tx, READY};
+use rt_shell::ipc::{wait_readable_mask, Rx, Tx, READY};
 use rt_shell::process::{self, fill_counts, Go};
 use rt_shell::rt::{self, RtRequest};
 use rt_shell::stats::{LoopStats, ProcessReport};
@@ -189,42 +189,25 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     );
     let go = process::announce_and_wait(&mut tx_ready, &rx_control, process_id::INNER, &in_force)?;
     if go != Go::Stop {
-        let ws = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
-        let l_state = rx_state.listener().context("state listener")?;
-        let l_ref = rx_ref.listener().context("ref listener")?;
-        let l_ctl = rx_control.listener().context("control listener")?;
-        let g_state = ws
-            .attach_notification(l_state)
-            .map_err(|e| anyhow::anyhow!("attach: {e:?}"))?;
-        let g_ref = ws
-            .attach_notification(l_ref)
-            .map_err(|e| anyhow::anyhow!("attach: {e:?}"))?;
-        let g_ctl = ws
-            .attach_notification(l_ctl)
-            .map_err(|e| anyhow::anyhow!("attach: {e:?}"))?;
+        // Wait on the three listeners with one ppoll and drain only those that were notified
+        // (one system call each): a WaitSet adds an epoll_wait and an fcntl per wake-up.
+        let fds = [
+            rx_state.fd().context("state listener")?,
+            rx_ref.fd().context("ref listener")?,
+            rx_control.fd().context("control listener")?,
+        ];
         let mut stop = false;
-        let mut failure: Option<anyhow::Error> = None;
-        while !stop && failure.is_none() {
-            ws.wait_and_process_once(|id| {
-                let r = if id.has_event_from(&g_state) {
-                    rx_state.drain_events()
-                } else if id.has_event_from(&g_ref) {
-                    rx_ref.drain_events()
-                } else if id.has_event_from(&g_ctl) {
-                    rx_control.drain_events()
-                } else {
-                    Ok(())
-                };
-                if let Err(e) = r {
-                    failure = Some(e.into());
-                    return CallbackProgression::Stop;
-                }
-                CallbackProgression::Continue
-            })
-            .map_err(|e| anyhow::anyhow!("waitset: {e:?}"))?;
+        while !stop {
+            let woken = wait_readable_mask(&fds, None);
+            if woken & 1 != 0 {
+                rx_state.drain_events()?;
+            }
+            if woken & 2 != 0 {
+                rx_ref.drain_events()?;
+            }
+            if woken & 4 != 0 {
+                rx_control.drain_events()?;
+            }
             let woke = mono_ns();
             inner.take_refs(&rx_ref)?;
             inner.take_states(&rx_state)?;
@@ -232,9 +215,6 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
             while let Some(c) = rx_control.receive()? {
                 stop |= c.kind == msgs::messages::control_kind::STOP;
             }
-        }
-        if let Some(e) = failure {
-            return Err(e);
         }
     }
     if let Some(path) = &a.report {

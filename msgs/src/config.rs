@@ -400,6 +400,11 @@ pub struct CrabParams {
     /// velocity past ±`max_angle_rad` and the drive direction reverses when |α̂| passes this,
     /// rad, in (π/2, π]; π: never.
     pub flip_angle_rad: f64,
+    /// `controller.crab.cusp_lookahead_m`: the look-ahead l where the reference stops (a cusp),
+    /// grown smoothly from `lookahead_m` at `full_speed_mps` and above, m. Holding P still
+    /// against the lateral slip η̇ spins the robot at η̇/l; a longer l there asks for less.
+    /// `= lookahead_m`: no growth.
+    pub cusp_lookahead_m: f64,
 }
 
 impl Default for CrabParams {
@@ -410,6 +415,7 @@ impl Default for CrabParams {
             min_speed_mps: 0.1,
             full_speed_mps: 0.8,
             flip_angle_rad: 1.6,
+            cusp_lookahead_m: 0.1,
         }
     }
 }
@@ -871,6 +877,11 @@ impl Config {
             (
                 "controller.crab.full_speed_mps",
                 self.controller.crab.full_speed_mps,
+                Range::Positive,
+            ),
+            (
+                "controller.crab.cusp_lookahead_m",
+                self.controller.crab.cusp_lookahead_m,
                 Range::Positive,
             ),
             (

@@ -249,6 +249,7 @@ mod tests {
             min_speed_mps: 0.1,
             full_speed_mps: 0.4,
             flip_angle_rad: 1.7,
+            cusp_lookahead_m: 0.3,
         }
     }
 

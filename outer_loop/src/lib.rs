@@ -147,21 +147,49 @@ impl OuterGeometry {
     /// The advanced desired point `D' = D + l·ẋ_D / max(|ẋ_D|, v0)` and its exact time
     /// derivative (SPEC §4, lookahead).
     pub fn advanced_target(&self, s: &RefSample) -> ([f64; 2], [f64; 2]) {
-        let l = self.lookahead_m;
+        self.advanced_by(s, self.lookahead_m, 0.0)
+    }
+
+    /// D' advanced by a look-ahead l that changes at l̇, and its exact derivative.
+    fn advanced_by(&self, s: &RefSample, l: f64, l_dot: f64) -> ([f64; 2], [f64; 2]) {
         let v = Vector2::from(s.v);
         let a = Vector2::from(s.a);
         let speed = v.norm();
         let (offset, offset_dot) = if speed > self.v0 {
             // u = ẋ/|ẋ|, u̇ = (ẍ − u (u·ẍ)) / |ẋ|
             let u = v / speed;
-            (u * l, (a - u * u.dot(&a)) * (l / speed))
+            (u * l, (a - u * u.dot(&a)) * (l / speed) + u * l_dot)
         } else {
-            (v * (l / self.v0), a * (l / self.v0))
+            (v * (l / self.v0), (a * l + v * l_dot) / self.v0)
         };
         (
             (Vector2::from(s.p) + offset).into(),
             (v + offset_dot).into(),
         )
+    }
+
+    /// The look-ahead l and its rate l̇ at the reference sample `s`. Mode `crab` (beyond SPEC
+    /// §4): l grows from `lookahead_m`, with the reference at `crab.full_speed_mps` or faster, to
+    /// `crab.cusp_lookahead_m` where it stops, `l = l_c + (l0 − l_c)·w(x)`, `w = 3x² − 2x³`,
+    /// `x = min(|ẋ_D| / full, 1)`: at a stop M still moves at the lateral slip η̇, and holding P
+    /// still spins the robot at η̇/l about it. Other modes: (`lookahead_m`, 0).
+    pub fn lookahead_at(&self, s: &RefSample) -> (f64, f64) {
+        let l0 = self.lookahead_m;
+        let lc = self.crab.cusp_lookahead_m;
+        let full = self.crab.full_speed_mps;
+        let v = Vector2::from(s.v);
+        let speed = v.norm();
+        if self.mode != OuterMode::Crab || speed >= full || lc == l0 {
+            return (l0, 0.0);
+        }
+        let x = speed / full;
+        let w = x * x * (3.0 - 2.0 * x);
+        let x_dot = if speed > 0.0 {
+            v.dot(&Vector2::from(s.a)) / (speed * full)
+        } else {
+            0.0
+        };
+        (lc + (l0 - lc) * w, (l0 - lc) * 6.0 * x * (1.0 - x) * x_dot)
     }
 
     /// h of (22) for the robot-frame error (e1, e2).
@@ -178,7 +206,8 @@ impl OuterGeometry {
     /// The crab mode's advance: D' = D + l·R(−α̂)·u and its exact derivative, including the
     /// rotation's rate α̂̇ (d/dt R(−α̂) = −α̂̇ J R(−α̂), J the 90° rotation).
     pub fn crab_target(&self, s: &RefSample, a: CrabAngle) -> ([f64; 2], [f64; 2]) {
-        let (d, d_dot) = self.advanced_target(s);
+        let (l, l_dot) = self.lookahead_at(s);
+        let (d, d_dot) = self.advanced_by(s, l, l_dot);
         // Near a stop of the reference the rotation fades out with the speed, linearly from
         // `controller.crab.full_speed_mps` down to v0, as the advance itself does below v0:
         // there M's velocity is the slip's, not the path's.
@@ -224,7 +253,9 @@ impl OuterGeometry {
         // (21): T = [[cos θ, sin θ], [−sin θ, cos θ]]
         let rot = Matrix2::new(cos_t, sin_t, -sin_t, cos_t);
         let e_m = rot * Vector2::new(target[0] - pose[0], target[1] - pose[1]);
-        let t_xdot = rot * Vector2::from(target_dot);
+        // e_P = e_m − (s·l, 0): with l changing at l̇, ė_P gains −(s·l̇, 0), a known term.
+        let (l, l_dot) = self.lookahead_at(s);
+        let t_xdot = rot * Vector2::from(target_dot) - Vector2::new(s_dir * l_dot, 0.0);
         let (e, e1_in_h) = match self.mode {
             OuterMode::Lookahead | OuterMode::Crab => {
                 let floor = self.h_floor;
@@ -233,7 +264,7 @@ impl OuterGeometry {
                 } else {
                     e_m[0]
                 };
-                (e_m - Vector2::new(s_dir * self.lookahead_m, 0.0), e1)
+                (e_m - Vector2::new(s_dir * l, 0.0), e1)
             }
             OuterMode::Switch => {
                 let g = self.gamma;
@@ -318,8 +349,8 @@ impl DobPosition {
             if let Some(w) = self.crab.yaw_rate() {
                 let g = &self.geometry;
                 let w_slip = w - wheel_yaw_rate_of(g, m.wheel_speed);
-                self.observer
-                    .shift([0.0, -w_slip * 2.0 * s * g.lookahead_m]);
+                let l = g.lookahead_at(&r).0;
+                self.observer.shift([0.0, -w_slip * 2.0 * s * l]);
             }
         }
         let f = self.geometry.frame(&r, m.pose, a, s);

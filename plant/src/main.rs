@@ -22,7 +22,9 @@
 //!   with `safe_state = 1` when it answers a state older than `plant.torque_timeout_ms`, or once
 //!   the supervisor sent SAFE (a loop died).
 //! - `lockstep`: publishes state k and, on inner ticks, waits for the torque answering state k,
-//!   then publishes truth k and integrates: the tick schedule of `supervisor sim`. It never runs
+//!   then publishes truth k and integrates: the tick schedule of `supervisor sim`. On outer ticks
+//!   state k is published without notifying the velocity loop: the position loop's reference
+//!   wakes it. It never runs
 //!   more than [`FLOW_WINDOW`] ticks ahead of the supervisor's `supervisor/progress`, so the
 //!   supervisor (never blocked itself) sees every message even when it is starved of CPU.
 //!
@@ -91,14 +93,15 @@ struct Plant {
 }
 
 impl Plant {
-    fn publish_state(&mut self, k: u64) -> anyhow::Result<()> {
+    /// Publishes state k; `wake` = false publishes without notifying (see `run_lockstep`).
+    fn publish_state(&mut self, k: u64, wake: bool) -> anyhow::Result<()> {
         let s = self.state;
         let now = mono_ns();
         self.published_ns[k as usize % RING] = (k, now);
         // Fault injection (`supervisor faults`): one state with NaN per SIGUSR1.
         let nan = rt_shell::fault::take_nan_request();
         let pose = rt_shell::fault::poison([s.x, s.y, s.theta], nan);
-        self.tx_state.send(PlantState {
+        let m = PlantState {
             header: Header {
                 seq: k,
                 state_seq: k,
@@ -109,7 +112,12 @@ impl Plant {
             y: pose[1],
             theta: pose[2],
             wheel_speed: [s.w_r, s.w_l],
-        })?;
+        };
+        if wake {
+            self.tx_state.send(m)?;
+        } else {
+            self.tx_state.send_quiet(m)?;
+        }
         Ok(())
     }
 
@@ -226,7 +234,7 @@ impl Plant {
             if stop {
                 return Ok(End::Stopped);
             }
-            self.publish_state(k)?;
+            self.publish_state(k, true)?;
             // The deadline model: the tick's lateness plus its work (integration and the
             // publications) against the budget; the wait for the torque is not work.
             self.stats
@@ -298,8 +306,12 @@ impl Plant {
             if self.peek_control()? {
                 return Ok(End::Stopped);
             }
-            self.publish_state(k)?;
-            if self.schedule.is_outer_tick(k) {
+            // On outer ticks only the position loop is woken: the velocity loop waits for its
+            // reference anyway, and that reference's event wakes it (one wake-up of the velocity
+            // loop, two context switches, saved per outer tick).
+            let outer_tick = self.schedule.is_outer_tick(k);
+            self.publish_state(k, !outer_tick)?;
+            if outer_tick {
                 self.outer_tick.notify()?;
             }
             let wait_start = mono_ns();

@@ -169,6 +169,17 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Tx<T> {
         Ok(())
     }
 
+    /// Publishes `m` without waking anyone: for a receiver that another event wakes (lockstep:
+    /// the velocity loop on outer ticks, woken by the position loop's reference).
+    pub fn send_quiet(&mut self, m: T) -> Result<(), IpcError> {
+        let topic = self.topic;
+        self.publisher
+            .send_copy(m)
+            .map_err(|e| err(format!("send on {topic}"))(&e))?;
+        self.sent += 1;
+        Ok(())
+    }
+
     /// The topic.
     pub fn topic(&self) -> &'static str {
         self.topic

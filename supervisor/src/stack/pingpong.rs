@@ -1,12 +1,11 @@
 //! The bare iceoryx2 round trip the stack's end-to-end latency is compared with: one process
-//! publishes + notifies, the other wakes on the event (WaitSet, like `inner_loop`), receives and
+//! publishes + notifies, the other wakes on the event (ppoll, like `inner_loop`), receives and
 //! answers the same way; the first wakes (ppoll on the listener, like `plant`) and receives.
 //! Paced at a fixed period with absolute deadlines, as the plant is, both sides at the same
 //! SCHED_FIFO priority. Payload: a [`PlantState`] (the size of the stack's state message).
 
 use super::namespace::RunDir;
 use super::LaunchError;
-use iceoryx2::prelude::*;
 use msgs::messages::{Header, PlantState};
 use rt_shell::clock::{mono_ns, PeriodicTimer};
 use rt_shell::ipc::{wait_readable, IpcError, Namespace, Rx, Tx};
@@ -32,7 +31,7 @@ pub struct PingPongReport {
     /// Round-trip time.
     pub rtt: Percentiles,
     /// One way: from the ping's publication to the pong side running on it (woken by its
-    /// WaitSet, as `inner_loop` is by *plant/state*), stamped by the pong side on the same
+    /// listener, as `inner_loop` is by *plant/state*), stamped by the pong side on the same
     /// CLOCK_MONOTONIC. What the inner loop's wake-up latency is compared with.
     pub one_way: Percentiles,
     /// Priority in force on the ping side.
@@ -59,26 +58,13 @@ pub fn pong(ns: &Namespace, priority: u8) -> Result<(), IpcError> {
             mlockall: true,
         },
     );
-    let ws = WaitSetBuilder::new()
-        .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<ipc::Service>()
-        .map_err(|e| IpcError {
-            what: "waitset".into(),
-            detail: format!("{e:?}"),
-        })?;
-    let l = rx.listener().expect("created with a listener");
-    let g = ws.attach_notification(l).map_err(|e| IpcError {
-        what: "attach".into(),
-        detail: format!("{e:?}"),
-    })?;
+    let fd = rx.fd().expect("created with a listener");
     let mut done = false;
     while !done {
-        let _ = ws.wait_and_process_once(|id| {
-            if id.has_event_from(&g) {
-                let _ = rx.drain_events();
-            }
-            CallbackProgression::Continue
-        });
+        // As `inner_loop` waits: one ppoll, then drain the listener that was notified.
+        if wait_readable(&[fd], None) {
+            rx.drain_events()?;
+        }
         let woke = mono_ns();
         while let Some(mut m) = rx.receive()? {
             if m.header.state_seq == u64::MAX {
