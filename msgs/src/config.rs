@@ -400,11 +400,14 @@ pub struct CrabParams {
     /// velocity past ±`max_angle_rad` and the drive direction reverses when |α̂| passes this,
     /// rad, in (π/2, π]; π: never.
     pub flip_angle_rad: f64,
-    /// `controller.crab.cusp_lookahead_m`: the look-ahead l where the reference stops (a cusp),
-    /// grown smoothly from `lookahead_m` at `full_speed_mps` and above, m. Holding P still
-    /// against the lateral slip η̇ spins the robot at η̇/l; a longer l there asks for less.
-    /// `= lookahead_m`: no growth.
-    pub cusp_lookahead_m: f64,
+    /// `controller.crab.lead_filter_s`: the rotation uses α̂ + τ·ᾱ̇ (τ = `tau_s`), ᾱ̇ α̂'s
+    /// rate low-passed over this time constant, s: cancels the lag τ·α̇ of the velocity filter
+    /// where α changes steadily (the oval's α̇ = 1 rad/s). 0 = no lead.
+    pub lead_filter_s: f64,
+    /// `controller.crab.flip_blend_s`: where the drive direction changes at a stop of the
+    /// reference, D' is first moved to P's new place and eased back with this time constant, s
+    /// (bumpless: e_P and e_p1 do not jump through the singularity of h). 0 = jump.
+    pub flip_blend_s: f64,
 }
 
 impl Default for CrabParams {
@@ -415,7 +418,8 @@ impl Default for CrabParams {
             min_speed_mps: 0.1,
             full_speed_mps: 0.8,
             flip_angle_rad: 1.6,
-            cusp_lookahead_m: 0.1,
+            lead_filter_s: 0.7,
+            flip_blend_s: 0.2,
         }
     }
 }
@@ -880,9 +884,14 @@ impl Config {
                 Range::Positive,
             ),
             (
-                "controller.crab.cusp_lookahead_m",
-                self.controller.crab.cusp_lookahead_m,
-                Range::Positive,
+                "controller.crab.lead_filter_s",
+                self.controller.crab.lead_filter_s,
+                Range::NonNegative,
+            ),
+            (
+                "controller.crab.flip_blend_s",
+                self.controller.crab.flip_blend_s,
+                Range::NonNegative,
             ),
             (
                 "controller.accel_share",
@@ -1231,6 +1240,16 @@ mod tests {
                 "controller.crab.max_angle_rad",
                 |c| c.controller.crab.max_angle_rad = std::f64::consts::FRAC_PI_2 - 1e-4,
                 |c| c.controller.crab.max_angle_rad = std::f64::consts::FRAC_PI_2,
+            ),
+            (
+                "controller.crab.lead_filter_s",
+                |c| c.controller.crab.lead_filter_s = 0.0,
+                |c| c.controller.crab.lead_filter_s = -1e-12,
+            ),
+            (
+                "controller.crab.flip_blend_s",
+                |c| c.controller.crab.flip_blend_s = 0.0,
+                |c| c.controller.crab.flip_blend_s = -1e-12,
             ),
             (
                 "scenario.start_pose",

@@ -19,6 +19,15 @@
 //! robot turns round, which is no crab angle; holding keeps the estimate continuous).
 //! The estimator also gives α̂'s rate over the last step, for the exact derivative of D'.
 //!
+//! The lead (`controller.crab.lead_filter_s` > 0). A first-order filter lags a steadily
+//! turning angle by τ·α̇, and on the oval α turns at 1 rad/s, which left M τ·α̇·l ≈ 6 mm off D
+//! (measured: 6.8 mm steady mean). The estimate returned is α̂ + τ·ᾱ̇, with ᾱ̇ α̂'s rate
+//! low-passed over `lead_filter_s`: exact for a constant α̇ (measured: 2.0 mm). The rate filter
+//! must be slow: a lead on the raw rate (or a faster velocity filter) puts M's own velocity back
+//! into D' at high gain, and the oval at 20 N·m and the heart lose the robot (measured:
+//! `lead_filter_s` = 0.1 s holds the oval at 20 N·m to 11.9 / 63.1 mm, 0.7 s to 2.1 / 5.3 mm).
+//! Beyond ±`max_angle_rad`, unless the direction may reverse, the led estimate is clipped there.
+//!
 //! The drive direction ([`Direction`]). A differential-drive robot can follow a path forwards
 //! or backwards. Where the reference stops and leaves in the opposite direction (the heart's
 //! cusps), turning round on the spot under lateral slip sends P through the singular region of
@@ -28,6 +37,14 @@
 //! With s = −1 the controlled point P is l *behind* M along the heading (still l ahead along the
 //! direction of travel), `e_P = e_p − (s·l, 0)`, and α̂ is measured from the direction of
 //! travel, atan2(s·v_lat, s·v_fwd).
+//!
+//! Bumpless change of direction (`controller.crab.flip_blend_s`, in the position laws of the
+//! crate root). When s changes, P moves from l ahead of M to l behind it: e_P jumps by 2l, and
+//! M, which stood l behind D', now stands on it, e_p1 = 0, the singular point of h (measured on
+//! the heart: 10–300 kN·m for a few ticks at each cusp, and a tracking error after the cusp
+//! that varied from 15 to 400 mm with l). Instead D' starts where P now is, offset by
+//! `δ0 = P_new − D'`, and the offset eases back, `δ = δ0·exp(−(t − t0)/τ_b)`, with δ̇ fed forward:
+//! e_P starts at 0 and e_p1 at s·l.
 //!
 //! Reversing at ±90° ([`CrabEstimator::update_reversing`]). Where the lateral slip is as fast
 //! as the path (the oval: |η̇| = |ẋ_D| = 1 m/s at t = π/2 + kπ), M must move straight sideways,
@@ -66,6 +83,8 @@ pub struct CrabEstimator {
     yaw_rate: Option<f64>,
     alpha: f64,
     sign: f64,
+    /// α̂'s rate, low-passed over `lead_filter_s`.
+    rate_lp: f64,
 }
 
 fn wrap_pi(a: f64) -> f64 {
@@ -83,6 +102,7 @@ impl CrabEstimator {
             yaw_rate: None,
             alpha: 0.0,
             sign: 1.0,
+            rate_lp: 0.0,
         }
     }
 
@@ -129,7 +149,7 @@ impl CrabEstimator {
             // The direction of M's velocity did not move: α̂'s rate is unchanged.
             return (
                 CrabAngle {
-                    alpha: self.alpha,
+                    alpha: self.alpha + self.lead() * self.rate_lp,
                     rate: a.rate,
                 },
                 true,
@@ -138,7 +158,50 @@ impl CrabEstimator {
         (a, false)
     }
 
+    /// The lead on α̂: τ = `tau_s` when `lead_filter_s` > 0, else 0.
+    fn lead(&self) -> f64 {
+        if self.params.lead_filter_s > 0.0 {
+            self.params.tau_s
+        } else {
+            0.0
+        }
+    }
+
+    /// [`Self::step_raw`], then the lead: α̂ + τ·ᾱ̇ (module doc), and its rate.
     fn step(&mut self, pose: [f64; 3], dt: f64, s: f64, free: bool) -> CrabAngle {
+        let changed = s != self.sign;
+        let a = self.step_raw(pose, dt, s, free);
+        let lead = self.lead();
+        if changed {
+            // α̂ restarted from 0 in the new direction: its rate over this step is no rate.
+            self.rate_lp = 0.0;
+        }
+        if lead == 0.0 || changed || !(dt > 0.0 && dt.is_finite()) {
+            return CrabAngle {
+                alpha: a.alpha + lead * self.rate_lp,
+                rate: a.rate,
+            };
+        }
+        // Exact first order over dt, as the velocity filter.
+        let k = 1.0 - (-dt / self.params.lead_filter_s).exp();
+        let before = self.rate_lp;
+        self.rate_lp += k * (a.rate - before);
+        let alpha = a.alpha + lead * self.rate_lp;
+        let max = self.params.max_angle_rad;
+        if !free && alpha.abs() > max {
+            // Held within the bound as α̂ itself is, unless the direction may reverse.
+            return CrabAngle {
+                alpha: max.copysign(alpha),
+                rate: 0.0,
+            };
+        }
+        CrabAngle {
+            alpha,
+            rate: a.rate + lead * (self.rate_lp - before) / dt,
+        }
+    }
+
+    fn step_raw(&mut self, pose: [f64; 3], dt: f64, s: f64, free: bool) -> CrabAngle {
         if s != self.sign {
             self.sign = s;
             self.alpha = 0.0;
@@ -249,7 +312,8 @@ mod tests {
             min_speed_mps: 0.1,
             full_speed_mps: 0.4,
             flip_angle_rad: 1.7,
-            cusp_lookahead_m: 0.3,
+            lead_filter_s: 0.0,
+            flip_blend_s: 0.0,
         }
     }
 
@@ -316,6 +380,44 @@ mod tests {
         }
         assert_eq!(reversals, 1);
         assert!(est.yaw_rate().is_some_and(|w| (w + 0.5).abs() < 1e-9));
+    }
+
+    /// The lead: M's velocity turns steadily at 1 rad/s in the body frame (α = t + 0.2, as on the
+    /// oval). Without it α̂ lags by τ·α̇ (20 mrad); with it (`lead_filter_s` = 0.1 s) the lag is
+    /// gone once the rate filter has settled, and the rate returned is still α̂'s rate.
+    #[test]
+    fn the_lead_cancels_the_filter_lag_of_a_steadily_turning_velocity() {
+        let dt = 0.002;
+        let base = CrabParams {
+            max_angle_rad: 1.5,
+            ..params()
+        };
+        let lead = CrabParams {
+            lead_filter_s: 0.1,
+            ..base
+        };
+        let (mut plain, mut led) = (CrabEstimator::new(base), CrabEstimator::new(lead));
+        let mut pose = [0.0, 0.0, 0.0];
+        for i in 0..600 {
+            let alpha = 0.2 + i as f64 * dt;
+            let (p, l) = (plain.update(pose, dt), led.update(pose, dt));
+            if i > 500 {
+                // α̂ is the angle measured over the last step, whose midpoint was dt/2 ago.
+                let want = alpha - 0.5 * dt;
+                assert!(
+                    (p.alpha - (want - 0.02)).abs() < 2e-3,
+                    "plain α̂ {}",
+                    p.alpha
+                );
+                assert!(
+                    (l.alpha - want).abs() < 1e-3,
+                    "led α̂ {} want {want}",
+                    l.alpha
+                );
+                assert!((l.rate - 1.0).abs() < 0.01, "rate {}", l.rate);
+            }
+            advance(&mut pose, alpha.cos(), alpha.sin(), 0.0, dt);
+        }
     }
 
     /// α̂ never passes flip_angle: no reversal, the same estimate as `update_in` while within

@@ -147,49 +147,21 @@ impl OuterGeometry {
     /// The advanced desired point `D' = D + l·ẋ_D / max(|ẋ_D|, v0)` and its exact time
     /// derivative (SPEC §4, lookahead).
     pub fn advanced_target(&self, s: &RefSample) -> ([f64; 2], [f64; 2]) {
-        self.advanced_by(s, self.lookahead_m, 0.0)
-    }
-
-    /// D' advanced by a look-ahead l that changes at l̇, and its exact derivative.
-    fn advanced_by(&self, s: &RefSample, l: f64, l_dot: f64) -> ([f64; 2], [f64; 2]) {
+        let l = self.lookahead_m;
         let v = Vector2::from(s.v);
         let a = Vector2::from(s.a);
         let speed = v.norm();
         let (offset, offset_dot) = if speed > self.v0 {
             // u = ẋ/|ẋ|, u̇ = (ẍ − u (u·ẍ)) / |ẋ|
             let u = v / speed;
-            (u * l, (a - u * u.dot(&a)) * (l / speed) + u * l_dot)
+            (u * l, (a - u * u.dot(&a)) * (l / speed))
         } else {
-            (v * (l / self.v0), (a * l + v * l_dot) / self.v0)
+            (v * (l / self.v0), a * (l / self.v0))
         };
         (
             (Vector2::from(s.p) + offset).into(),
             (v + offset_dot).into(),
         )
-    }
-
-    /// The look-ahead l and its rate l̇ at the reference sample `s`. Mode `crab` (beyond SPEC
-    /// §4): l grows from `lookahead_m`, with the reference at `crab.full_speed_mps` or faster, to
-    /// `crab.cusp_lookahead_m` where it stops, `l = l_c + (l0 − l_c)·w(x)`, `w = 3x² − 2x³`,
-    /// `x = min(|ẋ_D| / full, 1)`: at a stop M still moves at the lateral slip η̇, and holding P
-    /// still spins the robot at η̇/l about it. Other modes: (`lookahead_m`, 0).
-    pub fn lookahead_at(&self, s: &RefSample) -> (f64, f64) {
-        let l0 = self.lookahead_m;
-        let lc = self.crab.cusp_lookahead_m;
-        let full = self.crab.full_speed_mps;
-        let v = Vector2::from(s.v);
-        let speed = v.norm();
-        if self.mode != OuterMode::Crab || speed >= full || lc == l0 {
-            return (l0, 0.0);
-        }
-        let x = speed / full;
-        let w = x * x * (3.0 - 2.0 * x);
-        let x_dot = if speed > 0.0 {
-            v.dot(&Vector2::from(s.a)) / (speed * full)
-        } else {
-            0.0
-        };
-        (lc + (l0 - lc) * w, (l0 - lc) * 6.0 * x * (1.0 - x) * x_dot)
     }
 
     /// h of (22) for the robot-frame error (e1, e2).
@@ -206,8 +178,7 @@ impl OuterGeometry {
     /// The crab mode's advance: D' = D + l·R(−α̂)·u and its exact derivative, including the
     /// rotation's rate α̂̇ (d/dt R(−α̂) = −α̂̇ J R(−α̂), J the 90° rotation).
     pub fn crab_target(&self, s: &RefSample, a: CrabAngle) -> ([f64; 2], [f64; 2]) {
-        let (l, l_dot) = self.lookahead_at(s);
-        let (d, d_dot) = self.advanced_by(s, l, l_dot);
+        let (d, d_dot) = self.advanced_target(s);
         // Near a stop of the reference the rotation fades out with the speed, linearly from
         // `controller.crab.full_speed_mps` down to v0, as the advance itself does below v0:
         // there M's velocity is the slip's, not the path's.
@@ -243,19 +214,30 @@ impl OuterGeometry {
         )
     }
 
-    fn frame(&self, s: &RefSample, pose: [f64; 3], crab: CrabAngle, s_dir: f64) -> Frame {
-        let (target, target_dot) = match self.mode {
+    fn frame(
+        &self,
+        s: &RefSample,
+        pose: [f64; 3],
+        crab: CrabAngle,
+        s_dir: f64,
+        offset: Option<([f64; 2], [f64; 2])>,
+    ) -> Frame {
+        let (mut target, mut target_dot) = match self.mode {
             OuterMode::Lookahead => self.advanced_target(s),
             OuterMode::Crab => self.crab_target(s, crab),
             OuterMode::Switch => (s.p, s.v),
         };
+        if let Some((d, d_dot)) = offset {
+            for k in 0..2 {
+                target[k] += d[k];
+                target_dot[k] += d_dot[k];
+            }
+        }
         let (sin_t, cos_t) = pose[2].sin_cos();
         // (21): T = [[cos θ, sin θ], [−sin θ, cos θ]]
         let rot = Matrix2::new(cos_t, sin_t, -sin_t, cos_t);
         let e_m = rot * Vector2::new(target[0] - pose[0], target[1] - pose[1]);
-        // e_P = e_m − (s·l, 0): with l changing at l̇, ė_P gains −(s·l̇, 0), a known term.
-        let (l, l_dot) = self.lookahead_at(s);
-        let t_xdot = rot * Vector2::from(target_dot) - Vector2::new(s_dir * l_dot, 0.0);
+        let t_xdot = rot * Vector2::from(target_dot);
         let (e, e1_in_h) = match self.mode {
             OuterMode::Lookahead | OuterMode::Crab => {
                 let floor = self.h_floor;
@@ -264,7 +246,7 @@ impl OuterGeometry {
                 } else {
                     e_m[0]
                 };
-                (e_m - Vector2::new(s_dir * l, 0.0), e1)
+                (e_m - Vector2::new(s_dir * self.lookahead_m, 0.0), e1)
             }
             OuterMode::Switch => {
                 let g = self.gamma;
@@ -291,6 +273,46 @@ fn wheel_yaw_rate_of(g: &OuterGeometry, wheel_speed: [f64; 2]) -> f64 {
     g.r * (wheel_speed[0] - wheel_speed[1]) / (2.0 * g.b)
 }
 
+/// Mode `crab`, bumpless direction change: at the change D' is moved to where P now is
+/// (M + s·l along the heading), `δ0 = P_new − D'`, and the offset eases back,
+/// `δ(t) = δ0·exp(−(t − t0)/τ_b)`, `δ̇ = −δ/τ_b` (`controller.crab.flip_blend_s`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Blend {
+    t0: f64,
+    delta0: [f64; 2],
+    tau: f64,
+}
+
+impl Blend {
+    /// Starts a blend at time `t0` from D' (`target`) to P's new place, or none when τ_b = 0.
+    fn start(g: &OuterGeometry, t0: f64, target: [f64; 2], pose: [f64; 3], s: f64) -> Option<Self> {
+        let tau = g.crab.flip_blend_s;
+        if tau <= 0.0 {
+            return None;
+        }
+        let (sn, cs) = pose[2].sin_cos();
+        let l = s * g.lookahead_m;
+        Some(Blend {
+            t0,
+            delta0: [pose[0] + l * cs - target[0], pose[1] + l * sn - target[1]],
+            tau,
+        })
+    }
+
+    /// The offset and its rate at time t.
+    fn offset(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+        let k = (-(t - self.t0).max(0.0) / self.tau).exp();
+        let d = [self.delta0[0] * k, self.delta0[1] * k];
+        (d, [-d[0] / self.tau, -d[1] / self.tau])
+    }
+
+    /// Over once the offset has decayed below 1e-12 of where it started (20 time constants
+    /// would be 2e-9: 28 leave nothing a metre-scale double can hold).
+    fn over(&self, t: f64) -> bool {
+        t - self.t0 > 28.0 * self.tau
+    }
+}
+
 /// h⁻¹ in closed form; h is invertible whenever its e_p1 ≠ 0, which both modes guarantee.
 fn h_inv(h: &Matrix2<f64>) -> Matrix2<f64> {
     let det = h[(0, 0)] * h[(1, 1)] - h[(0, 1)] * h[(1, 0)];
@@ -308,6 +330,7 @@ pub struct DobPosition {
     /// T ẋ_D' and h at the previous sample: with the wheel speeds achieved since, (27)'s drift
     /// over the last interval.
     last: Option<(Vector2<f64>, Matrix2<f64>)>,
+    blend: Option<Blend>,
 }
 
 impl DobPosition {
@@ -320,6 +343,7 @@ impl DobPosition {
             crab: CrabEstimator::new(geometry.crab),
             direction: Direction::new(),
             last: None,
+            blend: None,
         }
     }
 
@@ -349,11 +373,15 @@ impl DobPosition {
             if let Some(w) = self.crab.yaw_rate() {
                 let g = &self.geometry;
                 let w_slip = w - wheel_yaw_rate_of(g, m.wheel_speed);
-                let l = g.lookahead_at(&r).0;
-                self.observer.shift([0.0, -w_slip * 2.0 * s * l]);
+                self.observer
+                    .shift([0.0, -w_slip * 2.0 * s * g.lookahead_m]);
             }
+            let g = &self.geometry;
+            self.blend = Blend::start(g, t, g.crab_target(&r, a).0, m.pose, s);
         }
-        let f = self.geometry.frame(&r, m.pose, a, s);
+        self.blend = self.blend.filter(|b| !b.over(t));
+        let off = self.blend.map(|b| b.offset(t));
+        let f = self.geometry.frame(&r, m.pose, a, s, off);
         let (v_d, d_hat) = self.law(&f, m.wheel_speed, dt);
         PositionOutput {
             v_d,
@@ -403,6 +431,7 @@ pub struct SmcPosition {
     phi: f64,
     crab: CrabEstimator,
     direction: Direction,
+    blend: Option<Blend>,
 }
 
 impl SmcPosition {
@@ -422,6 +451,7 @@ impl SmcPosition {
             phi,
             crab: CrabEstimator::new(geometry.crab),
             direction: Direction::new(),
+            blend: None,
         }
     }
 
@@ -429,10 +459,16 @@ impl SmcPosition {
     /// `dt` only feeds the crab estimate of mode `crab`).
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
         let r = self.geometry.trajectory.sample(t);
-        let (a, s, _) =
+        let (a, s, flipped) =
             self.geometry
                 .crab_angle(&mut self.crab, &mut self.direction, &r, m.pose, dt);
-        let f = self.geometry.frame(&r, m.pose, a, s);
+        if flipped {
+            let g = &self.geometry;
+            self.blend = Blend::start(g, t, g.crab_target(&r, a).0, m.pose, s);
+        }
+        self.blend = self.blend.filter(|b| !b.over(t));
+        let off = self.blend.map(|b| b.offset(t));
+        let f = self.geometry.frame(&r, m.pose, a, s, off);
         let sw = f.e.map(|s| self.switching.apply(s, self.phi));
         let v = -(h_inv(&f.h) * (f.t_xdot + f.e * self.c_p + sw * self.k_p));
         PositionOutput {
@@ -615,6 +651,42 @@ mod tests {
         let mut slow = g;
         slow.crab.full_speed_mps = 1.5;
         assert!(crab_directions(&slow, 0.0).iter().all(|x| !x.2));
+    }
+
+    /// The bumpless direction change: at t0 the offset puts D' where P now is (e_P = 0, e_p1 =
+    /// s·l inside h, so det h = −r²·s·l/(2b) ≠ 0), it decays as exp(−(t − t0)/τ_b) with the
+    /// exact rate, and τ_b = 0 gives no blend.
+    #[test]
+    fn a_direction_change_starts_d_prime_at_p_and_eases_back() {
+        let g = geometry(OuterMode::Crab);
+        let r = g.trajectory.sample(1.0);
+        let a = CrabAngle {
+            alpha: 0.3,
+            rate: 0.1,
+        };
+        let pose = [r.p[0] + 0.05, r.p[1] - 0.2, 2.0];
+        let s = -1.0;
+        let target = g.crab_target(&r, a).0;
+        let b = Blend::start(&g, 1.0, target, pose, s).expect("τ_b > 0");
+        let f = g.frame(&r, pose, a, s, Some(b.offset(1.0)));
+        assert!(f.e.norm() < 1e-12, "e_P = {:?}", f.e);
+        let det = f.h.determinant();
+        let want = -g.r * g.r * s * g.lookahead_m / (2.0 * g.b);
+        assert!((det - want).abs() < 1e-12, "det h {det}, want {want}");
+        let tau = g.crab.flip_blend_s;
+        let (d0, _) = b.offset(1.0);
+        let (d1, v1) = b.offset(1.0 + tau);
+        let h = 1e-6;
+        let (dp, _) = b.offset(1.0 + tau + h);
+        let (dm, _) = b.offset(1.0 + tau - h);
+        for k in 0..2 {
+            assert!((d1[k] - d0[k] / std::f64::consts::E).abs() < 1e-12);
+            assert!((v1[k] - (dp[k] - dm[k]) / (2.0 * h)).abs() < 1e-6);
+        }
+        assert!(!b.over(1.0 + 27.0 * tau) && b.over(1.0 + 29.0 * tau));
+        let mut jump = g;
+        jump.crab.flip_blend_s = 0.0;
+        assert_eq!(Blend::start(&jump, 1.0, target, pose, s), None);
     }
 
     /// At a reversal d̂_p2 moves by exactly what the reversal changes in d_p2 = −ω_s·e_p1 − η̇
@@ -1084,7 +1156,9 @@ mod tests {
     /// target is then the crab advance with the held α̂ and zero rate.
     #[test]
     fn smc_crab_resume_restarts_the_crab_differences() {
-        let cfg = config(OuterMode::Crab, ControllerKind::Smc);
+        let mut cfg = config(OuterMode::Crab, ControllerKind::Smc);
+        // Without the lead, so that the held α̂ is the filtered direction itself.
+        cfg.controller.crab.lead_filter_s = 0.0;
         let g = OuterGeometry::from_config(&cfg);
         let dt = 0.004;
         let mut pc = PositionController::from_config(&cfg);

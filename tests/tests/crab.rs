@@ -79,6 +79,49 @@ fn crab_beats_lookahead_under_slip() -> Result<()> {
     Ok(())
 }
 
+/// Issue 8's targets without a torque limit, under all of SPEC §2: the oval's steady mean ≤ 5 mm
+/// and max ≤ 10 mm, settled within 2 cm; the heart's tracking mean ≤ 5 mm and max ≤ 20 mm. The
+/// oval's mean needs the lead on α̂ (`controller.crab.lead_filter_s`): without it the filter's
+/// lag leaves τ·α̇·l ≈ 6 mm.
+#[test]
+fn crab_meets_the_unlimited_targets_on_both_scenarios() -> Result<()> {
+    let m = |sets: &[(&str, &str)]| -> Result<Metrics> {
+        let c = config(sets);
+        let rows = simulate(&c).map_err(|e| anyhow::anyhow!("{e}"))?;
+        Ok(Metrics::of(&rows, &c))
+    };
+    let oval = m(&[("controller.outer_mode", "crab")])?;
+    let e = &oval.error;
+    ensure!(
+        e.steady_mean_m <= 0.005 && e.steady_max_m <= 0.010 && oval.settling_s.is_some(),
+        "oval {} / {} m, settled {:?}",
+        e.steady_mean_m,
+        e.steady_max_m,
+        oval.settling_s
+    );
+    let heart = m(&[
+        ("controller.outer_mode", "crab"),
+        ("scenario.name", "heart"),
+    ])?;
+    let e = &heart.error;
+    ensure!(
+        e.tracking_mean_m <= 0.005 && e.tracking_max_m <= 0.020,
+        "heart tracking {} / {} m",
+        e.tracking_mean_m,
+        e.tracking_max_m
+    );
+    let lagging = m(&[
+        ("controller.outer_mode", "crab"),
+        ("controller.crab.lead_filter_s", "0"),
+    ])?;
+    ensure!(
+        lagging.error.steady_mean_m > 0.005,
+        "without the lead {} m",
+        lagging.error.steady_mean_m
+    );
+    Ok(())
+}
+
 /// The oval under all of SPEC §2 with a 20 N·m torque limit: `crab` meets issue 8's limited
 /// targets (steady mean ≤ 8 mm, max ≤ 30 mm) because it reverses its drive direction where the
 /// crab angle passes ±90° (`flip_angle_rad`). Without reversing (`flip_angle_rad = π`) the same

@@ -765,7 +765,7 @@ fn rate_grid_bullet(w: &mut String, outcomes: &[Outcome], sw: &Sweep, inner: &st
 }
 
 /// §5.7: the new controller beside the paper's, against the issue's targets; the smallest
-/// torque limits; why the heart cannot be done at the target limit; its look-ahead sweep.
+/// torque limits; why the heart is lost at the target limit; its look-ahead sweep.
 fn new_controller(w: &mut String, outcomes: &[Outcome]) {
     let _ = writeln!(
         w,
@@ -1077,8 +1077,8 @@ fn heart_under_the_target_limit(w: &mut String, outcomes: &[Outcome]) {
     let first_later = cusps.iter().copied().find(|c| *c > 0.0);
     let _ = writeln!(
         w,
-        "Why the heart cannot be done at {TARGET_TORQUE_NM} N·m, from the runs. First, at that \
-         limit:\n"
+        "Why our controllers lose the heart at {TARGET_TORQUE_NM} N·m, from the runs (what these \
+         laws ask for, not a proof that no law could do it). First, at that limit:\n"
     );
     let at = |sc, v| sweep_point(outcomes, SWEEP_TORQUE_LIMIT, sc, v, TARGET_TORQUE_NM);
     let mut in_approach = 0;

@@ -818,7 +818,12 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
          lateral slip is as fast as the path) it reverses its drive direction too, following the \
          smooth branch of the crab angle instead of the kink that turning back in forward drive \
          takes; d̂_p2 is shifted by the −ω_s·e_p1 change that the reversal itself makes (ω_s \
-         the slip's yaw rate, poses minus wheels). With a torque \
+         the slip's yaw rate, poses minus wheels). The rotation uses α̂ + τ·ᾱ̇, ᾱ̇ α̂'s rate \
+         low-passed over {} s, which cancels the filter's lag τ·α̇ where α turns steadily (the \
+         oval: α̇ = 1 rad/s, a lag of τ·α̇·l ≈ 6 mm without it). Where the drive direction changes \
+         at a stop of the reference, D' starts where P now is and eases back with the time \
+         constant {} s (bumpless, instead of a 2l jump of e_P through the singularity of h). \
+         With a torque \
          limit the position loop rate-limits v_d to the share {} of the wheel acceleration the \
          limit can give (`controller.accel_share`).\n\
          - **Lockstep schedule**: plant tick {} ms with RK4 ({} substep(s)), inner loop every \
@@ -840,6 +845,8 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
         c.crab.min_speed_mps,
         c.crab.full_speed_mps,
         c.crab.flip_angle_rad,
+        c.crab.lead_filter_s,
+        c.crab.flip_blend_s,
         c.accel_share,
         1000.0 * base.rates.plant_dt(),
         base.plant.substeps,
