@@ -408,6 +408,10 @@ pub struct CrabParams {
     /// reference, D' is first moved to P's new place and eased back with this time constant, s
     /// (bumpless: e_P and e_p1 do not jump through the singularity of h). 0 = jump.
     pub flip_blend_s: f64,
+    /// `controller.crab.fade_s`: the rotation is faded in (out) with this time constant once M
+    /// is within l of D (farther than 2l), s: off track, as in a transient or after a stall, the
+    /// law is `lookahead`'s. 0 = always applied.
+    pub fade_s: f64,
 }
 
 impl Default for CrabParams {
@@ -420,6 +424,7 @@ impl Default for CrabParams {
             flip_angle_rad: 1.6,
             lead_filter_s: 0.7,
             flip_blend_s: 0.2,
+            fade_s: 0.2,
         }
     }
 }
@@ -894,6 +899,11 @@ impl Config {
                 Range::NonNegative,
             ),
             (
+                "controller.crab.fade_s",
+                self.controller.crab.fade_s,
+                Range::NonNegative,
+            ),
+            (
                 "controller.accel_share",
                 self.controller.accel_share,
                 Range::Positive,
@@ -1250,6 +1260,11 @@ mod tests {
                 "controller.crab.flip_blend_s",
                 |c| c.controller.crab.flip_blend_s = 0.0,
                 |c| c.controller.crab.flip_blend_s = -1e-12,
+            ),
+            (
+                "controller.crab.fade_s",
+                |c| c.controller.crab.fade_s = 0.0,
+                |c| c.controller.crab.fade_s = f64::NEG_INFINITY,
             ),
             (
                 "scenario.start_pose",

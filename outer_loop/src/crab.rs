@@ -28,6 +28,15 @@
 //! `lead_filter_s` = 0.1 s holds the oval at 20 N·m to 11.9 / 63.1 mm, 0.7 s to 2.1 / 5.3 mm).
 //! Beyond ±`max_angle_rad`, unless the direction may reverse, the led estimate is clipped there.
 //!
+//! Only on track ([`CrabEstimator::fade`], `controller.crab.fade_s`). The rotation corrects the
+//! small offset of a robot that tracks; off track its estimate describes a transient (after a
+//! 250 ms stall of the velocity loop the robot has coasted 0.4 m under the slip), and rotating
+//! D' by it sent M to e_p1 ≈ 0, the singular region of h (measured: +97 to +289 mm of steady
+//! error after three such stalls). So the rotation is weighted by w, an exact first order with
+//! time constant `fade_s` towards 1 once M is within l of D and towards 0 while it is farther
+//! than 2l (unchanged between), and off track the law is `lookahead`'s (measured with
+//! `fade_s` = 0.2 s: the full campaign's 17 stall cases pass).
+//!
 //! The drive direction ([`Direction`]). A differential-drive robot can follow a path forwards
 //! or backwards. Where the reference stops and leaves in the opposite direction (the heart's
 //! cusps), turning round on the spot under lateral slip sends P through the singular region of
@@ -85,6 +94,8 @@ pub struct CrabEstimator {
     sign: f64,
     /// α̂'s rate, low-passed over `lead_filter_s`.
     rate_lp: f64,
+    /// The weight of the rotation (`fade_s`) and where it is heading (0 or 1).
+    fade: (f64, f64),
 }
 
 fn wrap_pi(a: f64) -> f64 {
@@ -103,7 +114,31 @@ impl CrabEstimator {
             alpha: 0.0,
             sign: 1.0,
             rate_lp: 0.0,
+            fade: (0.0, 0.0),
         }
+    }
+
+    /// The rotation's weight w and its rate (`controller.crab.fade_s` > 0): heading for 1 once
+    /// M is within `l` of D (`dist`), for 0 while it is farther than 2l, unchanged between; an
+    /// exact first order over `dt`. (1, 0) when `fade_s` = 0.
+    pub fn fade(&mut self, dist: f64, l: f64, dt: f64) -> (f64, f64) {
+        let tau = self.params.fade_s;
+        if tau <= 0.0 {
+            return (1.0, 0.0);
+        }
+        let (w, mut goal) = self.fade;
+        if dist < l {
+            goal = 1.0;
+        } else if dist > 2.0 * l {
+            goal = 0.0;
+        }
+        if !(dt > 0.0 && dt.is_finite()) {
+            self.fade = (w, goal);
+            return (w, 0.0);
+        }
+        let next = goal + (w - goal) * (-dt / tau).exp();
+        self.fade = (next, goal);
+        (next, (next - w) / dt)
     }
 
     /// The low-passed yaw rate θ̇ of the poses (same filter), rad/s, once known: with the wheel
@@ -314,6 +349,7 @@ mod tests {
             flip_angle_rad: 1.7,
             lead_filter_s: 0.0,
             flip_blend_s: 0.0,
+            fade_s: 0.0,
         }
     }
 
@@ -418,6 +454,33 @@ mod tests {
             }
             advance(&mut pose, alpha.cos(), alpha.sin(), 0.0, dt);
         }
+    }
+
+    /// The on-track weight: without `fade_s` always (1, 0); with it, 0 while far (start), an exact
+    /// first order towards 1 once within l (1 − 1/e after one time constant), held between l
+    /// and 2l, towards 0 beyond 2l; the rate returned is the change over the step.
+    #[test]
+    fn the_rotation_fades_in_on_track_and_out_off_it() {
+        let dt = 0.004;
+        let mut off = CrabEstimator::new(params());
+        assert_eq!(off.fade(5.0, 0.1, dt), (1.0, 0.0));
+        let mut est = CrabEstimator::new(CrabParams {
+            fade_s: 0.2,
+            ..params()
+        });
+        assert_eq!(est.fade(0.5, 0.1, dt), (0.0, 0.0));
+        let mut w = 0.0;
+        for _ in 0..50 {
+            let (next, rate) = est.fade(0.05, 0.1, dt);
+            assert!((rate - (next - w) / dt).abs() < 1e-12);
+            w = next;
+        }
+        assert!((w - (1.0 - (-1.0f64).exp())).abs() < 1e-12, "w = {w}");
+        let (held, _) = est.fade(0.15, 0.1, dt);
+        assert!(held > w, "between l and 2l it keeps heading for 1");
+        let (out, rate) = est.fade(0.25, 0.1, dt);
+        assert!(out < held && rate < 0.0, "beyond 2l it fades out");
+        assert_eq!(est.fade(0.25, 0.1, 0.0), (out, 0.0), "no time, no change");
     }
 
     /// α̂ never passes flip_angle: no reversal, the same estimate as `update_in` while within

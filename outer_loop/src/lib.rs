@@ -130,15 +130,21 @@ impl OuterGeometry {
                 let (s, flipped) = dir.update(v, pose[2], self.v0);
                 let never = self.crab.flip_angle_rad >= std::f64::consts::PI;
                 // Reverse only while tracking: M within l of D and the reference at full speed.
-                let far = (r.p[0] - pose[0]).hypot(r.p[1] - pose[1]) > self.lookahead_m;
+                let dist = (r.p[0] - pose[0]).hypot(r.p[1] - pose[1]);
+                let far = dist > self.lookahead_m;
+                let (w, w_dot) = est.fade(dist, self.lookahead_m, dt);
+                let faded = |a: CrabAngle| CrabAngle {
+                    alpha: w * a.alpha,
+                    rate: w * a.rate + w_dot * a.alpha,
+                };
                 if flipped || never || far || v[0].hypot(v[1]) < self.crab.full_speed_mps {
-                    return (est.update_in(pose, dt, s), s, flipped);
+                    return (faded(est.update_in(pose, dt, s)), s, flipped);
                 }
                 let (a, reversed) = est.update_reversing(pose, dt, s);
                 if reversed {
                     dir.reverse();
                 }
-                (a, dir.sign(), reversed)
+                (faded(a), dir.sign(), reversed)
             }
             _ => (CrabAngle::default(), 1.0, false),
         }
@@ -618,7 +624,9 @@ mod tests {
     /// flip_angle = π it never reverses and α̂ is held within max_angle.
     #[test]
     fn crab_reverses_only_while_tracking_at_full_speed() {
-        let g = geometry(OuterMode::Crab);
+        let mut g = geometry(OuterMode::Crab);
+        // The estimate itself, not faded in by the on-track weight (crab.rs tests that).
+        g.crab.fade_s = 0.0;
         let on = crab_directions(&g, 0.0);
         let flips: Vec<usize> = (0..on.len()).filter(|&i| on[i].2).collect();
         assert_eq!(flips.len(), 1, "{flips:?}");
@@ -1157,8 +1165,10 @@ mod tests {
     #[test]
     fn smc_crab_resume_restarts_the_crab_differences() {
         let mut cfg = config(OuterMode::Crab, ControllerKind::Smc);
-        // Without the lead, so that the held α̂ is the filtered direction itself.
+        // Without the lead and the on-track weight, so that the held α̂ is the filtered
+        // direction itself.
         cfg.controller.crab.lead_filter_s = 0.0;
+        cfg.controller.crab.fade_s = 0.0;
         let g = OuterGeometry::from_config(&cfg);
         let dt = 0.004;
         let mut pc = PositionController::from_config(&cfg);

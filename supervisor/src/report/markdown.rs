@@ -823,6 +823,8 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
          oval: α̇ = 1 rad/s, a lag of τ·α̇·l ≈ 6 mm without it). Where the drive direction changes \
          at a stop of the reference, D' starts where P now is and eases back with the time \
          constant {} s (bumpless, instead of a 2l jump of e_P through the singularity of h). \
+         The rotation is applied on track only: it fades in with the time constant {} s once M \
+         is within l of D and out while M is farther than 2l, where the law is `lookahead`'s. \
          With a torque \
          limit the position loop rate-limits v_d to the share {} of the wheel acceleration the \
          limit can give (`controller.accel_share`).\n\
@@ -847,6 +849,7 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
         c.crab.flip_angle_rad,
         c.crab.lead_filter_s,
         c.crab.flip_blend_s,
+        c.crab.fade_s,
         c.accel_share,
         1000.0 * base.rates.plant_dt(),
         base.plant.substeps,
