@@ -94,6 +94,9 @@ fn check_stack_part(j: &serde_json::Value) {
             "stack",
             "end_to_end",
             "stack_failure",
+            "ipc_one_way",
+            "ipc_one_way_absent",
+            "inner_p99_over_ipc_one_way_p99",
             "plant_lag_max_ms",
             "png",
             "csv",
@@ -118,6 +121,15 @@ fn check_stack_part(j: &serde_json::Value) {
         assert!(s["deadline_misses"].is_u64(), "{n}");
     }
     check_wake(&l["end_to_end"], "end_to_end");
+    assert!(l["ipc_one_way_absent"].is_null(), "{l}");
+    check_wake(&l["ipc_one_way"], "ipc_one_way");
+    let r = l["inner_p99_over_ipc_one_way_p99"].as_f64().unwrap_or(0.0);
+    let want = stack[1]["wake"]["p99_us"].as_f64().unwrap_or(f64::NAN)
+        / l["ipc_one_way"]["p99_us"].as_f64().unwrap_or(f64::NAN);
+    assert!(
+        (r - want).abs() < 1e-9 * want.abs().max(1.0),
+        "{r} vs {want}"
+    );
 }
 
 #[test]

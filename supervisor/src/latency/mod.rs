@@ -10,7 +10,9 @@
 //! loop: one iceoryx2 wake-up on top of the plant's) to the thread running. Per series:
 //! min/p50/p99/p99.9/max, the spread p99 − min (jitter), deadline misses (cyclictest: wake-ups
 //! a whole period late; the loops: their budget model, lateness + compute > budget), compute
-//! time, and the ratio of its p99 to cyclictest's. Outputs: a table, `--json`, and in DIR one
+//! time, and the ratio of its p99 to cyclictest's. After the stack, still under the load, the
+//! bare iceoryx2 one-way wake-up of `bench stack`'s ping-pong (same priority, rate and
+//! duration), and the inner loop's p99 over its p99. Outputs: a table, `--json`, and in DIR one
 //! histogram PNG per load (log counts over µs, one series per loop plus cyclictest) and the
 //! raw histograms as CSV.
 //!
@@ -120,6 +122,15 @@ pub struct LoadResult {
     pub end_to_end: Option<Wake>,
     /// The stack run's failure, if any.
     pub stack_failure: Option<String>,
+    /// The bare iceoryx2 one-way wake-up (`bench stack`'s ping-pong, published → the other
+    /// process running), measured right after the stack under the same load, at the plant's
+    /// priority and rate for the same duration.
+    pub ipc_one_way: Option<Wake>,
+    /// Why `ipc_one_way` is absent.
+    pub ipc_one_way_absent: Option<String>,
+    /// The inner loop's wake p99 over the bare one-way wake-up p99 (issue 9's target ≤ 1.2×: the
+    /// inner loop adds one iceoryx2 wake-up to the plant's, nothing more).
+    pub inner_p99_over_ipc_one_way_p99: Option<f64>,
     /// How far the plant fell behind real time at most, ms.
     pub plant_lag_max_ms: Option<f64>,
     /// The histogram picture.
@@ -333,6 +344,18 @@ impl LatencyOptions {
         };
         let log = self.out_dir.join(format!("stack-{}.mcap", kind.name()));
         let stack = run_stack(self, &[], &log);
+        // The bare hand-off the inner loop's wake-up is judged against, under the same load.
+        let hz = self.cfg.rates.plant_hz as f64;
+        let rounds = ((self.duration_s * hz).ceil() as u64).max(100);
+        let one_way = crate::stack::pingpong::ping_pong(
+            &self.supervisor,
+            prio,
+            hz,
+            rounds,
+            (rounds / 10).min(200),
+        )
+        .map(|pp| Wake::from(&pp.one_way))
+        .map_err(|e| format!("the bare iceoryx2 ping-pong failed: {e}"));
         drop(load);
         let mut r = LoadResult {
             load: kind.name().into(),
@@ -342,10 +365,17 @@ impl LatencyOptions {
             stack: Vec::new(),
             end_to_end: None,
             stack_failure: None,
+            ipc_one_way: None,
+            ipc_one_way_absent: None,
+            inner_p99_over_ipc_one_way_p99: None,
             plant_lag_max_ms: None,
             png: None,
             csv: None,
         };
+        match one_way {
+            Ok(w) => r.ipc_one_way = Some(w),
+            Err(e) => r.ipc_one_way_absent = Some(e),
+        }
         match stack {
             Err(e) => r.stack_failure = Some(e),
             Ok(j) => {
@@ -365,6 +395,13 @@ impl LatencyOptions {
                     }
                 }
             }
+        }
+        if let (Some(w), Some(inner)) = (
+            &r.ipc_one_way,
+            r.stack.iter().find(|s| s.name == "inner_loop"),
+        ) {
+            r.inner_p99_over_ipc_one_way_p99 =
+                (w.p99_us > 0.0).then(|| inner.wake.p99_us / w.p99_us);
         }
         if let Some(c) = &r.cyclictest {
             let base = c.wake.p99_us;
@@ -596,6 +633,22 @@ impl LatencyReport {
                     e.max_us,
                     l.plant_lag_max_ms.unwrap_or(0.0)
                 );
+            }
+            match (&l.ipc_one_way, &l.ipc_one_way_absent) {
+                (Some(w), _) => {
+                    let _ = writeln!(
+                        s,
+                        "  bare iceoryx2 one-way wake-up p50/p99/max: {:.1}/{:.1}/{:.1} µs; inner_loop wake p99 = {} of its p99",
+                        w.p50_us,
+                        w.p99_us,
+                        w.max_us,
+                        ratio(l.inner_p99_over_ipc_one_way_p99)
+                    );
+                }
+                (None, Some(why)) => {
+                    let _ = writeln!(s, "  bare iceoryx2 one-way wake-up: {why}");
+                }
+                (None, None) => {}
             }
             if let Some(f) = &l.stack_failure {
                 let _ = writeln!(s, "  the stack run failed: {f}");
