@@ -434,9 +434,16 @@ mod tests {
         };
         let (mut plain, mut led) = (CrabEstimator::new(base), CrabEstimator::new(lead));
         let mut pose = [0.0, 0.0, 0.0];
+        let mut prev: Option<f64> = None;
         for i in 0..600 {
             let alpha = 0.2 + i as f64 * dt;
             let (p, l) = (plain.update(pose, dt), led.update(pose, dt));
+            if let Some(a0) = prev.filter(|_| i > 1) {
+                // The rate returned is the led angle's own, also while the rate filter settles.
+                let fd = (l.alpha - a0) / dt;
+                assert!((l.rate - fd).abs() < 1e-6, "{i}: rate {} vs {fd}", l.rate);
+            }
+            prev = Some(l.alpha);
             if i > 500 {
                 // α̂ is the angle measured over the last step, whose midpoint was dt/2 ago.
                 let want = alpha - 0.5 * dt;
@@ -454,6 +461,15 @@ mod tests {
             }
             advance(&mut pose, alpha.cos(), alpha.sin(), 0.0, dt);
         }
+        // A sample without elapsed time changes nothing: the same led angle, no rate.
+        let before = led.update(pose, dt);
+        let still = led.update(pose, 0.0);
+        assert_eq!(still.alpha, before.alpha, "dt = 0 keeps the lead");
+        assert_eq!(still.rate, 0.0);
+        // A change of direction restarts α̂ from 0 and drops the rate the lead had.
+        let turned = led.update_in(pose, dt, -1.0);
+        assert!(turned.alpha.abs() < 1e-12, "restarted: {}", turned.alpha);
+        assert_eq!(turned.rate, 0.0);
     }
 
     /// The on-track weight: without `fade_s` always (1, 0); with it, 0 while far (start), an exact

@@ -678,6 +678,12 @@ mod tests {
         let b = Blend::start(&g, 1.0, target, pose, s).expect("τ_b > 0");
         let f = g.frame(&r, pose, a, s, Some(b.offset(1.0)));
         assert!(f.e.norm() < 1e-12, "e_P = {:?}", f.e);
+        // The offset's rate is fed forward: T (ẋ_D' + δ̇).
+        let (target_dot, (_, d_dot)) = (g.crab_target(&r, a).1, b.offset(1.0));
+        let (sn, cs) = pose[2].sin_cos();
+        let v = [target_dot[0] + d_dot[0], target_dot[1] + d_dot[1]];
+        let want = [cs * v[0] + sn * v[1], -sn * v[0] + cs * v[1]];
+        assert!((f.t_xdot[0] - want[0]).abs() < 1e-12 && (f.t_xdot[1] - want[1]).abs() < 1e-12);
         let det = f.h.determinant();
         let want = -g.r * g.r * s * g.lookahead_m / (2.0 * g.b);
         assert!((det - want).abs() < 1e-12, "det h {det}, want {want}");
@@ -695,6 +701,41 @@ mod tests {
         let mut jump = g;
         jump.crab.flip_blend_s = 0.0;
         assert_eq!(Blend::start(&jump, 1.0, target, pose, s), None);
+    }
+
+    /// Both laws, mode `crab`: a heading against the reference as it leaves its stop changes the
+    /// drive direction at the first step; from then on the target is the blended D', which
+    /// starts where P now is (e_P = 0) and eases back to the crab advance.
+    #[test]
+    fn both_laws_blend_after_a_change_of_direction() {
+        let mut cfg = config(OuterMode::Crab, ControllerKind::Dob);
+        cfg.scenario.name = msgs::config::ScenarioKind::Heart;
+        let dt = 0.004;
+        for kind in [ControllerKind::Dob, ControllerKind::Smc] {
+            cfg.controller.kind = kind;
+            let g = OuterGeometry::from_config(&cfg);
+            let mut pc = PositionController::from_config(&cfg);
+            let t0 = 20.5;
+            let r = g.trajectory.sample(t0);
+            let back = r.v[1].atan2(r.v[0]) + std::f64::consts::PI;
+            let pose = [r.p[0] + 0.1, r.p[1] - 0.05, back];
+            let first = pc.step(t0, &measured(pose), dt);
+            assert!(
+                (first.e_p[0].hypot(first.e_p[1])) < 1e-12,
+                "{kind:?}: e_P {:?}",
+                first.e_p
+            );
+            let t1 = t0 + dt;
+            let next = pc.step(t1, &measured(pose), dt);
+            let raw = g
+                .crab_target(&g.trajectory.sample(t1), CrabAngle::default())
+                .0;
+            let moved = (next.target[0] - raw[0]).hypot(next.target[1] - raw[1]);
+            assert!(
+                moved > 1e-3,
+                "{kind:?}: the blend still holds D' off its place"
+            );
+        }
     }
 
     /// At a reversal d̂_p2 moves by exactly what the reversal changes in d_p2 = −ω_s·e_p1 − η̇
