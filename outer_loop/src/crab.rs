@@ -499,6 +499,28 @@ mod tests {
         assert_eq!(est.fade(0.25, 0.1, 0.0), (out, 0.0), "no time, no change");
     }
 
+    /// A change of direction with the lead on: the estimate restarts at the angle measured from
+    /// the new direction of travel, with no lead (the rate filter restarts too). Here the robot
+    /// moves at 0.3 rad from straight backwards: held forwards (beyond max_angle), −0.3 rad
+    /// once it drives backwards.
+    #[test]
+    fn a_change_of_direction_restarts_the_lead() {
+        let dt = 0.004;
+        let mut est = CrabEstimator::new(CrabParams {
+            lead_filter_s: 0.1,
+            ..params()
+        });
+        let mut pose = [0.0, 0.0, 0.0];
+        let (fwd, lat) = (-(0.3f64.cos()), 0.3f64.sin());
+        for _ in 0..50 {
+            let a = est.update_in(pose, dt, 1.0);
+            assert_eq!(a.alpha, 0.0, "held beyond max_angle");
+            advance(&mut pose, fwd, lat, 0.0, dt);
+        }
+        let back = est.update_in(pose, dt, -1.0);
+        assert!((back.alpha + 0.3).abs() < 1e-9, "α̂ = {}", back.alpha);
+    }
+
     /// α̂ never passes flip_angle: no reversal, the same estimate as `update_in` while within
     /// max_angle.
     #[test]
