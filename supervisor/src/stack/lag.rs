@@ -61,10 +61,15 @@ impl LagMonitor {
 /// The one-line message of an overrun, e.g. `plant cannot hold 10000 Hz on this machine: 1.0 s
 /// behind real time at tick 23456 (realtime.max_lag_ms = 1000)`.
 pub fn overrun_message(plant_hz: u32, o: &Overrun, bound_ms: u32) -> String {
+    // Seconds from 1 s on; below, milliseconds (a 2 ms bound would otherwise read "0.0 s").
+    let behind = if o.lag_ns >= 1_000_000_000 {
+        format!("{:.1} s", o.lag_ns as f64 / 1e9)
+    } else {
+        format!("{:.1} ms", o.lag_ns as f64 / 1e6)
+    };
     format!(
-        "plant cannot hold {plant_hz} Hz on this machine: {:.1} s behind real time at tick {} \
+        "plant cannot hold {plant_hz} Hz on this machine: {behind} behind real time at tick {} \
          (realtime.max_lag_ms = {bound_ms})",
-        o.lag_ns as f64 / 1e9,
         o.tick
     )
 }
@@ -99,7 +104,15 @@ mod tests {
         assert_eq!(trips.len(), 1);
         assert_eq!(trips[0].tick, 201);
         let msg = overrun_message(10_000, &trips[0], 100);
-        assert!(msg.starts_with("plant cannot hold 10000 Hz on this machine: 0.1 s behind"));
+        assert!(
+            msg.starts_with("plant cannot hold 10000 Hz on this machine: 100.5 ms behind"),
+            "{msg}"
+        );
+        let late = Overrun {
+            lag_ns: 9_100_000_000,
+            ..trips[0]
+        };
+        assert!(overrun_message(10_000, &late, 1000).contains(": 9.1 s behind real time"));
         assert!(m.worst_ns() > 400 * MS);
     }
 }
