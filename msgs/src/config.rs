@@ -408,7 +408,7 @@ pub struct CrabParams {
     /// reference, D' is first moved to P's new place and eased back with this time constant, s
     /// (bumpless: e_P and e_p1 do not jump through the singularity of h). 0 = jump.
     pub flip_blend_s: f64,
-    /// `controller.crab.fade_s`: the rotation is faded in (out) with this time constant once M
+    /// `controller.crab.fade_s`: the rotation is faded in (out), smoothly over this time, once M
     /// is within l of D (farther than 2l), s: off track, as in a transient or after a stall, the
     /// law is `lookahead`'s. 0 = always applied.
     pub fade_s: f64,
@@ -424,7 +424,7 @@ impl Default for CrabParams {
             flip_angle_rad: 1.6,
             lead_filter_s: 0.7,
             flip_blend_s: 0.2,
-            fade_s: 0.2,
+            fade_s: 0.5,
         }
     }
 }

@@ -32,10 +32,12 @@
 //! small offset of a robot that tracks; off track its estimate describes a transient (after a
 //! 250 ms stall of the velocity loop the robot has coasted 0.4 m under the slip), and rotating
 //! D' by it sent M to e_p1 ≈ 0, the singular region of h (measured: +97 to +289 mm of steady
-//! error after three such stalls). So the rotation is weighted by w, an exact first order with
-//! time constant `fade_s` towards 1 once M is within l of D and towards 0 while it is farther
-//! than 2l (unchanged between), and off track the law is `lookahead`'s (measured with
-//! `fade_s` = 0.2 s: the full campaign's 17 stall cases pass).
+//! error after three such stalls). So the rotation is weighted by w = 3p² − 2p³, its phase p
+//! moving at 1/`fade_s` towards 1 once M is within l of D and towards 0 while it is farther
+//! than 2l (unchanged between), and off track the law is `lookahead`'s (measured: the full
+//! campaign's 17 stall cases pass). w's rate starts and ends at 0: a first order, whose rate
+//! jumps, stepped D' by l·α̂/τ per second and asked for 989 N·m on the oval where M first came
+//! within l (0.5 s of smooth fade: 36 N·m, as without the fade).
 //!
 //! The drive direction ([`Direction`]). A differential-drive robot can follow a path forwards
 //! or backwards. Where the reference stops and leaves in the opposite direction (the heart's
@@ -94,7 +96,7 @@ pub struct CrabEstimator {
     sign: f64,
     /// α̂'s rate, low-passed over `lead_filter_s`.
     rate_lp: f64,
-    /// The weight of the rotation (`fade_s`) and where it is heading (0 or 1).
+    /// The phase of the rotation's weight (`fade_s`) and where it is heading (0 or 1).
     fade: (f64, f64),
 }
 
@@ -118,27 +120,34 @@ impl CrabEstimator {
         }
     }
 
-    /// The rotation's weight w and its rate (`controller.crab.fade_s` > 0): heading for 1 once
-    /// M is within `l` of D (`dist`), for 0 while it is farther than 2l, unchanged between; an
-    /// exact first order over `dt`. (1, 0) when `fade_s` = 0.
+    /// The rotation's weight w and its rate (`controller.crab.fade_s` > 0): a phase p moves
+    /// towards 1 at 1/`fade_s` once M is within `l` of D (`dist`), towards 0 while it is farther
+    /// than 2l, and stays between; `w = 3p² − 2p³`, so w and its rate are continuous (a rate
+    /// that jumped would step D' and so v_d). (1, 0) when `fade_s` = 0.
     pub fn fade(&mut self, dist: f64, l: f64, dt: f64) -> (f64, f64) {
-        let tau = self.params.fade_s;
-        if tau <= 0.0 {
+        let dur = self.params.fade_s;
+        if dur <= 0.0 {
             return (1.0, 0.0);
         }
-        let (w, mut goal) = self.fade;
+        let (p, mut goal) = self.fade;
         if dist < l {
             goal = 1.0;
         } else if dist > 2.0 * l {
             goal = 0.0;
         }
+        let smooth = |p: f64| p * p * (3.0 - 2.0 * p);
         if !(dt > 0.0 && dt.is_finite()) {
-            self.fade = (w, goal);
-            return (w, 0.0);
+            self.fade = (p, goal);
+            return (smooth(p), 0.0);
         }
-        let next = goal + (w - goal) * (-dt / tau).exp();
+        let step = dt / dur;
+        let next = if goal > p {
+            (p + step).min(goal)
+        } else {
+            (p - step).max(goal)
+        };
         self.fade = (next, goal);
-        (next, (next - w) / dt)
+        (smooth(next), (smooth(next) - smooth(p)) / dt)
     }
 
     /// The low-passed yaw rate θ̇ of the poses (same filter), rad/s, once known: with the wheel
@@ -472,9 +481,10 @@ mod tests {
         assert_eq!(turned.rate, 0.0);
     }
 
-    /// The on-track weight: without `fade_s` always (1, 0); with it, 0 while far (start), an exact
-    /// first order towards 1 once within l (1 − 1/e after one time constant), held between l
-    /// and 2l, towards 0 beyond 2l; the rate returned is the change over the step.
+    /// The on-track weight: without `fade_s` always (1, 0); with it, 0 while far (start), then
+    /// w = 3p² − 2p³ with p rising at 1/fade_s once within l (w = 1/2 at half the fade time, its
+    /// rate 0 at the start and at the end), held between l and 2l, falling beyond 2l; the rate
+    /// returned is the change over the step.
     #[test]
     fn the_rotation_fades_in_on_track_and_out_off_it() {
         let dt = 0.004;
@@ -486,16 +496,30 @@ mod tests {
         });
         assert_eq!(est.fade(0.5, 0.1, dt), (0.0, 0.0));
         let mut w = 0.0;
-        for _ in 0..50 {
+        let mut rates = Vec::new();
+        for _ in 0..25 {
             let (next, rate) = est.fade(0.05, 0.1, dt);
             assert!((rate - (next - w) / dt).abs() < 1e-12);
+            rates.push(rate);
             w = next;
         }
-        assert!((w - (1.0 - (-1.0f64).exp())).abs() < 1e-12, "w = {w}");
+        assert!((w - 0.5).abs() < 1e-12, "w = {w} at half the fade");
+        assert!(
+            rates[0] < 0.1 * rates[24],
+            "the rate starts near 0: {rates:?}"
+        );
         let (held, _) = est.fade(0.15, 0.1, dt);
         assert!(held > w, "between l and 2l it keeps heading for 1");
+        for _ in 0..40 {
+            est.fade(0.05, 0.1, dt);
+        }
+        assert_eq!(
+            est.fade(0.05, 0.1, dt),
+            (1.0, 0.0),
+            "settled at 1 with no rate"
+        );
         let (out, rate) = est.fade(0.25, 0.1, dt);
-        assert!(out < held && rate < 0.0, "beyond 2l it fades out");
+        assert!(out < 1.0 && rate < 0.0, "beyond 2l it fades out");
         assert_eq!(est.fade(0.25, 0.1, 0.0), (out, 0.0), "no time, no change");
     }
 

@@ -823,7 +823,7 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
          oval: α̇ = 1 rad/s, a lag of τ·α̇·l ≈ 6 mm without it). Where the drive direction changes \
          at a stop of the reference, D' starts where P now is and eases back with the time \
          constant {} s (bumpless, instead of a 2l jump of e_P through the singularity of h). \
-         The rotation is applied on track only: it fades in with the time constant {} s once M \
+         The rotation is applied on track only: it fades in smoothly over {} s once M \
          is within l of D and out while M is farther than 2l, where the law is `lookahead`'s. \
          With a torque \
          limit the position loop rate-limits v_d to the share {} of the wheel acceleration the \
