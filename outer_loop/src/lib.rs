@@ -317,6 +317,26 @@ impl Blend {
     fn over(&self, t: f64) -> bool {
         t - self.t0 > 28.0 * self.tau
     }
+
+    /// One step of a law's blend: started at a change of direction (`flipped`, the crab angle
+    /// `a` and direction `s` of this step), dropped once over; the offset in force at `t`.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        slot: &mut Option<Blend>,
+        g: &OuterGeometry,
+        t: f64,
+        r: &RefSample,
+        a: CrabAngle,
+        pose: [f64; 3],
+        s: f64,
+        flipped: bool,
+    ) -> Option<([f64; 2], [f64; 2])> {
+        if flipped {
+            *slot = Blend::start(g, t, g.crab_target(r, a).0, pose, s);
+        }
+        *slot = slot.filter(|b| !b.over(t));
+        slot.map(|b| b.offset(t))
+    }
 }
 
 /// h⁻¹ in closed form; h is invertible whenever its e_p1 ≠ 0, which both modes guarantee.
@@ -369,7 +389,8 @@ impl DobPosition {
             self.geometry
                 .crab_angle(&mut self.crab, &mut self.direction, &r, m.pose, dt);
         if flipped {
-            // P moved to the other side of M: e_P jumps by 2l; not a disturbance.
+            // P moved to the other side of M (without the blend e_P jumps by 2l): not a
+            // disturbance.
             self.observer.resume();
             self.last = None;
             // d_p2 = −ω_s e_p1 − η̇ of (22), ω_s the slip's yaw rate, and e_p1 ≈ s·l jumps by
@@ -382,12 +403,10 @@ impl DobPosition {
                 self.observer
                     .shift([0.0, -w_slip * 2.0 * s * g.lookahead_m]);
             }
-            let g = &self.geometry;
-            self.blend = Blend::start(g, t, g.crab_target(&r, a).0, m.pose, s);
         }
-        self.blend = self.blend.filter(|b| !b.over(t));
-        let off = self.blend.map(|b| b.offset(t));
-        let f = self.geometry.frame(&r, m.pose, a, s, off);
+        let g = &self.geometry;
+        let off = Blend::step(&mut self.blend, g, t, &r, a, m.pose, s, flipped);
+        let f = g.frame(&r, m.pose, a, s, off);
         let (v_d, d_hat) = self.law(&f, m.wheel_speed, dt);
         PositionOutput {
             v_d,
@@ -468,13 +487,9 @@ impl SmcPosition {
         let (a, s, flipped) =
             self.geometry
                 .crab_angle(&mut self.crab, &mut self.direction, &r, m.pose, dt);
-        if flipped {
-            let g = &self.geometry;
-            self.blend = Blend::start(g, t, g.crab_target(&r, a).0, m.pose, s);
-        }
-        self.blend = self.blend.filter(|b| !b.over(t));
-        let off = self.blend.map(|b| b.offset(t));
-        let f = self.geometry.frame(&r, m.pose, a, s, off);
+        let g = &self.geometry;
+        let off = Blend::step(&mut self.blend, g, t, &r, a, m.pose, s, flipped);
+        let f = g.frame(&r, m.pose, a, s, off);
         let sw = f.e.map(|s| self.switching.apply(s, self.phi));
         let v = -(h_inv(&f.h) * (f.t_xdot + f.e * self.c_p + sw * self.k_p));
         PositionOutput {

@@ -24,9 +24,9 @@
 //! - `lockstep`: publishes state k and, on inner ticks, waits for the torque answering state k,
 //!   then publishes truth k and integrates: the tick schedule of `supervisor sim`. On outer ticks
 //!   state k is published without notifying the velocity loop: the position loop's reference
-//!   wakes it. It never runs
-//!   more than [`FLOW_WINDOW`] ticks ahead of the supervisor's `supervisor/progress`, so the
-//!   supervisor (never blocked itself) sees every message even when it is starved of CPU.
+//!   wakes it. It never runs more than [`FLOW_WINDOW`] ticks ahead of the supervisor's
+//!   `supervisor/progress`, so the supervisor (never blocked itself) sees every message even
+//!   when it is starved of CPU.
 //!
 //! Exit codes: 0 after STOP, 1 on an IPC failure, 2 on a bad configuration, 3 when the state
 //! became NaN or infinite.

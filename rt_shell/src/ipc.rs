@@ -158,14 +158,11 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Tx<T> {
 
     /// Publishes `m`, then wakes the topic's listeners.
     pub fn send(&mut self, m: T) -> Result<(), IpcError> {
+        self.send_quiet(m)?;
         let topic = self.topic;
-        self.publisher
-            .send_copy(m)
-            .map_err(|e| err(format!("send on {topic}"))(&e))?;
         self.notifier
             .notify()
             .map_err(|e| err(format!("notify on {topic}"))(&e))?;
-        self.sent += 1;
         Ok(())
     }
 
@@ -285,11 +282,6 @@ impl<T: Debug + ZeroCopySend + Copy + Finite + 'static> Rx<T> {
     /// Messages rejected because a field was NaN or infinite.
     pub fn rejected(&self) -> u64 {
         self.rejected.get()
-    }
-
-    /// The listener (for a WaitSet), if this port wakes its process.
-    pub fn listener(&self) -> Option<&Listener<ipc::Service>> {
-        self.listener.as_ref()
     }
 
     /// The listener's file descriptor, if any (for `ppoll`).
