@@ -61,9 +61,21 @@ impl NominalDynamics {
     }
 }
 
-fn saturate(tau: Vector2<f64>, limit: Option<f64>) -> Vector2<f64> {
+/// The torque limit, yaw first: τ = (c + δ, c − δ) with the yaw torque δ = (τR − τL)/2 clamped
+/// to ±l, then the common torque c = (τR + τL)/2 to what is left, ±(l − |δ|); each wheel stays
+/// within ±l. Clamping each wheel on its own instead cut δ whenever the common torque was
+/// large: under slip the yaw torque B v needs grows with ω times the wheel speed, so losing
+/// it let the robot spin up (measured: the heart at 20 N·m spun at 5 rad/s and diverged);
+/// a common-torque shortfall only slows the robot.
+pub fn saturate(tau: Vector2<f64>, limit: Option<f64>) -> Vector2<f64> {
     match limit {
-        Some(l) => tau.map(|t| t.clamp(-l, l)),
+        Some(l) if tau[0].abs() <= l && tau[1].abs() <= l => tau,
+        Some(l) => {
+            let yaw = (0.5 * (tau[0] - tau[1])).clamp(-l, l);
+            let left = l - yaw.abs();
+            let common = (0.5 * (tau[0] + tau[1])).clamp(-left, left);
+            Vector2::new(common + yaw, common - yaw)
+        }
         None => tau,
     }
 }
@@ -422,7 +434,7 @@ mod tests {
         assert_close(out.tau, spec_b_e_minus_m_x(v1, e1, x), "τ");
     }
 
-    /// The torque limit clamps each wheel to [−limit, limit], both signs, and leaves a torque
+    /// The torque limit holds each wheel within [−limit, limit], both signs, and leaves a torque
     /// inside it untouched.
     #[test]
     fn torque_limit_clamps_both_signs_and_passes_small_torques() {
@@ -439,6 +451,32 @@ mod tests {
         let small = ctl.step([0.0, 0.0], [0.1, 0.05], 1e-3);
         assert_eq!(small.tau, free.step([0.0, 0.0], [0.1, 0.05], 1e-3).tau);
         assert!(small.tau[0].abs() < limit && small.tau[0] != 0.0);
+    }
+
+    /// The limit keeps the yaw torque first: (12, −4) at l = 10 is yaw 8, common 4 → common
+    /// clamped to 2 → (10, −6); per-wheel clamping would give (10, −4), yaw 7. Yaw beyond l is
+    /// clamped to ±l with no common torque; inside the box nothing changes.
+    #[test]
+    fn saturation_keeps_the_yaw_torque_first() {
+        let s = |a: f64, b: f64| <[f64; 2]>::from(saturate(Vector2::new(a, b), Some(10.0)));
+        assert_eq!(s(12.0, -4.0), [10.0, -6.0]);
+        assert_eq!(s(-4.0, 12.0), [-6.0, 10.0]);
+        assert_eq!(s(-12.0, 4.0), [-10.0, 6.0]);
+        assert_eq!(s(30.0, -10.0), [10.0, -10.0]);
+        assert_eq!(s(30.0, 30.0), [10.0, 10.0]);
+        assert_eq!(s(3.0, -9.5), [3.0, -9.5]);
+        assert_eq!(s(10.0, 10.0), [10.0, 10.0]);
+        assert_eq!(
+            <[f64; 2]>::from(saturate(Vector2::new(50.0, -7.0), None)),
+            [50.0, -7.0]
+        );
+        for (a, b) in [(25.0, 3.0), (-14.0, -2.0), (9.0, 11.0), (-30.0, 29.0)] {
+            let [r, l] = s(a, b);
+            assert!(
+                r.abs() <= 10.0 + 1e-12 && l.abs() <= 10.0 + 1e-12,
+                "{a},{b}"
+            );
+        }
     }
 
     /// `resume` (the warm restart after a gap) keeps d̂_v: the next step reports the held
@@ -522,7 +560,11 @@ mod tests {
             Some(1.0),
         );
         let t = lim.step(v, v_d, 1e-3).tau;
-        assert_eq!(t, [want[0].clamp(-1.0, 1.0), want[1].clamp(-1.0, 1.0)]);
+        assert_eq!(
+            t,
+            <[f64; 2]>::from(saturate(Vector2::from(want), Some(1.0)))
+        );
+        assert!(t[0].abs() <= 1.0 && t[1].abs() <= 1.0 && t != want);
     }
 
     /// `from_config` builds the configured law with the configured gains, and the enum's step is

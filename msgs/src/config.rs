@@ -412,6 +412,11 @@ pub struct CrabParams {
     /// is within l of D (farther than 2l), s: off track, as in a transient or after a stall, the
     /// law is `lookahead`'s. 0 = always applied.
     pub fade_s: f64,
+    /// `controller.crab.reverse_angle_rad`: when the reference starts moving, the drive
+    /// direction reverses only if the reference points more than this from it, rad, in
+    /// [π/2, π]: a reference across the heading (the heart's start) keeps the robot driving
+    /// as it was. π/2 = the nearer direction.
+    pub reverse_angle_rad: f64,
 }
 
 impl Default for CrabParams {
@@ -425,6 +430,7 @@ impl Default for CrabParams {
             lead_filter_s: 0.7,
             flip_blend_s: 0.2,
             fade_s: 0.5,
+            reverse_angle_rad: 2.0944,
         }
     }
 }
@@ -455,6 +461,17 @@ pub struct ControllerConfig {
     /// than `accel_share · torque_limit_nm / λ_max(M)` (rad/s²: the wheel acceleration that
     /// share of the torque gives; the rest is left for the disturbances), in (0, 1].
     pub accel_share: f64,
+    /// `controller.hold_share`: with a torque limit, the position loop scales v_d down (both
+    /// wheels alike) where the torque B v + C η̇ of (2) needed to hold it would exceed this
+    /// share of the limit (`outer_loop::governor`), in (0, 1].
+    pub hold_share: f64,
+    /// `controller.hold_filter_s`: time constant of the governor's low-pass on the slip yaw
+    /// rate and the lateral velocity measured from the poses, s.
+    pub hold_filter_s: f64,
+    /// `controller.approach_error_m`: with a torque limit, the DOB position law's C2·e_P term
+    /// uses e_P clipped to this length, m: far off track the law asks for an approach at
+    /// C2 times this, not for the yaw rate C2·|e_P|/l that a large error gives.
+    pub approach_error_m: f64,
     /// `controller.stale_ref_ms`: in realtime, the inner loop holds v_d = 0 when the newest
     /// velocity reference answers a state older than this (simulated time), ms; at least one
     /// outer period. Absent: [`DEFAULT_STALE_REF_MS`] or two outer periods, whichever is longer
@@ -479,6 +496,9 @@ impl Default for ControllerConfig {
             h_floor_m: 0.05,
             torque_limit_nm: None,
             accel_share: 0.9,
+            hold_share: 0.6,
+            hold_filter_s: 0.05,
+            approach_error_m: 0.25,
             stale_ref_ms: None,
             dob: DobGains::default(),
             smc: SmcGains::default(),
@@ -909,6 +929,21 @@ impl Config {
                 Range::Positive,
             ),
             (
+                "controller.hold_share",
+                self.controller.hold_share,
+                Range::Positive,
+            ),
+            (
+                "controller.hold_filter_s",
+                self.controller.hold_filter_s,
+                Range::Positive,
+            ),
+            (
+                "controller.approach_error_m",
+                self.controller.approach_error_m,
+                Range::Positive,
+            ),
+            (
                 "metrics.settle_band_m",
                 self.metrics.settle_band_m,
                 Range::Positive,
@@ -960,10 +995,19 @@ impl Config {
                 format!("must be above π/2 and at most π, got {flip}"),
             );
         }
-        if self.controller.accel_share > 1.0 {
+        for (key, share) in [
+            ("controller.accel_share", self.controller.accel_share),
+            ("controller.hold_share", self.controller.hold_share),
+        ] {
+            if share > 1.0 {
+                return err(key, format!("must be at most 1, got {share}"));
+            }
+        }
+        let rev = self.controller.crab.reverse_angle_rad;
+        if !(std::f64::consts::FRAC_PI_2..=std::f64::consts::PI).contains(&rev) {
             return err(
-                "controller.accel_share",
-                format!("must be at most 1, got {}", self.controller.accel_share),
+                "controller.crab.reverse_angle_rad",
+                format!("must be from π/2 to π, got {rev}"),
             );
         }
         let r = &self.rates;
@@ -1285,6 +1329,36 @@ mod tests {
                 "controller.accel_share",
                 |c| c.controller.accel_share = 1.0,
                 |c| c.controller.accel_share = 1.0 + 1e-9,
+            ),
+            (
+                "controller.hold_share",
+                |c| c.controller.hold_share = 1.0,
+                |c| c.controller.hold_share = 1.0 + 1e-9,
+            ),
+            (
+                "controller.hold_share",
+                |c| c.controller.hold_share = 1e-9,
+                |c| c.controller.hold_share = 0.0,
+            ),
+            (
+                "controller.hold_filter_s",
+                |c| c.controller.hold_filter_s = 1e-9,
+                |c| c.controller.hold_filter_s = 0.0,
+            ),
+            (
+                "controller.approach_error_m",
+                |c| c.controller.approach_error_m = 1e-9,
+                |c| c.controller.approach_error_m = -1e-9,
+            ),
+            (
+                "controller.crab.reverse_angle_rad",
+                |c| c.controller.crab.reverse_angle_rad = std::f64::consts::FRAC_PI_2,
+                |c| c.controller.crab.reverse_angle_rad = std::f64::consts::FRAC_PI_2 - 1e-9,
+            ),
+            (
+                "controller.crab.reverse_angle_rad",
+                |c| c.controller.crab.reverse_angle_rad = std::f64::consts::PI,
+                |c| c.controller.crab.reverse_angle_rad = f64::NAN,
             ),
             (
                 "rates.plant_hz",

@@ -43,8 +43,12 @@
 //! or backwards. Where the reference stops and leaves in the opposite direction (the heart's
 //! cusps), turning round on the spot under lateral slip sends P through the singular region of
 //! h (M beside D', e_p1 = 0) and the loop loses the robot; reversing does not. The direction
-//! s = ±1 is chosen each time the reference speed rises through v0 after a stop: s = +1 when
-//! the reference leaves within 90° of the heading, −1 otherwise, and held until the next stop.
+//! s = ±1 is chosen each time the reference speed rises through v0 after a stop: it reverses
+//! when the reference leaves more than `controller.crab.reverse_angle_rad` (120°) from the
+//! direction s drove in before, and is held until the next stop. A cusp (the reference
+//! reverses, 180°) reverses it; a reference leaving across the heading does not. (With 90°,
+//! the nearer direction, the heart's start, whose reference leaves at 90° to the heading, drove
+//! backwards while M ran forwards, P trailing M, and a 20 N·m run diverged after 5 s.)
 //! With s = −1 the controlled point P is l *behind* M along the heading (still l ahead along the
 //! direction of travel), `e_P = e_p − (s·l, 0)`, and α̂ is measured from the direction of
 //! travel, atan2(s·v_lat, s·v_fwd).
@@ -297,6 +301,8 @@ impl CrabEstimator {
 pub struct Direction {
     sign: f64,
     stopped: bool,
+    /// cos of `reverse_angle_rad`.
+    reverse_cos: f64,
 }
 
 impl Default for Direction {
@@ -304,14 +310,25 @@ impl Default for Direction {
         Direction {
             sign: 1.0,
             stopped: true,
+            reverse_cos: 0.0,
         }
     }
 }
 
 impl Direction {
-    /// Forwards, before the reference has moved.
+    /// Forwards, before the reference has moved; reverses to the nearer direction (90°).
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Forwards, before the reference has moved; at a start from a stop it reverses only for a
+    /// reference more than `angle` (rad, `controller.crab.reverse_angle_rad`) from the
+    /// direction in force.
+    pub fn with_reverse_angle(angle: f64) -> Self {
+        Direction {
+            reverse_cos: angle.cos(),
+            ..Self::default()
+        }
     }
 
     /// Reverses the direction in force (the crab angle passed ±`flip_angle_rad`).
@@ -337,8 +354,13 @@ impl Direction {
         }
         self.stopped = false;
         let (sn, cs) = theta.sin_cos();
-        let along = ref_v[0] * cs + ref_v[1] * sn;
-        let s = if along >= 0.0 { 1.0 } else { -1.0 };
+        // The reference's component along the direction in force, against cos(angle)·|ẋ_D|.
+        let along = self.sign * (ref_v[0] * cs + ref_v[1] * sn);
+        let s = if along >= self.reverse_cos * speed {
+            self.sign
+        } else {
+            -self.sign
+        };
         let changed = s != self.sign;
         self.sign = s;
         (s, changed)
@@ -359,6 +381,7 @@ mod tests {
             lead_filter_s: 0.0,
             flip_blend_s: 0.0,
             fade_s: 0.0,
+            reverse_angle_rad: std::f64::consts::FRAC_PI_2,
         }
     }
 
@@ -672,6 +695,26 @@ mod tests {
         // Another stop, leaving ahead of the heading again: forwards.
         d.update([0.0, 0.0], 0.0, 0.2);
         assert_eq!(d.update([0.3, 0.0], 0.1, 0.2), (1.0, true));
+    }
+
+    /// With a reverse angle of 120°: a start at 100° from the direction in force keeps it
+    /// (either sign), at 130° reverses it; at 90° (`new`) the nearer direction wins.
+    #[test]
+    fn a_start_across_the_heading_keeps_the_direction() {
+        let deg = |d: f64| d.to_radians();
+        let v = |a: f64| [0.5 * a.cos(), 0.5 * a.sin()];
+        let mut d = Direction::with_reverse_angle(deg(120.0));
+        assert_eq!(d.update(v(deg(100.0)), 0.0, 0.2), (1.0, false));
+        d.update([0.0, 0.0], 0.0, 0.2);
+        assert_eq!(d.update(v(deg(-130.0)), 0.0, 0.2), (-1.0, true));
+        // Now backwards (s = −1, the drive direction is θ + π): 100° from it keeps −1 …
+        d.update([0.0, 0.0], 0.0, 0.2);
+        assert_eq!(d.update(v(deg(180.0 + 100.0)), 0.0, 0.2), (-1.0, false));
+        // … and 130° from it (50° from the heading) reverses to +1.
+        d.update([0.0, 0.0], 0.0, 0.2);
+        assert_eq!(d.update(v(deg(50.0)), 0.0, 0.2), (1.0, true));
+        let mut near = Direction::new();
+        assert_eq!(near.update(v(deg(100.0)), 0.0, 0.2), (-1.0, true));
     }
 
     #[test]

@@ -15,7 +15,10 @@
 //!   itself tracks D under lateral slip instead of sitting 2l·sin(α/2) off it.
 //!
 //! With a torque limit the position loop asks for no wheel speed the torque cannot reach: v_d
-//! changes by at most `accel_share · τ_max / λ_max(M)` per second ([`RateLimit`]).
+//! is scaled down where holding it would need more than `hold_share` of the limit for the
+//! torque B v + C η̇ of (2) alone ([`governor`]), then changes by at most
+//! `accel_share · τ_max / λ_max(M)` per second ([`RateLimit`]); far off track the DOB law's
+//! C2·e_P term takes e_P clipped to `approach_error_m`.
 //!
 //! [`DobPosition`] is (24)–(27) with the sign of (26) corrected (§7.2) and the observer
 //! discretised as SPEC §3 says (`msgs::observer`); [`SmcPosition`] is the SPEC §5 baseline. Each
@@ -27,9 +30,11 @@
 pub mod crab;
 pub mod disturbance;
 pub mod gate;
+pub mod governor;
 pub mod trajectory;
 
 use crab::{CrabAngle, CrabEstimator, Direction};
+pub use governor::HoldGovernor;
 use msgs::config::{Config, ControllerKind, OuterMode, Switching};
 use msgs::observer::DisturbanceObserver;
 use msgs::robot::DynamicsCoeffs;
@@ -357,6 +362,8 @@ pub struct DobPosition {
     /// over the last interval.
     last: Option<(Vector2<f64>, Matrix2<f64>)>,
     blend: Option<Blend>,
+    /// `controller.approach_error_m` under a torque limit: the C2·e term uses e clipped to it.
+    approach: Option<f64>,
 }
 
 impl DobPosition {
@@ -367,10 +374,18 @@ impl DobPosition {
             c2,
             observer: DisturbanceObserver::new(l2),
             crab: CrabEstimator::new(geometry.crab),
-            direction: Direction::new(),
+            direction: Direction::with_reverse_angle(geometry.crab.reverse_angle_rad),
             last: None,
             blend: None,
+            approach: None,
         }
+    }
+
+    /// The law with (26)'s C2·e_P term taken on e_P clipped to the length `bound` (m), or on
+    /// e_P itself for `None` (the paper's law). The observer always sees the whole e_P.
+    pub fn with_approach_error(mut self, bound: Option<f64>) -> Self {
+        self.approach = bound;
+        self
     }
 
     /// After a gap (see [`gate`]): keeps d̂_p, restarts the observer's differences from the next
@@ -435,8 +450,16 @@ impl DobPosition {
         let hi = h_inv(&f.h);
         // (24): v1 = −h⁻¹ T ẋ_D (ẋ_D' in lookahead)
         let v1 = -(hi * f.t_xdot);
-        // (26), sign corrected (§7.2): v2 = −h⁻¹ (C2 e_p + d̂_p)
-        let v2 = -(hi * (f.e * self.c2 + d_hat));
+        // (26), sign corrected (§7.2): v2 = −h⁻¹ (C2 e_p + d̂_p). Deviation under a torque
+        // limit: e_p clipped to `approach_error_m`. Far off track the lever of the yaw term is
+        // l (P's distance from M), so the law asks ω ≈ C2·|e_P|/l: 30 rad/s at 1.5 m, which no
+        // limited motor holds (see `governor`); clipped, it asks an approach at C2 times the
+        // bound.
+        let e = match self.approach {
+            Some(bound) if f.e.norm() > bound => f.e * (bound / f.e.norm()),
+            _ => f.e,
+        };
+        let v2 = -(hi * (e * self.c2 + d_hat));
         self.last = Some((f.t_xdot, f.h));
         ((v1 + v2).into(), d_hat.into())
     }
@@ -475,7 +498,7 @@ impl SmcPosition {
             switching,
             phi,
             crab: CrabEstimator::new(geometry.crab),
-            direction: Direction::new(),
+            direction: Direction::with_reverse_angle(geometry.crab.reverse_angle_rad),
             blend: None,
         }
     }
@@ -524,15 +547,18 @@ impl RateLimit {
         })
     }
 
-    /// `v` limited to within `max_rate · dt` of the previous output (the first passes).
+    /// `v` limited to within `max_rate · dt` of the previous output (the first passes). The
+    /// change is scaled as a whole, so it keeps its direction: clamping each wheel on its own
+    /// moved both by the same step when both asked for more, which froze the yaw command
+    /// (measured: the heart at 20 N·m held a 13.6 rad/s difference for seconds while spinning).
     pub fn apply(&mut self, v: [f64; 2], dt: f64) -> [f64; 2] {
         let out = match self.prev {
             Some(p) if dt > 0.0 && dt.is_finite() => {
                 let m = self.max_rate * dt;
-                [
-                    p[0] + (v[0] - p[0]).clamp(-m, m),
-                    p[1] + (v[1] - p[1]).clamp(-m, m),
-                ]
+                let d = [v[0] - p[0], v[1] - p[1]];
+                let big = d[0].abs().max(d[1].abs());
+                let k = if big > m { m / big } else { 1.0 };
+                [p[0] + k * d[0], p[1] + k * d[1]]
             }
             _ => v,
         };
@@ -550,13 +576,16 @@ pub enum PositionLaw {
     Smc(SmcPosition),
 }
 
-/// The configured position controller: its law, and the v_d rate limit under a torque limit.
+/// The configured position controller: its law, and under a torque limit the hold-torque
+/// governor and the v_d rate limit.
 #[derive(Debug, Clone, Copy)]
 pub struct PositionController {
     /// The law.
     pub law: PositionLaw,
     /// With `controller.torque_limit_nm`.
     pub limit: Option<RateLimit>,
+    /// With `controller.torque_limit_nm`.
+    pub governor: Option<HoldGovernor>,
 }
 
 impl PositionController {
@@ -565,7 +594,10 @@ impl PositionController {
         let g = OuterGeometry::from_config(cfg);
         let c = &cfg.controller;
         let law = match c.kind {
-            ControllerKind::Dob => PositionLaw::Dob(DobPosition::new(g, c.dob.c2, c.dob.l2)),
+            ControllerKind::Dob => PositionLaw::Dob(
+                DobPosition::new(g, c.dob.c2, c.dob.l2)
+                    .with_approach_error(c.torque_limit_nm.map(|_| c.approach_error_m)),
+            ),
             ControllerKind::Smc => PositionLaw::Smc(SmcPosition::new(
                 g,
                 c.smc.c_p,
@@ -577,6 +609,7 @@ impl PositionController {
         PositionController {
             law,
             limit: RateLimit::from_config(cfg),
+            governor: HoldGovernor::from_config(cfg),
         }
     }
 
@@ -587,14 +620,22 @@ impl PositionController {
             PositionLaw::Dob(c) => c.resume(),
             PositionLaw::Smc(c) => c.crab.resume(),
         }
+        if let Some(g) = &mut self.governor {
+            g.resume();
+        }
     }
 
-    /// One step; see [`DobPosition::step`]. Under a torque limit v_d is rate-limited.
+    /// One step; see [`DobPosition::step`]. Under a torque limit v_d is governed (scaled to
+    /// the hold-torque budget), then rate-limited.
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
         let mut o = match &mut self.law {
             PositionLaw::Dob(c) => c.step(t, m, dt),
             PositionLaw::Smc(c) => c.step(t, m, dt),
         };
+        if let Some(g) = &mut self.governor {
+            g.observe(m, dt);
+            o.v_d = g.apply(o.v_d);
+        }
         if let Some(l) = &mut self.limit {
             o.v_d = l.apply(o.v_d, dt);
         }
@@ -1177,6 +1218,45 @@ mod tests {
         );
     }
 
+    /// `with_approach_error`: (26)'s C2·e_P term takes e_P clipped to the bound, in the first
+    /// step (d̂_p = 0) and after it (the observer sees the whole e_P); a bound above |e_P|
+    /// changes nothing. `from_config` sets it only under a torque limit.
+    #[test]
+    fn approach_error_clips_only_the_c2_term() {
+        let mut cfg = config(OuterMode::Lookahead, ControllerKind::Dob);
+        let (c2, l) = (2.0, 0.1);
+        let g = OuterGeometry::from_config(&cfg);
+        let (t, pose) = (1.0, [0.4, 1.1, 1.0]);
+        let (_, dp, dp_dot) = spec_oval_advanced(t, l);
+        let e_m = spec_t(pose[2], [dp[0] - pose[0], dp[1] - pose[1]]);
+        let e = [e_m[0] - l, e_m[1]];
+        let norm = e[0].hypot(e[1]);
+        assert!(norm > 0.5, "far off track: |e_P| = {norm}");
+        let (h, tx) = (spec_h(e_m[0], e_m[1]), spec_t(pose[2], dp_dot));
+        let bound = 0.25;
+        let mut c = DobPosition::new(g, c2, 300.0).with_approach_error(Some(bound));
+        let out = c.step(t, &measured(pose), 0.004);
+        let k = bound / norm;
+        assert_h_v_is_minus(h, out.v_d, [tx[0] + c2 * k * e[0], tx[1] + c2 * k * e[1]]);
+        for (got, want) in out.e_p.iter().zip(e) {
+            assert!((got - want).abs() < 1e-12, "e_P is reported whole");
+        }
+        let mut wide = DobPosition::new(g, c2, 300.0).with_approach_error(Some(2.0 * norm));
+        let mut paper = DobPosition::new(g, c2, 300.0);
+        assert_eq!(
+            wide.step(t, &measured(pose), 0.004),
+            paper.step(t, &measured(pose), 0.004)
+        );
+        let law = |cfg: &Config| match PositionController::from_config(cfg).law {
+            PositionLaw::Dob(d) => d.approach,
+            PositionLaw::Smc(_) => unreachable!(),
+        };
+        assert_eq!(law(&cfg), None);
+        cfg.controller.torque_limit_nm = Some(20.0);
+        cfg.controller.approach_error_m = 0.3;
+        assert_eq!(law(&cfg), Some(0.3));
+    }
+
     /// `resume` keeps d̂_p through a gap in which the pose jumped: the next step reports the
     /// held estimate (without the resume, the jump is read as a disturbance); the same through
     /// `PositionController`.
@@ -1297,6 +1377,13 @@ mod tests {
         assert_eq!(rl.apply([1.0, 2.0], 0.0), [1.0, 2.0], "no time: passed");
         assert_eq!(rl.apply([9.0, 9.0], f64::NAN), [9.0, 9.0]);
         assert_eq!(rl.apply([0.0, 0.0], 0.001), [8.9, 8.9]);
+        // A change is scaled as a whole: (+4, +1) asked, 1 allowed → (+1, +0.25), the ratio
+        // kept (per-wheel clamping would give (+1, +1) and lose the difference).
+        let mut rl = RateLimit::from_config(&cfg).unwrap();
+        rl.max_rate = 100.0;
+        rl.apply([0.0, 0.0], 0.01);
+        assert_eq!(rl.apply([4.0, 1.0], 0.01), [1.0, 0.25]);
+        assert_eq!(rl.apply([1.0 - 8.0, 0.25 + 2.0], 0.01), [0.0, 0.5]);
     }
 
     /// `PositionController::step` is the law's step, rate-limited under a torque limit.
@@ -1312,15 +1399,31 @@ mod tests {
 
         cfg.controller.torque_limit_nm = Some(1.0);
         let mut pc = PositionController::from_config(&cfg);
-        let max = pc.limit.unwrap().max_rate * 0.004;
-        let first = pc.step(0.0, &measured([0.7, 1.2, 0.0]), 0.004);
-        let free = law.step(0.004, &measured([0.2, 1.9, 2.0]), 0.004);
-        let second = pc.step(0.004, &measured([0.2, 1.9, 2.0]), 0.004);
-        for i in 0..2 {
-            assert!((free.v_d[i] - first.v_d[i]).abs() > max, "the limit acts");
-            assert!(((second.v_d[i] - first.v_d[i]).abs() - max).abs() < 1e-12);
-        }
+        let (mut gov, mut rl) = (pc.governor.unwrap(), pc.limit.unwrap());
+        let max = rl.max_rate * 0.004;
+        let mut law = SmcPosition::new(g, 1.5, 0.3, Switching::Saturation, 0.05);
+        let (m1, m2) = (measured([0.7, 1.2, 0.0]), measured([0.2, 1.9, 2.0]));
+        let first = pc.step(0.0, &m1, 0.004);
+        gov.observe(&m1, 0.004);
+        let want1 = rl.apply(gov.apply(law.step(0.0, &m1, 0.004).v_d), 0.004);
+        assert_eq!(first.v_d, want1);
+        let free = law.step(0.004, &m2, 0.004);
+        let second = pc.step(0.004, &m2, 0.004);
+        gov.observe(&m2, 0.004);
+        let governed = gov.apply(free.v_d);
+        assert!(gov.demand(free.v_d) > gov.budget, "the governor acts");
+        assert_ne!(governed, free.v_d);
+        let want2 = rl.apply(governed, 0.004);
+        assert_eq!(second.v_d, want2);
+        let step = (want2[0] - want1[0]).abs().max((want2[1] - want1[1]).abs());
+        assert!(
+            (step - max).abs() < 1e-12,
+            "the rate limit acts: {step} vs {max}"
+        );
         assert_eq!(second.e_p, free.e_p, "only v_d is limited");
+        // resume restarts the governor's pose differences.
+        pc.resume();
+        assert_eq!(pc.governor.unwrap().estimates(), gov.estimates());
     }
 
     /// The crab advance: without α̂ it is the look-ahead advance; at full speed it is that

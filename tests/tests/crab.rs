@@ -156,6 +156,53 @@ fn crab_holds_the_oval_at_twenty_newton_metres_by_reversing() -> Result<()> {
     Ok(())
 }
 
+/// The heart under all of SPEC §2 with a 20 N·m torque limit (issue 8): `crab` runs the 80 s
+/// without diverging, each cusp's error (±2 s around t = 20, 40, 60, 80 s) stays within
+/// 1.2 m (measured 0.92, 1.05, 0.70, 0.33 m), and the tracking max within 0.6 m (measured
+/// 0.41 m). Each of the torque-limit measures is needed: without the approach bound
+/// (`approach_error_m` = 100 m) the start diverges (measured at 9.96 s), and a governor that
+/// budgets the whole limit for B v + C η̇ (`hold_share` = 1) loses the cusp at 60 s (65.7 s).
+#[test]
+fn crab_finishes_the_heart_at_twenty_newton_metres() -> Result<()> {
+    let base = [
+        ("controller.outer_mode", "crab"),
+        ("controller.torque_limit_nm", "20"),
+        ("scenario.name", "heart"),
+    ];
+    let with = |sets: &[(&str, &str)]| {
+        let mut all = base.to_vec();
+        all.extend_from_slice(sets);
+        config(&all)
+    };
+    let c = with(&[]);
+    let rows = simulate(&c).map_err(|e| anyhow::anyhow!("{e}"))?;
+    ensure!(rows.len() == 80_000, "{} rows", rows.len());
+    for cusp in [20.0, 40.0, 60.0, 80.0] {
+        let worst = rows
+            .iter()
+            .filter(|r| (r.t - cusp).abs() <= 2.0)
+            .map(|r| (r.x_d - r.x).hypot(r.y_d - r.y))
+            .fold(0.0, f64::max);
+        ensure!(worst <= 1.2, "{worst} m around the cusp at {cusp} s");
+    }
+    let m = Metrics::of(&rows, &c);
+    ensure!(
+        m.error.tracking_max_m <= 0.6,
+        "tracking max {} m",
+        m.error.tracking_max_m
+    );
+    for (key, value) in [
+        ("controller.approach_error_m", "100"),
+        ("controller.hold_share", "1"),
+    ] {
+        ensure!(
+            simulate(&with(&[(key, value)])).is_err(),
+            "{key} = {value} finishes too"
+        );
+    }
+    Ok(())
+}
+
 /// The robot reverses twice a lap on the oval (α = ±90° at t = π/2 + kπ), and between the
 /// reversals no torque pulse is left: without a torque limit, after the initial transient, the
 /// torque stays below 25 N·m except within 50 ms of a reversal, and below 300 N·m there.

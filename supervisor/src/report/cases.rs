@@ -367,6 +367,10 @@ pub(super) const SWEEP_TORQUE_LIMIT: &str = "torque_limit";
 pub(super) const SWEEP_LOOKAHEAD_CRAB: &str = "lookahead_crab";
 /// The position-loop gain C2 of the new controller.
 pub(super) const SWEEP_CRAB_C2: &str = "crab_c2";
+/// The governor's budget share of the new controller at the target torque limit.
+pub(super) const SWEEP_CRAB_HOLD: &str = "crab_hold_share";
+/// The approach-error bound of the new controller at the target torque limit.
+pub(super) const SWEEP_CRAB_APPROACH: &str = "crab_approach_error";
 /// The torque limit of the targets, N·m (a point of [`SWEEP_TORQUE_LIMIT`]).
 pub(super) const TARGET_TORQUE_NM: f64 = 20.0;
 /// The key a rate-grid sweep fixes to name its inner rate (§5.6 lists every such sweep).
@@ -573,6 +577,48 @@ pub const SWEEPS: &[Sweep] = &[
             Measure::TrackingMax,
             Measure::PeakTorque,
         ],
+    },
+    Sweep {
+        id: SWEEP_CRAB_HOLD,
+        title: "Governor budget of the new controller at a 20 N·m torque limit",
+        param: "hold_share",
+        key: "controller.hold_share",
+        values: &[0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0],
+        quick_values: &[0.6],
+        fixed: &[("controller.torque_limit_nm", "20")],
+        variants: CRAB,
+        log_x: false,
+        full_only: false,
+        lookahead_rows: false,
+        rows: &[
+            Measure::SteadyMean,
+            Measure::SteadyMax,
+            Measure::TrackingMax,
+            Measure::CuspMax,
+            Measure::Saturated,
+        ],
+        panels: &[Measure::TrackingMax, Measure::CuspMax, Measure::Saturated],
+    },
+    Sweep {
+        id: SWEEP_CRAB_APPROACH,
+        title: "Approach-error bound of the new controller at a 20 N·m torque limit",
+        param: "approach_error_m (m)",
+        key: "controller.approach_error_m",
+        values: &[0.1, 0.15, 0.2, 0.25, 0.3, 0.5, 1.0, 100.0],
+        quick_values: &[0.25],
+        fixed: &[("controller.torque_limit_nm", "20")],
+        variants: CRAB,
+        log_x: true,
+        full_only: false,
+        lookahead_rows: false,
+        rows: &[
+            Measure::SteadyMean,
+            Measure::SteadyMax,
+            Measure::TrackingMax,
+            Measure::CuspMax,
+            Measure::Saturated,
+        ],
+        panels: &[Measure::TrackingMax, Measure::CuspMax, Measure::Saturated],
     },
 ];
 

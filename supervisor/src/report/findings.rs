@@ -788,6 +788,7 @@ fn new_controller(w: &mut String, outcomes: &[Outcome]) {
     targets_table(w, outcomes);
     smallest_limits_table(w, outcomes);
     heart_under_the_target_limit(w, outcomes);
+    cusp_orbit_budget(w, outcomes);
     crab_lookahead_sweep(w, outcomes);
     crab_c2_sweep(w, outcomes);
 }
@@ -1075,12 +1076,18 @@ fn heart_under_the_target_limit(w: &mut String, outcomes: &[Outcome]) {
         return;
     };
     let first_later = cusps.iter().copied().find(|c| *c > 0.0);
+    let at = |sc, v| sweep_point(outcomes, SWEEP_TORQUE_LIMIT, sc, v, TARGET_TORQUE_NM);
+    let crab_finishes = at(ScenarioKind::Heart, &V_CRAB).is_some_and(Outcome::ok);
     let _ = writeln!(
         w,
-        "Why our controllers lose the heart at {TARGET_TORQUE_NM} N·m, from the runs (what these \
-         laws ask for, not a proof that no law could do it). First, at that limit:\n"
+        "{} at {TARGET_TORQUE_NM} N·m, from the runs (what these laws do and ask for, not a \
+         proof of what no law could do). First, at that limit:\n",
+        if crab_finishes {
+            "The heart"
+        } else {
+            "Why our controllers lose the heart"
+        }
     );
-    let at = |sc, v| sweep_point(outcomes, SWEEP_TORQUE_LIMIT, sc, v, TARGET_TORQUE_NM);
     let mut in_approach = 0;
     let mut heart_runs = 0;
     for v in ALL {
@@ -1287,6 +1294,98 @@ fn heart_under_the_target_limit(w: &mut String, outcomes: &[Outcome]) {
         );
     }
 }
+
+/// §5.7: what a torque budget allows at each of the heart's cusps. Where the reference is
+/// slower than the lateral slip, M circles D; holding a yaw rate ω takes the torque
+/// `ω·(K_B|φ̇| + K_C|η̇|)` of (2) (`outer_loop::HoldGovernor::hold_torque`) with the wheels
+/// spinning back against the forward slip, |φ̇| = |γ̇R + γ̇L|/(2r), and an orbit of radius R
+/// needs ω = |η̇|/R. The slip is the plant's (`plant::Signals`) at the cusp.
+fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
+    let Some(o) = sweep_point(
+        outcomes,
+        SWEEP_TORQUE_LIMIT,
+        ScenarioKind::Heart,
+        &V_CRAB,
+        TARGET_TORQUE_NM,
+    ) else {
+        return;
+    };
+    let cfg = &o.job.cfg;
+    let Some(gov) = outer_loop::HoldGovernor::from_config(cfg) else {
+        return;
+    };
+    let signals = plant::Signals::new(&cfg.plant);
+    let r = cfg.robot.r;
+    let measured: Vec<(f64, f64)> = o.cusps.error_max_per_cusp_m.clone();
+    let mut law_bound = Vec::new();
+    let mut torque_bound = Vec::new();
+    let rows: Vec<String> = measured
+        .iter()
+        .map(|&(c, err)| {
+            let slip = signals.slip(c);
+            let wheel = (slip.gamma_dot[0] + slip.gamma_dot[1]).abs() / (2.0 * r);
+            let eta = slip.eta_dot.abs();
+            let need = gov.hold_torque(eta / AIM_CUSP_M, wheel, eta);
+            let w_max = gov.yaw_rate_bound(wheel, eta);
+            let smallest = if w_max > 0.0 {
+                eta / w_max
+            } else {
+                f64::INFINITY
+            };
+            if smallest < AIM_CUSP_M && err > AIM_CUSP_M {
+                law_bound.push(format!("{c} s"));
+            } else if smallest >= AIM_CUSP_M {
+                torque_bound.push(format!("{c} s ({smallest:.2} m)"));
+            }
+            format!(
+                "| {c} | {:.2} | {wheel:.1} | {eta:.2} | {need:.1} ({:.0} %) | {w_max:.2} | {:.2} \
+                 | {err:.2} |",
+                0.5 * (slip.gamma_dot[0] + slip.gamma_dot[1]),
+                100.0 * need / TARGET_TORQUE_NM,
+                smallest,
+            )
+        })
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        w,
+        "What {TARGET_TORQUE_NM} N·m can hold at a cusp. There M circles D (V < |η̇|), and the \
+         torque B v + C η̇ of (2) that a yaw rate ω takes, with the wheels spinning back \
+         against the forward slip (|φ̇| = |γ̇R + γ̇L|/(2r)), is ω·(K_B|φ̇| + K_C|η̇|) (nominal \
+         K_B = mG r²/(2b), K_C = mG r/2; `outer_loop::HoldGovernor`). An orbit of radius \
+         {AIM_CUSP_M} m, the issue's aim, needs ω = |η̇|/{AIM_CUSP_M}; the governor's budget \
+         (`controller.hold_share` = {}, {:.1} N·m) allows ω up to the bound below, an orbit \
+         of radius |η̇|/ω at least. The plant's masses are 20 % above the nominal ones, and \
+         τ_d (up to 2 N·m per wheel) and M's own acceleration come on top.\n\n\
+         | cusp t (s) | forward slip (m/s) | \\|φ̇\\| (rad/s) | \\|η̇\\| (m/s) | torque for a \
+         {AIM_CUSP_M} m orbit (N·m, share of the limit) | ω bound (rad/s) | smallest orbit \
+         radius (m) | measured max error ±{CUSP_MARGIN_S} s (m) |\n|---|---|---|---|---|---|---|---|\n{}\n",
+        cfg.controller.hold_share,
+        gov.budget,
+        rows.join("\n")
+    );
+    let list = |v: &[String]| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    let _ = writeln!(
+        w,
+        "Where the budget's smallest orbit is already wider than {AIM_CUSP_M} m, the aim is out \
+         of reach of this budget for that term alone: {}. Where the budget allows a tighter \
+         orbit than the error measured there, the excess is the law's, its approach to the \
+         cusp and its departure after it, not the torque's: {}.\n",
+        list(&torque_bound),
+        list(&law_bound)
+    );
+}
+
+/// The issue's aim for the error at the heart's cusps under the target torque limit, m.
+const AIM_CUSP_M: f64 = 0.3;
 
 /// §5.7, the look-ahead sweep of the new controller.
 fn crab_lookahead_sweep(w: &mut String, outcomes: &[Outcome]) {

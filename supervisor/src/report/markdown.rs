@@ -825,9 +825,20 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
          constant {} s (bumpless, instead of a 2l jump of e_P through the singularity of h). \
          The rotation is applied on track only: it fades in smoothly over {} s once M \
          is within l of D and out while M is farther than 2l, where the law is `lookahead`'s. \
-         With a torque \
-         limit the position loop rate-limits v_d to the share {} of the wheel acceleration the \
-         limit can give (`controller.accel_share`).\n\
+         The drive direction chosen when the reference starts from a stop reverses only for \
+         a reference more than {:.0}° from the direction in force \
+         (`controller.crab.reverse_angle_rad`; the heart's start leaves at 90° to the heading).\n\
+         - **Torque limit** (beyond the paper; every mode, `controller.torque_limit_nm`): the \
+         velocity loop limits the yaw torque (τR − τL)/2 first and the common torque within \
+         what is left, so a saturated wheel does not cost the yaw control; the position loop \
+         (i) scales v_d down, both wheels alike, where the torque B v + C η̇ of (2) needed just \
+         to hold it, at most |ω|·(K_B max|v_d| + K_C|η̂|) with ω the yaw rate v_d gives plus \
+         the slip's, measured from the poses, would exceed the share {} of the limit \
+         (`controller.hold_share`, `outer_loop/src/governor.rs`); (ii) rate-limits v_d to the \
+         share {} of the wheel acceleration the limit can give (`controller.accel_share`), \
+         scaling the change as a whole so that it keeps its direction; (iii) in the DOB law, \
+         takes (26)'s C2·e_P on e_P clipped to {} m (`controller.approach_error_m`), so that \
+         far off track it asks for an approach, not a yaw rate of C2·|e_P|/l.\n\
          - **Lockstep schedule**: plant tick {} ms with RK4 ({} substep(s)), inner loop every \
          {} tick(s), outer loop every {} ticks ({} Hz); the slip and disturbance are evaluated \
          at the RK4 stage times.\n",
@@ -850,7 +861,10 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
         c.crab.lead_filter_s,
         c.crab.flip_blend_s,
         c.crab.fade_s,
+        c.crab.reverse_angle_rad.to_degrees(),
+        c.hold_share,
         c.accel_share,
+        c.approach_error_m,
         1000.0 * base.rates.plant_dt(),
         base.plant.substeps,
         base.rates.inner_every(),

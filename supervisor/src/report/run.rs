@@ -69,10 +69,12 @@ impl Outcome {
 /// The samples within ±[`CUSP_MARGIN_S`] of the reference's cusps after the start (the start's
 /// own cusp holds the initial transient) against the samples after t = [`CUSP_MARGIN_S`] away
 /// from them. Every field is `None` where its window has no sample (the oval has no cusp).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct CuspWindows {
     /// Max |D − M| near the cusps, m.
     pub error_max_m: Option<f64>,
+    /// (t_c, max |D − M| within ±`CUSP_MARGIN_S` of t_c) per cusp after the start, m.
+    pub error_max_per_cusp_m: Vec<(f64, f64)>,
     /// 99th percentile of |τ| (both wheels) near the cusps, N·m.
     pub tau_p99_near_nm: Option<f64>,
     /// 99th percentile of |τ| away from them, N·m.
@@ -169,8 +171,20 @@ impl CuspWindows {
         let wheel = |rs: &[&TraceRow]| -> Vec<f64> {
             rs.iter().flat_map(|r| [r.w_r.abs(), r.w_l.abs()]).collect()
         };
+        let error_max_per_cusp_m = later
+            .iter()
+            .filter_map(|&c| {
+                max(rows
+                    .iter()
+                    .filter(|r| (r.t - c).abs() <= CUSP_MARGIN_S)
+                    .map(|r| r.error_m())
+                    .collect())
+                .map(|e| (c, e))
+            })
+            .collect();
         CuspWindows {
             error_max_m: max(n.iter().map(|r| r.error_m()).collect()),
+            error_max_per_cusp_m,
             tau_p99_near_nm: p99(tau(&n)),
             tau_p99_away_nm: p99(tau(&a)),
             tau_max_near_nm: max(tau(&n)),
