@@ -470,6 +470,12 @@ mod tests {
             <[f64; 2]>::from(saturate(Vector2::new(50.0, -7.0), None)),
             [50.0, -7.0]
         );
+        // A small common torque keeps its sign: yaw 9.9, common −0.2 → −0.1 within what is left.
+        let [r, l] = s(9.7, -10.1);
+        assert!(
+            (r - 9.8).abs() < 1e-12 && (l + 10.0).abs() < 1e-12,
+            "({r}, {l})"
+        );
         for (a, b) in [(25.0, 3.0), (-14.0, -2.0), (9.0, 11.0), (-30.0, 29.0)] {
             let [r, l] = s(a, b);
             assert!(

@@ -184,6 +184,42 @@ mod tests {
         assert_eq!(g.estimates(), (ws, eta));
     }
 
+    /// One step from rest is the exact first-order update, k = 1 − exp(−Δt/τ) times the
+    /// measured value (θ̇ minus the wheels' yaw rate; the lateral velocity in the new pose's
+    /// frame), and a sample with no time elapsed (Δt = 0, NaN, ∞) changes nothing.
+    #[test]
+    fn one_step_is_the_exact_first_order_update() {
+        let mut g = governor(20.0, 0.6);
+        let dt = 0.004;
+        let wheel_speed = [1.0, 0.2];
+        g.observe(
+            &Measured {
+                pose: [1.0, 2.0, 0.5],
+                wheel_speed,
+            },
+            dt,
+        );
+        let pose = [1.0 + 0.003, 2.0 - 0.001, 0.5 + 0.006];
+        g.observe(&Measured { pose, wheel_speed }, dt);
+        let k = 1.0 - (-dt / 0.05_f64).exp();
+        let slip = 0.006 / dt - 0.15 * 0.8 / 0.6;
+        let (sn, cs) = pose[2].sin_cos();
+        let eta = (-sn * 0.003 + cs * -0.001) / dt;
+        let (ws, la) = g.estimates();
+        assert!((ws - k * slip).abs() < 1e-12, "{ws} vs {}", k * slip);
+        assert!((la - k * eta).abs() < 1e-12, "{la} vs {}", k * eta);
+        for bad in [0.0, -dt, f64::NAN, f64::INFINITY] {
+            g.observe(
+                &Measured {
+                    pose: [5.0, -3.0, 2.0],
+                    wheel_speed,
+                },
+                bad,
+            );
+            assert_eq!(g.estimates(), (ws, la), "Δt = {bad}");
+        }
+    }
+
     /// The demand is the SPEC bound, and above the budget v_d is scaled (both wheels alike)
     /// until the demand, re-evaluated, is at most the budget when the slip terms are zero.
     #[test]
