@@ -104,7 +104,8 @@ pub struct CrabEstimator {
     fade: (f64, f64),
 }
 
-fn wrap_pi(a: f64) -> f64 {
+/// `a` wrapped into [−π, π).
+pub(crate) fn wrap_pi(a: f64) -> f64 {
     let tau = std::f64::consts::TAU;
     a - tau * ((a + std::f64::consts::PI) / tau).floor()
 }

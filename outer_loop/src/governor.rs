@@ -21,9 +21,10 @@
 //! first order, k = 1 − exp(−Δt/τ)). Deviation from the paper: none of this is in it; with no
 //! torque limit the governor is absent.
 
+use crate::crab::wrap_pi;
 use crate::Measured;
-use msgs::config::Config;
-use msgs::robot::DynamicsCoeffs;
+use msgs::config::{Config, RobotParams};
+use msgs::robot::{wheel_yaw_rate, DynamicsCoeffs};
 
 /// The governor's state: the pose before, and the filtered slip yaw rate and lateral velocity.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,8 +33,7 @@ pub struct HoldGovernor {
     pub budget: f64,
     k_b: f64,
     k_c: f64,
-    r: f64,
-    b: f64,
+    robot: RobotParams,
     tau: f64,
     prev: Option<[f64; 3]>,
     slip_yaw: f64,
@@ -49,8 +49,7 @@ impl HoldGovernor {
             budget: cfg.controller.hold_share * limit,
             k_b: c.b_coeff,
             k_c: c.c_coeff,
-            r: cfg.robot.r,
-            b: cfg.robot.b,
+            robot: cfg.robot,
             tau: cfg.controller.hold_filter_s,
             prev: None,
             slip_yaw: 0.0,
@@ -74,9 +73,8 @@ impl HoldGovernor {
         let [x, y, theta] = m.pose;
         if let Some([px, py, pt]) = self.prev {
             if dt > 0.0 && dt.is_finite() {
-                let pi = std::f64::consts::PI;
-                let d_theta = (theta - pt + pi).rem_euclid(std::f64::consts::TAU) - pi;
-                let wheels = self.r * (m.wheel_speed[0] - m.wheel_speed[1]) / (2.0 * self.b);
+                let d_theta = wrap_pi(theta - pt);
+                let wheels = wheel_yaw_rate(&self.robot, m.wheel_speed[0], m.wheel_speed[1]);
                 let (sn, cs) = theta.sin_cos();
                 // (1): the body-frame lateral velocity of M is η̇.
                 let eta = (-sn * (x - px) + cs * (y - py)) / dt;
@@ -91,7 +89,7 @@ impl HoldGovernor {
     /// The bound `|ω|·(K_B max|v| + K_C |η̂|)` on the torque B v + C η̇ of (2) that holding
     /// `v` needs, N·m, with ω the yaw rate `v` gives plus ω̂_s.
     pub fn demand(&self, v: [f64; 2]) -> f64 {
-        let w = self.r * (v[0] - v[1]) / (2.0 * self.b) + self.slip_yaw;
+        let w = wheel_yaw_rate(&self.robot, v[0], v[1]) + self.slip_yaw;
         w.abs() * (self.k_b * v[0].abs().max(v[1].abs()) + self.k_c * self.lateral.abs())
     }
 
@@ -140,7 +138,7 @@ mod tests {
         assert!((g.budget - 12.0).abs() < 1e-12);
         assert!((g.k_b - 10.0 * 0.15 * 0.15 / 0.6).abs() < 1e-12);
         assert!((g.k_c - 10.0 * 0.15 / 2.0).abs() < 1e-12);
-        assert_eq!((g.r, g.b, g.tau), (0.15, 0.3, 0.05));
+        assert_eq!((g.robot.r, g.robot.b, g.tau), (0.15, 0.3, 0.05));
     }
 
     /// A synthetic pose sequence with a known slip yaw rate and lateral velocity: the robot
@@ -225,7 +223,7 @@ mod tests {
     #[test]
     fn apply_scales_v_d_to_the_budget() {
         let g = governor(20.0, 0.5);
-        let (kb, r, b) = (g.k_b, g.r, g.b);
+        let (kb, r, b) = (g.k_b, g.robot.r, g.robot.b);
         let small = [1.0, 0.9];
         assert_eq!(g.apply(small), small, "under the budget: unchanged");
         let v = [-60.0, -80.0];

@@ -353,6 +353,19 @@ const TRACKING_ROWS: &[Measure] = &[
     Measure::PeakTorque,
 ];
 
+/// The rows of the sweeps of the new controller's torque-limit keys.
+const LIMITED_ROWS: &[Measure] = &[
+    Measure::SteadyMean,
+    Measure::SteadyMax,
+    Measure::TrackingMax,
+    Measure::CuspMax,
+    Measure::Saturated,
+];
+/// Their panels.
+const LIMITED_PANELS: &[Measure] = &[Measure::TrackingMax, Measure::CuspMax, Measure::Saturated];
+/// What those sweeps fix: the target torque limit ([`TARGET_TORQUE_NM`], checked by a test).
+const AT_TARGET_LIMIT: &[(&str, &str)] = &[("controller.torque_limit_nm", "20")];
+
 /// The sweep of the slip scale.
 pub(super) const SWEEP_SLIP: &str = "slip";
 /// The sweep of l under full slip.
@@ -585,19 +598,13 @@ pub const SWEEPS: &[Sweep] = &[
         key: "controller.hold_share",
         values: &[0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0],
         quick_values: &[0.6],
-        fixed: &[("controller.torque_limit_nm", "20")],
+        fixed: AT_TARGET_LIMIT,
         variants: CRAB,
         log_x: false,
         full_only: false,
         lookahead_rows: false,
-        rows: &[
-            Measure::SteadyMean,
-            Measure::SteadyMax,
-            Measure::TrackingMax,
-            Measure::CuspMax,
-            Measure::Saturated,
-        ],
-        panels: &[Measure::TrackingMax, Measure::CuspMax, Measure::Saturated],
+        rows: LIMITED_ROWS,
+        panels: LIMITED_PANELS,
     },
     Sweep {
         id: SWEEP_CRAB_APPROACH,
@@ -606,19 +613,13 @@ pub const SWEEPS: &[Sweep] = &[
         key: "controller.approach_error_m",
         values: &[0.1, 0.15, 0.2, 0.25, 0.3, 0.5, 1.0, 100.0],
         quick_values: &[0.25],
-        fixed: &[("controller.torque_limit_nm", "20")],
+        fixed: AT_TARGET_LIMIT,
         variants: CRAB,
         log_x: true,
         full_only: false,
         lookahead_rows: false,
-        rows: &[
-            Measure::SteadyMean,
-            Measure::SteadyMax,
-            Measure::TrackingMax,
-            Measure::CuspMax,
-            Measure::Saturated,
-        ],
-        panels: &[Measure::TrackingMax, Measure::CuspMax, Measure::Saturated],
+        rows: LIMITED_ROWS,
+        panels: LIMITED_PANELS,
     },
 ];
 
@@ -787,6 +788,26 @@ mod tests {
         }
     }
 
+    /// The torque-limit sweeps of the new controller run at the target limit, and their
+    /// titles name it.
+    #[test]
+    fn the_limited_sweeps_fix_the_target_limit() {
+        let [(key, value)] = AT_TARGET_LIMIT else {
+            panic!("{AT_TARGET_LIMIT:?}")
+        };
+        assert_eq!(*key, "controller.torque_limit_nm");
+        assert_eq!(value.parse::<f64>().unwrap(), TARGET_TORQUE_NM);
+        for id in [SWEEP_CRAB_HOLD, SWEEP_CRAB_APPROACH] {
+            let sw = SWEEPS.iter().find(|s| s.id == id).unwrap();
+            assert_eq!(sw.fixed, AT_TARGET_LIMIT);
+            assert!(
+                sw.title.contains(&format!("{TARGET_TORQUE_NM} N·m")),
+                "{}",
+                sw.title
+            );
+        }
+    }
+
     #[test]
     fn the_named_entries_exist() {
         for id in [
@@ -796,6 +817,8 @@ mod tests {
             SWEEP_OUTER_RATE,
             SWEEP_TORQUE_LIMIT,
             SWEEP_LOOKAHEAD_CRAB,
+            SWEEP_CRAB_HOLD,
+            SWEEP_CRAB_APPROACH,
         ] {
             assert_eq!(SWEEPS.iter().filter(|s| s.id == id).count(), 1, "{id}");
         }

@@ -1316,10 +1316,11 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
     };
     let signals = plant::Signals::new(&cfg.plant);
     let r = cfg.robot.r;
-    let measured: Vec<(f64, f64)> = o.cusps.error_max_per_cusp_m.clone();
     let mut law_bound = Vec::new();
     let mut torque_bound = Vec::new();
-    let rows: Vec<String> = measured
+    let rows: Vec<String> = o
+        .cusps
+        .error_max_per_cusp_m
         .iter()
         .map(|&(c, err)| {
             let slip = signals.slip(c);

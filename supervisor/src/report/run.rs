@@ -171,7 +171,7 @@ impl CuspWindows {
         let wheel = |rs: &[&TraceRow]| -> Vec<f64> {
             rs.iter().flat_map(|r| [r.w_r.abs(), r.w_l.abs()]).collect()
         };
-        let error_max_per_cusp_m = later
+        let error_max_per_cusp_m: Vec<(f64, f64)> = later
             .iter()
             .filter_map(|&c| {
                 max(rows
@@ -183,7 +183,10 @@ impl CuspWindows {
             })
             .collect();
         CuspWindows {
-            error_max_m: max(n.iter().map(|r| r.error_m()).collect()),
+            error_max_m: error_max_per_cusp_m
+                .iter()
+                .map(|&(_, e)| e)
+                .reduce(f64::max),
             error_max_per_cusp_m,
             tau_p99_near_nm: p99(tau(&n)),
             tau_p99_away_nm: p99(tau(&a)),
