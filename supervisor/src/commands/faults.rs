@@ -95,7 +95,7 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
     let campaign = opts
         .run(|i, n, r| {
             eprintln!(
-                "[{i}/{n}] {:<30} {} ({:.1} s){}",
+                "[{i}/{n}] {:<30} {} ({:.1} s){}{}",
                 r.label,
                 if r.verdict.pass { "pass" } else { "FAIL" },
                 r.wall_s,
@@ -103,6 +103,13 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
                     .reasons
                     .first()
                     .map(|w| format!(": {w}"))
+                    .unwrap_or_default(),
+                r.first_attempt
+                    .as_ref()
+                    .map(|f| format!(
+                        " (second attempt: the host stalled in the first, {})",
+                        r.host_stall_text(&f.host_stalls)
+                    ))
                     .unwrap_or_default()
             )
         })

@@ -24,6 +24,11 @@ pub const SUPERVISOR_KILL_GONE_MS: f64 = 100.0;
 pub const STEADY_REL_TOL: f64 = 0.10;
 /// Steady-state error tolerance against the reference run: absolute floor, m.
 pub const STEADY_ABS_TOL_M: f64 = 0.005;
+/// A silence of the plant at least this long that no injection explains is a stall of the
+/// host, ms (the VM's own hiccups of up to about 25 ms are common and are not counted).
+pub const HOST_STALL_MS: f64 = 50.0;
+/// An injection explains a silence that overlaps it widened by this on each side, ms.
+pub const INJECTION_MARGIN_MS: f64 = 50.0;
 
 /// One *plant/truth* message, as the judge needs it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -106,6 +111,42 @@ pub struct Verdict {
     pub steady_delta_m: Option<f64>,
     /// NaN/inf messages rejected by every receiver.
     pub rejected_non_finite: u64,
+}
+
+/// A stall of the whole host seen in a case's log: the plant, which no injection stopped then,
+/// published nothing for `ms`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HostStall {
+    /// The plant tick published after the silence.
+    pub tick: u64,
+    /// The silence, ms.
+    pub ms: f64,
+}
+
+/// The silences of the plant (between consecutive *plant/truth* publications, in tick order)
+/// of at least `threshold_ms` that overlap no injection widened by `margin_ms`: stalls of the
+/// host, not of the fault under test. Pure.
+pub fn host_stalls(
+    truths: &[TruthFact],
+    injections: &[(u64, u64)],
+    threshold_ms: f64,
+    margin_ms: f64,
+) -> Vec<HostStall> {
+    let margin = (margin_ms * 1e6) as u64;
+    truths
+        .windows(2)
+        .filter_map(|w| {
+            let (a, b) = (w[0].publish_mono_ns, w[1].publish_mono_ns);
+            let ms = b.saturating_sub(a) as f64 / 1e6;
+            let explained = injections
+                .iter()
+                .any(|&(s, e)| a <= e.saturating_add(margin) && b >= s.saturating_sub(margin));
+            (ms >= threshold_ms && !explained).then_some(HostStall {
+                tick: w[1].tick,
+                ms,
+            })
+        })
+        .collect()
 }
 
 fn process_index(p: &str) -> usize {
@@ -406,6 +447,42 @@ mod tests {
                 "detected_mono_ns": 107 * MS}]},
             "timing": {}
         })
+    }
+
+    /// A silence of the plant is the host's only where no injection (widened by the margin)
+    /// overlaps it, and only from the threshold up.
+    #[test]
+    fn host_stalls_are_silences_no_injection_explains() {
+        let mut t = truths(None, 1000);
+        // Silences (the period of 1 ms plus a delay): 61 ms before tick 200, 49 ms before 400,
+        // 121 ms before 700 (each tick
+        // from one on is published that much later).
+        for (from, ms) in [(200, 60), (400, 48), (700, 120)] {
+            for x in t.iter_mut().filter(|x| x.tick >= from) {
+                x.publish_mono_ns += ms * MS;
+            }
+        }
+        let all = host_stalls(&t, &[], HOST_STALL_MS, INJECTION_MARGIN_MS);
+        let ticks: Vec<u64> = all.iter().map(|h| h.tick).collect();
+        assert_eq!(ticks, vec![200, 700], "{all:?}");
+        assert!((all[0].ms - 61.0).abs() < 1e-9 && (all[1].ms - 121.0).abs() < 1e-9);
+        // An injection ending 40 ms before the silence at 700 explains it; one ending 60 ms
+        // before does not.
+        let silence_start = t[699].publish_mono_ns;
+        let near = [(silence_start - 100 * MS, silence_start - 40 * MS)];
+        let far = [(silence_start - 100 * MS, silence_start - 60 * MS)];
+        let ticks = |inj: &[(u64, u64)]| -> Vec<u64> {
+            host_stalls(&t, inj, HOST_STALL_MS, INJECTION_MARGIN_MS)
+                .iter()
+                .map(|h| h.tick)
+                .collect()
+        };
+        assert_eq!(ticks(&near), vec![200]);
+        assert_eq!(ticks(&far), vec![200, 700]);
+        // A SIGSTOP of the plant itself is the injection.
+        let own = [(t[199].publish_mono_ns + MS, t[200].publish_mono_ns - MS)];
+        assert_eq!(ticks(&own), vec![700]);
+        assert!(host_stalls(&[], &[], HOST_STALL_MS, INJECTION_MARGIN_MS).is_empty());
     }
 
     #[test]

@@ -11,13 +11,25 @@
 //! issue's pass criteria. The campaign process is a child subreaper (PR_SET_CHILD_SUBREAPER), so
 //! the loops of a killed supervisor are re-parented to it and it can tell when they are gone.
 //! Latencies are measured here with CLOCK_MONOTONIC, the clock every message is stamped with.
+//!
+//! Stalls of the host. On a shared VM the whole machine sometimes stops for 50–150 ms (measured:
+//! every process of a run silent for 110 ms at the same instant, 10 s after the fault injected).
+//! That is a fault of its own, not the one under test, and it can fail a case whose fault the
+//! stack recovered from. [`judge::host_stalls`] finds them in the log: silences of the plant of
+//! at least [`judge::HOST_STALL_MS`] that overlap no injection. A case spoilt by one (the
+//! reference whenever it holds one, another case when it also failed) is run once more and judged
+//! on its second attempt; the first is kept beside it ([`FirstAttempt`]) and the table says so.
+//! A real failure fails twice.
 
 pub mod judge;
 pub mod plan;
 
 use crate::bus::BusMessage;
 use crate::replay;
-use judge::{judge, Limits, Observed, SupervisorKillFacts, TruthFact, Verdict};
+use judge::{
+    host_stalls, judge, HostStall, Limits, Observed, SupervisorKillFacts, TruthFact, Verdict,
+    HOST_STALL_MS, INJECTION_MARGIN_MS,
+};
 use msgs::config::Config;
 use msgs::topics;
 use plan::{Case, Fault};
@@ -62,6 +74,47 @@ pub struct CaseResult {
     pub wall_s: f64,
     /// After a SIGKILL of the supervisor.
     pub supervisor_kill: Option<SupervisorKillFacts>,
+    /// Stalls of the host in this attempt ([`judge::host_stalls`]).
+    pub host_stalls: Vec<HostStall>,
+    /// The plant's rate, Hz (to place a host stall's tick in time).
+    pub plant_hz: u32,
+    /// When this is a re-run: the first attempt, which a host stall spoilt.
+    pub first_attempt: Option<FirstAttempt>,
+}
+
+/// A case's first attempt, kept when a stall of the host made the campaign run it again.
+#[derive(Debug, Clone, Serialize)]
+pub struct FirstAttempt {
+    /// Its judgement.
+    pub verdict: Verdict,
+    /// The host's stalls in it.
+    pub host_stalls: Vec<HostStall>,
+    /// Its log (renamed `<case>.attempt1.mcap`; its summary and stderr likewise).
+    pub log: PathBuf,
+}
+
+impl CaseResult {
+    /// The host stalls of this attempt, one phrase: "plant silent 110.2 ms at t = 15.05 s, …".
+    pub fn host_stall_text(&self, stalls: &[HostStall]) -> String {
+        stalls
+            .iter()
+            .map(|h| {
+                format!(
+                    "plant silent {:.1} ms at t = {:.2} s",
+                    h.ms,
+                    h.tick as f64 / self.plant_hz.max(1) as f64
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// Whether a stall of the host spoilt this attempt, so that the campaign runs the case once
+    /// more: the reference run whenever the host stalled (every case is compared with it), any
+    /// other case when it failed and the host stalled.
+    pub fn spoilt_by_host(&self) -> bool {
+        !self.host_stalls.is_empty() && (self.case.fault == Fault::Clean || !self.verdict.pass)
+    }
 }
 
 /// The whole campaign.
@@ -421,6 +474,12 @@ impl CampaignOptions {
             },
             supervisor_kill: sup_kill.clone(),
         };
+        let stalls = host_stalls(
+            &obs.truths,
+            &obs.injections,
+            HOST_STALL_MS,
+            INJECTION_MARGIN_MS,
+        );
         let mut verdict = judge(case, &obs, &self.limits(clean_steady_m));
         if ready.is_none() {
             verdict.pass = false;
@@ -440,7 +499,33 @@ impl CampaignOptions {
             log,
             wall_s: (mono_ns() - t_case) as f64 / 1e9,
             supervisor_kill: sup_kill,
+            host_stalls: stalls,
+            plant_hz: self.cfg.rates.plant_hz,
+            first_attempt: None,
         })
+    }
+
+    /// Renames the files of a case's attempt, `<case>.*` → `<case>.attempt1.*`; returns the
+    /// new name of `log`.
+    fn keep_first_attempt(&self, case: &Case, log: &Path) -> PathBuf {
+        let prefix = format!("{}.", case.name);
+        if let Ok(dir) = std::fs::read_dir(&self.out_dir) {
+            for e in dir.filter_map(Result::ok) {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if let Some(rest) = name.strip_prefix(&prefix) {
+                    if !rest.starts_with("attempt1.") {
+                        let to = self.out_dir.join(format!("{prefix}attempt1.{rest}"));
+                        let _ = std::fs::rename(e.path(), to);
+                    }
+                }
+            }
+        }
+        let file = log.file_name().map(|f| f.to_string_lossy().into_owned());
+        let rest = file
+            .as_deref()
+            .and_then(|f| f.strip_prefix(&prefix))
+            .unwrap_or("mcap");
+        self.out_dir.join(format!("{prefix}attempt1.{rest}"))
     }
 
     /// Runs every case in order (the reference first), reporting progress through `progress`.
@@ -455,7 +540,17 @@ impl CampaignOptions {
         let mut results = Vec::new();
         let mut clean = None;
         for (i, case) in self.cases.iter().enumerate() {
-            let r = self.run_case(case, clean)?;
+            let mut r = self.run_case(case, clean)?;
+            if r.spoilt_by_host() {
+                // Once: a case spoilt again is judged on its second attempt, host stall and all.
+                let first = FirstAttempt {
+                    log: self.keep_first_attempt(case, &r.log),
+                    verdict: r.verdict.clone(),
+                    host_stalls: r.host_stalls.clone(),
+                };
+                r = self.run_case(case, clean)?;
+                r.first_attempt = Some(first);
+            }
             if case.fault == Fault::Clean {
                 clean = r.verdict.steady_mean_m;
             }
@@ -536,6 +631,25 @@ impl Campaign {
             for why in &v.reasons {
                 let _ = writeln!(s, "    - {why}");
             }
+            if let Some(f) = &r.first_attempt {
+                let _ = writeln!(
+                    s,
+                    "    - run twice: the host stalled in the first attempt ({}; no fault injected then){}",
+                    r.host_stall_text(&f.host_stalls),
+                    f.verdict
+                        .reasons
+                        .first()
+                        .map(|w| format!(", which failed: {w}"))
+                        .unwrap_or_default()
+                );
+            }
+            if !r.host_stalls.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "    - the host stalled: {}",
+                    r.host_stall_text(&r.host_stalls)
+                );
+            }
         }
         let _ = writeln!(
             s,
@@ -545,5 +659,101 @@ impl Campaign {
             if self.failed > 0 { "" } else { "." }
         );
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn result(name: &str, pass: bool, stalls: &[(u64, f64)]) -> CaseResult {
+        let case = plan::plan(20.0, false)
+            .into_iter()
+            .find(|c| c.name == name)
+            .unwrap();
+        CaseResult {
+            label: case.label(),
+            case,
+            verdict: Verdict {
+                pass,
+                reasons: if pass { vec![] } else { vec!["why".into()] },
+                outcome: "finished".into(),
+                detected_ms: None,
+                safe_after_ticks: None,
+                steady_mean_m: None,
+                steady_delta_m: None,
+                rejected_non_finite: 0,
+            },
+            exit_code: Some(0),
+            log: PathBuf::from("x.mcap"),
+            wall_s: 1.0,
+            supervisor_kill: None,
+            host_stalls: stalls
+                .iter()
+                .map(|&(tick, ms)| HostStall { tick, ms })
+                .collect(),
+            plant_hz: 1000,
+            first_attempt: None,
+        }
+    }
+
+    /// The reference is run again whenever the host stalled in it, another case only when it
+    /// also failed; and the stall reads in simulated time.
+    #[test]
+    fn a_case_is_run_again_only_when_a_host_stall_may_have_spoilt_it() {
+        assert!(!result("clean", true, &[]).spoilt_by_host());
+        assert!(result("clean", true, &[(15046, 110.2)]).spoilt_by_host());
+        let stall = "stall-inner_loop-5ms";
+        assert!(!result(stall, false, &[]).spoilt_by_host());
+        assert!(!result(stall, true, &[(15046, 110.2)]).spoilt_by_host());
+        let r = result(stall, false, &[(15046, 110.2), (15795, 62.7)]);
+        assert!(r.spoilt_by_host());
+        assert_eq!(
+            r.host_stall_text(&r.host_stalls),
+            "plant silent 110.2 ms at t = 15.05 s, plant silent 62.7 ms at t = 15.79 s"
+        );
+    }
+
+    /// The first attempt's files move aside under `<case>.attempt1.*`, and only that case's.
+    #[test]
+    fn the_first_attempt_is_kept_beside_the_second() {
+        let dir = std::env::temp_dir().join(format!("wmr-faults-attempt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in [
+            "stall-all-5ms.mcap",
+            "stall-all-5ms.json",
+            "stall-all-5ms.stderr.txt",
+            "stall-all-50ms.mcap",
+        ] {
+            std::fs::write(dir.join(f), f).unwrap();
+        }
+        let opts = CampaignOptions {
+            supervisor: PathBuf::from("supervisor"),
+            config_args: vec![],
+            cfg: Config::default(),
+            cases: vec![],
+            out_dir: dir.clone(),
+        };
+        let case = plan::plan(20.0, false)
+            .into_iter()
+            .find(|c| c.name == "stall-all-5ms")
+            .unwrap();
+        let log = opts.keep_first_attempt(&case, &dir.join("stall-all-5ms.mcap"));
+        assert_eq!(log, dir.join("stall-all-5ms.attempt1.mcap"));
+        let mut names: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(
+            names,
+            [
+                "stall-all-50ms.mcap",
+                "stall-all-5ms.attempt1.json",
+                "stall-all-5ms.attempt1.mcap",
+                "stall-all-5ms.attempt1.stderr.txt"
+            ]
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

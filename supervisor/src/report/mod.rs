@@ -16,7 +16,7 @@
 //! the trace comes from the control libraries, not from a copy here: the true d_p of (22) from
 //! `outer_loop::disturbance`, the torque step of (19) from `inner_loop::impulse`.
 //!
-//! Measures beyond [`Metrics`] (defined in the report too):
+//! Measures beyond [`Metrics`](crate::metrics::Metrics) (defined in the report too):
 //! - `initial_peak_m`: peak initial oscillation. With t_c the first time |e| ≤ 0.1·|e(0)|, the
 //!   max of |e| over [t_c, t_c + 20 s] (the paper's "peak initial oscillation" read off its
 //!   error plots; 20 s keeps the heart's first cusp at t = 40 s out).
