@@ -1327,6 +1327,11 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
             let wheel = (slip.gamma_dot[0] + slip.gamma_dot[1]).abs() / (2.0 * r);
             let eta = slip.eta_dot.abs();
             let need = gov.hold_torque(eta / AIM_CUSP_M, wheel, eta);
+            // The plant's masses are (1 + uncertainty) times the nominal ones, and so are K_B
+            // and K_C; τ_d comes on top, on the wheel it loads most.
+            let tau_d = signals.disturbance(c);
+            let plant_need =
+                need * (1.0 + cfg.plant.uncertainty) + tau_d[0].abs().max(tau_d[1].abs());
             let w_max = gov.yaw_rate_bound(wheel, eta);
             let smallest = if w_max > 0.0 {
                 eta / w_max
@@ -1336,13 +1341,18 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
             if smallest < AIM_CUSP_M && err > AIM_CUSP_M {
                 law_bound.push(format!("{c} s"));
             } else if smallest >= AIM_CUSP_M {
-                torque_bound.push(format!("{c} s ({smallest:.2} m)"));
+                torque_bound.push(format!(
+                    "{c} s ({smallest:.2} m; with the plant's masses and τ_d the {AIM_CUSP_M} m \
+                     orbit takes {plant_need:.1} N·m, {:.0} % of the limit, before M accelerates)",
+                    100.0 * plant_need / TARGET_TORQUE_NM
+                ));
             }
             format!(
-                "| {c} | {:.2} | {wheel:.1} | {eta:.2} | {need:.1} ({:.0} %) | {w_max:.2} | {:.2} \
-                 | {err:.2} |",
+                "| {c} | {:.2} | {wheel:.1} | {eta:.2} | {need:.1} ({:.0} %) | {plant_need:.1} \
+                 ({:.0} %) | {w_max:.2} | {:.2} | {err:.2} |",
                 0.5 * (slip.gamma_dot[0] + slip.gamma_dot[1]),
                 100.0 * need / TARGET_TORQUE_NM,
+                100.0 * plant_need / TARGET_TORQUE_NM,
                 smallest,
             )
         })
@@ -1358,13 +1368,16 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
          K_B = mG r²/(2b), K_C = mG r/2; `outer_loop::HoldGovernor`). An orbit of radius \
          {AIM_CUSP_M} m, the issue's aim, needs ω = |η̇|/{AIM_CUSP_M}; the governor's budget \
          (`controller.hold_share` = {}, {:.1} N·m) allows ω up to the bound below, an orbit \
-         of radius |η̇|/ω at least. The plant's masses are 20 % above the nominal ones, and \
-         τ_d (up to 2 N·m per wheel) and M's own acceleration come on top.\n\n\
+         of radius |η̇|/ω at least. The plant's masses are {:.0} % above the nominal ones, \
+         which scales that torque, and its τ_d at the cusp comes on top (the column \
+         \"plant\"); M's own acceleration comes on top of both.\n\n\
          | cusp t (s) | forward slip (m/s) | \\|φ̇\\| (rad/s) | \\|η̇\\| (m/s) | torque for a \
-         {AIM_CUSP_M} m orbit (N·m, share of the limit) | ω bound (rad/s) | smallest orbit \
-         radius (m) | measured max error ±{CUSP_MARGIN_S} s (m) |\n|---|---|---|---|---|---|---|---|\n{}\n",
+         {AIM_CUSP_M} m orbit (N·m, share of the limit) | plant: the same with its masses and \
+         τ_d (N·m, share) | ω bound (rad/s) | smallest orbit radius (m) | measured max error \
+         ±{CUSP_MARGIN_S} s (m) |\n|---|---|---|---|---|---|---|---|---|\n{}\n",
         cfg.controller.hold_share,
         gov.budget,
+        100.0 * cfg.plant.uncertainty,
         rows.join("\n")
     );
     let list = |v: &[String]| {
