@@ -1028,15 +1028,20 @@ fn smallest_limits_table(w: &mut String, outcomes: &[Outcome]) {
     let _ = writeln!(
         w,
         "The smallest torque limit with which each controller finishes each scenario (runs its \
-         full 20 s / 80 s without diverging) and with which it holds it (finishes with a steady \
-         max error ≤ {HOLD_BOUND_M} m), from the `{}` sweep (§4):\n",
+         full 20 s / 80 s without diverging), with which it holds it (finishes with a steady \
+         max error ≤ {HOLD_BOUND_M} m), and with which it meets the issue's aim at the heart's \
+         cusps (finishes with a max error ≤ {AIM_CUSP_M} m within ±{CUSP_MARGIN_S} s of every \
+         cusp after the start), from the `{}` sweep (§4); the last column is that max error \
+         without a torque limit (the paper's case):\n",
         sw.id
     );
     let _ = writeln!(
         w,
-        "| controller | oval: finishes | oval: holds | heart: finishes | heart: holds |"
+        "| controller | oval: finishes | oval: holds | heart: finishes | heart: holds | heart: \
+         cusps ≤ {AIM_CUSP_M} m | heart cusps, no limit (m) |"
     );
-    let _ = writeln!(w, "|---|---|---|---|---|");
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|");
+    let cusp_aim = |o: &Outcome| o.ok() && o.cusps.error_max_m.is_some_and(|e| e <= AIM_CUSP_M);
     for v in ALL {
         let mut cells: Vec<String> = Vec::new();
         for sc in SCENARIOS {
@@ -1046,7 +1051,11 @@ fn smallest_limits_table(w: &mut String, outcomes: &[Outcome]) {
                 .iter()
                 .map(|(x, _)| *x)
                 .fold(f64::NEG_INFINITY, f64::max);
-            for pass in [(|o: &Outcome| o.ok()) as fn(&Outcome) -> bool, holds] {
+            let mut passes: Vec<&dyn Fn(&Outcome) -> bool> = vec![&|o: &Outcome| o.ok(), &holds];
+            if sc == ScenarioKind::Heart {
+                passes.push(&cusp_aim);
+            }
+            for pass in passes {
                 cells.push(match smallest_passing(&pts, pass) {
                     (_, None) if pts.is_empty() => "not run".into(),
                     (_, None) => format!("none of {lo}–{hi} N·m"),
@@ -1059,6 +1068,15 @@ fn smallest_limits_table(w: &mut String, outcomes: &[Outcome]) {
                 });
             }
         }
+        cells.push(
+            match paper(outcomes, ScenarioKind::Heart, v)
+                .map(|o| (o.diverged_t, o.cusps.error_max_m))
+            {
+                Some((Some(t), _)) => format!("diverged at t = {t:.2} s"),
+                Some((None, Some(e))) => format!("{e:.2}"),
+                _ => "—".into(),
+            },
+        );
         let _ = writeln!(w, "| {} | {} |", v.label, cells.join(" | "));
     }
     let _ = writeln!(w);
