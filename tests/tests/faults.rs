@@ -348,3 +348,99 @@ fn a_plant_behind_real_time_fails_the_run_unless_allowed() {
         }
     }
 }
+
+/// The pids of the processes named `names` below `root` in the process tree (from /proc).
+fn descendants_named(root: i32, names: &[&str]) -> Vec<i32> {
+    let procs: Vec<(i32, i32, String)> = std::fs::read_dir("/proc")
+        .expect("/proc")
+        .filter_map(|e| e.ok()?.file_name().to_str()?.parse::<i32>().ok())
+        .filter_map(|pid| {
+            let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+            let (head, rest) = stat.rsplit_once(')')?;
+            let comm = head.split_once('(')?.1.to_string();
+            let ppid = rest.split_whitespace().nth(1)?.parse().ok()?;
+            Some((pid, ppid, comm))
+        })
+        .collect();
+    let below = |mut p: i32| {
+        while p > 1 {
+            let Some(&(_, pp, _)) = procs.iter().find(|x| x.0 == p) else {
+                return false;
+            };
+            if pp == root {
+                return true;
+            }
+            p = pp;
+        }
+        false
+    };
+    procs
+        .iter()
+        .filter(|(pid, _, comm)| names.contains(&comm.as_str()) && below(*pid))
+        .map(|x| x.0)
+        .collect()
+}
+
+/// A stall of the whole host is told from the fault under test: the test stops every process of
+/// the campaign's reference run (plant included) for 150 ms, 5 s in, as a stalled VM would. The
+/// campaign finds the plant's silence, which no injection explains, runs the reference again,
+/// keeps the first attempt's files beside it and says so; the stalled case is judged as usual.
+#[test]
+fn a_host_stall_in_the_reference_run_sends_it_for_a_second_attempt() {
+    let _one = one_stack_at_a_time();
+    let dir = scratch("faults-host-stall");
+    let campaign = Background::spawn(&[
+        "faults",
+        "--quick",
+        "--only",
+        "stall-inner",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let root = campaign.child.id() as i32;
+    let loops = ["plant", "inner_loop", "outer_loop"];
+    let t0 = std::time::Instant::now();
+    let pids = loop {
+        let p = descendants_named(root, &loops);
+        if p.len() == 3 {
+            break p;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the reference run's loops never appeared"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    std::thread::sleep(Duration::from_secs(5));
+    for &p in &pids {
+        stack_tests::stack_support::kill(p, "-STOP");
+    }
+    std::thread::sleep(Duration::from_millis(150));
+    for &p in &pids {
+        stack_tests::stack_support::kill(p, "-CONT");
+    }
+    let (o, err) = campaign.finish();
+    let j = json(&o);
+    let clean = &j["cases"][0];
+    assert_eq!(clean["case"]["name"], "clean", "{j}");
+    let first = &clean["first_attempt"];
+    let stalls = first["host_stalls"].as_array().unwrap_or_else(|| {
+        panic!("the reference was not run again after a host stall: {clean}\n{err}")
+    });
+    assert!(
+        stalls
+            .iter()
+            .any(|h| h["ms"].as_f64().unwrap_or(0.0) >= 140.0),
+        "{first}"
+    );
+    assert!(dir.join("clean.attempt1.mcap").exists());
+    assert!(dir.join("clean.mcap").exists());
+    assert!(
+        err.contains("second attempt: the host stalled in the first"),
+        "{err}"
+    );
+    let case = &j["cases"][1];
+    assert_eq!(case["case"]["name"], "stall-inner_loop-250ms");
+    assert_eq!(case["verdict"]["outcome"], "finished", "{case}");
+}
