@@ -455,8 +455,7 @@ mod tests {
     fn host_stalls_are_silences_no_injection_explains() {
         let mut t = truths(None, 1000);
         // Silences (the period of 1 ms plus a delay): 61 ms before tick 200, 49 ms before 400,
-        // 121 ms before 700 (each tick
-        // from one on is published that much later).
+        // 121 ms before 700 (every tick from there on is published that much later).
         for (from, ms) in [(200, 60), (400, 48), (700, 120)] {
             for x in t.iter_mut().filter(|x| x.tick >= from) {
                 x.publish_mono_ns += ms * MS;
