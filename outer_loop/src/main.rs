@@ -61,6 +61,8 @@ struct Outer {
     held: u64,
     /// Controller restarts after such a gap.
     restarts: u64,
+    /// Steps taken early, on the plant's catch-up notification (realtime).
+    catch_up_steps: u64,
 }
 
 impl Outer {
@@ -152,7 +154,9 @@ impl Outer {
                     );
                 }
                 if let Some(s) = newest {
-                    self.offer(&s, newest_torque)?;
+                    if self.offer(&s, newest_torque)? {
+                        self.catch_up_steps += 1;
+                    }
                 }
                 continue;
             };
@@ -231,6 +235,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         cycles: 0,
         held: 0,
         restarts: 0,
+        catch_up_steps: 0,
     };
     let lrt = outer.cfg.realtime.outer;
     let in_force = rt::apply(
@@ -259,6 +264,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
             cycles: outer.cycles,
             safety_events: outer.held,
             restarts: outer.restarts,
+            catch_up_steps: outer.catch_up_steps,
             ..ProcessReport::default()
         };
         fill_counts(

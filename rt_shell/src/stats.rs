@@ -215,6 +215,12 @@ pub struct ProcessReport {
     /// timeout.
     #[serde(default)]
     pub restarts: u64,
+    /// Outer loop, realtime: steps taken on a `plant/state/outer_tick` wake-up, before its own
+    /// deadline, because the plant was a whole period or more late on an outer tick and waited
+    /// for this tick's reference. They come on top of the steps of its own period (one per
+    /// deadline at most), so `cycles − catch_up_steps` is what its timer drove.
+    #[serde(default)]
+    pub catch_up_steps: u64,
 }
 
 impl ProcessReport {
