@@ -14,6 +14,7 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::{DegradationAction, DegradationCause, DegradationInfo};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 use msgs::messages::Finite;
@@ -127,6 +128,39 @@ pub fn event(
         .map_err(|e| err(format!("open event {topic}"))(&e))
 }
 
+/// The degradation handler of every port: iceoryx2 calls it when a connection to a peer port
+/// cannot be made or is corrupted. Its default only logs at Warn, and the stack keeps iceoryx2 at
+/// Error, so such a failure was silent (a publisher that never reaches one subscriber looks like
+/// a hung peer). This prints the first one of each port to stderr, one line naming the process,
+/// port and topic, and then keeps iceoryx2's default action (carry on without that connection):
+/// a dead peer must not take the plant down with it.
+fn degradation_reporter(
+    port: &'static str,
+    topic: &'static str,
+) -> impl Fn(DegradationCause, &DegradationInfo) -> DegradationAction + Send + 'static {
+    let said = std::sync::atomic::AtomicBool::new(false);
+    move |cause, info| {
+        if !said.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            let what = match cause {
+                DegradationCause::FailedToEstablishConnection => "cannot connect",
+                DegradationCause::ConnectionCorrupted => "connection corrupted",
+            };
+            eprintln!(
+                "{}: iceoryx2 {port} on {topic}: {what} (sender port {:#x}, receiver port {:#x}); \
+                 running on without it",
+                std::env::args()
+                    .next()
+                    .as_deref()
+                    .map(|a| a.rsplit('/').next().unwrap_or(a).to_string())
+                    .unwrap_or_default(),
+                info.sender_port_id,
+                info.receiver_port_id
+            );
+        }
+        DegradationAction::Warn
+    }
+}
+
 /// Publisher + notifier of one topic.
 pub struct Tx<T: Debug + ZeroCopySend + Copy + 'static> {
     publisher: Publisher<ipc::Service, T, ()>,
@@ -142,6 +176,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Tx<T> {
         let publisher = pubsub::<T>(node, topic)?
             .publisher_builder()
             .max_loaned_samples(2)
+            .set_degradation_handler(degradation_reporter("publisher", topic))
             .create()
             .map_err(|e| err(format!("publisher {topic}"))(&e))?;
         let notifier = event(node, topic)?
@@ -204,6 +239,7 @@ impl<T: Debug + ZeroCopySend + Copy + Finite + 'static> Rx<T> {
         let subscriber = pubsub::<T>(node, topic)?
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, MAX_BUFFER))
+            .set_degradation_handler(degradation_reporter("subscriber", topic))
             .create()
             .map_err(|e| err(format!("subscriber {topic}"))(&e))?;
         let listener = if wake {
