@@ -11,6 +11,17 @@
 //! Steps 2–4 are decided by the same pure rules the processes use (`outer_loop::gate`,
 //! `inner_loop::gate`, `plant::watchdog`, all in lockstep mode), and every law steps with the
 //! interval between the ticks it used (`msgs::schedule`), exactly as the processes compute it.
+//!
+//! Emulated stalls (`supervisor sim --stall`, [`Simulator::with_stalls`]). A stall of a loop
+//! process (a SIGSTOP of the real stack, as `supervisor faults` injects) is emulated by not
+//! stepping that loop over its window of plant ticks. The gates are then in realtime mode, as
+//! in the processes: the velocity loop steps on a stale reference (and on v_ref = 0 once it is
+//! older than `controller.stale_ref_ms`), the position loop holds while the velocity loop is
+//! silent, the plant's watchdog zeroes a torque older than its timeout, and each loop restarts
+//! after its gap by its gate's rule. A reference reaches the velocity loop one plant tick after
+//! the state it answers (the processes' hand-off; in lockstep it is the same tick). There is no
+//! jitter: it is the real stack's schedule on an ideal machine, deterministic, milliseconds a
+//! run. Without stalls nothing of this is used and the run is the lockstep one, bit for bit.
 
 use inner_loop::gate::{InnerDecision, InnerGate, RefSample};
 use inner_loop::{VelocityController, VelocityOutput};
@@ -22,6 +33,56 @@ use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, Slip, State};
 
 use crate::trace::TraceRow;
+use serde::Serialize;
+
+/// The loop process an emulated stall stops.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StalledLoop {
+    /// The velocity loop.
+    InnerLoop,
+    /// The position loop.
+    OuterLoop,
+}
+
+/// One emulated stall: `process` does not step for `ms` from `at_s` (simulated time).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EmulatedStall {
+    /// The loop stopped.
+    pub process: StalledLoop,
+    /// Start, s of simulated time.
+    pub at_s: f64,
+    /// Length, ms.
+    pub ms: f64,
+}
+
+/// Parses `LOOP:MS@T[,T…]` (e.g. `inner_loop:250@1,1.4,1.8`): one stall of MS ms per start
+/// time T (s). The message names what is wrong.
+pub fn parse_stalls(spec: &str) -> Result<Vec<EmulatedStall>, String> {
+    let form = "expected LOOP:MS@T[,T…], e.g. inner_loop:250@1,1.4,1.8";
+    let (process, rest) = spec.split_once(':').ok_or(form)?;
+    let process = match process {
+        "inner_loop" => StalledLoop::InnerLoop,
+        "outer_loop" => StalledLoop::OuterLoop,
+        p => {
+            return Err(format!(
+                "`{p}`: the loop is inner_loop or outer_loop ({form})"
+            ))
+        }
+    };
+    let (ms, times) = rest.split_once('@').ok_or(form)?;
+    let ms: f64 = match ms.parse() {
+        Ok(x) if f64::is_finite(x) && x > 0.0 => x,
+        _ => return Err(format!("`{ms}`: the length is a number of ms > 0 ({form})")),
+    };
+    times
+        .split(',')
+        .map(|t| match t.parse::<f64>() {
+            Ok(at_s) if at_s.is_finite() && at_s >= 0.0 => Ok(EmulatedStall { process, at_s, ms }),
+            _ => Err(format!("`{t}`: a start time is a number of s ≥ 0 ({form})")),
+        })
+        .collect()
+}
 
 /// Everything known at one plant tick; what the recorder and the trace are made of.
 #[derive(Debug, Clone, Copy)]
@@ -115,6 +176,10 @@ pub struct Simulator {
     v_d: [f64; 2],
     v_d_state_seq: u64,
     k: u64,
+    /// Emulated stalls as (loop, first plant tick, first tick after); empty: lockstep.
+    stalls: Vec<(StalledLoop, u64, u64)>,
+    /// With stalls: the reference of this tick, handed to the velocity loop at the next.
+    pending_ref: Option<RefSample>,
 }
 
 impl Simulator {
@@ -135,7 +200,34 @@ impl Simulator {
             v_d: [0.0; 2],
             v_d_state_seq: 0,
             k: 0,
+            stalls: Vec::new(),
+            pending_ref: None,
         }
+    }
+
+    /// A simulator that emulates `stalls` of the loop processes (module doc). Without stalls it
+    /// is [`Simulator::new`].
+    pub fn with_stalls(cfg: &Config, stalls: &[EmulatedStall]) -> Simulator {
+        let mut sim = Simulator::new(cfg);
+        if stalls.is_empty() {
+            return sim;
+        }
+        let hz = cfg.rates.plant_hz as f64;
+        let tick = |s: f64| (s * hz).round().max(0.0) as u64;
+        sim.stalls = stalls
+            .iter()
+            .map(|s| (s.process, tick(s.at_s), tick(s.at_s + s.ms / 1000.0)))
+            .collect();
+        sim.outer_gate = OuterGate::from_config(cfg, ClockMode::Realtime);
+        sim.inner_gate = InnerGate::from_config(cfg, ClockMode::Realtime);
+        sim
+    }
+
+    /// Whether `process` is stalled at plant tick `k`.
+    fn stalled(&self, process: StalledLoop, k: u64) -> bool {
+        self.stalls
+            .iter()
+            .any(|&(p, from, to)| p == process && (from..to).contains(&k))
     }
 
     /// Performs tick k (steps 1–4 of the module doc) and returns its record.
@@ -145,7 +237,17 @@ impl Simulator {
         let t = self.schedule.time_of(k);
         let s = self.state;
         let newest_torque = self.watchdog.newest().map(|n| n.state_seq);
-        let outer = match self.outer_gate.next(k, newest_torque) {
+        let emulating = !self.stalls.is_empty();
+        // Realtime gates step on every new state they are given: the processes' timers call
+        // them at their own rate, so the emulation does too.
+        let outer_decision = if emulating
+            && (!self.schedule.is_outer_tick(k) || self.stalled(StalledLoop::OuterLoop, k))
+        {
+            OuterDecision::Skip
+        } else {
+            self.outer_gate.next(k, newest_torque)
+        };
+        let outer = match outer_decision {
             OuterDecision::Step(step) => {
                 if step.restart {
                     self.outer.resume();
@@ -155,15 +257,27 @@ impl Simulator {
                     wheel_speed: [s.w_r, s.w_l],
                 };
                 let o = self.outer.step(t, &m, step.dt);
-                self.newest_ref = Some(RefSample {
+                let r = Some(RefSample {
                     state_seq: k,
                     v_ref: o.v_d,
                 });
+                if emulating {
+                    self.pending_ref = r;
+                } else {
+                    self.newest_ref = r;
+                }
                 Some(o)
             }
             OuterDecision::Skip | OuterDecision::Hold => None,
         };
-        let inner = match self.inner_gate.next(k, self.newest_ref) {
+        let inner_decision = if emulating
+            && (!self.schedule.is_inner_tick(k) || self.stalled(StalledLoop::InnerLoop, k))
+        {
+            InnerDecision::Skip
+        } else {
+            self.inner_gate.next(k, self.newest_ref)
+        };
+        let inner = match inner_decision {
             InnerDecision::Step(step) => {
                 if step.restart {
                     self.inner.resume();
@@ -181,6 +295,9 @@ impl Simulator {
             // is always there.
             InnerDecision::Wait | InnerDecision::Skip => None,
         };
+        if let Some(r) = self.pending_ref.take() {
+            self.newest_ref = Some(r);
+        }
         let applied = self.watchdog.torque_for(k);
         let desired = self.trajectory.sample(t).p;
         let rec = TickRecord {
@@ -239,4 +356,125 @@ pub fn simulate(cfg: &Config) -> Result<Vec<TraceRow>, SimError> {
     let mut rows = Vec::with_capacity(cfg.ticks().min(1 << 20) as usize);
     Simulator::new(cfg).run(|r| rows.push(r.row()))?;
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg(duration_s: f64) -> Config {
+        let mut c = Config::default();
+        c.scenario.duration_s = Some(duration_s);
+        c
+    }
+
+    fn records(sim: &mut Simulator) -> Vec<TickRecord> {
+        let mut v = Vec::new();
+        sim.run(|r| v.push(*r)).expect("finishes");
+        v
+    }
+
+    #[test]
+    fn stall_specs_parse_or_say_what_is_wrong() {
+        let s = parse_stalls("inner_loop:250@1,1.4").unwrap();
+        assert_eq!(
+            s,
+            vec![
+                EmulatedStall {
+                    process: StalledLoop::InnerLoop,
+                    at_s: 1.0,
+                    ms: 250.0
+                },
+                EmulatedStall {
+                    process: StalledLoop::InnerLoop,
+                    at_s: 1.4,
+                    ms: 250.0
+                }
+            ]
+        );
+        assert_eq!(
+            parse_stalls("outer_loop:5@0").unwrap()[0].process,
+            StalledLoop::OuterLoop
+        );
+        for (bad, names) in [
+            ("plant:250@1", "`plant`"),
+            ("inner_loop:0@1", "`0`"),
+            ("inner_loop:nan@1", "`nan`"),
+            ("inner_loop:250@-1", "`-1`"),
+            ("inner_loop:250@1,", "``"),
+            ("inner_loop:250", "expected"),
+            ("inner_loop", "expected"),
+        ] {
+            let e = parse_stalls(bad).unwrap_err();
+            assert!(e.contains(names), "{bad}: {e}");
+        }
+    }
+
+    /// Without stalls the emulating simulator is the lockstep one, bit for bit.
+    #[test]
+    fn no_stall_is_the_lockstep_run() {
+        let c = cfg(2.0);
+        let a: Vec<TraceRow> = records(&mut Simulator::new(&c))
+            .iter()
+            .map(|r| r.row())
+            .collect();
+        let b: Vec<TraceRow> = records(&mut Simulator::with_stalls(&c, &[]))
+            .iter()
+            .map(|r| r.row())
+            .collect();
+        assert_eq!(a, b);
+    }
+
+    /// A 250 ms stall of the velocity loop from t = 1 s, by its effect: no inner step inside
+    /// the window and steps again after it; the plant's watchdog zeroes the torque once it is
+    /// older than the timeout, exactly until the loop answers again; the position loop holds
+    /// (no step) while the velocity loop is silent and restarts after; the run is
+    /// deterministic.
+    #[test]
+    fn an_inner_stall_makes_the_plant_safe_and_the_loops_restart() {
+        let c = cfg(3.0);
+        let stall = parse_stalls("inner_loop:250@1").unwrap();
+        let run = || records(&mut Simulator::with_stalls(&c, &stall));
+        let recs = run();
+        let (from, to) = (1000, 1250);
+        assert!(recs[from..to].iter().all(|r| r.inner.is_none()));
+        assert!(recs[to..to + 4].iter().any(|r| r.inner.is_some()));
+        let timeout = c.torque_timeout_ticks();
+        for r in &recs[from..to] {
+            let age = r.k - (from as u64 - 1);
+            assert_eq!(r.applied.safe, age > timeout, "tick {}", r.k);
+            if r.applied.safe {
+                assert_eq!(r.tau, [0.0, 0.0], "tick {}", r.k);
+            }
+        }
+        assert!(recs[to + 5..].iter().all(|r| !r.applied.safe));
+        let outer_in = recs[from + timeout as usize + 1..to]
+            .iter()
+            .filter(|r| r.outer.is_some())
+            .count();
+        assert_eq!(
+            outer_in, 0,
+            "the position loop stepped while the wheels were safe"
+        );
+        assert!(recs[to..to + 8].iter().any(|r| r.outer.is_some()));
+        let again = run();
+        let rows = |v: &[TickRecord]| v.iter().map(|r| r.row()).collect::<Vec<_>>();
+        assert_eq!(rows(&recs), rows(&again));
+    }
+
+    /// A 200 ms stall of the position loop: the velocity loop steps on, with v_ref = 0 once
+    /// the reference is older than `controller.stale_ref_ms`, and the torque never times out.
+    #[test]
+    fn an_outer_stall_leaves_the_velocity_loop_on_a_zero_reference() {
+        let c = cfg(2.0);
+        let stall = parse_stalls("outer_loop:200@1").unwrap();
+        let recs = records(&mut Simulator::with_stalls(&c, &stall));
+        let (from, to) = (1000usize, 1200usize);
+        assert!(recs[from..to].iter().all(|r| r.outer.is_none()));
+        assert!(recs[from..to].iter().all(|r| !r.applied.safe));
+        let stale = c.stale_ref_ticks() as usize;
+        let late = &recs[from + stale + 8..to];
+        assert!(late.iter().all(|r| r.v_d == [0.0, 0.0]), "v_d held");
+        assert!(recs[from..from + 4].iter().all(|r| r.v_d != [0.0, 0.0]));
+    }
 }

@@ -25,6 +25,9 @@ pub struct SimSummary {
     /// Tracking metrics.
     #[serde(flatten)]
     pub metrics: Metrics,
+    /// The loop stalls emulated (`--stall`); absent when none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub emulated_stalls: Vec<crate::sim::EmulatedStall>,
 }
 
 impl SimSummary {
@@ -40,6 +43,7 @@ impl SimSummary {
             wall_s,
             realtime_factor: duration_s / wall_s.max(1e-12),
             metrics,
+            emulated_stalls: Vec::new(),
         }
     }
 
@@ -57,6 +61,18 @@ impl SimSummary {
             self.wall_s,
             self.realtime_factor
         );
+        for st in &self.emulated_stalls {
+            let _ = writeln!(
+                s,
+                "emulated stall: {} for {} ms from t = {} s",
+                match st.process {
+                    crate::sim::StalledLoop::InnerLoop => "inner_loop",
+                    crate::sim::StalledLoop::OuterLoop => "outer_loop",
+                },
+                st.ms,
+                st.at_s
+            );
+        }
         s.push_str(&metrics_table(&self.metrics));
         s
     }

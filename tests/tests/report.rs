@@ -284,3 +284,56 @@ fn report_rejects_a_bad_config() -> Result<()> {
     ensure!(out.status.code() == Some(2), "exit {:?}", out.status.code());
     Ok(())
 }
+
+/// `supervisor sim --stall`: a malformed stall, or one after the run's end, is a usage error
+/// (exit 2, one line naming it); a valid one runs and is named in the JSON summary.
+#[test]
+fn sim_stall_is_checked_and_reported() -> Result<()> {
+    let bin = supervisor_bin();
+    for (bad, names) in [
+        ("plant:250@1", "plant"),
+        ("inner_loop:250@x", "`x`"),
+        ("inner_loop:250@30", "after the run's end"),
+    ] {
+        let out = Command::new(&bin).args(["sim", "--stall", bad]).output()?;
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        ensure!(
+            out.status.code() == Some(2),
+            "{bad}: exit {:?}",
+            out.status.code()
+        );
+        ensure!(stderr.contains(names), "{bad}: {stderr}");
+        ensure!(
+            stderr
+                .trim_end()
+                .lines()
+                .filter(|l| !l.trim().is_empty())
+                .count()
+                <= 3,
+            "{bad}: {stderr}"
+        );
+        ensure!(out.stdout.is_empty(), "printed results for a bad stall");
+    }
+    let out = Command::new(&bin)
+        .args([
+            "sim",
+            "--json",
+            "--duration",
+            "4",
+            "--stall",
+            "inner_loop:250@1,1.4",
+        ])
+        .output()?;
+    ensure!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout)?;
+    let st = j["emulated_stalls"].as_array().expect("emulated_stalls");
+    ensure!(
+        st.len() == 2 && st[1]["at_s"] == 1.4 && st[0]["process"] == "inner_loop",
+        "{j}"
+    );
+    Ok(())
+}

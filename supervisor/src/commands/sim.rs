@@ -31,6 +31,12 @@ pub struct SimArgs {
     /// Without --pace the simulation is then paced at 1 (real time).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, requires = "out", default_missing_value = supervisor::live::DEFAULT_ADDR)]
     pub live: Option<String>,
+    /// Emulate a stall of a loop process (repeatable): LOOP (inner_loop or outer_loop) does not
+    /// step for MS ms from each time T (s), as after a SIGSTOP of the real stack; the gates then
+    /// run their realtime rules. E.g. `--stall inner_loop:250@1,1.4,1.8` is the velocity-loop
+    /// case of `faults --quick`. Deterministic, no jitter (ARCHITECTURE.md, "Emulated stalls").
+    #[arg(long, value_name = "LOOP:MS@T[,T...]", value_parser = supervisor::sim::parse_stalls)]
+    pub stall: Vec<Vec<supervisor::sim::EmulatedStall>>,
 }
 
 /// `--pace`: a finite factor > 0.
@@ -56,7 +62,15 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     // Watching live: real time unless asked otherwise.
     let pace = a.pace.or(live.map(|_| 1.0));
     let mut rows = Vec::with_capacity(cfg.ticks().min(1 << 20) as usize);
-    let mut sim = Simulator::new(&cfg);
+    let stalls: Vec<_> = a.stall.iter().flatten().copied().collect();
+    let end = cfg.duration_s();
+    if let Some(s) = stalls.iter().find(|s| s.at_s >= end) {
+        return Err(Failure::Usage(format!(
+            "--stall: a stall at {} s starts after the run's end ({end} s)",
+            s.at_s
+        )));
+    }
+    let mut sim = Simulator::with_stalls(&cfg, &stalls);
     let mut rec = match &a.out {
         Some(p) => {
             let rec = supervisor::record::SimRecording::start(p, &cfg, pace, live)
@@ -96,7 +110,8 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
         ))
     })?;
     let metrics = Metrics::of(&rows, &cfg);
-    let summary = SimSummary::new(&cfg, ticks, wall_s, metrics);
+    let mut summary = SimSummary::new(&cfg, ticks, wall_s, metrics);
+    summary.emulated_stalls = stalls;
     if a.json {
         println!(
             "{}",
