@@ -25,7 +25,12 @@ use std::path::PathBuf;
 
 /// Depth of every subscriber queue at the service level (the supervisor's queues use all of it:
 /// it drains them every millisecond, so at lockstep speed this bounds how long it may be late).
-pub const MAX_BUFFER: usize = 4096;
+/// Twice the lockstep plant's flow window (1024 ticks ahead of the supervisor at most), 2 s at
+/// 1 kHz in realtime. Every publisher's data segment is sized for it (4 subscribers × this), and
+/// each loop maps and locks the segments of its topics: 4096 locked 23.6 MB per loop, 2048
+/// 17.0 MB, and a SIGKILLed loop's teardown before its pidfd fires (the first part of the
+/// 3-tick safe-state budget) went from 2.55 to 2.16 ms median (ARCHITECTURE.md).
+pub const MAX_BUFFER: usize = 2048;
 
 /// An iceoryx2 failure, with what was being done.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

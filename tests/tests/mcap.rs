@@ -359,8 +359,13 @@ fn play_republishes_the_recorded_messages_onto_iceoryx2() -> Result<()> {
     let mut received: Vec<PlantState> = Vec::new();
     let played = {
         let node = ns.node("mcap_test_sub").map_err(anyhow::Error::msg)?;
-        let rx = Rx::<PlantState>::new(&node, msgs::topics::PLANT_STATE, 4096, false)
-            .map_err(anyhow::Error::msg)?;
+        let rx = Rx::<PlantState>::new(
+            &node,
+            msgs::topics::PLANT_STATE,
+            rt_shell::ipc::MAX_BUFFER,
+            false,
+        )
+        .map_err(anyhow::Error::msg)?;
         let mut child = Command::new(supervisor_bin())
             .args([
                 "replay",
