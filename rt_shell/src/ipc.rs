@@ -407,3 +407,30 @@ pub fn wait_readable_mask(fds: &[i32], timeout_ns: Option<u64>) -> u32 {
         .filter(|(_, p)| p.revents != 0)
         .fold(0, |m, (i, _)| m | (1 << i))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_degraded_connection_is_reported_and_the_port_runs_on() {
+        let report = degradation_reporter("subscriber", "plant/state");
+        let info = || DegradationInfo {
+            service_id: 1,
+            sender_port_id: 2,
+            receiver_port_id: 3,
+        };
+        // iceoryx2's default action, whatever the cause, and on every call (the line is
+        // printed once): a dead peer must never fail the port.
+        for _ in 0..2 {
+            assert!(matches!(
+                report(DegradationCause::FailedToEstablishConnection, &info()),
+                DegradationAction::Warn
+            ));
+            assert!(matches!(
+                report(DegradationCause::ConnectionCorrupted, &info()),
+                DegradationAction::Warn
+            ));
+        }
+    }
+}
