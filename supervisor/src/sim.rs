@@ -45,6 +45,19 @@ pub enum StalledLoop {
     OuterLoop,
 }
 
+impl StalledLoop {
+    /// Both, in the order `--stall` lists them.
+    pub const ALL: [StalledLoop; 2] = [StalledLoop::InnerLoop, StalledLoop::OuterLoop];
+
+    /// The process name (`inner_loop`, `outer_loop`), as `--stall` and the JSON spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            StalledLoop::InnerLoop => "inner_loop",
+            StalledLoop::OuterLoop => "outer_loop",
+        }
+    }
+}
+
 /// One emulated stall: `process` does not step for `ms` from `at_s` (simulated time).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct EmulatedStall {
@@ -61,14 +74,10 @@ pub struct EmulatedStall {
 pub fn parse_stalls(spec: &str) -> Result<Vec<EmulatedStall>, String> {
     let form = "expected LOOP:MS@T[,T…], e.g. inner_loop:250@1,1.4,1.8";
     let (process, rest) = spec.split_once(':').ok_or(form)?;
-    let process = match process {
-        "inner_loop" => StalledLoop::InnerLoop,
-        "outer_loop" => StalledLoop::OuterLoop,
-        p => {
-            return Err(format!(
-                "`{p}`: the loop is inner_loop or outer_loop ({form})"
-            ))
-        }
+    let Some(process) = StalledLoop::ALL.into_iter().find(|l| l.name() == process) else {
+        return Err(format!(
+            "`{process}`: the loop is inner_loop or outer_loop ({form})"
+        ));
     };
     let (ms, times) = rest.split_once('@').ok_or(form)?;
     let ms: f64 = match ms.parse() {

@@ -65,10 +65,7 @@ impl SimSummary {
             let _ = writeln!(
                 s,
                 "emulated stall: {} for {} ms from t = {} s",
-                match st.process {
-                    crate::sim::StalledLoop::InnerLoop => "inner_loop",
-                    crate::sim::StalledLoop::OuterLoop => "outer_loop",
-                },
+                st.process.name(),
                 st.ms,
                 st.at_s
             );
