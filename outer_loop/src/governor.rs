@@ -93,18 +93,6 @@ impl HoldGovernor {
         w.abs() * (self.k_b * v[0].abs().max(v[1].abs()) + self.k_c * self.lateral.abs())
     }
 
-    /// The bound `ω·(K_B v + K_C η̇)` for the yaw rate `omega` (rad/s), wheel speed `wheel`
-    /// (rad/s) and lateral slip `eta` (m/s), all magnitudes, N·m (nominal coefficients).
-    pub fn hold_torque(&self, omega: f64, wheel: f64, eta: f64) -> f64 {
-        omega.abs() * (self.k_b * wheel.abs() + self.k_c * eta.abs())
-    }
-
-    /// The largest yaw rate whose [`Self::hold_torque`] at `wheel`, `eta` fits the budget,
-    /// rad/s.
-    pub fn yaw_rate_bound(&self, wheel: f64, eta: f64) -> f64 {
-        self.budget / (self.k_b * wheel.abs() + self.k_c * eta.abs())
-    }
-
     /// `v`, scaled by √(budget / demand) where the demand exceeds the budget.
     pub fn apply(&self, v: [f64; 2]) -> [f64; 2] {
         let demand = self.demand(v);
@@ -241,10 +229,5 @@ mod tests {
         let want = (r * 20.0 / (2.0 * b) + 2.0).abs() * (kb * 80.0 + slip.k_c * 0.8);
         assert!((slip.demand(v) - want).abs() < 1e-9);
         assert!(slip.demand(slip.apply(v)) < slip.demand(v));
-        // The bound at a given ω, wheel speed and η̇, and the yaw rate that exhausts the budget.
-        let t = g.hold_torque(-3.0, 11.0, -0.9);
-        assert!((t - 3.0 * (kb * 11.0 + g.k_c * 0.9)).abs() < 1e-12);
-        let w_max = g.yaw_rate_bound(11.0, 0.9);
-        assert!((g.hold_torque(w_max, 11.0, 0.9) - g.budget).abs() < 1e-9);
     }
 }

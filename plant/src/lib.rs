@@ -114,6 +114,16 @@ impl Signals {
     }
 }
 
+/// The terms of (2) other than M v̇ and τ, per wheel (R, L): B v, Q γ̈, the scalar of C η̇
+/// (the same on both wheels), the scalar of G η̈ (+ on R, − on L) and τ_d.
+struct Loads {
+    b_v: [f64; 2],
+    q_g: [f64; 2],
+    c_eta: f64,
+    g_eta: f64,
+    td: [f64; 2],
+}
+
 /// The emulated robot: its true parameters and test signals.
 #[derive(Debug, Clone, Copy)]
 pub struct Model {
@@ -162,31 +172,69 @@ impl Model {
 
     /// ṡ = f(t, s, τ): kinematics (1) and dynamics (2) solved for v̇.
     pub fn derivative(&self, t: f64, s: &StateVec, tau: &Vector2<f64>) -> StateVec {
-        let p = &self.params;
-        let c = &self.coeffs;
         let slip = self.signals.slip(t);
-        let td = self.signals.disturbance(t);
         let (theta, w_r, w_l) = (s[2], s[3], s[4]);
-        let [g_r, g_l] = slip.gamma_dot;
-        // (1): forward speed ϑ and true yaw rate ω of M, slip included.
-        let fwd = p.r * (w_r + w_l) / 2.0 + (g_r + g_l) / 2.0;
-        let omega = p.r * (w_r - w_l) / (2.0 * p.b) + (g_r - g_l) / (2.0 * p.b);
+        let (fwd, omega) = self.motion(&slip, w_r, w_l);
         let (sin_t, cos_t) = theta.sin_cos();
         let x_dot = fwd * cos_t - slip.eta_dot * sin_t;
         let y_dot = fwd * sin_t + slip.eta_dot * cos_t;
         // (2): M v̇ = τ − B v − Q γ̈ − C η̇ − G η̈ − τ_d.
-        let bw = c.b_coeff * omega;
-        let b_v = Vector2::new(bw * w_l, -bw * w_r);
-        let [gg_r, gg_l] = slip.gamma_ddot;
-        let q_g = Vector2::new(c.q1 * gg_r + c.q2 * gg_l, c.q2 * gg_r + c.q1 * gg_l);
-        let c_eta = c.c_coeff * omega * slip.eta_dot;
-        let g_eta = c.g_coeff * slip.eta_ddot;
+        let f = self.loads(t, &slip, w_r, w_l, omega);
         let rhs = Vector2::new(
-            tau[0] - b_v[0] - q_g[0] - c_eta - g_eta - td[0],
-            tau[1] - b_v[1] - q_g[1] - c_eta + g_eta - td[1],
+            tau[0] - f.b_v[0] - f.q_g[0] - f.c_eta - f.g_eta - f.td[0],
+            tau[1] - f.b_v[1] - f.q_g[1] - f.c_eta + f.g_eta - f.td[1],
         );
         let v_dot = self.m_inv * rhs;
         StateVec::new(x_dot, y_dot, omega, v_dot[0], v_dot[1])
+    }
+
+    /// (1): the forward speed ϑ and the true yaw rate ω of M (slip included) at wheel speeds
+    /// (φ̇R, φ̇L).
+    fn motion(&self, slip: &Slip, w_r: f64, w_l: f64) -> (f64, f64) {
+        let p = &self.params;
+        let [g_r, g_l] = slip.gamma_dot;
+        (
+            p.r * (w_r + w_l) / 2.0 + (g_r + g_l) / 2.0,
+            p.r * (w_r - w_l) / (2.0 * p.b) + (g_r - g_l) / (2.0 * p.b),
+        )
+    }
+
+    /// The terms of (2) besides M v̇ and τ at time t, wheel speeds (φ̇R, φ̇L) and yaw rate ω.
+    fn loads(&self, t: f64, slip: &Slip, w_r: f64, w_l: f64, omega: f64) -> Loads {
+        let c = &self.coeffs;
+        let bw = c.b_coeff * omega;
+        let [gg_r, gg_l] = slip.gamma_ddot;
+        Loads {
+            b_v: [bw * w_l, -bw * w_r],
+            q_g: [c.q1 * gg_r + c.q2 * gg_l, c.q2 * gg_r + c.q1 * gg_l],
+            c_eta: c.c_coeff * omega * slip.eta_dot,
+            g_eta: c.g_coeff * slip.eta_ddot,
+            td: self.signals.disturbance(t),
+        }
+    }
+
+    /// The torque that holds the wheel speeds `v` = (φ̇R, φ̇L) at time t, v̇ = 0 in (2):
+    /// `τ = B v + Q γ̈ + C η̇ + G η̈ + τ_d`, with the plant's own parameters and signals, N·m.
+    pub fn holding_torque(&self, t: f64, v: [f64; 2]) -> [f64; 2] {
+        let slip = self.signals.slip(t);
+        let (_, omega) = self.motion(&slip, v[0], v[1]);
+        let f = self.loads(t, &slip, v[0], v[1], omega);
+        [
+            f.b_v[0] + f.q_g[0] + f.c_eta + f.g_eta + f.td[0],
+            f.b_v[1] + f.q_g[1] + f.c_eta - f.g_eta + f.td[1],
+        ]
+    }
+
+    /// (1) inverted: the wheel speeds (φ̇R, φ̇L) that give M the forward speed ϑ (`forward`,
+    /// m/s) and the yaw rate ω (`yaw_rate`, rad/s) at time t under the plant's slip:
+    /// `φ̇R = (ϑ + bω − γ̇R)/r`, `φ̇L = (ϑ − bω − γ̇L)/r`.
+    pub fn wheel_speeds_for(&self, t: f64, forward: f64, yaw_rate: f64) -> [f64; 2] {
+        let p = &self.params;
+        let [g_r, g_l] = self.signals.slip(t).gamma_dot;
+        [
+            (forward + p.b * yaw_rate - g_r) / p.r,
+            (forward - p.b * yaw_rate - g_l) / p.r,
+        ]
     }
 
     /// One classical RK4 step of length `dt` from time `t`, torque held.
@@ -467,5 +515,75 @@ mod tests {
             s.to_vec().map(f64::to_bits)
         };
         assert_eq!(run(), run());
+    }
+
+    /// Under the full slip and disturbance of SPEC §2 and 20 % heavier masses, at several
+    /// instants and wheel speeds: the holding torque makes v̇ of (2) vanish, and it is the
+    /// closed form B v + Q γ̈ + C η̇ + G η̈ + τ_d written out from SPEC §1 here.
+    #[test]
+    fn holding_torque_cancels_the_wheel_acceleration() {
+        let sig = Signals {
+            slip_scale: 1.0,
+            disturbance_scale: 1.0,
+        };
+        let p = RobotParams::default().with_mass_scale(0.2);
+        let model = Model::with_params(p, sig);
+        let c = DynamicsCoeffs::new(&p);
+        for (t, v) in [
+            (0.0, [0.0, 0.0]),
+            (20.0, [-11.0, -9.0]),
+            (41.3, [7.5, -3.25]),
+        ] {
+            let tau = model.holding_torque(t, v);
+            let ds = model.derivative(t, &StateVec::new(0.4, -1.0, 2.0, v[0], v[1]), &tau.into());
+            assert!(
+                ds[3].abs() < 1e-12 && ds[4].abs() < 1e-12,
+                "v̇ = ({}, {})",
+                ds[3],
+                ds[4]
+            );
+            let (s, co) = t.sin_cos();
+            let (gr, gl, eta) = (1.0 + s, 1.0 + co, s);
+            let omega = p.r * (v[0] - v[1]) / (2.0 * p.b) + (gr - gl) / (2.0 * p.b);
+            let (d_r, d_l) = (1.0 + (0.2 * t).sin(), 1.0 + (0.2 * t).cos());
+            let want = [
+                c.b_coeff * omega * v[1] + c.q1 * co - c.q2 * s
+                    + c.c_coeff * omega * eta
+                    + c.g_coeff * co
+                    + d_r,
+                -c.b_coeff * omega * v[0] + c.q2 * co - c.q1 * s + c.c_coeff * omega * eta
+                    - c.g_coeff * co
+                    + d_l,
+            ];
+            for k in 0..2 {
+                assert!(
+                    (tau[k] - want[k]).abs() < 1e-12,
+                    "{t}: {tau:?} against {want:?}"
+                );
+            }
+        }
+    }
+
+    /// The wheel speeds for a motion give that motion back through (1): M's speed along its
+    /// heading is ϑ and its yaw rate ω, with the slip of SPEC §2 at that instant.
+    #[test]
+    fn wheel_speeds_for_invert_the_kinematics() {
+        let sig = Signals {
+            slip_scale: 1.0,
+            disturbance_scale: 0.0,
+        };
+        let model = Model::with_params(RobotParams::default(), sig);
+        for (t, fwd, w) in [(20.0, 0.35, 3.0), (60.0, -0.2, -1.5), (1.0, 0.0, 0.0)] {
+            let v = model.wheel_speeds_for(t, fwd, w);
+            let theta = 0.7_f64;
+            let ds = model.derivative(
+                t,
+                &StateVec::new(0.0, 0.0, theta, v[0], v[1]),
+                &Vector2::zeros(),
+            );
+            let along = ds[0] * theta.cos() + ds[1] * theta.sin();
+            assert!((along - fwd).abs() < 1e-12, "{t}: ϑ = {along}");
+            assert!((ds[2] - w).abs() < 1e-12, "{t}: ω = {}", ds[2]);
+        }
     }
 }

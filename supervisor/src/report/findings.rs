@@ -14,6 +14,7 @@ use super::cases::{
     SWEEP_TORQUE_LIMIT, TARGET_TORQUE_NM, V_CRAB, V_DOB, V_SMC,
 };
 use super::markdown::{m4, nm, status};
+use super::orbit;
 use super::run::{extra, paper, sweep_point, sweep_points, Curve, Outcome};
 use crate::metrics::CUSP_MARGIN_S;
 use crate::trace::TraceRow;
@@ -1313,11 +1314,8 @@ fn heart_under_the_target_limit(w: &mut String, outcomes: &[Outcome]) {
     }
 }
 
-/// §5.7: what a torque budget allows at each of the heart's cusps. Where the reference is
-/// slower than the lateral slip, M circles D; holding a yaw rate ω takes the torque
-/// `ω·(K_B|φ̇| + K_C|η̇|)` of (2) (`outer_loop::HoldGovernor::hold_torque`) with the wheels
-/// spinning back against the forward slip, |φ̇| = |γ̇R + γ̇L|/(2r), and an orbit of radius R
-/// needs ω = |η̇|/R. The slip is the plant's (`plant::Signals`) at the cusp.
+/// §5.7: what the target limit can hold at a cusp: the quasi-steady orbit of M about D on each
+/// side (`orbit.rs`), over each interval where the reference is slower than the slip.
 fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
     let Some(o) = sweep_point(
         outcomes,
@@ -1328,74 +1326,78 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
     ) else {
         return;
     };
-    let cfg = &o.job.cfg;
-    let Some(gov) = outer_loop::HoldGovernor::from_config(cfg) else {
-        return;
+    let model = plant::Model::from_config(&o.job.cfg);
+    let traj = Trajectory::of(ScenarioKind::Heart);
+    let end = o.job.cfg.duration_s();
+    let share = |tau: f64| 100.0 * tau / TARGET_TORQUE_NM;
+    let radius =
+        |r: Option<f64>| r.map_or_else(|| format!("> {MAX_ORBIT_M}"), |r| format!("{r:.2}"));
+    let side_name = |side: f64| {
+        if side < 0.0 {
+            "D behind M"
+        } else {
+            "D ahead of M"
+        }
     };
-    let signals = plant::Signals::new(&cfg.plant);
-    let r = cfg.robot.r;
-    let mut law_bound = Vec::new();
-    let mut torque_bound = Vec::new();
-    let rows: Vec<String> = o
-        .cusps
-        .error_max_per_cusp_m
-        .iter()
-        .map(|&(c, err)| {
-            let slip = signals.slip(c);
-            let wheel = (slip.gamma_dot[0] + slip.gamma_dot[1]).abs() / (2.0 * r);
-            let eta = slip.eta_dot.abs();
-            let need = gov.hold_torque(eta / AIM_CUSP_M, wheel, eta);
-            // The plant's masses are (1 + uncertainty) times the nominal ones, and so are K_B
-            // and K_C; τ_d comes on top, on the wheel it loads most.
-            let tau_d = signals.disturbance(c);
-            let plant_need =
-                need * (1.0 + cfg.plant.uncertainty) + tau_d[0].abs().max(tau_d[1].abs());
-            let w_max = gov.yaw_rate_bound(wheel, eta);
-            let smallest = if w_max > 0.0 {
-                eta / w_max
-            } else {
-                f64::INFINITY
-            };
-            if smallest < AIM_CUSP_M && err > AIM_CUSP_M {
-                law_bound.push(format!("{c} s"));
-            } else if smallest >= AIM_CUSP_M {
-                torque_bound.push(format!(
-                    "{c} s ({smallest:.2} m; with the plant's masses and τ_d the {AIM_CUSP_M} m \
-                     orbit takes {plant_need:.1} N·m, {:.0} % of the limit, before M accelerates)",
-                    100.0 * plant_need / TARGET_TORQUE_NM
-                ));
+    let mut fits: Vec<String> = Vec::new();
+    let mut neither: Vec<String> = Vec::new();
+    let mut law: Vec<String> = Vec::new();
+    let mut rows: Vec<String> = Vec::new();
+    for &(c, err) in &o.cusps.error_max_per_cusp_m {
+        let Some((from, to)) = orbit::slow_interval(&model, traj, c, end) else {
+            continue;
+        };
+        let [behind, ahead] = [-1.0, 1.0].map(|side| {
+            let (tau, wheel) = orbit::interval_torque(&model, from, to, AIM_CUSP_M, side);
+            let rho = orbit::smallest_radius(&model, from, to, side, TARGET_TORQUE_NM, MAX_ORBIT_M);
+            (side, tau, wheel, rho)
+        });
+        let ok: Vec<&str> = [behind, ahead]
+            .iter()
+            .filter(|(_, tau, _, _)| *tau <= TARGET_TORQUE_NM)
+            .map(|(side, ..)| side_name(*side))
+            .collect();
+        if ok.is_empty() {
+            neither.push(format!("{c} s"));
+        } else {
+            fits.push(format!("{c} s ({})", ok.join(" or ")));
+            if err > AIM_CUSP_M {
+                law.push(format!("{c} s ({err:.2} m)"));
             }
-            format!(
-                "| {c} | {:.2} | {wheel:.1} | {eta:.2} | {need:.1} ({:.0} %) | {plant_need:.1} \
-                 ({:.0} %) | {w_max:.2} | {:.2} | {err:.2} |",
-                0.5 * (slip.gamma_dot[0] + slip.gamma_dot[1]),
-                100.0 * need / TARGET_TORQUE_NM,
-                100.0 * plant_need / TARGET_TORQUE_NM,
-                smallest,
-            )
-        })
-        .collect();
+        }
+        rows.push(format!(
+            "| {c} | {:.2} to {:+.2} | {:.1} ({:.0} %) | {:.1} ({:.0} %) | {} / {} | {:.1} | {err:.2} |",
+            from - c,
+            to - c,
+            behind.1,
+            share(behind.1),
+            ahead.1,
+            share(ahead.1),
+            radius(behind.3),
+            radius(ahead.3),
+            behind.2,
+        ));
+    }
     if rows.is_empty() {
         return;
     }
     let _ = writeln!(
         w,
-        "What {TARGET_TORQUE_NM} N·m can hold at a cusp. There M circles D (V < |η̇|), and the \
-         torque B v + C η̇ of (2) that a yaw rate ω takes, with the wheels spinning back \
-         against the forward slip (|φ̇| = |γ̇R + γ̇L|/(2r)), is ω·(K_B|φ̇| + K_C|η̇|) (nominal \
-         K_B = mG r²/(2b), K_C = mG r/2; `outer_loop::HoldGovernor`). An orbit of radius \
-         {AIM_CUSP_M} m, the issue's aim, needs ω = |η̇|/{AIM_CUSP_M}; the governor's budget \
-         (`controller.hold_share` = {}, {:.1} N·m) allows ω up to the bound below, an orbit \
-         of radius |η̇|/ω at least. The plant's masses are {:.0} % above the nominal ones, \
-         which scales that torque, and its τ_d at the cusp comes on top (the column \
-         \"plant\"); M's own acceleration comes on top of both.\n\n\
-         | cusp t (s) | forward slip (m/s) | \\|φ̇\\| (rad/s) | \\|η̇\\| (m/s) | torque for a \
-         {AIM_CUSP_M} m orbit (N·m, share of the limit) | plant: the same with its masses and \
-         τ_d (N·m, share) | ω bound (rad/s) | smallest orbit radius (m) | measured max error \
-         ±{CUSP_MARGIN_S} s (m) |\n|---|---|---|---|---|---|---|---|---|\n{}\n",
-        cfg.controller.hold_share,
-        gov.budget,
-        100.0 * cfg.plant.uncertainty,
+        "What {TARGET_TORQUE_NM} N·m can hold at a cusp. While V < |η̇| (the intervals above), \
+         the closest M can keep to D is a circle about it (`supervisor/src/report/orbit.rs`): \
+         M's velocity in its own frame is (ϑ, η̇), ϑ free and η̇ the slip's, so on a circle of \
+         radius ρ the heading turns at |(ϑ, η̇)|/ρ, and the side of M that D is on, ahead \
+         (e_p1 > 0) or behind, fixes the sense of that turn for a given η̇. The wheel speeds of \
+         that motion ((1) inverted) and the torque that holds them ((2) with v̇ = 0, with the \
+         plant's masses, slip and τ_d) come from `plant::Model`. Per cusp, over its interval, \
+         the worst instant of the cheapest orbit (ϑ chosen at each instant) of the aim's radius \
+         {AIM_CUSP_M} m on each side, and the smallest radius whose orbit fits the limit. This \
+         is quasi-steady, a necessary condition and not a plan: the wheels' accelerations, into \
+         the orbit and as the slip changes under it, come on top.\n\n\
+         | cusp t (s) | V < \\|η̇\\| from / to (s) | {AIM_CUSP_M} m orbit, D behind M (N·m, share \
+         of the limit) | {AIM_CUSP_M} m orbit, D ahead of M (N·m, share) | smallest orbit \
+         within the limit, D behind / ahead (m) | its wheel speed, D behind, max \\|φ̇\\| \
+         (rad/s) | measured max error ±{CUSP_MARGIN_S} s (m) |\n|---|---|---|---|---|---|---|\n{}\n",
         rows.join("\n")
     );
     let list = |v: &[String]| {
@@ -1407,14 +1409,18 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
     };
     let _ = writeln!(
         w,
-        "Where the budget's smallest orbit is already wider than {AIM_CUSP_M} m, the aim is out \
-         of reach of this budget for that term alone: {}. Where the budget allows a tighter \
-         orbit than the error measured there, the excess is the law's, its approach to the \
-         cusp and its departure after it, not the torque's: {}.\n",
-        list(&torque_bound),
-        list(&law_bound)
+        "A {AIM_CUSP_M} m orbit fits {TARGET_TORQUE_NM} N·m at: {}; on neither side at: {}. \
+         Where it fits and the measured error is larger, the excess is the law's, not the \
+         plant's: `crab` regulates its look-ahead point and plans no orbit, neither its side \
+         nor its radius, ahead of the cusp: {}.\n",
+        list(&fits),
+        list(&neither),
+        list(&law)
     );
 }
+
+/// The widest orbit [`cusp_orbit_budget`] tries, m.
+const MAX_ORBIT_M: f64 = 5.0;
 
 /// The issue's aim for the error at the heart's cusps under the target torque limit, m.
 const AIM_CUSP_M: f64 = 0.3;

@@ -1,0 +1,200 @@
+//! What the plant's torque can hold at a cusp: the quasi-steady orbit of M about D (pure).
+//!
+//! Theory of operation. Where the reference is slower than the lateral slip (V < |η̇|), M
+//! cannot stay on D: its velocity in its own frame is (ϑ, η̇), ϑ free (the wheels) but η̇ the
+//! slip's. The closest M can keep to a D that (nearly) stands still is a circle about D. On a
+//! circle of radius ρ the velocity turns with the heading (its body-frame components do not
+//! change), at `ω = k·|(ϑ, η̇)|/ρ`, k = +1 counter-clockwise, and D sits at
+//! `ρ·k·(−η̇, ϑ)/|(ϑ, η̇)|` in the body frame, to the left of the velocity for k = +1. So
+//! `e_p1 = −k·ρ·η̇/|(ϑ, η̇)|`: the side of the orbit, D ahead of M (σ = +1, e_p1 > 0) or behind
+//! it (σ = −1), fixes `k = −σ·sign(η̇)`. (1) inverted gives the wheel speeds of (ϑ, ω) and (2)
+//! with v̇ = 0 the torque that holds them, both from `plant::Model`, with the plant's own masses,
+//! slip and τ_d. The orbit's torque at an instant is the smallest over ϑ of the larger of the two
+//! wheels' torques; over an interval, the largest of those per-instant values.
+//!
+//! This is quasi-steady, a necessary condition and not a plan: it leaves out the wheels' own
+//! acceleration (the slip changes under the orbit, and entering and leaving it changes the
+//! wheel speeds), and D's own motion (V < |η̇| there, not 0).
+
+use outer_loop::Trajectory;
+use plant::Model;
+
+/// M's forward speeds ϑ searched for the cheapest orbit, m/s: −3 to 3 in steps of 0.01.
+const FORWARD_STEPS: i32 = 300;
+const FORWARD_STEP_MPS: f64 = 0.01;
+/// Time step over an interval, s.
+const SAMPLE_S: f64 = 0.01;
+
+/// The orbit's yaw rate ω (rad/s) and D's place in M's frame (m), for M's forward speed `fwd`
+/// and lateral slip `eta` (m/s), radius `rho` (m) and side `side` (+1: D ahead of M, −1:
+/// behind it).
+pub(super) fn orbit_motion(eta: f64, fwd: f64, rho: f64, side: f64) -> (f64, [f64; 2]) {
+    let speed = fwd.hypot(eta);
+    let k = -side * if eta < 0.0 { -1.0 } else { 1.0 };
+    if speed == 0.0 {
+        return (0.0, [side * rho, 0.0]);
+    }
+    (
+        k * speed / rho,
+        [-k * rho * eta / speed, k * rho * fwd / speed],
+    )
+}
+
+/// The cheapest orbit at time `t`: (the larger wheel torque |τ|, N·m; the forward speed ϑ it
+/// takes, m/s; the larger wheel speed |φ̇|, rad/s).
+pub(super) fn orbit_torque(model: &Model, t: f64, rho: f64, side: f64) -> (f64, f64, f64) {
+    let eta = model.signals.slip(t).eta_dot;
+    let mut best = (f64::INFINITY, 0.0, 0.0);
+    for i in -FORWARD_STEPS..=FORWARD_STEPS {
+        let fwd = f64::from(i) * FORWARD_STEP_MPS;
+        let (omega, _) = orbit_motion(eta, fwd, rho, side);
+        let v = model.wheel_speeds_for(t, fwd, omega);
+        let tau = model.holding_torque(t, v);
+        let peak = tau[0].abs().max(tau[1].abs());
+        if peak < best.0 {
+            best = (peak, fwd, v[0].abs().max(v[1].abs()));
+        }
+    }
+    best
+}
+
+/// The interval around the cusp `c` (s) over which the reference `traj` is slower than the
+/// plant's lateral slip, V = |ẋ_D| < |η̇|, without a break, within `[0, end]`, in steps of 1 ms;
+/// `None` where it is not slower at `c`.
+pub(super) fn slow_interval(
+    model: &Model,
+    traj: Trajectory,
+    c: f64,
+    end: f64,
+) -> Option<(f64, f64)> {
+    let slow = |t: f64| {
+        let v = traj.sample(t).v;
+        v[0].hypot(v[1]) < model.signals.slip(t).eta_dot.abs()
+    };
+    if !slow(c) {
+        return None;
+    }
+    let step = 1e-3;
+    let walk = |dir: f64| {
+        let mut k = 0u32;
+        loop {
+            let t = c + dir * f64::from(k + 1) * step;
+            if !(0.0..=end).contains(&t) || !slow(t) {
+                return c + dir * f64::from(k) * step;
+            }
+            k += 1;
+        }
+    };
+    Some((walk(-1.0), walk(1.0)))
+}
+
+/// The instants of `[from, to]`, [`SAMPLE_S`] apart, both ends included.
+fn instants(from: f64, to: f64) -> impl Iterator<Item = f64> {
+    let n = ((to - from) / SAMPLE_S).ceil().max(0.0) as usize;
+    (0..=n).map(move |i| (from + i as f64 * SAMPLE_S).min(to))
+}
+
+/// Over `[from, to]`: the largest of the per-instant [`orbit_torque`]s (N·m) and the largest
+/// wheel speed those cheapest orbits take (rad/s).
+pub(super) fn interval_torque(
+    model: &Model,
+    from: f64,
+    to: f64,
+    rho: f64,
+    side: f64,
+) -> (f64, f64) {
+    instants(from, to)
+        .map(|t| orbit_torque(model, t, rho, side))
+        .fold((0.0, 0.0), |(tau, wheel), (t2, _, w2)| {
+            (tau.max(t2), wheel.max(w2))
+        })
+}
+
+/// The smallest radius (m, to 1 mm) whose orbit on `side` fits `limit` N·m over `[from, to]`,
+/// by bisection (a wider orbit turns slower and takes less torque); `None` if not even
+/// `max_rho` m fits.
+pub(super) fn smallest_radius(
+    model: &Model,
+    from: f64,
+    to: f64,
+    side: f64,
+    limit: f64,
+    max_rho: f64,
+) -> Option<f64> {
+    let fits = |rho: f64| interval_torque(model, from, to, rho, side).0 <= limit;
+    if !fits(max_rho) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0_f64, max_rho);
+    while hi - lo > 1e-3 {
+        let mid = 0.5 * (lo + hi);
+        if fits(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use msgs::config::{Config, RobotParams};
+    use plant::Signals;
+
+    /// The circle's geometry: D at ρ from M, across the velocity, on the asked side, and fixed
+    /// in the world: with M's world velocity R(θ)(ϑ, η̇) and D = M + R(θ)·d, Ḋ = 0 needs
+    /// (ϑ, η̇) + ω·J·d = 0 (J the 90° rotation).
+    #[test]
+    fn the_orbit_is_a_circle_about_a_fixed_point_on_its_side() {
+        for (eta, fwd) in [(0.9, 0.35), (-0.6, 0.2), (0.3, -1.1), (-1.0, 0.0)] {
+            for side in [1.0, -1.0] {
+                let rho = 0.3;
+                let (omega, d) = orbit_motion(eta, fwd, rho, side);
+                assert!((d[0].hypot(d[1]) - rho).abs() < 1e-12);
+                assert!(d[0] * side > 0.0, "{eta} {fwd} {side}: d = {d:?}");
+                // J d = (−d2, d1)
+                let res = [fwd - omega * d[1], eta + omega * d[0]];
+                assert!(res[0].abs() < 1e-12 && res[1].abs() < 1e-12, "{res:?}");
+                assert!((omega.abs() - fwd.hypot(eta) / rho).abs() < 1e-12);
+            }
+        }
+    }
+
+    /// Without slip and disturbance M can stand still: the cheapest orbit takes no torque,
+    /// at ϑ = 0; with them it takes some, and the bisection finds a radius that fits.
+    #[test]
+    fn without_slip_the_orbit_is_free_and_with_it_the_radius_is_found() {
+        let quiet = Model::with_params(
+            RobotParams::default(),
+            Signals {
+                slip_scale: 0.0,
+                disturbance_scale: 0.0,
+            },
+        );
+        let (tau, fwd, wheel) = orbit_torque(&quiet, 20.0, 0.3, -1.0);
+        assert_eq!((tau, fwd, wheel), (0.0, 0.0, 0.0));
+        let model = Model::from_config(&Config::default());
+        let (tau, _) = interval_torque(&model, 19.5, 20.5, 0.3, -1.0);
+        assert!(tau > 1.0, "{tau}");
+        let rho = smallest_radius(&model, 19.5, 20.5, -1.0, tau, 5.0).expect("fits");
+        assert!(rho <= 0.3 + 1e-3, "{rho}");
+        let inside = interval_torque(&model, 19.5, 20.5, rho - 0.01, -1.0).0;
+        assert!(inside > tau, "{inside} against {tau}");
+        assert_eq!(smallest_radius(&model, 19.5, 20.5, -1.0, 0.0, 5.0), None);
+    }
+
+    /// The heart's reference stops at its cusps, so it is slower than a slip that does not
+    /// vanish there, over an interval that the run's end clips; the oval (1 m/s) is never
+    /// slower than its slip at t = 0 (η̇ = 0).
+    #[test]
+    fn slow_intervals_hold_the_cusp_and_stop_at_the_run_end() {
+        let model = Model::from_config(&Config::default());
+        let (a, b) = slow_interval(&model, Trajectory::Heart, 20.0, 80.0).expect("slow");
+        assert!(a < 20.0 && b > 20.0 && b - a > 1.0, "{a} {b}");
+        let (a80, b80) = slow_interval(&model, Trajectory::Heart, 80.0, 80.0).expect("slow");
+        assert!(a80 < 80.0 && b80 == 80.0, "{a80} {b80}");
+        assert_eq!(slow_interval(&model, Trajectory::Oval, 0.0, 20.0), None);
+    }
+}
