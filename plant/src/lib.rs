@@ -178,7 +178,8 @@ impl Model {
         let (sin_t, cos_t) = theta.sin_cos();
         let x_dot = fwd * cos_t - slip.eta_dot * sin_t;
         let y_dot = fwd * sin_t + slip.eta_dot * cos_t;
-        // (2): M v̇ = τ − B v − Q γ̈ − C η̇ − G η̈ − τ_d.
+        // (2): M v̇ = τ − B v − Q γ̈ − C η̇ − G η̈ − τ_d, subtracted term by term (not
+        // τ − holding_torque: another rounding order would change every run's bits).
         let f = self.loads(t, &slip, w_r, w_l, omega);
         let rhs = Vector2::new(
             tau[0] - f.b_v[0] - f.q_g[0] - f.c_eta - f.g_eta - f.td[0],

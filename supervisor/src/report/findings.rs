@@ -1383,7 +1383,7 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
     }
     let _ = writeln!(
         w,
-        "What {TARGET_TORQUE_NM} N·m can hold at a cusp. While V < |η̇| (the intervals above), \
+        "What {TARGET_TORQUE_NM} N·m can hold at a cusp. While V < |η̇| (the intervals in the table, clipped to the run), \
          the closest M can keep to D is a circle about it (`supervisor/src/report/orbit.rs`): \
          M's velocity in its own frame is (ϑ, η̇), ϑ free and η̇ the slip's, so on a circle of \
          radius ρ the heading turns at |(ϑ, η̇)|/ρ, and the side of M that D is on, ahead \
