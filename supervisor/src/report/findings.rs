@@ -1400,24 +1400,123 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
          (rad/s) | measured max error ±{CUSP_MARGIN_S} s (m) |\n|---|---|---|---|---|---|---|\n{}\n",
         rows.join("\n")
     );
-    let list = |v: &[String]| {
-        if v.is_empty() {
-            "none".to_string()
-        } else {
-            v.join(", ")
-        }
-    };
     let _ = writeln!(
         w,
-        "A {AIM_CUSP_M} m orbit fits {TARGET_TORQUE_NM} N·m at: {}; on neither side at: {}. \
-         Where it fits and the measured error is larger, the excess is the law's, not the \
-         plant's: `crab` regulates its look-ahead point and plans no orbit, neither its side \
-         nor its radius, ahead of the cusp: {}.\n",
-        list(&fits),
-        list(&neither),
-        list(&law)
+        "A {AIM_CUSP_M} m orbit fits {TARGET_TORQUE_NM} N·m at: {}; on neither side at: {}.\n",
+        list_or_none(&fits),
+        list_or_none(&neither),
     );
+    cusp_leaving(w, &model, traj, end, &o.cusps.error_max_per_cusp_m, &law);
 }
+
+/// §5.7, after [`cusp_orbit_budget`]: the circles about the moving D that the robot can leave
+/// in step with the reference (`orbit::leaving_radius`), per cusp whose slow interval ends
+/// within the run, on each side; `law` lists the cusps where the quasi-steady orbit of the
+/// aim's radius fits and the measured error is larger.
+fn cusp_leaving(
+    w: &mut String,
+    model: &plant::Model,
+    traj: Trajectory,
+    end: f64,
+    cusps: &[(f64, f64)],
+    law: &[String],
+) {
+    let mut rows: Vec<String> = Vec::new();
+    let mut fit: Vec<String> = Vec::new();
+    let mut short: Vec<String> = Vec::new();
+    let mut needed = 0.0_f64;
+    for &(c, err) in cusps {
+        let Some((from, to)) = orbit::slow_interval(model, traj, c, end) else {
+            continue;
+        };
+        if to >= end {
+            continue;
+        }
+        let [behind, ahead] = [-1.0, 1.0]
+            .map(|side| orbit::leaving_radius(model, traj, from, to, side, MAX_LEAVING_M));
+        let cell = |l: Option<(f64, orbit::Leaving)>| {
+            l.map_or_else(
+                || format!("none up to {MAX_LEAVING_M} m | — | —"),
+                |(rho, at)| format!("{rho:.2} | {:+.2} | {:.1}", at.turn, at.torque),
+            )
+        };
+        // The cheapest circle that leaves in step within the aim's radius, either side.
+        let best = [behind, ahead]
+            .into_iter()
+            .flatten()
+            .filter(|(rho, _)| *rho <= AIM_CUSP_M)
+            .map(|(_, at)| at.torque)
+            .fold(f64::INFINITY, f64::min);
+        needed = needed.max(best);
+        if best <= TARGET_TORQUE_NM {
+            fit.push(format!("{c} s"));
+        } else if best.is_finite() {
+            short.push(format!("{c} s ({best:.1} N·m)"));
+        } else {
+            short.push(format!("{c} s (none within {AIM_CUSP_M} m)"));
+        }
+        rows.push(format!(
+            "| {c} | {} | {} | {err:.2} |",
+            cell(behind),
+            cell(ahead)
+        ));
+    }
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        w,
+        "Leaving in step. An orbit must also end so that the robot can follow D out of the \
+         cusp: at each end of the interval V = |η̇|, and M can only move with D by moving \
+         straight across its own axis, so the heading there is fixed (the heading that follows \
+         D sideways). The orbit turns the robot, and the turn must take it from the one to the \
+         other (else it must still turn, under the slip, while D leaves). The table takes the circle about the moving D (`orbit::moving_orbit`: D on M's \
+         axis at ρ, M's lateral velocity the slip's, so θ̇ = ∓(η̇ − Ḋ·n)/ρ), starts it on the \
+         heading that follows D at the interval's start, and finds the radius whose turn ends \
+         on the heading that follows D at its end (the widest such radius, by bisection); the \
+         torque is (2) in full along it, the wheels' accelerations M v̇ included. The interval \
+         of the cusp at 80 s ends with the run, so it has no end to leave by. Still a model \
+         and not a proof: the radius could vary along the way, and D need not stay on M's \
+         axis.\n\n\
+         | cusp t (s) | D behind M: radius that leaves in step (m) | its turn (rad) | its torque \
+         (N·m) | D ahead of M: radius (m) | turn (rad) | torque (N·m) | measured max error \
+         ±{CUSP_MARGIN_S} s (m) |\n|---|---|---|---|---|---|---|---|\n{}\n",
+        rows.join("\n")
+    );
+    let verdict = if short.is_empty() {
+        format!(
+            "A circle that leaves in step fits both the aim's {AIM_CUSP_M} m and \
+             {TARGET_TORQUE_NM} N·m at every cusp with an end: the aim is within the plant's \
+             reach by this plan, and the excess is the law's (`crab` plans no orbit, neither \
+             its side nor its radius, ahead of the cusp): {}.",
+            list_or_none(law)
+        )
+    } else {
+        format!(
+            "A circle that leaves in step fits both the aim's {AIM_CUSP_M} m and \
+             {TARGET_TORQUE_NM} N·m at: {}; it needs more at: {}. So the quasi-steady fit above \
+             is too kind: by this plan the aim needs {needed:.1} N·m at the cusps, not \
+             {TARGET_TORQUE_NM}; a plan that meets it at {TARGET_TORQUE_NM} N·m, if there is \
+             one, varies the radius or lets D off M's axis. `crab` plans no orbit at all, and \
+             its measured errors are larger still.",
+            list_or_none(&fit),
+            short.join(", ")
+        )
+    };
+    let _ = writeln!(w, "{verdict}\n");
+}
+
+/// The items joined with commas, or "none".
+fn list_or_none(v: &[String]) -> String {
+    if v.is_empty() {
+        "none".to_string()
+    } else {
+        v.join(", ")
+    }
+}
+
+/// The widest circle about the moving D that [`cusp_leaving`] tries, m.
+const MAX_LEAVING_M: f64 = 2.0;
 
 /// The widest orbit [`cusp_orbit_budget`] tries, m.
 const MAX_ORBIT_M: f64 = 5.0;

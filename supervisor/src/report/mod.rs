@@ -15,8 +15,8 @@
 //! that are evaluated from the same runs, never assumed. The physics the report needs beyond
 //! the trace comes from the control libraries, not from a copy here: the true d_p of (22) from
 //! `outer_loop::disturbance`, the torque step of (19) from `inner_loop::impulse`, the wheel
-//! speeds of a motion ((1) inverted) and the torque that holds them ((2) with v̇ = 0) from
-//! `plant::Model`, for the orbit at a cusp (`orbit.rs`).
+//! speeds of a motion ((1) inverted), the torque that holds them ((2) with v̇ = 0) and the mass
+//! matrix of (2) from `plant::Model`, for the orbits at a cusp (`orbit.rs`).
 //!
 //! Measures beyond [`Metrics`](crate::metrics::Metrics) (defined in the report too):
 //! - `initial_peak_m`: peak initial oscillation. With t_c the first time |e| ≤ 0.1·|e(0)|, the

@@ -1,4 +1,4 @@
-//! What the plant's torque can hold at a cusp: the quasi-steady orbit of M about D (pure).
+//! What the plant's torque can hold at a cusp: orbits of M about D (pure).
 //!
 //! Theory of operation. Where the reference is slower than the lateral slip (V < |η̇|), M
 //! cannot stay on D: its velocity in its own frame is (ϑ, η̇), ϑ free (the wheels) but η̇ the
@@ -15,6 +15,15 @@
 //! This is quasi-steady, a necessary condition and not a plan: it leaves out the wheels' own
 //! acceleration (the slip changes under the orbit, and entering and leaving it changes the
 //! wheel speeds), and D's own motion (V < |η̇| there, not 0).
+//!
+//! Leaving in step ([`moving_orbit`], [`leaving_radius`]). At both ends of the interval
+//! V = |η̇|: M moves with D only by moving straight across its own axis, so the heading there is
+//! fixed, and the orbit's turn in between must take the robot from the one to the other, or it
+//! cannot follow D out of the cusp. A circle of constant radius about the moving D, with D on
+//! M's axis, turns at `θ̇ = −σ·(η̇ − Ḋ·n)/ρ` (n the body's left normal), so its turn over the
+//! interval, and with it the heading it ends on, is a function of ρ: the radius that leaves in
+//! step is a root, found by scanning and bisection. Its torque is (2) in full, M v̇ included.
+//! Still a model: a plan could vary the radius, or let D off M's axis.
 
 use outer_loop::Trajectory;
 use plant::Model;
@@ -137,6 +146,151 @@ pub(super) fn smallest_radius(
     Some(hi)
 }
 
+/// A circle about the moving D that the robot can leave in step with the reference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Leaving {
+    /// The heading's turn over the interval, rad.
+    pub turn: f64,
+    /// The heading at the interval's end less the heading that follows D there, wrapped to
+    /// [−π, π), rad: 0 when the robot can leave with the reference.
+    pub miss: f64,
+    /// The larger wheel torque of (2) along the circle, M v̇ included, N·m.
+    pub torque: f64,
+}
+
+/// Integration step of [`moving_orbit`], s.
+const ORBIT_STEP_S: f64 = 1e-3;
+
+/// The heading θ whose left normal n = (−sin θ, cos θ) points along `dir` (a nonzero vector).
+fn heading_of_normal(dir: [f64; 2]) -> f64 {
+    dir[1].atan2(dir[0]) - std::f64::consts::FRAC_PI_2
+}
+
+/// The heading that follows D sideways at an end of a slow interval, where V = |η̇|: M's
+/// velocity η̇·n must be Ḋ, so n = Ḋ/η̇.
+fn sideways_heading(model: &Model, traj: Trajectory, t: f64) -> f64 {
+    let v = traj.sample(t).v;
+    let s = if model.signals.slip(t).eta_dot < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    heading_of_normal([s * v[0], s * v[1]])
+}
+
+/// θ̇ of [`moving_orbit`] at time `t` and heading `th`, rad/s.
+fn moving_orbit_yaw_rate(
+    model: &Model,
+    traj: Trajectory,
+    t: f64,
+    th: f64,
+    rho: f64,
+    side: f64,
+) -> f64 {
+    let v = traj.sample(t).v;
+    let eta = model.signals.slip(t).eta_dot;
+    let (sn, cs) = th.sin_cos();
+    -side * (eta - (-sn * v[0] + cs * v[1])) / rho
+}
+
+/// The circle of radius `rho` about the *moving* D over `[from, to]`, D on M's axis on `side`
+/// (+1 ahead, −1 behind), M = D − side·ρ·h with h = (cos θ, sin θ): M's body-frame velocity is
+/// (Ḋ·h, Ḋ·n − side·ρ·θ̇), and its lateral part must be the slip's η̇, so
+/// `θ̇ = −side·(η̇ − Ḋ·n)/ρ` and ϑ = Ḋ·h. It starts from the heading that follows D sideways at
+/// `from` (where V = |η̇|, M moves with D and across its own axis) and is integrated (RK4) to
+/// `to`; there the heading must again be the one that follows D, or the robot cannot leave the
+/// cusp with the reference (it would first have to turn on the spot, under the slip). The
+/// torque is (2) in full along the circle: `plant::Model`'s M v̇ (v̇ by differences of the wheel
+/// speeds of (1) inverted) plus its holding torque.
+pub(super) fn moving_orbit(
+    model: &Model,
+    traj: Trajectory,
+    from: f64,
+    to: f64,
+    rho: f64,
+    side: f64,
+) -> Leaving {
+    let rate = |t: f64, th: f64| moving_orbit_yaw_rate(model, traj, t, th, rho, side);
+    let wheels = |t: f64, th: f64| {
+        let v = traj.sample(t).v;
+        let (sn, cs) = th.sin_cos();
+        model.wheel_speeds_for(t, cs * v[0] + sn * v[1], rate(t, th))
+    };
+    let n = ((to - from) / ORBIT_STEP_S).ceil().max(1.0) as usize;
+    let dt = (to - from) / n as f64;
+    let start = sideways_heading(model, traj, from);
+    let mass = model.mass_matrix();
+    let (mut th, mut torque) = (start, 0.0_f64);
+    let mut before = wheels(from, th);
+    for i in 0..n {
+        let t = from + i as f64 * dt;
+        let k1 = rate(t, th);
+        let k2 = rate(t + 0.5 * dt, th + 0.5 * dt * k1);
+        let k3 = rate(t + 0.5 * dt, th + 0.5 * dt * k2);
+        let k4 = rate(t + dt, th + dt * k3);
+        let next = th + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        let after = wheels(t + dt, next);
+        // (2) at the step's middle: M v̇ + the holding torque of the mean wheel speeds.
+        let accel = [(after[0] - before[0]) / dt, (after[1] - before[1]) / dt];
+        let mid = [0.5 * (after[0] + before[0]), 0.5 * (after[1] + before[1])];
+        let hold = model.holding_torque(t + 0.5 * dt, mid);
+        let inertial = [
+            mass[(0, 0)] * accel[0] + mass[(0, 1)] * accel[1],
+            mass[(1, 0)] * accel[0] + mass[(1, 1)] * accel[1],
+        ];
+        torque = torque
+            .max((inertial[0] + hold[0]).abs())
+            .max((inertial[1] + hold[1]).abs());
+        th = next;
+        before = after;
+    }
+    let pi = std::f64::consts::PI;
+    let off = th - sideways_heading(model, traj, to);
+    Leaving {
+        turn: th - start,
+        miss: off - std::f64::consts::TAU * ((off + pi) / std::f64::consts::TAU).floor(),
+        torque,
+    }
+}
+
+/// The widest circle about the moving D, on `side`, of at most `max_rho` m, that the robot can
+/// leave in step ([`moving_orbit`]'s miss = 0, to 1 mm of radius): the turn falls as the radius
+/// grows, so the miss is scanned from `max_rho` down in 5 mm steps and the first change of sign
+/// (not a wrap through ±π) is bisected; `None` if there is none down to 5 cm.
+pub(super) fn leaving_radius(
+    model: &Model,
+    traj: Trajectory,
+    from: f64,
+    to: f64,
+    side: f64,
+    max_rho: f64,
+) -> Option<(f64, Leaving)> {
+    let miss = |rho: f64| moving_orbit(model, traj, from, to, rho, side).miss;
+    let step = 5e-3;
+    let mut hi = max_rho;
+    let mut m_hi = miss(hi);
+    while hi - step >= 0.05 {
+        let lo = hi - step;
+        let m_lo = miss(lo);
+        if m_lo.signum() != m_hi.signum() && (m_lo - m_hi).abs() < std::f64::consts::PI {
+            let (mut a, mut b, m_b) = (lo, hi, m_hi);
+            while b - a > 1e-3 {
+                let mid = 0.5 * (a + b);
+                if miss(mid).signum() == m_b.signum() {
+                    b = mid;
+                } else {
+                    a = mid;
+                }
+            }
+            let rho = 0.5 * (a + b);
+            return Some((rho, moving_orbit(model, traj, from, to, rho, side)));
+        }
+        hi = lo;
+        m_hi = m_lo;
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -196,5 +350,54 @@ mod tests {
         let (a80, b80) = slow_interval(&model, Trajectory::Heart, 80.0, 80.0).expect("slow");
         assert!(a80 < 80.0 && b80 == 80.0, "{a80} {b80}");
         assert_eq!(slow_interval(&model, Trajectory::Oval, 0.0, 20.0), None);
+    }
+
+    /// The circle about the moving D is a motion the plant can make: with θ̇ from
+    /// `moving_orbit_yaw_rate`, M = D − side·ρ·h moves across its own axis at exactly the slip's
+    /// η̇ (by differences over 1 µs), whatever the heading, side and instant.
+    #[test]
+    fn the_moving_orbit_moves_sideways_at_the_slip() {
+        let model = Model::from_config(&Config::default());
+        let traj = Trajectory::Heart;
+        let rho = 0.25;
+        for (t, th) in [(19.7, 0.4), (40.2, -2.0), (60.9, 2.9)] {
+            for side in [-1.0, 1.0] {
+                let w = moving_orbit_yaw_rate(&model, traj, t, th, rho, side);
+                let m = |dt: f64| {
+                    let d = traj.sample(t + dt).p;
+                    let (sn, cs) = (th + w * dt).sin_cos();
+                    [d[0] - side * rho * cs, d[1] - side * rho * sn]
+                };
+                let h = 1e-6;
+                let (a, b) = (m(-h), m(h));
+                let vel = [(b[0] - a[0]) / (2.0 * h), (b[1] - a[1]) / (2.0 * h)];
+                let lateral = -th.sin() * vel[0] + th.cos() * vel[1];
+                let eta = model.signals.slip(t).eta_dot;
+                assert!(
+                    (lateral - eta).abs() < 1e-6,
+                    "{t} {side}: {lateral} vs {eta}"
+                );
+            }
+        }
+    }
+
+    /// The turn falls as the circle widens, and the leaving radius is where the heading at the
+    /// end is the one that follows D: the miss changes sign across it (heart, cusp at 40 s).
+    #[test]
+    fn the_leaving_radius_is_where_the_miss_changes_sign() {
+        let model = Model::from_config(&Config::default());
+        let traj = Trajectory::Heart;
+        let (a, b) = slow_interval(&model, traj, 40.0, 80.0).expect("slow");
+        let turns: Vec<f64> = [0.2, 0.3, 0.4]
+            .iter()
+            .map(|&r| moving_orbit(&model, traj, a, b, r, -1.0).turn.abs())
+            .collect();
+        assert!(turns[0] > turns[1] && turns[1] > turns[2], "{turns:?}");
+        let (rho, at) = leaving_radius(&model, traj, a, b, -1.0, 2.0).expect("leaves");
+        assert!(at.miss.abs() < 0.02, "{at:?}");
+        let below = moving_orbit(&model, traj, a, b, rho - 0.01, -1.0).miss;
+        let above = moving_orbit(&model, traj, a, b, rho + 0.01, -1.0).miss;
+        assert!(below.signum() != above.signum(), "{below} {above}");
+        assert!(at.torque > 0.0 && at.torque.is_finite());
     }
 }
