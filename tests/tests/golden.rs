@@ -11,7 +11,7 @@
 //!
 //!     cargo build --release --workspace && target/release/supervisor report
 //!
-//! at the repository root (it rewrites REPRODUCTION.md and figures/ in about 10 s).
+//! at the repository root (it rewrites REPRODUCTION.md and figures/ in about 20 s).
 
 use msgs::config::{Config, Override, EMBEDDED};
 use std::path::Path;

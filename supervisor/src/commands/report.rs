@@ -52,8 +52,19 @@ pub fn run(a: &ReportArgs) -> Result<(), Failure> {
         .chain(std::env::args().skip(1))
         .collect::<Vec<_>>()
         .join(" ");
-    let files = report::write_report(&a.out, &outcomes, &command, wall_s, a.quick)
-        .map_err(|e| Failure::Run(e.to_string()))?;
+    // Writing takes a while too (the figures, and the plan search of §5.7 at the cusps): a
+    // spinner says so on a terminal.
+    let spinner = if std::io::stderr().is_terminal() {
+        let s = ProgressBar::new_spinner();
+        s.set_message("drawing the figures and searching the cusp plans of §5.7");
+        s.enable_steady_tick(std::time::Duration::from_millis(100));
+        s
+    } else {
+        ProgressBar::hidden()
+    };
+    let written = report::write_report(&a.out, &outcomes, &command, wall_s, a.quick);
+    spinner.finish_and_clear();
+    let files = written.map_err(|e| Failure::Run(e.to_string()))?;
     let diverged = outcomes.iter().filter(|o| !o.ok()).count();
     eprintln!(
         "supervisor: {} runs in {wall_s:.1} s ({diverged} diverged, reported as results); wrote {} and {} figures",

@@ -1409,10 +1409,11 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
     cusp_leaving(w, &model, traj, end, &o.cusps.error_max_per_cusp_m, &law);
 }
 
-/// §5.7, after [`cusp_orbit_budget`]: the circles about the moving D that the robot can leave
-/// in step with the reference (`orbit::leaving_radius`), per cusp whose slow interval ends
-/// within the run, on each side; `law` lists the cusps where the quasi-steady orbit of the
-/// aim's radius fits and the measured error is larger.
+/// §5.7, after [`cusp_orbit_budget`]: leaving in step. Per cusp whose slow interval ends within
+/// the run: the circles about the moving D that the robot can leave in step with the reference
+/// (`orbit::leaving_radius`), on each side, and the plan of least torque within the aim's radius
+/// (`orbit::best_plan`); `law` lists the cusps where the quasi-steady orbit of the aim's radius
+/// fits and the measured error is larger.
 fn cusp_leaving(
     w: &mut String,
     model: &plant::Model,
@@ -1421,42 +1422,67 @@ fn cusp_leaving(
     cusps: &[(f64, f64)],
     law: &[String],
 ) {
+    use rayon::prelude::*;
+    type Circle = Option<(f64, orbit::Leaving)>;
+    type Planned = Option<(orbit::Plan, orbit::Leaving)>;
+    let found: Vec<(f64, f64, [Circle; 2], Planned)> = cusps
+        .par_iter()
+        .filter_map(|&(c, err)| {
+            let (from, to) = orbit::slow_interval(model, traj, c, end)?;
+            (to < end).then(|| {
+                let circles = [-1.0, 1.0]
+                    .map(|side| orbit::leaving_radius(model, traj, from, to, side, MAX_LEAVING_M));
+                let plan = orbit::best_plan(model, traj, from, to, AIM_CUSP_M);
+                (c, err, circles, plan)
+            })
+        })
+        .collect();
     let mut rows: Vec<String> = Vec::new();
     let mut fit: Vec<String> = Vec::new();
     let mut short: Vec<String> = Vec::new();
+    let mut circle_short: Vec<String> = Vec::new();
     let mut needed = 0.0_f64;
-    for &(c, err) in cusps {
-        let Some((from, to)) = orbit::slow_interval(model, traj, c, end) else {
-            continue;
-        };
-        if to >= end {
-            continue;
-        }
-        let [behind, ahead] = [-1.0, 1.0]
-            .map(|side| orbit::leaving_radius(model, traj, from, to, side, MAX_LEAVING_M));
-        let cell = |l: Option<(f64, orbit::Leaving)>| {
+    for (c, err, [behind, ahead], plan) in found {
+        let cell = |l: Circle| {
             l.map_or_else(
                 || format!("none up to {MAX_LEAVING_M} m | — | —"),
                 |(rho, at)| format!("{rho:.2} | {:+.2} | {:.1}", at.turn, at.torque),
             )
         };
-        // The cheapest circle that leaves in step within the aim's radius, either side.
-        let best = [behind, ahead]
+        let circle = [behind, ahead]
             .into_iter()
             .flatten()
             .filter(|(rho, _)| *rho <= AIM_CUSP_M)
             .map(|(_, at)| at.torque)
             .fold(f64::INFINITY, f64::min);
-        needed = needed.max(best);
-        if best <= TARGET_TORQUE_NM {
-            fit.push(format!("{c} s"));
-        } else if best.is_finite() {
-            short.push(format!("{c} s ({best:.1} N·m)"));
-        } else {
-            short.push(format!("{c} s (none within {AIM_CUSP_M} m)"));
+        if circle > TARGET_TORQUE_NM {
+            circle_short.push(format!("{c} s"));
         }
+        let planned = plan.map_or(f64::INFINITY, |(_, at)| at.torque).min(circle);
+        needed = needed.max(planned);
+        if planned <= TARGET_TORQUE_NM {
+            fit.push(format!("{c} s ({planned:.1} N·m)"));
+        } else if planned.is_finite() {
+            short.push(format!("{c} s ({planned:.1} N·m)"));
+        } else {
+            short.push(format!("{c} s (none found within {AIM_CUSP_M} m)"));
+        }
+        let plan_cell = plan.map_or_else(
+            || "none found | — | — | —".to_string(),
+            |(p, at)| {
+                let side = if p.beta[0].cos() > 0.0 {
+                    "behind"
+                } else {
+                    "ahead"
+                };
+                format!(
+                    "{side} | {:.2} | {:+.2} | {:.1}",
+                    at.radius, at.turn, at.torque
+                )
+            },
+        );
         rows.push(format!(
-            "| {c} | {} | {} | {err:.2} |",
+            "| {c} | {} | {} | {plan_cell} | {err:.2} |",
             cell(behind),
             cell(ahead)
         ));
@@ -1469,36 +1495,53 @@ fn cusp_leaving(
         "Leaving in step. An orbit must also end so that the robot can follow D out of the \
          cusp: at each end of the interval V = |η̇|, and M can only move with D by moving \
          straight across its own axis, so the heading there is fixed (the heading that follows \
-         D sideways). The orbit turns the robot, and the turn must take it from the one to the \
-         other (else it must still turn, under the slip, while D leaves). The table takes the circle about the moving D (`orbit::moving_orbit`: D on M's \
-         axis at ρ, M's lateral velocity the slip's, so θ̇ = ∓(η̇ − Ḋ·n)/ρ), starts it on the \
-         heading that follows D at the interval's start, and finds the radius whose turn ends \
-         on the heading that follows D at its end (the widest such radius, by bisection); the \
-         torque is (2) in full along it, the wheels' accelerations M v̇ included. The interval \
-         of the cusp at 80 s ends with the run, so it has no end to leave by. Still a model \
-         and not a proof: the radius could vary along the way, and D need not stay on M's \
-         axis.\n\n\
-         | cusp t (s) | D behind M: radius that leaves in step (m) | its turn (rad) | its torque \
-         (N·m) | D ahead of M: radius (m) | turn (rad) | torque (N·m) | measured max error \
-         ±{CUSP_MARGIN_S} s (m) |\n|---|---|---|---|---|---|---|---|\n{}\n",
+         D sideways). The path's turn in between must take the robot from the one to the other \
+         (else it must still turn, under the slip, while D leaves). `orbit::follow` takes a \
+         path of M about the moving D, given by D's place in M's frame, d = ρ·(−cos β, −sin β) \
+         (β = 0: D behind M on its axis, π: ahead), starts it on the heading that follows D at \
+         the interval's start and integrates the heading that M's lateral velocity, the slip's \
+         η̇, forces: θ̇ = (Ḋ·n − η̇ − ḋ₂)/d₁. The torque is (2) in full along the path, the \
+         wheels' accelerations M v̇ included. First the circles about the moving D (ρ constant, \
+         D on M's axis): the radius whose turn ends on the heading that follows D at the \
+         interval's end (the widest such radius, by bisection). Then the plan: ρ and β \
+         quadratic in time, the one of least peak torque that leaves in step with |D − M| ≤ \
+         {AIM_CUSP_M} m, by a Nelder–Mead search (`argmin`, `orbit::best_plan`). The interval of \
+         the cusp at 80 s ends with the run, so it has no end to leave by. A plan is a witness \
+         for the plant, not a controller: it knows the slip ahead (an oracle), and it starts and \
+         ends with M already off D by its radius (the way into and out of it, while V > |η̇|, \
+         is not part of it).\n\n\
+         | cusp t (s) | circle, D behind M: radius that leaves in step (m) | its turn (rad) | \
+         its torque (N·m) | circle, D ahead of M: radius (m) | turn (rad) | torque (N·m) | plan \
+         within {AIM_CUSP_M} m: D | largest \\|D − M\\| (m) | turn (rad) | torque (N·m) | \
+         measured max error ±{CUSP_MARGIN_S} s (m) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n{}\n",
         rows.join("\n")
     );
+    let circles = if circle_short.is_empty() {
+        format!("A circle that leaves in step fits {TARGET_TORQUE_NM} N·m within {AIM_CUSP_M} m at every cusp with an end. ")
+    } else {
+        format!(
+            "No circle that leaves in step fits both {AIM_CUSP_M} m and {TARGET_TORQUE_NM} N·m \
+             at: {}, so the quasi-steady fit above is too kind there. ",
+            circle_short.join(", ")
+        )
+    };
     let verdict = if short.is_empty() {
         format!(
-            "A circle that leaves in step fits both the aim's {AIM_CUSP_M} m and \
-             {TARGET_TORQUE_NM} N·m at every cusp with an end: the aim is within the plant's \
-             reach by this plan, and the excess is the law's (`crab` plans no orbit, neither \
-             its side nor its radius, ahead of the cusp): {}.",
+            "{circles}A plan that leaves in step within {AIM_CUSP_M} m fits {TARGET_TORQUE_NM} \
+             N·m at every cusp with an end: {}. So the aim is within the plant's reach (for a \
+             controller that knew the slip ahead, and up to the way into and out of the plan), \
+             and the excess is the law's: `crab` regulates its look-ahead point and plans no \
+             orbit, neither its side, nor its radius, nor its turn, ahead of the cusp: {}.",
+            fit.join(", "),
             list_or_none(law)
         )
     } else {
         format!(
-            "A circle that leaves in step fits both the aim's {AIM_CUSP_M} m and \
-             {TARGET_TORQUE_NM} N·m at: {}; it needs more at: {}. So the quasi-steady fit above \
-             is too kind: by this plan the aim needs {needed:.1} N·m at the cusps, not \
-             {TARGET_TORQUE_NM}; a plan that meets it at {TARGET_TORQUE_NM} N·m, if there is \
-             one, varies the radius or lets D off M's axis. `crab` plans no orbit at all, and \
-             its measured errors are larger still.",
+            "{circles}A plan that leaves in step within {AIM_CUSP_M} m fits {TARGET_TORQUE_NM} \
+             N·m at: {}; the best found needs more at: {}. By these plans the aim needs \
+             {needed:.1} N·m at the cusps (a wider family of plans could need less); `crab` \
+             plans no orbit at all, and its measured errors are larger still.",
             list_or_none(&fit),
             short.join(", ")
         )

@@ -16,14 +16,17 @@
 //! acceleration (the slip changes under the orbit, and entering and leaving it changes the
 //! wheel speeds), and D's own motion (V < |η̇| there, not 0).
 //!
-//! Leaving in step ([`moving_orbit`], [`leaving_radius`]). At both ends of the interval
-//! V = |η̇|: M moves with D only by moving straight across its own axis, so the heading there is
-//! fixed, and the orbit's turn in between must take the robot from the one to the other, or it
-//! cannot follow D out of the cusp. A circle of constant radius about the moving D, with D on
-//! M's axis, turns at `θ̇ = −σ·(η̇ − Ḋ·n)/ρ` (n the body's left normal), so its turn over the
-//! interval, and with it the heading it ends on, is a function of ρ: the radius that leaves in
-//! step is a root, found by scanning and bisection. Its torque is (2) in full, M v̇ included.
-//! Still a model: a plan could vary the radius, or let D off M's axis.
+//! Leaving in step ([`follow`], [`leaving_radius`], [`best_plan`]). At both ends of the
+//! interval V = |η̇|: M moves with D only by moving straight across its own axis, so the heading
+//! there is fixed, and the path's turn in between must take the robot from the one to the
+//! other, or it cannot follow D out of the cusp. A path is given by D's place in M's frame,
+//! d(t) ([`Plan`]); M's lateral velocity must be the slip's η̇, which fixes the heading's rate,
+//! `θ̇ = (Ḋ·n − η̇ − ḋ₂)/d₁`, so the turn, and with it the heading the path ends on, follows
+//! from d. For a circle with D on M's axis the turn is a function of the radius, and the radius
+//! that leaves in step is a root (scan and bisection); with ρ and β quadratic in time a
+//! Nelder–Mead search (`argmin`) finds the plan of least peak torque within a radius. The
+//! torque is (2) in full along the path, M v̇ included. A plan is a witness for the plant, not
+//! a controller: it knows the slip ahead, and it starts and ends with M off D by its radius.
 
 use outer_loop::Trajectory;
 use plant::Model;
@@ -146,7 +149,63 @@ pub(super) fn smallest_radius(
     Some(hi)
 }
 
-/// A circle about the moving D that the robot can leave in step with the reference.
+/// A path of M about the moving D over a slow interval `[from, to]`: D's place in M's frame,
+/// `d(σ) = ρ(σ)·(−cos β(σ), −sin β(σ))` with σ = (t − from)/(to − from) ∈ [0, 1] and ρ, β
+/// quadratic in σ (coefficients of 1, σ, σ²). β = 0 puts D behind M on its axis, β = π ahead.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Plan {
+    /// ρ(σ) = rho[0] + rho[1]·σ + rho[2]·σ², m.
+    pub rho: [f64; 3],
+    /// β(σ), rad, likewise.
+    pub beta: [f64; 3],
+}
+
+impl Plan {
+    /// The circle of radius `rho` with D on M's axis, behind M (`side` −1) or ahead (+1).
+    pub fn circle(rho: f64, side: f64) -> Plan {
+        let beta = if side < 0.0 {
+            0.0
+        } else {
+            std::f64::consts::PI
+        };
+        Plan {
+            rho: [rho, 0.0, 0.0],
+            beta: [beta, 0.0, 0.0],
+        }
+    }
+
+    fn from_params(p: &[f64]) -> Plan {
+        Plan {
+            rho: [p[0], p[1], p[2]],
+            beta: [p[3], p[4], p[5]],
+        }
+    }
+
+    fn params(&self) -> Vec<f64> {
+        self.rho.iter().chain(self.beta.iter()).copied().collect()
+    }
+
+    /// (ρ, β) and their rates in σ at σ.
+    fn at(&self, s: f64) -> ([f64; 2], [f64; 2]) {
+        let q = |c: &[f64; 3]| (c[0] + c[1] * s + c[2] * s * s, c[1] + 2.0 * c[2] * s);
+        let (r, r_s) = q(&self.rho);
+        let (b, b_s) = q(&self.beta);
+        ([r, b], [r_s, b_s])
+    }
+
+    /// D in M's frame, d, and its time derivative, over an interval of `span` s.
+    fn offset(&self, s: f64, span: f64) -> ([f64; 2], [f64; 2]) {
+        let ([r, b], [r_s, b_s]) = self.at(s);
+        let (sn, cs) = b.sin_cos();
+        let (r_t, b_t) = (r_s / span, b_s / span);
+        (
+            [-r * cs, -r * sn],
+            [-r_t * cs + r * b_t * sn, -r_t * sn - r * b_t * cs],
+        )
+    }
+}
+
+/// How a [`Plan`] goes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Leaving {
     /// The heading's turn over the interval, rad.
@@ -154,12 +213,15 @@ pub(super) struct Leaving {
     /// The heading at the interval's end less the heading that follows D there, wrapped to
     /// [−π, π), rad: 0 when the robot can leave with the reference.
     pub miss: f64,
-    /// The larger wheel torque of (2) along the circle, M v̇ included, N·m.
+    /// The larger wheel torque of (2) along the path, M v̇ included, N·m.
     pub torque: f64,
+    /// The largest |D − M| along it, m.
+    pub radius: f64,
 }
 
-/// Integration step of [`moving_orbit`], s.
-const ORBIT_STEP_S: f64 = 1e-3;
+/// Integration steps of [`follow`] over an interval, and of the search in [`best_plan`].
+const PLAN_STEPS: usize = 1000;
+const SEARCH_STEPS: usize = 250;
 
 /// The heading θ whose left normal n = (−sin θ, cos θ) points along `dir` (a nonzero vector).
 fn heading_of_normal(dir: [f64; 2]) -> f64 {
@@ -178,52 +240,60 @@ fn sideways_heading(model: &Model, traj: Trajectory, t: f64) -> f64 {
     heading_of_normal([s * v[0], s * v[1]])
 }
 
-/// θ̇ of [`moving_orbit`] at time `t` and heading `th`, rad/s.
-fn moving_orbit_yaw_rate(
+/// M's motion on a plan at time `t` and heading `th`: (ϑ, θ̇). With D = M + R(θ)·d, Ḋ in M's
+/// frame is (ϑ, η̇) + θ̇·J·d + ḋ (J the 90° rotation), and its lateral part must hold with the
+/// slip's η̇, so `θ̇ = (Ḋ·n − η̇ − ḋ₂)/d₁` and `ϑ = Ḋ·h + θ̇·d₂ − ḋ₁`.
+fn plan_motion(
     model: &Model,
     traj: Trajectory,
+    plan: &Plan,
+    (from, span): (f64, f64),
     t: f64,
     th: f64,
-    rho: f64,
-    side: f64,
-) -> f64 {
+) -> (f64, f64) {
     let v = traj.sample(t).v;
     let eta = model.signals.slip(t).eta_dot;
     let (sn, cs) = th.sin_cos();
-    -side * (eta - (-sn * v[0] + cs * v[1])) / rho
+    let (d, d_dot) = plan.offset((t - from) / span, span);
+    let w = (-sn * v[0] + cs * v[1] - eta - d_dot[1]) / d[0];
+    (cs * v[0] + sn * v[1] + w * d[1] - d_dot[0], w)
 }
 
-/// The circle of radius `rho` about the *moving* D over `[from, to]`, D on M's axis on `side`
-/// (+1 ahead, −1 behind), M = D − side·ρ·h with h = (cos θ, sin θ): M's body-frame velocity is
-/// (Ḋ·h, Ḋ·n − side·ρ·θ̇), and its lateral part must be the slip's η̇, so
-/// `θ̇ = −side·(η̇ − Ḋ·n)/ρ` and ϑ = Ḋ·h. It starts from the heading that follows D sideways at
-/// `from` (where V = |η̇|, M moves with D and across its own axis) and is integrated (RK4) to
-/// `to`; there the heading must again be the one that follows D, or the robot cannot leave the
-/// cusp with the reference (it would first have to turn on the spot, under the slip). The
-/// torque is (2) in full along the circle: `plant::Model`'s M v̇ (v̇ by differences of the wheel
-/// speeds of (1) inverted) plus its holding torque.
-pub(super) fn moving_orbit(
+/// M on `plan` over `[from, to]`, from the heading that follows D sideways at `from` (where
+/// V = |η̇|, M moves with D only across its own axis); θ is integrated (RK4) to `to`, where the
+/// heading must again be the one that follows D, or the robot cannot leave the cusp with the
+/// reference (it would still have to turn, under the slip, while D leaves). The torque is (2)
+/// in full along the path: `plant::Model`'s M v̇ (v̇ by differences of the wheel speeds of (1)
+/// inverted) plus its holding torque.
+pub(super) fn follow(model: &Model, traj: Trajectory, from: f64, to: f64, plan: &Plan) -> Leaving {
+    follow_in(model, traj, from, to, plan, PLAN_STEPS)
+}
+
+/// [`follow`] in `steps` steps (the search of [`best_plan`] takes [`SEARCH_STEPS`]).
+fn follow_in(
     model: &Model,
     traj: Trajectory,
     from: f64,
     to: f64,
-    rho: f64,
-    side: f64,
+    plan: &Plan,
+    steps: usize,
 ) -> Leaving {
-    let rate = |t: f64, th: f64| moving_orbit_yaw_rate(model, traj, t, th, rho, side);
+    let span = (to - from).max(1e-9);
+    let motion = |t: f64, th: f64| plan_motion(model, traj, plan, (from, span), t, th);
     let wheels = |t: f64, th: f64| {
-        let v = traj.sample(t).v;
-        let (sn, cs) = th.sin_cos();
-        model.wheel_speeds_for(t, cs * v[0] + sn * v[1], rate(t, th))
+        let (fwd, w) = motion(t, th);
+        model.wheel_speeds_for(t, fwd, w)
     };
-    let n = ((to - from) / ORBIT_STEP_S).ceil().max(1.0) as usize;
-    let dt = (to - from) / n as f64;
+    let dt = span / steps as f64;
     let start = sideways_heading(model, traj, from);
     let mass = model.mass_matrix();
     let (mut th, mut torque) = (start, 0.0_f64);
+    let mut radius = plan.offset(0.0, span).0;
+    let mut radius_max = radius[0].hypot(radius[1]);
     let mut before = wheels(from, th);
-    for i in 0..n {
+    for i in 0..steps {
         let t = from + i as f64 * dt;
+        let rate = |t: f64, th: f64| motion(t, th).1;
         let k1 = rate(t, th);
         let k2 = rate(t + 0.5 * dt, th + 0.5 * dt * k1);
         let k3 = rate(t + 0.5 * dt, th + 0.5 * dt * k2);
@@ -234,27 +304,32 @@ pub(super) fn moving_orbit(
         let accel = [(after[0] - before[0]) / dt, (after[1] - before[1]) / dt];
         let mid = [0.5 * (after[0] + before[0]), 0.5 * (after[1] + before[1])];
         let hold = model.holding_torque(t + 0.5 * dt, mid);
-        let inertial = [
-            mass[(0, 0)] * accel[0] + mass[(0, 1)] * accel[1],
-            mass[(1, 0)] * accel[0] + mass[(1, 1)] * accel[1],
-        ];
-        torque = torque
-            .max((inertial[0] + hold[0]).abs())
-            .max((inertial[1] + hold[1]).abs());
+        for k in 0..2 {
+            let inertial = mass[(k, 0)] * accel[0] + mass[(k, 1)] * accel[1];
+            torque = torque.max((inertial + hold[k]).abs());
+        }
+        radius = plan.offset((i + 1) as f64 / steps as f64, span).0;
+        radius_max = radius_max.max(radius[0].hypot(radius[1]));
         th = next;
         before = after;
     }
     let pi = std::f64::consts::PI;
     let off = th - sideways_heading(model, traj, to);
+    let torque = if torque.is_finite() {
+        torque
+    } else {
+        f64::INFINITY
+    };
     Leaving {
         turn: th - start,
         miss: off - std::f64::consts::TAU * ((off + pi) / std::f64::consts::TAU).floor(),
         torque,
+        radius: radius_max,
     }
 }
 
-/// The widest circle about the moving D, on `side`, of at most `max_rho` m, that the robot can
-/// leave in step ([`moving_orbit`]'s miss = 0, to 1 mm of radius): the turn falls as the radius
+/// The widest circle ([`Plan::circle`]) on `side`, of at most `max_rho` m, that the robot can
+/// leave in step ([`follow`]'s miss = 0, to 1 mm of radius): the turn falls as the radius
 /// grows, so the miss is scanned from `max_rho` down in 5 mm steps and the first change of sign
 /// (not a wrap through ±π) is bisected; `None` if there is none down to 5 cm.
 pub(super) fn leaving_radius(
@@ -265,7 +340,7 @@ pub(super) fn leaving_radius(
     side: f64,
     max_rho: f64,
 ) -> Option<(f64, Leaving)> {
-    let miss = |rho: f64| moving_orbit(model, traj, from, to, rho, side).miss;
+    let miss = |rho: f64| follow(model, traj, from, to, &Plan::circle(rho, side)).miss;
     let step = 5e-3;
     let mut hi = max_rho;
     let mut m_hi = miss(hi);
@@ -283,12 +358,146 @@ pub(super) fn leaving_radius(
                 }
             }
             let rho = 0.5 * (a + b);
-            return Some((rho, moving_orbit(model, traj, from, to, rho, side)));
+            return Some((rho, follow(model, traj, from, to, &Plan::circle(rho, side))));
         }
         hi = lo;
         m_hi = m_lo;
     }
     None
+}
+
+/// The search of [`best_plan`]: the peak torque, plus a penalty that makes a plan which does
+/// not leave in step, leaves `max_radius`, comes within 5 cm of M or puts D less than 70° off
+/// M's axis (|cos β| < 0.36: d₁ → 0, where θ̇ of [`plan_motion`] is singular) worse than any
+/// that does.
+struct PlanCost<'a> {
+    model: &'a Model,
+    traj: Trajectory,
+    from: f64,
+    to: f64,
+    max_radius: f64,
+}
+
+/// Penalty weights of [`PlanCost`]: N·m per rad of miss, per m or per unit of cos β outside
+/// the bounds (at each of 21 samples of σ).
+const MISS_WEIGHT: f64 = 200.0;
+const BOUND_WEIGHT: f64 = 1000.0;
+/// The smallest |cos β| a plan may take (β at most 1.2 rad from M's axis).
+const MIN_AXIS_COS: f64 = 0.362_357_754_476_673_6;
+
+impl PlanCost<'_> {
+    fn violation(&self, plan: &Plan) -> f64 {
+        (0..=20)
+            .map(|k| {
+                let ([r, b], _) = plan.at(f64::from(k) / 20.0);
+                (r - self.max_radius).max(0.0)
+                    + (0.05 - r).max(0.0)
+                    + (MIN_AXIS_COS - b.cos().abs()).max(0.0)
+            })
+            .sum()
+    }
+}
+
+impl argmin::core::CostFunction for PlanCost<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, p: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        let plan = Plan::from_params(p);
+        let at = follow_in(
+            self.model,
+            self.traj,
+            self.from,
+            self.to,
+            &plan,
+            SEARCH_STEPS,
+        );
+        Ok(at.torque + MISS_WEIGHT * at.miss.abs() + BOUND_WEIGHT * self.violation(&plan))
+    }
+}
+
+/// The Nelder–Mead search of [`best_plan`]: a first pass from every start (iterations), then
+/// from the best `PLAN_KEEP` of them passes with the simplex shrunk by each factor of
+/// `PLAN_REFINE` (iterations each).
+const PLAN_FIRST_ITERS: u64 = 200;
+const PLAN_KEEP: usize = 2;
+const PLAN_REFINE: [f64; 3] = [0.5, 0.2, 0.05];
+const PLAN_REFINE_ITERS: u64 = 300;
+/// The simplex's first steps in the coefficients of ρ (m) and β (rad).
+const PLAN_STEPS_AT: [f64; 6] = [0.03, 0.05, 0.05, 0.3, 0.3, 0.3];
+
+/// One Nelder–Mead pass from `x` with the simplex `scale` × [`PLAN_STEPS_AT`]; the best
+/// parameters found (`x` if the solver fails).
+fn plan_pass(problem: &PlanCost, x: Vec<f64>, scale: f64, iters: u64) -> Vec<f64> {
+    use argmin::core::{Executor, State};
+    use argmin::solver::neldermead::NelderMead;
+    let simplex: Vec<Vec<f64>> = std::iter::once(x.clone())
+        .chain((0..x.len()).map(|i| {
+            let mut y = x.clone();
+            y[i] += scale * PLAN_STEPS_AT[i];
+            y
+        }))
+        .collect();
+    let cost = PlanCost { ..*problem };
+    match Executor::new(cost, NelderMead::new(simplex))
+        .configure(|s| s.max_iters(iters))
+        .run()
+    {
+        Ok(res) => res.state().get_best_param().cloned().unwrap_or(x),
+        Err(_) => x,
+    }
+}
+
+/// The plan of least peak torque ([`follow`]) that leaves in step and keeps M within
+/// `max_radius` m of D, by a Nelder–Mead search (`argmin`) over the six coefficients: from
+/// starts on a circle of `max_radius` − 1 cm, D behind or ahead of M and on or 0.6 rad off its
+/// axis either way; the best two are refined. `None` if the best plan found does not leave in
+/// step (|miss| ≤ 0.01 rad) within the bounds. Deterministic: the same interval gives the same
+/// plan, bit for bit.
+pub(super) fn best_plan(
+    model: &Model,
+    traj: Trajectory,
+    from: f64,
+    to: f64,
+    max_radius: f64,
+) -> Option<(Plan, Leaving)> {
+    use argmin::core::CostFunction;
+    let problem = PlanCost {
+        model,
+        traj,
+        from,
+        to,
+        max_radius,
+    };
+    let score = |x: &Vec<f64>| problem.cost(x).unwrap_or(f64::INFINITY);
+    let mut first: Vec<(Vec<f64>, f64)> = [-1.0, 1.0]
+        .into_iter()
+        .flat_map(|side| [0.0, -0.6, 0.6].map(|tilt| (side, tilt)))
+        .flat_map(|(side, tilt)| [0.0, -1.0, 1.0].map(|slope| (side, tilt, slope)))
+        .map(|(side, tilt, slope)| {
+            let mut x = Plan::circle(max_radius - 0.01, side).params();
+            x[3] += tilt;
+            x[4] = slope;
+            let x = plan_pass(&problem, x, 1.0, PLAN_FIRST_ITERS);
+            let c = score(&x);
+            (x, c)
+        })
+        .collect();
+    first.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let (x, _) = first
+        .into_iter()
+        .take(PLAN_KEEP)
+        .map(|(mut x, _)| {
+            for scale in PLAN_REFINE {
+                x = plan_pass(&problem, x, scale, PLAN_REFINE_ITERS);
+            }
+            let c = score(&x);
+            (x, c)
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let plan = Plan::from_params(&x);
+    let at = follow(model, traj, from, to, &plan);
+    (at.miss.abs() <= 0.01 && problem.violation(&plan) <= 1e-3).then_some((plan, at))
 }
 
 #[cfg(test)]
@@ -353,7 +562,7 @@ mod tests {
     }
 
     /// The circle about the moving D is a motion the plant can make: with θ̇ from
-    /// `moving_orbit_yaw_rate`, M = D − side·ρ·h moves across its own axis at exactly the slip's
+    /// `plan_motion`, M = D − side·ρ·h moves across its own axis at exactly the slip's
     /// η̇ (by differences over 1 µs), whatever the heading, side and instant.
     #[test]
     fn the_moving_orbit_moves_sideways_at_the_slip() {
@@ -362,7 +571,8 @@ mod tests {
         let rho = 0.25;
         for (t, th) in [(19.7, 0.4), (40.2, -2.0), (60.9, 2.9)] {
             for side in [-1.0, 1.0] {
-                let w = moving_orbit_yaw_rate(&model, traj, t, th, rho, side);
+                let plan = Plan::circle(rho, side);
+                let (_, w) = plan_motion(&model, traj, &plan, (t - 0.5, 1.0), t, th);
                 let m = |dt: f64| {
                     let d = traj.sample(t + dt).p;
                     let (sn, cs) = (th + w * dt).sin_cos();
@@ -390,14 +600,56 @@ mod tests {
         let (a, b) = slow_interval(&model, traj, 40.0, 80.0).expect("slow");
         let turns: Vec<f64> = [0.2, 0.3, 0.4]
             .iter()
-            .map(|&r| moving_orbit(&model, traj, a, b, r, -1.0).turn.abs())
+            .map(|&r| {
+                follow(&model, traj, a, b, &Plan::circle(r, -1.0))
+                    .turn
+                    .abs()
+            })
             .collect();
         assert!(turns[0] > turns[1] && turns[1] > turns[2], "{turns:?}");
         let (rho, at) = leaving_radius(&model, traj, a, b, -1.0, 2.0).expect("leaves");
         assert!(at.miss.abs() < 0.02, "{at:?}");
-        let below = moving_orbit(&model, traj, a, b, rho - 0.01, -1.0).miss;
-        let above = moving_orbit(&model, traj, a, b, rho + 0.01, -1.0).miss;
+        let below = follow(&model, traj, a, b, &Plan::circle(rho - 0.01, -1.0)).miss;
+        let above = follow(&model, traj, a, b, &Plan::circle(rho + 0.01, -1.0)).miss;
         assert!(below.signum() != above.signum(), "{below} {above}");
         assert!(at.torque > 0.0 && at.torque.is_finite());
+    }
+
+    /// A plan's ḋ is the time derivative of its d (by differences), over an interval of 1.7 s.
+    #[test]
+    fn a_plans_offset_rate_is_its_derivative() {
+        let plan = Plan {
+            rho: [0.25, 0.1, -0.08],
+            beta: [3.0, -0.9, 0.4],
+        };
+        let span = 1.7;
+        for s in [0.0, 0.3, 0.77, 1.0] {
+            let (_, rate) = plan.offset(s, span);
+            let h = 1e-6;
+            let (a, b) = (plan.offset(s - h, span).0, plan.offset(s + h, span).0);
+            for k in 0..2 {
+                let diff = (b[k] - a[k]) / (2.0 * h * span);
+                assert!(
+                    (diff - rate[k]).abs() < 1e-6,
+                    "{s} {k}: {diff} vs {}",
+                    rate[k]
+                );
+            }
+        }
+    }
+
+    /// The search finds, at the heart's cusp of 40 s, a plan that leaves in step within the
+    /// radius asked and takes less torque than the circle on M's axis that leaves in step.
+    #[test]
+    fn the_best_plan_leaves_in_step_and_beats_the_circle() {
+        let model = Model::from_config(&Config::default());
+        let traj = Trajectory::Heart;
+        let (a, b) = slow_interval(&model, traj, 40.0, 80.0).expect("slow");
+        let (_, circle) = leaving_radius(&model, traj, a, b, -1.0, 2.0).expect("leaves");
+        let (plan, at) = best_plan(&model, traj, a, b, 0.3).expect("a plan");
+        assert!(at.miss.abs() <= 0.01, "{at:?}");
+        assert!(at.radius <= 0.301, "{at:?}");
+        assert!(at.torque < circle.torque, "{at:?} against {circle:?}");
+        assert_eq!(best_plan(&model, traj, a, b, 0.3), Some((plan, at)));
     }
 }
