@@ -13,10 +13,13 @@ use super::cases::{
     SWEEP_LOOKAHEAD, SWEEP_LOOKAHEAD_CRAB, SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE, SWEEP_SLIP,
     SWEEP_TORQUE_LIMIT, TARGET_TORQUE_NM, V_CRAB, V_DOB, V_SMC,
 };
+use super::markdown::Figures;
 use super::markdown::{m4, nm, status};
 use super::orbit;
 use super::run::{extra, paper, sweep_point, sweep_points, Curve, Outcome};
+use super::ReportError;
 use crate::metrics::CUSP_MARGIN_S;
+use crate::plots::{self, Figure, Panel, Series};
 use crate::trace::TraceRow;
 use msgs::config::ScenarioKind;
 use outer_loop::Trajectory;
@@ -63,7 +66,11 @@ fn split_finished(pts: &[(f64, &Outcome)]) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// The generated discussion: facts checked on the runs, with the numbers they rest on.
-pub(super) fn findings(w: &mut String, outcomes: &[Outcome]) {
+pub(super) fn findings(
+    w: &mut String,
+    outcomes: &[Outcome],
+    figs: &mut Figures,
+) -> Result<(), ReportError> {
     let _ = writeln!(w, "## 5. Where and why our results differ from the paper\n");
     steady_error_under_slip(w, outcomes);
     choice_of_lookahead(w, outcomes);
@@ -71,7 +78,7 @@ pub(super) fn findings(w: &mut String, outcomes: &[Outcome]) {
     smc_baseline(w, outcomes);
     overshoot_and_oscillation(w, outcomes);
     loop_rates(w, outcomes);
-    new_controller(w, outcomes);
+    new_controller(w, outcomes, figs)
 }
 
 /// The DOB's oval paper run.
@@ -767,7 +774,11 @@ fn rate_grid_bullet(w: &mut String, outcomes: &[Outcome], sw: &Sweep, inner: &st
 
 /// §5.7: the new controller beside the paper's, against the issue's targets; the smallest
 /// torque limits; why the heart is lost at the target limit; its look-ahead sweep.
-fn new_controller(w: &mut String, outcomes: &[Outcome]) {
+fn new_controller(
+    w: &mut String,
+    outcomes: &[Outcome],
+    figs: &mut Figures,
+) -> Result<(), ReportError> {
     let _ = writeln!(
         w,
         "### 5.7 The new controller: outer mode `crab` (beyond the paper)\n"
@@ -789,9 +800,10 @@ fn new_controller(w: &mut String, outcomes: &[Outcome]) {
     targets_table(w, outcomes);
     smallest_limits_table(w, outcomes);
     heart_under_the_target_limit(w, outcomes);
-    cusp_orbit_budget(w, outcomes);
+    cusp_orbit_budget(w, outcomes, figs)?;
     crab_lookahead_sweep(w, outcomes);
     crab_c2_sweep(w, outcomes);
+    Ok(())
 }
 
 /// §5.7, first paragraph: the crab runs beside the `lookahead` ones, without a limit.
@@ -1316,7 +1328,11 @@ fn heart_under_the_target_limit(w: &mut String, outcomes: &[Outcome]) {
 
 /// §5.7: what the target limit can hold at a cusp: the quasi-steady orbit of M about D on each
 /// side (`orbit.rs`), over each interval where the reference is slower than the slip.
-fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
+fn cusp_orbit_budget(
+    w: &mut String,
+    outcomes: &[Outcome],
+    figs: &mut Figures,
+) -> Result<(), ReportError> {
     let Some(o) = sweep_point(
         outcomes,
         SWEEP_TORQUE_LIMIT,
@@ -1324,7 +1340,7 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
         &V_CRAB,
         TARGET_TORQUE_NM,
     ) else {
-        return;
+        return Ok(());
     };
     let model = plant::Model::from_config(&o.job.cfg);
     let traj = Trajectory::of(ScenarioKind::Heart);
@@ -1379,7 +1395,7 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
         ));
     }
     if rows.is_empty() {
-        return;
+        return Ok(());
     }
     let _ = writeln!(
         w,
@@ -1406,7 +1422,7 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
         list_or_none(&fits),
         list_or_none(&neither),
     );
-    cusp_leaving(w, &model, traj, end, &o.cusps.error_max_per_cusp_m, &law);
+    cusp_leaving(w, o, &model, &law, figs)
 }
 
 /// §5.7, after [`cusp_orbit_budget`]: leaving in step. Per cusp whose slow interval ends within
@@ -1416,16 +1432,16 @@ fn cusp_orbit_budget(w: &mut String, outcomes: &[Outcome]) {
 /// fits and the measured error is larger.
 fn cusp_leaving(
     w: &mut String,
+    o: &Outcome,
     model: &plant::Model,
-    traj: Trajectory,
-    end: f64,
-    cusps: &[(f64, f64)],
     law: &[String],
-) {
+    figs: &mut Figures,
+) -> Result<(), ReportError> {
     use rayon::prelude::*;
-    type Circle = Option<(f64, orbit::Leaving)>;
-    type Planned = Option<(orbit::Plan, orbit::Leaving)>;
-    let found: Vec<(f64, f64, [Circle; 2], Planned)> = cusps
+    let traj = Trajectory::of(ScenarioKind::Heart);
+    let end = o.job.cfg.duration_s();
+    let cusps = &o.cusps.error_max_per_cusp_m;
+    let found: Vec<CuspPlans> = cusps
         .par_iter()
         .filter_map(|&(c, err)| {
             let (from, to) = orbit::slow_interval(model, traj, c, end)?;
@@ -1433,16 +1449,31 @@ fn cusp_leaving(
                 let circles = [-1.0, 1.0]
                     .map(|side| orbit::leaving_radius(model, traj, from, to, side, MAX_LEAVING_M));
                 let plan = orbit::best_plan(model, traj, from, to, AIM_CUSP_M);
-                (c, err, circles, plan)
+                CuspPlans {
+                    cusp: c,
+                    error: err,
+                    interval: (from, to),
+                    circles,
+                    plan,
+                }
             })
         })
         .collect();
+    let figure = cusp_plan_figure(o, model, &found);
+    type Circle = Option<(f64, orbit::Leaving)>;
     let mut rows: Vec<String> = Vec::new();
     let mut fit: Vec<String> = Vec::new();
     let mut short: Vec<String> = Vec::new();
     let mut circle_short: Vec<String> = Vec::new();
     let mut needed = 0.0_f64;
-    for (c, err, [behind, ahead], plan) in found {
+    for CuspPlans {
+        cusp: c,
+        error: err,
+        circles: [behind, ahead],
+        plan,
+        ..
+    } in found
+    {
         let cell = |l: Circle| {
             l.map_or_else(
                 || format!("none up to {MAX_LEAVING_M} m | — | —"),
@@ -1488,7 +1519,7 @@ fn cusp_leaving(
         ));
     }
     if rows.is_empty() {
-        return;
+        return Ok(());
     }
     let _ = writeln!(
         w,
@@ -1547,6 +1578,90 @@ fn cusp_leaving(
         )
     };
     let _ = writeln!(w, "{verdict}\n");
+    if let Some(fig) = figure {
+        let path = figs.draw("cusp_plans.png", &fig)?;
+        let _ = writeln!(
+            w,
+            "![The plans at the heart's cusps beside the run at {TARGET_TORQUE_NM} N·m]({path})\n\n\
+             Each panel: D (dashed) and, within ±{CUSP_MARGIN_S} s of the cusp, M in the run \
+             with `crab` at {TARGET_TORQUE_NM} N·m, and M on the plan over the interval where \
+             V < |η̇| (it starts and ends off D by its radius: the way into and out of it is \
+             not part of the plan).\n"
+        );
+    }
+    Ok(())
+}
+
+/// What [`cusp_leaving`] finds at one cusp.
+struct CuspPlans {
+    /// The cusp's time, s.
+    cusp: f64,
+    /// The measured max error within ±[`CUSP_MARGIN_S`] of it, m.
+    error: f64,
+    /// Its slow interval, s.
+    interval: (f64, f64),
+    /// The circles on M's axis that leave in step, D behind and ahead: (radius, how it goes).
+    circles: [Option<(f64, orbit::Leaving)>; 2],
+    /// The plan of least torque within the aim's radius.
+    plan: Option<(orbit::Plan, orbit::Leaving)>,
+}
+
+/// The figure of [`cusp_leaving`]: per cusp with a plan, one x–y panel with D over the cusp's
+/// ±[`CUSP_MARGIN_S`], M in `o`'s run (re-simulated with its trace) and M on the plan.
+fn cusp_plan_figure(o: &Outcome, model: &plant::Model, found: &[CuspPlans]) -> Option<Figure> {
+    let traj = Trajectory::of(ScenarioKind::Heart);
+    let mut job = o.job.clone();
+    job.capture = true;
+    let run = super::run::execute(&job);
+    let panels: Vec<Panel> = found
+        .iter()
+        .filter_map(|f| {
+            let (c, (from, to)) = (f.cusp, f.interval);
+            let (plan, at) = f.plan.as_ref()?;
+            let near = |t: f64| (t - c).abs() <= CUSP_MARGIN_S;
+            let d: Vec<(f64, f64)> = run
+                .rows
+                .iter()
+                .filter(|r| near(r.t))
+                .map(|r| (r.x_d, r.y_d))
+                .collect();
+            let m: Vec<(f64, f64)> = run
+                .rows
+                .iter()
+                .filter(|r| near(r.t))
+                .map(|r| (r.x, r.y))
+                .collect();
+            let p: Vec<(f64, f64)> = orbit::plan_path(model, traj, from, to, plan)
+                .into_iter()
+                .map(|(_, x, y)| (x, y))
+                .collect();
+            let mut panel = Panel::new(
+                format!(
+                    "cusp at {c} s: plan within {:.2} m at {:.1} N·m",
+                    at.radius, at.torque
+                ),
+                "x (m)",
+                "y (m)",
+                vec![
+                    Series::dashed("reference D", d, plots::BLACK_RGB),
+                    Series::line(
+                        format!("M, crab at {TARGET_TORQUE_NM} N·m"),
+                        m,
+                        plots::color(1),
+                    ),
+                    Series::line("M, plan (V < |η̇|)", p, plots::color(0)),
+                ],
+            );
+            panel.equal_aspect = true;
+            Some(panel)
+        })
+        .collect();
+    (!panels.is_empty()).then(|| Figure {
+        title: "The heart's cusps: plans that leave in step, and the run".into(),
+        width: plots::WIDTH_PX,
+        panel_height: 600,
+        panels,
+    })
 }
 
 /// The items joined with commas, or "none".

@@ -36,7 +36,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {
 }
 
 /// The figures directory and the figures drawn into it so far.
-struct Figures {
+pub(super) struct Figures {
     dir: PathBuf,
     drawn: Vec<PathBuf>,
 }
@@ -52,7 +52,7 @@ impl Figures {
     }
 
     /// Draws `fig` as `name` and returns its path relative to the report (`figures/<name>`).
-    fn draw(&mut self, name: &str, fig: &Figure) -> Result<String, ReportError> {
+    pub(super) fn draw(&mut self, name: &str, fig: &Figure) -> Result<String, ReportError> {
         let p = self.dir.join(name);
         plots::draw(&p, fig)?;
         self.drawn.push(p);
@@ -109,7 +109,7 @@ pub fn write_report(
     torque_peaks(w, outcomes, base);
     extras(w, outcomes);
     sweeps(w, outcomes, &mut figs)?;
-    findings(w, outcomes);
+    findings(w, outcomes, &mut figs)?;
     metric_definitions(w, outcomes);
     corrections(w);
     own_choices(w, outcomes, base);

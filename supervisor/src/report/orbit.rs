@@ -266,10 +266,34 @@ fn plan_motion(
 /// in full along the path: `plant::Model`'s M v̇ (v̇ by differences of the wheel speeds of (1)
 /// inverted) plus its holding torque.
 pub(super) fn follow(model: &Model, traj: Trajectory, from: f64, to: f64, plan: &Plan) -> Leaving {
-    follow_in(model, traj, from, to, plan, PLAN_STEPS)
+    follow_in(model, traj, from, to, plan, PLAN_STEPS, &mut |_, _| {})
 }
 
-/// [`follow`] in `steps` steps (the search of [`best_plan`] takes [`SEARCH_STEPS`]).
+/// M's path on `plan` over `[from, to]`, (t, x, y) at [`PLAN_STEPS`] + 1 instants: M = D − R(θ)·d.
+pub(super) fn plan_path(
+    model: &Model,
+    traj: Trajectory,
+    from: f64,
+    to: f64,
+    plan: &Plan,
+) -> Vec<(f64, f64, f64)> {
+    let span = (to - from).max(1e-9);
+    let mut path = Vec::with_capacity(PLAN_STEPS + 1);
+    follow_in(model, traj, from, to, plan, PLAN_STEPS, &mut |t, th| {
+        let p = traj.sample(t).p;
+        let (d, _) = plan.offset((t - from) / span, span);
+        let (sn, cs) = th.sin_cos();
+        path.push((
+            t,
+            p[0] - (cs * d[0] - sn * d[1]),
+            p[1] - (sn * d[0] + cs * d[1]),
+        ));
+    });
+    path
+}
+
+/// [`follow`] in `steps` steps (the search of [`best_plan`] takes [`SEARCH_STEPS`]), telling
+/// `at` the time and heading at each step's start and at the end.
 fn follow_in(
     model: &Model,
     traj: Trajectory,
@@ -277,6 +301,7 @@ fn follow_in(
     to: f64,
     plan: &Plan,
     steps: usize,
+    at: &mut dyn FnMut(f64, f64),
 ) -> Leaving {
     let span = (to - from).max(1e-9);
     let motion = |t: f64, th: f64| plan_motion(model, traj, plan, (from, span), t, th);
@@ -293,6 +318,7 @@ fn follow_in(
     let mut before = wheels(from, th);
     for i in 0..steps {
         let t = from + i as f64 * dt;
+        at(t, th);
         let rate = |t: f64, th: f64| motion(t, th).1;
         let k1 = rate(t, th);
         let k2 = rate(t + 0.5 * dt, th + 0.5 * dt * k1);
@@ -313,6 +339,7 @@ fn follow_in(
         th = next;
         before = after;
     }
+    at(to, th);
     let pi = std::f64::consts::PI;
     let off = th - sideways_heading(model, traj, to);
     let torque = if torque.is_finite() {
@@ -411,6 +438,7 @@ impl argmin::core::CostFunction for PlanCost<'_> {
             self.to,
             &plan,
             SEARCH_STEPS,
+            &mut |_, _| {},
         );
         Ok(at.torque + MISS_WEIGHT * at.miss.abs() + BOUND_WEIGHT * self.violation(&plan))
     }
