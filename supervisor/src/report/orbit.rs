@@ -589,32 +589,43 @@ mod tests {
         assert_eq!(slow_interval(&model, Trajectory::Oval, 0.0, 20.0), None);
     }
 
-    /// The circle about the moving D is a motion the plant can make: with θ̇ from
-    /// `plan_motion`, M = D − side·ρ·h moves across its own axis at exactly the slip's
-    /// η̇ (by differences over 1 µs), whatever the heading, side and instant.
+    /// A plan is a motion the plant can make: with (ϑ, θ̇) from `plan_motion`, M = D − R(θ)·d
+    /// moves, in its own frame, at ϑ along its axis and at exactly the slip's η̇ across it (by
+    /// differences over 1 µs), for circles on either side and for a plan whose radius and angle
+    /// change, at any heading and instant.
     #[test]
-    fn the_moving_orbit_moves_sideways_at_the_slip() {
+    fn a_plan_moves_the_robot_across_its_axis_at_the_slip() {
         let model = Model::from_config(&Config::default());
         let traj = Trajectory::Heart;
-        let rho = 0.25;
-        for (t, th) in [(19.7, 0.4), (40.2, -2.0), (60.9, 2.9)] {
-            for side in [-1.0, 1.0] {
-                let plan = Plan::circle(rho, side);
-                let (_, w) = plan_motion(&model, traj, &plan, (t - 0.5, 1.0), t, th);
+        let curved = Plan {
+            rho: [0.22, 0.15, -0.1],
+            beta: [2.9, -0.8, 0.3],
+        };
+        let (from, span) = (19.2, 1.9);
+        for (t, th) in [(19.7, 0.4), (20.2, -2.0), (20.9, 2.9)] {
+            for plan in [Plan::circle(0.25, -1.0), Plan::circle(0.25, 1.0), curved] {
+                let (fwd, w) = plan_motion(&model, traj, &plan, (from, span), t, th);
                 let m = |dt: f64| {
-                    let d = traj.sample(t + dt).p;
+                    let p = traj.sample(t + dt).p;
+                    let (d, _) = plan.offset((t + dt - from) / span, span);
                     let (sn, cs) = (th + w * dt).sin_cos();
-                    [d[0] - side * rho * cs, d[1] - side * rho * sn]
+                    [
+                        p[0] - (cs * d[0] - sn * d[1]),
+                        p[1] - (sn * d[0] + cs * d[1]),
+                    ]
                 };
                 let h = 1e-6;
                 let (a, b) = (m(-h), m(h));
                 let vel = [(b[0] - a[0]) / (2.0 * h), (b[1] - a[1]) / (2.0 * h)];
-                let lateral = -th.sin() * vel[0] + th.cos() * vel[1];
+                let (sn, cs) = th.sin_cos();
+                let along = cs * vel[0] + sn * vel[1];
+                let lateral = -sn * vel[0] + cs * vel[1];
                 let eta = model.signals.slip(t).eta_dot;
                 assert!(
                     (lateral - eta).abs() < 1e-6,
-                    "{t} {side}: {lateral} vs {eta}"
+                    "{t} {plan:?}: {lateral} vs {eta}"
                 );
+                assert!((along - fwd).abs() < 1e-6, "{t} {plan:?}: {along} vs {fwd}");
             }
         }
     }
