@@ -1618,19 +1618,13 @@ fn cusp_plan_figure(o: &Outcome, model: &plant::Model, found: &[CuspPlans]) -> O
         .filter_map(|f| {
             let (c, (from, to)) = (f.cusp, f.interval);
             let (plan, at) = f.plan.as_ref()?;
-            let near = |t: f64| (t - c).abs() <= CUSP_MARGIN_S;
-            let d: Vec<(f64, f64)> = run
+            let near: Vec<&TraceRow> = run
                 .rows
                 .iter()
-                .filter(|r| near(r.t))
-                .map(|r| (r.x_d, r.y_d))
+                .filter(|r| (r.t - c).abs() <= CUSP_MARGIN_S)
                 .collect();
-            let m: Vec<(f64, f64)> = run
-                .rows
-                .iter()
-                .filter(|r| near(r.t))
-                .map(|r| (r.x, r.y))
-                .collect();
+            let d: Vec<(f64, f64)> = near.iter().map(|r| (r.x_d, r.y_d)).collect();
+            let m: Vec<(f64, f64)> = near.iter().map(|r| (r.x, r.y)).collect();
             let p: Vec<(f64, f64)> = orbit::plan_path(model, traj, from, to, plan)
                 .into_iter()
                 .map(|(_, x, y)| (x, y))
