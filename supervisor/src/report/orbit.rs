@@ -312,14 +312,16 @@ fn follow_in(
     let dt = span / steps as f64;
     let start = sideways_heading(model, traj, from);
     let mass = model.mass_matrix();
-    let (mut th, mut torque) = (start, 0.0_f64);
-    let mut radius = plan.offset(0.0, span).0;
-    let mut radius_max = radius[0].hypot(radius[1]);
+    let rate = |t: f64, th: f64| motion(t, th).1;
+    let reach = |s: f64| {
+        let d = plan.offset(s, span).0;
+        d[0].hypot(d[1])
+    };
+    let (mut th, mut torque, mut radius) = (start, 0.0_f64, reach(0.0));
     let mut before = wheels(from, th);
     for i in 0..steps {
         let t = from + i as f64 * dt;
         at(t, th);
-        let rate = |t: f64, th: f64| motion(t, th).1;
         let k1 = rate(t, th);
         let k2 = rate(t + 0.5 * dt, th + 0.5 * dt * k1);
         let k3 = rate(t + 0.5 * dt, th + 0.5 * dt * k2);
@@ -332,26 +334,26 @@ fn follow_in(
         let hold = model.holding_torque(t + 0.5 * dt, mid);
         for k in 0..2 {
             let inertial = mass[(k, 0)] * accel[0] + mass[(k, 1)] * accel[1];
-            torque = torque.max((inertial + hold[k]).abs());
+            let tau = (inertial + hold[k]).abs();
+            // f64::max drops a NaN (d₁ → 0 makes θ̇ one): such a path takes no finite torque.
+            torque = if tau.is_nan() {
+                f64::INFINITY
+            } else {
+                torque.max(tau)
+            };
         }
-        radius = plan.offset((i + 1) as f64 / steps as f64, span).0;
-        radius_max = radius_max.max(radius[0].hypot(radius[1]));
+        radius = radius.max(reach((i + 1) as f64 / steps as f64));
         th = next;
         before = after;
     }
     at(to, th);
     let pi = std::f64::consts::PI;
     let off = th - sideways_heading(model, traj, to);
-    let torque = if torque.is_finite() {
-        torque
-    } else {
-        f64::INFINITY
-    };
     Leaving {
         turn: th - start,
         miss: off - std::f64::consts::TAU * ((off + pi) / std::f64::consts::TAU).floor(),
         torque,
-        radius: radius_max,
+        radius,
     }
 }
 
@@ -440,7 +442,9 @@ impl argmin::core::CostFunction for PlanCost<'_> {
             SEARCH_STEPS,
             &mut |_, _| {},
         );
-        Ok(at.torque + MISS_WEIGHT * at.miss.abs() + BOUND_WEIGHT * self.violation(&plan))
+        let cost = at.torque + MISS_WEIGHT * at.miss.abs() + BOUND_WEIGHT * self.violation(&plan);
+        // A NaN (a heading lost where d₁ → 0) would break the simplex's ordering.
+        Ok(if cost.is_nan() { f64::INFINITY } else { cost })
     }
 }
 
@@ -690,5 +694,30 @@ mod tests {
         assert!(at.radius <= 0.301, "{at:?}");
         assert!(at.torque < circle.torque, "{at:?} against {circle:?}");
         assert_eq!(best_plan(&model, traj, a, b, 0.3), Some((plan, at)));
+    }
+
+    /// D on M (ρ = 0, d₁ = 0) leaves the heading's rate undefined and the path's wheel speeds
+    /// NaN: such a path takes no finite torque (not the 0 N·m a NaN-dropping max would give),
+    /// and the search's cost is not NaN.
+    #[test]
+    fn a_path_with_an_undefined_heading_takes_no_finite_torque() {
+        let model = Model::from_config(&Config::default());
+        let traj = Trajectory::Heart;
+        let (a, b) = slow_interval(&model, traj, 40.0, 80.0).expect("slow");
+        let on_m = Plan {
+            rho: [0.0, 0.0, 0.0],
+            beta: [0.0, 0.0, 0.0],
+        };
+        assert_eq!(follow(&model, traj, a, b, &on_m).torque, f64::INFINITY);
+        let problem = PlanCost {
+            model: &model,
+            traj,
+            from: a,
+            to: b,
+            max_radius: 0.3,
+        };
+        use argmin::core::CostFunction;
+        let cost = problem.cost(&on_m.params()).expect("a cost");
+        assert!(!cost.is_nan(), "{cost}");
     }
 }
