@@ -1466,6 +1466,7 @@ fn cusp_leaving(
     let mut short: Vec<String> = Vec::new();
     let mut circle_short: Vec<String> = Vec::new();
     let mut needed = 0.0_f64;
+    let mut tightest = f64::NAN;
     for CuspPlans {
         cusp: c,
         error: err,
@@ -1490,6 +1491,9 @@ fn cusp_leaving(
             circle_short.push(format!("{c} s"));
         }
         let planned = plan.map_or(f64::INFINITY, |(_, at)| at.torque).min(circle);
+        if planned > needed {
+            tightest = c;
+        }
         needed = needed.max(planned);
         if planned <= TARGET_TORQUE_NM {
             fit.push(format!("{c} s ({planned:.1} N·m)"));
@@ -1563,9 +1567,15 @@ fn cusp_leaving(
              N·m at every cusp with an end: {}. So the aim is within the plant's reach (for a \
              controller that knew the slip ahead, and up to the way into and out of the plan), \
              and the excess is the law's: `crab` regulates its look-ahead point and plans no \
-             orbit, neither its side, nor its radius, nor its turn, ahead of the cusp: {}.",
+             orbit, neither its side, nor its radius, nor its turn, ahead of the cusp: {}. The \
+             margin is thin: the tightest plan, at {tightest} s, leaves {:.1} N·m ({:.0} % of the \
+             limit) with the plant's own masses and the slip known ahead, where a law knows only \
+             the nominal masses (the plant's differ from them by {:.0} %) and learns the slip as it comes.",
             fit.join(", "),
-            list_or_none(law)
+            list_or_none(law),
+            TARGET_TORQUE_NM - needed,
+            100.0 * (TARGET_TORQUE_NM - needed) / TARGET_TORQUE_NM,
+            100.0 * o.job.cfg.plant.uncertainty.abs()
         )
     } else {
         format!(
