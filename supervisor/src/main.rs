@@ -33,7 +33,8 @@ enum Command {
     Replay(commands::replay::ReplayArgs),
     /// Run the paper's four cases and the sweeps; write REPRODUCTION.md and figures/*.png.
     Report(commands::report::ReportArgs),
-    /// Benchmarks: `bench sim` measures the in-process simulator.
+    /// Benchmarks: `bench sim` measures the in-process simulator, `bench stack` the multi-process
+    /// stack beside a bare iceoryx2 ping-pong.
     Bench(commands::bench::BenchArgs),
     /// Fault-injection campaign on the real stack: stalls, kills, NaN, CPU load; a table of
     /// what was detected, how fast the plant was safe, and whether each case passed.

@@ -233,9 +233,18 @@ fn damaged_files_give_a_clear_error() -> Result<()> {
         assert_clear_failure(&run(&empty), "empty", &["empty"]);
         assert_clear_failure(&run(&missing), "missing", &["cannot open"]);
     }
-    // The truncated file still yields what it holds.
+    // The truncated file still yields what it holds, and says how much: 60 % of a 6 s log
+    // covers less than 6 s of log time, and more than nothing.
     let o = supervisor(&["replay", "info", truncated.to_str().unwrap()]);
     assert!(text(&o.stdout).contains("INCOMPLETE"));
+    let err = text(&o.stderr);
+    let span: f64 = err
+        .split("covering ")
+        .nth(1)
+        .and_then(|r| r.split(" s of log time").next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no log-time span in: {err}"));
+    assert!(span > 1.0 && span < 5.9, "{span} s: {err}");
     let fixed = dir.join("fixed.mcap");
     let o = supervisor(&[
         "replay",

@@ -86,8 +86,10 @@ pub enum Item<'a> {
 pub struct ScanOutcome {
     /// Messages yielded.
     pub messages: u64,
-    /// Bytes of the file consumed.
+    /// Bytes of the file fetched into the reader (the good records end somewhere before).
     pub bytes_read: u64,
+    /// Smallest and largest log time of the messages yielded, ns.
+    pub log_time_ns: Option<(u64, u64)>,
     /// Size of the file.
     pub file_len: u64,
     /// The data section ended properly (DataEnd, summary and footer follow).
@@ -97,14 +99,23 @@ pub struct ScanOutcome {
 }
 
 impl ScanOutcome {
-    /// One line: what was wrong and how much could be read.
+    /// Seconds of log time the messages yielded cover (0 without any).
+    pub fn log_span_s(&self) -> f64 {
+        self.log_time_ns
+            .map_or(0.0, |(a, b)| b.saturating_sub(a) as f64 * 1e-9)
+    }
+
+    /// One line: what was wrong and how much could be read: the messages and the log time
+    /// they cover (a byte offset would say little: the reader fetches ahead of the last good
+    /// record, and a chunk is only good once its CRC checks out).
     pub fn problem_line(&self, path: &Path) -> Option<String> {
         self.problem.as_ref().map(|p| {
             format!(
-                "{}: {p}; read {} messages from the first {} of {} bytes",
+                "{}: {p}; read {} messages covering {:.3} s of log time from the first one, in a \
+                 file of {} bytes",
                 path.display(),
                 self.messages,
-                self.bytes_read,
+                self.log_span_s(),
                 self.file_len
             )
         })
@@ -283,6 +294,11 @@ pub fn scan(
                     Record::Message { header, data } => match channels.get(&header.channel_id) {
                         Some(ch) => {
                             out.messages += 1;
+                            let t = header.log_time;
+                            out.log_time_ns = Some(
+                                out.log_time_ns
+                                    .map_or((t, t), |(a, b)| (a.min(t), b.max(t))),
+                            );
                             visit(Item::Message {
                                 channel: ch,
                                 header,
