@@ -5,7 +5,10 @@
 //!   `steady_max_m` over the last half of the run (the steady state); `tracking_mean_m`,
 //!   `tracking_max_m` over the same window minus 2 s on either side of every cusp of the
 //!   reference (|ẋ_D| = 0: the heart's t = 0, 20, 40, … s; the oval has none, so there they equal
-//!   the steady figures), which separates tracking from the cusps' unavoidable transients.
+//!   the steady figures), which separates tracking from the cusps' unavoidable transients;
+//!   `cusp_max_m`: max |D − M| within 2 s of every cusp after the start (the heart's t = 20,
+//!   40, 60, 80 s; the start's own cusp holds the initial transient), over the whole run; `None`
+//!   (JSON null) where the run has no such cusp (the oval).
 //! - overshoot (per world axis a ∈ {x, y}): with e_a = a_D − a and e_a(0) the initial error,
 //!   `100 · max(0, max over the first half of −sign(e_a(0))·e_a) / |e_a(0)|`: how far the error
 //!   goes past zero to the other side during the transient, relative to where it started.
@@ -65,6 +68,8 @@ pub struct ErrorStats {
     pub tracking_mean_m: f64,
     /// Max |D − M| over the last half without the cusps' ±2 s.
     pub tracking_max_m: f64,
+    /// Max |D − M| within ±2 s of the cusps after the start; `None` without one.
+    pub cusp_max_m: Option<f64>,
 }
 
 /// Per-axis overshoot, %.
@@ -185,6 +190,16 @@ impl Metrics {
                 tracking.iter().sum::<f64>() / tracking.len() as f64
             },
             tracking_max_m: tracking.iter().copied().fold(0.0, f64::max),
+            cusp_max_m: rows
+                .iter()
+                .zip(&err)
+                .filter(|(r, _)| {
+                    ctx.cusps
+                        .iter()
+                        .any(|&c| c > 0.0 && (r.t - c).abs() <= CUSP_MARGIN_S)
+                })
+                .map(|(_, e)| *e)
+                .reduce(f64::max),
         };
         let ex = |r: &TraceRow| r.x_d - r.x;
         let ey = |r: &TraceRow| r.y_d - r.y;
@@ -294,6 +309,45 @@ mod tests {
         // Inside the settling band a component's sign changes are not oscillation.
         let small = v.iter().map(|&x| (x, 0.01));
         assert_eq!(crossings(small, 0.05, 0.02), 0);
+    }
+
+    /// The cusps' max takes the samples within ±2 s of every cusp after the start, over the
+    /// whole run (not only the steady half), and is None without such a cusp.
+    #[test]
+    fn cusp_max_takes_the_windows_of_the_cusps_after_the_start() {
+        let cfg = MetricsConfig::default();
+        // 0.1 s samples over 0..30 s, error 0.01 m, with a bump of 0.5 m at t = 1 (near the
+        // start's own cusp: not counted), 0.3 m at t = 18.5 (within 2 s of 20, in the first
+        // half) and 0.9 m at t = 23 (outside every window).
+        let rows: Vec<TraceRow> = (0..=300)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                let e = match i {
+                    10 => 0.5,
+                    185 => 0.3,
+                    230 => 0.9,
+                    _ => 0.01,
+                };
+                row(t, e, 0.0, 0.0)
+            })
+            .collect();
+        let ctx = Context {
+            dt: 0.1,
+            cusps: vec![0.0, 20.0],
+            torque_limit_nm: None,
+        };
+        let m = Metrics::with_context(&rows, &ctx, &cfg);
+        assert_eq!(m.error.cusp_max_m, Some(0.3));
+        let none = Metrics::with_context(
+            &rows,
+            &Context {
+                cusps: vec![0.0],
+                ..ctx
+            },
+            &cfg,
+        );
+        assert_eq!(none.error.cusp_max_m, None);
+        assert_eq!(Metrics::compute(&rows, 0.1, &cfg).error.cusp_max_m, None);
     }
 
     /// The tracking window leaves out ±2 s around each cusp; the saturated fraction counts the

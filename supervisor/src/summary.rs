@@ -81,6 +81,12 @@ pub fn metrics_table(m: &Metrics) -> String {
         .settling_s
         .map(|t| format!("{t:.3} s"))
         .unwrap_or_else(|| "not settled".into());
+    let cusps = m.error.cusp_max_m.map(|e| {
+        (
+            "max near cusps",
+            format!("{e:.4} m (within ±2 s of the cusps after the start)"),
+        )
+    });
     let rows = [
         ("error max", format!("{:.4} m", m.error.max_m)),
         ("error rms", format!("{:.4} m", m.error.rms_m)),
@@ -123,7 +129,9 @@ pub fn metrics_table(m: &Metrics) -> String {
         ),
     ];
     let mut s = String::new();
-    for (k, v) in rows {
+    // The cusps' line goes after the tracking figures it complements.
+    let (head, tail) = rows.split_at(5);
+    for (k, v) in head.iter().chain(cusps.iter()).chain(tail) {
         let _ = writeln!(s, "  {k:<26}{v}");
     }
     s

@@ -177,6 +177,7 @@ fn crab_finishes_the_heart_at_twenty_newton_metres() -> Result<()> {
     let c = with(&[]);
     let rows = simulate(&c).map_err(|e| anyhow::anyhow!("{e}"))?;
     ensure!(rows.len() == 80_000, "{} rows", rows.len());
+    let mut all = 0.0_f64;
     for cusp in [20.0, 40.0, 60.0, 80.0] {
         let worst = rows
             .iter()
@@ -184,8 +185,15 @@ fn crab_finishes_the_heart_at_twenty_newton_metres() -> Result<()> {
             .map(|r| (r.x_d - r.x).hypot(r.y_d - r.y))
             .fold(0.0, f64::max);
         ensure!(worst <= 1.2, "{worst} m around the cusp at {cusp} s");
+        all = all.max(worst);
     }
     let m = Metrics::of(&rows, &c);
+    // `sim --json`'s error.cusp_max_m is that worst cusp.
+    ensure!(
+        m.error.cusp_max_m == Some(all),
+        "cusp_max_m {:?} against {all}",
+        m.error.cusp_max_m
+    );
     ensure!(
         m.error.tracking_max_m <= 0.6,
         "tracking max {} m",

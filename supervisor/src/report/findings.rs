@@ -970,7 +970,7 @@ fn targets_table(w: &mut String, outcomes: &[Outcome]) {
         &format!("max error within ±{CUSP_MARGIN_S} s of the cusps"),
         heart_l,
         300.0,
-        |o| o.cusps.error_max_m,
+        |o| o.metrics.error.cusp_max_m,
     ));
     if rows.is_empty() {
         return;
@@ -1054,7 +1054,8 @@ fn smallest_limits_table(w: &mut String, outcomes: &[Outcome]) {
          cusps ≤ {AIM_CUSP_M} m | heart cusps, no limit (m) |"
     );
     let _ = writeln!(w, "|---|---|---|---|---|---|---|");
-    let cusp_aim = |o: &Outcome| o.ok() && o.cusps.error_max_m.is_some_and(|e| e <= AIM_CUSP_M);
+    let cusp_aim =
+        |o: &Outcome| o.ok() && o.metrics.error.cusp_max_m.is_some_and(|e| e <= AIM_CUSP_M);
     for v in ALL {
         let mut cells: Vec<String> = Vec::new();
         for sc in SCENARIOS {
@@ -1083,7 +1084,7 @@ fn smallest_limits_table(w: &mut String, outcomes: &[Outcome]) {
         }
         cells.push(
             match paper(outcomes, ScenarioKind::Heart, v)
-                .map(|o| (o.diverged_t, o.cusps.error_max_m))
+                .map(|o| (o.diverged_t, o.metrics.error.cusp_max_m))
             {
                 Some((Some(t), _)) => format!("diverged at t = {t:.2} s"),
                 Some((None, Some(e))) => format!("{e:.2}"),
@@ -1140,7 +1141,11 @@ fn heart_under_the_target_limit(w: &mut String, outcomes: &[Outcome]) {
                 None => format!(
                     "finished, max error within ±{CUSP_MARGIN_S} s of the cusps {} m, \
                      saturated fraction {:.3}",
-                    o.cusps.error_max_m.map(m4).unwrap_or_else(|| "n/a".into()),
+                    o.metrics
+                        .error
+                        .cusp_max_m
+                        .map(m4)
+                        .unwrap_or_else(|| "n/a".into()),
                     o.metrics.torque_saturated_fraction
                 ),
             }
@@ -1194,16 +1199,19 @@ fn heart_under_the_target_limit(w: &mut String, outcomes: &[Outcome]) {
                  cusp after the start, in the approach from the initial error ({e0:.2} m){oval}."
             );
         } else {
-            let each: Vec<String> = onref
-                .iter()
-                .map(|(l, o)| match o.diverged_t {
-                    Some(t) => format!("{l} diverged at t = {t:.2} s"),
-                    None => format!(
+            let each: Vec<String> =
+                onref
+                    .iter()
+                    .map(|(l, o)| match o.diverged_t {
+                        Some(t) => format!("{l} diverged at t = {t:.2} s"),
+                        None => {
+                            format!(
                         "{l} finished (max error within ±{CUSP_MARGIN_S} s of the cusps {} m)",
-                        o.cusps.error_max_m.map(m4).unwrap_or_else(|| "n/a".into())
-                    ),
-                })
-                .collect();
+                        o.metrics.error.cusp_max_m.map(m4).unwrap_or_else(|| "n/a".into())
+                    )
+                        }
+                    })
+                    .collect();
             let _ = writeln!(
                 w,
                 "\nEvery controller is lost at {TARGET_TORQUE_NM} N·m before the heart's first \

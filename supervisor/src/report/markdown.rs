@@ -562,7 +562,7 @@ impl Measure {
             Measure::SteadyMax => Some(e.steady_max_m),
             Measure::TrackingMean => Some(e.tracking_mean_m),
             Measure::TrackingMax => Some(e.tracking_max_m),
-            Measure::CuspMax => o.cusps.error_max_m,
+            Measure::CuspMax => o.metrics.error.cusp_max_m,
             Measure::PeakTorque => Some(m.torque_peak_nm),
             Measure::Saturated => Some(m.torque_saturated_fraction),
         }
@@ -711,8 +711,9 @@ fn metric_definitions(w: &mut String, outcomes: &[Outcome]) {
          - **Tracking error** = *tracking mean* (and *tracking max*): the steady window without \
          the samples within ±{cusp} s of a cusp of the reference (|ẋ_D| = 0: the heart's \
          t = 0, 20, 40, 60, 80 s; the oval has none, so there it equals the steady figures). \
-         **Max near cusps**: max |D − M| within ±{cusp} s of every cusp after the start (the \
-         heart's t = 20, 40, 60, 80 s; the start's own cusp holds the initial transient).\n\
+         **Max near cusps** (`error.cusp_max_m` of `supervisor sim --json`): max |D − M| within \
+         ±{cusp} s of every cusp after the start (the heart's t = 20, 40, 60, 80 s; the start's \
+         own cusp holds the initial transient).\n\
          - **Saturated fraction**: with a torque limit, the fraction of ticks at which a wheel's \
          torque is at the limit (0 without one). **Torque near / away from the cusps**: the 99th \
          percentile (nearest rank) and the max of |τ| over both wheels within ±{cusp} s of the \

@@ -71,8 +71,6 @@ impl Outcome {
 /// from them. Every field is `None` where its window has no sample (the oval has no cusp).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CuspWindows {
-    /// Max |D − M| near the cusps, m.
-    pub error_max_m: Option<f64>,
     /// (t_c, max |D − M| within ±`CUSP_MARGIN_S` of t_c) per cusp after the start, m.
     pub error_max_per_cusp_m: Vec<(f64, f64)>,
     /// 99th percentile of |τ| (both wheels) near the cusps, N·m.
@@ -183,10 +181,6 @@ impl CuspWindows {
             })
             .collect();
         CuspWindows {
-            error_max_m: error_max_per_cusp_m
-                .iter()
-                .map(|&(_, e)| e)
-                .reduce(f64::max),
             error_max_per_cusp_m,
             tau_p99_near_nm: p99(tau(&n)),
             tau_p99_away_nm: p99(tau(&a)),
