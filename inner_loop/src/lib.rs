@@ -65,8 +65,13 @@ impl NominalDynamics {
 /// to ±l, then the common torque c = (τR + τL)/2 to what is left, ±(l − |δ|); each wheel stays
 /// within ±l. Clamping each wheel on its own instead cut δ whenever the common torque was
 /// large: under slip the yaw torque B v needs grows with ω times the wheel speed, so losing
-/// it let the robot spin up (measured: the heart at 20 N·m spun at 5 rad/s and diverged);
-/// a common-torque shortfall only slows the robot.
+/// it let the robot spin up (measured: the heart at 20 N·m spun at 5 rad/s and diverged).
+/// A common-torque shortfall changes the speed along the heading instead; under the forward
+/// slip that is not always a slow-down (where the yaw takes the whole limit, as at the heart's
+/// cusps, the wheels' common speed falls towards 0 and the slip carries M on at up to
+/// 1.7 m/s), but it is the lesser loss: a prototype measured scaling both wheels alike, and
+/// common torque first, worse on the heart at 20, 30 and 50 N·m (max error ±2 s of the cusps
+/// up to 1.8 and 3.0 m against 1.05 m; common-first diverged at 30 N·m).
 pub fn saturate(tau: Vector2<f64>, limit: Option<f64>) -> Vector2<f64> {
     match limit {
         Some(l) if tau[0].abs() <= l && tau[1].abs() <= l => tau,
