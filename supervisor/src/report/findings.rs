@@ -13,6 +13,7 @@ use super::cases::{
     SWEEP_LOOKAHEAD, SWEEP_LOOKAHEAD_CRAB, SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE, SWEEP_SLIP,
     SWEEP_TORQUE_LIMIT, TARGET_TORQUE_NM, V_CRAB, V_DOB, V_SMC,
 };
+use super::manoeuvre;
 use super::markdown::Figures;
 use super::markdown::{m4, nm, status};
 use super::orbit;
@@ -1457,12 +1458,14 @@ fn cusp_leaving(
                 let circles = [-1.0, 1.0]
                     .map(|side| orbit::leaving_radius(model, traj, from, to, side, MAX_LEAVING_M));
                 let plan = orbit::best_plan(model, traj, from, to, AIM_CUSP_M);
+                let manoeuvre = manoeuvre::best(model, traj, (from, to), end, AIM_CUSP_M);
                 CuspPlans {
                     cusp: c,
                     error: err,
                     interval: (from, to),
                     circles,
                     plan,
+                    manoeuvre,
                 }
             })
         })
@@ -1475,14 +1478,37 @@ fn cusp_leaving(
     let mut circle_short: Vec<String> = Vec::new();
     let mut needed = 0.0_f64;
     let mut tightest = f64::NAN;
+    let (mut man_rows, mut man_fit, mut man_short) = (Vec::new(), Vec::new(), Vec::new());
     for CuspPlans {
         cusp: c,
         error: err,
         circles: [behind, ahead],
         plan,
+        manoeuvre,
         ..
     } in found
     {
+        match manoeuvre {
+            Some((pad, _, at)) => {
+                man_rows.push(format!(
+                    "| {c} | {pad:.1} | {:.2} | {:+.2} | {:.1} |",
+                    at.radius, at.turn, at.torque
+                ));
+                if at.torque <= TARGET_TORQUE_NM {
+                    man_fit.push(format!("{c} s ({:.1} N·m)", at.torque));
+                } else {
+                    man_short.push(format!(
+                        "{c} s ({:.1} N·m, {:.0} % over)",
+                        at.torque,
+                        100.0 * (at.torque / TARGET_TORQUE_NM - 1.0)
+                    ));
+                }
+            }
+            None => {
+                man_rows.push(format!("| {c} | none found | — | — | — |"));
+                man_short.push(format!("{c} s (none found within {AIM_CUSP_M} m)"));
+            }
+        }
         let cell = |l: Circle| {
             l.map_or_else(
                 || format!("none up to {MAX_LEAVING_M} m | — | —"),
@@ -1596,6 +1622,47 @@ fn cusp_leaving(
         )
     };
     let _ = writeln!(w, "{verdict}\n");
+    let man_verdict = if man_short.is_empty() {
+        format!(
+            "A manoeuvre from the track and back within {AIM_CUSP_M} m fits {TARGET_TORQUE_NM} \
+             N·m at every cusp with an end: {}. The way in and out included, the aim is within \
+             the plant's reach for a controller that knew the slip ahead.",
+            man_fit.join(", ")
+        )
+    } else {
+        format!(
+            "A manoeuvre from the track and back within {AIM_CUSP_M} m fits {TARGET_TORQUE_NM} \
+             N·m at: {}; the best found needs more at: {}. The way in and out takes the margin \
+             the plans over the interval left there: whether the aim fits {TARGET_TORQUE_NM} N·m \
+             at all is open at those cusps (a wider family or a better search could need less; \
+             none found within the limit is no proof that none exists).",
+            list_or_none(&man_fit),
+            man_short.join(", ")
+        )
+    };
+    let _ = writeln!(
+        w,
+        "The way in and out. A manoeuvre (`report/manoeuvre.rs`) starts on the track {pads} s \
+         before the interval and ends on it as long after: at both ends M is on D and drives \
+         with the crab angle that follows D, Ḋ = ϑ·h + η̇·n (forwards or backwards), which fixes \
+         the heading θ, the forward speed ϑ and their rates there. In between θ and ϑ are cubic \
+         Hermite curves meeting those ends plus five bumps each (vanishing with their slopes at \
+         both ends), M is integrated from D under the plant's slip, and the torque is (2) in \
+         full. A Nelder–Mead search finds the bumps of least peak torque that keep |D − M| ≤ \
+         {AIM_CUSP_M} m and end on D, for each drive direction at the two ends and −1, 0 or +1 \
+         extra turn, the bound tightened in stages from {loose} m (a direct search scattered \
+         by 10–20 N·m). A manoeuvre found is a witness, an upper bound on the torque the aim \
+         needs; none found proves nothing.\n\n\
+         | cusp t (s) | pad (s) | largest \\|D − M\\| (m) | turn (rad) | torque (N·m) |\n\
+         |---|---|---|---|---|\n{}\n\n{man_verdict}\n",
+        man_rows.join("\n"),
+        pads = manoeuvre::PADS_S
+            .iter()
+            .map(|p| format!("{p}"))
+            .collect::<Vec<_>>()
+            .join(" or "),
+        loose = manoeuvre::HOMOTOPY_M[0],
+    );
     if let Some(fig) = figure {
         let path = figs.draw("cusp_plans.png", &fig)?;
         let _ = writeln!(
@@ -1622,6 +1689,8 @@ struct CuspPlans {
     circles: [Option<(f64, orbit::Leaving)>; 2],
     /// The plan of least torque within the aim's radius.
     plan: Option<(orbit::Plan, orbit::Leaving)>,
+    /// The manoeuvre from the track and back of least torque within it: (pad, it, how it goes).
+    manoeuvre: Option<(f64, manoeuvre::Manoeuvre, manoeuvre::Outcome)>,
 }
 
 /// The figure of [`cusp_leaving`]: per cusp with a plan, one x–y panel with D over the cusp's

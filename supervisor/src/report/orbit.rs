@@ -458,19 +458,27 @@ const PLAN_REFINE_ITERS: u64 = 300;
 /// The simplex's first steps in the coefficients of ρ (m) and β (rad).
 const PLAN_STEPS_AT: [f64; 6] = [0.03, 0.05, 0.05, 0.3, 0.3, 0.3];
 
-/// One Nelder–Mead pass from `x` with the simplex `scale` × [`PLAN_STEPS_AT`]; the best
-/// parameters found (`x` if the solver fails).
-fn plan_pass(problem: &PlanCost, x: Vec<f64>, scale: f64, iters: u64) -> Vec<f64> {
+/// One Nelder–Mead pass (`argmin`) of `cost` from `x`, the simplex's other vertices `step(i)`
+/// along each coordinate i; the best parameters found (`x` if the solver fails). Both searches
+/// of the report's cusp analysis (`best_plan`, `manoeuvre::best`) take their passes here.
+pub(super) fn nelder_mead_pass<C>(
+    cost: C,
+    x: Vec<f64>,
+    step: impl Fn(usize) -> f64,
+    iters: u64,
+) -> Vec<f64>
+where
+    C: argmin::core::CostFunction<Param = Vec<f64>, Output = f64>,
+{
     use argmin::core::{Executor, State};
     use argmin::solver::neldermead::NelderMead;
     let simplex: Vec<Vec<f64>> = std::iter::once(x.clone())
         .chain((0..x.len()).map(|i| {
             let mut y = x.clone();
-            y[i] += scale * PLAN_STEPS_AT[i];
+            y[i] += step(i);
             y
         }))
         .collect();
-    let cost = PlanCost { ..*problem };
     match Executor::new(cost, NelderMead::new(simplex))
         .configure(|s| s.max_iters(iters))
         .run()
@@ -478,6 +486,16 @@ fn plan_pass(problem: &PlanCost, x: Vec<f64>, scale: f64, iters: u64) -> Vec<f64
         Ok(res) => res.state().get_best_param().cloned().unwrap_or(x),
         Err(_) => x,
     }
+}
+
+/// One pass of [`best_plan`]'s search from `x` with the simplex `scale` × [`PLAN_STEPS_AT`].
+fn plan_pass(problem: &PlanCost, x: Vec<f64>, scale: f64, iters: u64) -> Vec<f64> {
+    nelder_mead_pass(
+        PlanCost { ..*problem },
+        x,
+        |i| scale * PLAN_STEPS_AT[i],
+        iters,
+    )
 }
 
 /// The plan of least peak torque ([`follow`]) that leaves in step and keeps M within
