@@ -87,7 +87,7 @@ pub fn metrics_table(m: &Metrics) -> String {
             format!("{e:.4} m (within ±2 s of the cusps after the start)"),
         )
     });
-    let rows = [
+    let errors = [
         ("error max", format!("{:.4} m", m.error.max_m)),
         ("error rms", format!("{:.4} m", m.error.rms_m)),
         (
@@ -105,6 +105,8 @@ pub fn metrics_table(m: &Metrics) -> String {
                 m.error.tracking_mean_m, m.error.tracking_max_m
             ),
         ),
+    ];
+    let rest = [
         (
             "overshoot x / y",
             format!("{:.1} % / {:.1} %", m.overshoot_pct.x, m.overshoot_pct.y),
@@ -130,8 +132,7 @@ pub fn metrics_table(m: &Metrics) -> String {
     ];
     let mut s = String::new();
     // The cusps' line goes after the tracking figures it complements.
-    let (head, tail) = rows.split_at(5);
-    for (k, v) in head.iter().chain(cusps.iter()).chain(tail) {
+    for (k, v) in errors.iter().chain(cusps.iter()).chain(rest.iter()) {
         let _ = writeln!(s, "  {k:<26}{v}");
     }
     s

@@ -139,14 +139,8 @@ pub(super) struct Outcome {
 }
 
 impl Manoeuvre {
-    /// Integrates M and the torque; `at` gets (t, x, y) of M at every step's start and at the
-    /// end.
-    pub fn follow(
-        &self,
-        model: &Model,
-        traj: Trajectory,
-        at: &mut dyn FnMut(f64, f64, f64),
-    ) -> Outcome {
+    /// Integrates M from D at t0 and the torque along the way.
+    pub fn follow(&self, model: &Model, traj: Trajectory) -> Outcome {
         let span = self.t1 - self.t0;
         let dt = span / STEPS as f64;
         let state = |i: usize| {
@@ -163,7 +157,6 @@ impl Manoeuvre {
         let mut before = model.wheel_speeds_for(t, fwd, w);
         for i in 0..STEPS {
             let (t, th, _, fwd) = state(i);
-            at(t, m[0], m[1]);
             // M over the step by the midpoint rule (θ and ϑ at the step's middle).
             let (t2, th2, w2, f2) = state(i + 1);
             let (tm, thm, fm) = (0.5 * (t + t2), 0.5 * (th + th2), 0.5 * (fwd + f2));
@@ -188,7 +181,6 @@ impl Manoeuvre {
             radius = radius.max((d[0] - m[0]).hypot(d[1] - m[1]));
             before = after;
         }
-        at(self.t1, m[0], m[1]);
         let d = traj.sample(self.t1).p;
         Outcome {
             torque,
@@ -226,6 +218,7 @@ fn base(
 
 /// The search's cost: the peak torque plus [`PENALTY`] per m outside the bound or off D at
 /// the end.
+#[derive(Clone, Copy)]
 struct Cost<'a> {
     model: &'a Model,
     traj: Trajectory,
@@ -247,9 +240,7 @@ impl argmin::core::CostFunction for Cost<'_> {
     type Output = f64;
 
     fn cost(&self, p: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        let o = self
-            .with(p)
-            .follow(self.model, self.traj, &mut |_, _, _| {});
+        let o = self.with(p).follow(self.model, self.traj);
         let c = o.torque + PENALTY * ((o.radius - self.max_radius).max(0.0) + o.end_miss);
         Ok(if c.is_nan() { f64::INFINITY } else { c })
     }
@@ -258,11 +249,7 @@ impl argmin::core::CostFunction for Cost<'_> {
 /// One Nelder–Mead pass from `x`, the simplex's first steps 3·`step` (rad for θ's bumps, m/s
 /// for ϑ's).
 fn pass(problem: &Cost, x: Vec<f64>, step: f64, iters: u64) -> Vec<f64> {
-    let cost = Cost {
-        base: problem.base,
-        ..*problem
-    };
-    super::orbit::nelder_mead_pass(cost, x, |_| 3.0 * step, iters)
+    super::orbit::nelder_mead_pass(*problem, x, |_| 3.0 * step, iters)
 }
 
 /// The manoeuvre of least peak torque found that keeps |D − M| ≤ `max_radius` and ends on D
@@ -300,7 +287,6 @@ pub(super) fn best(
             for r in HOMOTOPY_M.into_iter().filter(|&r| r > max_radius) {
                 let loose = Cost {
                     max_radius: r,
-                    base: b,
                     ..problem
                 };
                 for step in [1.0, 0.3, 0.1] {
@@ -311,7 +297,7 @@ pub(super) fn best(
                 x = pass(&problem, x, step, 400);
             }
             let m = problem.with(&x);
-            let o = m.follow(model, traj, &mut |_, _, _| {});
+            let o = m.follow(model, traj);
             (o.radius <= max_radius + ACCEPT_M && o.end_miss <= ACCEPT_M).then_some((pad, m, o))
         })
         .collect();
@@ -389,14 +375,11 @@ mod tests {
         assert!(o.radius <= 0.301 && o.end_miss <= 1e-3, "{o:?}");
         assert!(o.torque < 20.0, "{o:?}");
         assert!(PADS_S.contains(&pad));
-        // It starts on D and on the track's heading.
-        let d0 = traj.sample(m.t0).p;
-        let mut first = None;
-        m.follow(&model, traj, &mut |t, x, y| {
-            first.get_or_insert((t, x, y));
-        });
-        let (t, x, y) = first.expect("a step");
-        assert!(t == m.t0 && x == d0[0] && y == d0[1]);
+        assert_eq!(
+            m.follow(&model, traj),
+            o,
+            "the outcome is the manoeuvre's own"
+        );
         assert_eq!(best(&model, traj, iv, 80.0, 0.3).map(|b| b.2), Some(o));
     }
 }
