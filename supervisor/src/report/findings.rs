@@ -1459,6 +1459,10 @@ fn cusp_leaving(
                     .map(|side| orbit::leaving_radius(model, traj, from, to, side, MAX_LEAVING_M));
                 let plan = orbit::best_plan(model, traj, from, to, AIM_CUSP_M);
                 let manoeuvre = manoeuvre::best(model, traj, (from, to), end, AIM_CUSP_M);
+                let (steps, iters) = manoeuvre::REFINE_PASSES;
+                let refined = manoeuvre.as_ref().and_then(|(_, m, _)| {
+                    manoeuvre::refine(model, traj, m, AIM_CUSP_M, &steps, iters)
+                });
                 CuspPlans {
                     cusp: c,
                     error: err,
@@ -1466,6 +1470,7 @@ fn cusp_leaving(
                     circles,
                     plan,
                     manoeuvre,
+                    refined,
                 }
             })
         })
@@ -1485,27 +1490,51 @@ fn cusp_leaving(
         circles: [behind, ahead],
         plan,
         manoeuvre,
+        refined,
         ..
     } in found
     {
         match manoeuvre {
             Some((pad, _, at)) => {
+                // The refined manoeuvre, as checked at the finer knots, decides; without one
+                // (the programme failed) the bumps' own.
+                let (free, decide) = match refined {
+                    Some(r) => (
+                        format!(
+                            "{:.1} | {:.4} / {:.1}",
+                            r.outcome.torque, r.fine.radius, r.fine.torque
+                        ),
+                        r.fine,
+                    ),
+                    None => ("— | —".to_string(), at),
+                };
                 man_rows.push(format!(
-                    "| {c} | {pad:.1} | {:.2} | {:+.2} | {:.1} |",
+                    "| {c} | {pad:.1} | {:.2} | {:+.2} | {:.1} | {free} |",
                     at.radius, at.turn, at.torque
                 ));
-                if at.torque <= TARGET_TORQUE_NM {
-                    man_fit.push(format!("{c} s ({:.1} N·m)", at.torque));
-                } else {
+                let within = decide.radius <= AIM_CUSP_M + manoeuvre::ACCEPT_M
+                    && decide.end_miss <= manoeuvre::ACCEPT_M;
+                if within && decide.torque <= TARGET_TORQUE_NM {
+                    man_fit.push(format!(
+                        "{c} s ({:.1} N·m, {:.1} N·m to spare)",
+                        decide.torque,
+                        TARGET_TORQUE_NM - decide.torque
+                    ));
+                } else if within {
                     man_short.push(format!(
                         "{c} s ({:.1} N·m, {:.0} % over)",
-                        at.torque,
-                        100.0 * (at.torque / TARGET_TORQUE_NM - 1.0)
+                        decide.torque,
+                        100.0 * (decide.torque / TARGET_TORQUE_NM - 1.0)
+                    ));
+                } else {
+                    man_short.push(format!(
+                        "{c} s (the finer check leaves {AIM_CUSP_M} m: {:.4} m)",
+                        decide.radius
                     ));
                 }
             }
             None => {
-                man_rows.push(format!("| {c} | none found | — | — | — |"));
+                man_rows.push(format!("| {c} | none found | — | — | — | — | — |"));
                 man_short.push(format!("{c} s (none found within {AIM_CUSP_M} m)"));
             }
         }
@@ -1625,17 +1654,20 @@ fn cusp_leaving(
     let man_verdict = if man_short.is_empty() {
         format!(
             "A manoeuvre from the track and back within {AIM_CUSP_M} m fits {TARGET_TORQUE_NM} \
-             N·m at every cusp with an end: {}. The way in and out included, the aim is within \
-             the plant's reach for a controller that knew the slip ahead.",
+             N·m at every cusp with an end, as checked at the finer knots: {}. The way in and \
+             out included, the aim is within the plant's reach for a controller that knew the \
+             slip ahead, with a margin larger than the plans over the interval alone suggested: \
+             the bumps held the forward speed to one family of curves, and the programme shows \
+             what that family cost. The excess of the measured errors is the law's.",
             man_fit.join(", ")
         )
     } else {
         format!(
             "A manoeuvre from the track and back within {AIM_CUSP_M} m fits {TARGET_TORQUE_NM} \
-             N·m at: {}; the best found needs more at: {}. The way in and out takes the margin \
-             the plans over the interval left there: whether the aim fits {TARGET_TORQUE_NM} N·m \
-             at all is open at those cusps (a wider family or a better search could need less; \
-             none found within the limit is no proof that none exists).",
+             N·m at: {}; the best found needs more at: {}. Whether the aim fits \
+             {TARGET_TORQUE_NM} N·m at all is open at those cusps (the speed is optimal for the \
+             heading found, but another heading could need less; none found within the limit \
+             is no proof that none exists).",
             list_or_none(&man_fit),
             man_short.join(", ")
         )
@@ -1647,14 +1679,23 @@ fn cusp_leaving(
          with the crab angle that follows D, Ḋ = ϑ·h + η̇·n (forwards or backwards), which fixes \
          the heading θ, the forward speed ϑ and their rates there. In between θ and ϑ are cubic \
          Hermite curves meeting those ends plus five bumps each (vanishing with their slopes at \
-         both ends), M is integrated from D under the plant's slip, and the torque is (2) in \
-         full. A Nelder–Mead search finds the bumps of least peak torque that keep |D − M| ≤ \
-         {AIM_CUSP_M} m and end on D, for each drive direction at the two ends and −1, 0 or +1 \
-         extra turn, the bound tightened in stages from {loose} m (a direct search scattered \
-         by 10–20 N·m). A manoeuvre found is a witness, an upper bound on the torque the aim \
-         needs; none found proves nothing.\n\n\
-         | cusp t (s) | pad (s) | largest \\|D − M\\| (m) | turn (rad) | torque (N·m) |\n\
-         |---|---|---|---|---|\n{}\n\n{man_verdict}\n",
+         both ends), M is integrated from D under the plant's slip ({steps} midpoint steps), \
+         and the torque is (2) in full. A Nelder–Mead search finds the bumps of least peak \
+         torque that keep |D − M| ≤ {AIM_CUSP_M} m and end on D, for each drive direction at \
+         the two ends and −1, 0 or +1 extra turn, the bound tightened in stages from {loose} m \
+         (a direct search scattered by 10–20 N·m).\n\n\
+         Then the forward speed is set free. For a fixed heading the yaw rate is fixed, so (1) \
+         and (2) are affine in ϑ: M's path is linear in it and each step's torque is affine in \
+         ϑ at its two knots. The least peak torque over every forward speed at the knots, with \
+         |D − M| ≤ {AIM_CUSP_M} m and M back on D at the end, is then a second-order cone \
+         programme, solved exactly by an interior-point solver (`clarabel`) in about 50 ms; a \
+         Nelder–Mead pass over the heading's bumps ({iters} iterations) takes that optimum as \
+         its cost. The result is checked by integrating it again at {fine}× as many knots (the \
+         heading from its curve, the speed interpolated). A manoeuvre found is a witness, an \
+         upper bound on the torque the aim needs; none found proves nothing.\n\n\
+         | cusp t (s) | pad (s) | largest \\|D − M\\| (m) | turn (rad) | torque, bumps (N·m) \
+         | torque, speed free (N·m) | checked at {fine}× the knots: \\|D − M\\| (m) / torque (N·m) |\n\
+         |---|---|---|---|---|---|---|\n{}\n\n{man_verdict}\n",
         man_rows.join("\n"),
         pads = manoeuvre::PADS_S
             .iter()
@@ -1662,6 +1703,9 @@ fn cusp_leaving(
             .collect::<Vec<_>>()
             .join(" or "),
         loose = manoeuvre::HOMOTOPY_M[0],
+        steps = manoeuvre::STEPS,
+        iters = manoeuvre::REFINE_PASSES.1,
+        fine = manoeuvre::CHECK_FACTOR,
     );
     if let Some(fig) = figure {
         let path = figs.draw("cusp_plans.png", &fig)?;
@@ -1671,7 +1715,8 @@ fn cusp_leaving(
              Each panel: D (dashed) and, within ±{CUSP_MARGIN_S} s of the cusp, M in the run \
              with `crab` at {TARGET_TORQUE_NM} N·m, and M on the plan over the interval where \
              V < |η̇| (it starts and ends off D by its radius: the way into and out of it is \
-             not part of the plan).\n"
+             not part of the plan), and M on the manoeuvre from the track and back with the \
+             forward speed free (it starts and ends on D).\n"
         );
     }
     Ok(())
@@ -1691,10 +1736,13 @@ struct CuspPlans {
     plan: Option<(orbit::Plan, orbit::Leaving)>,
     /// The manoeuvre from the track and back of least torque within it: (pad, it, how it goes).
     manoeuvre: Option<(f64, manoeuvre::Manoeuvre, manoeuvre::Outcome)>,
+    /// That manoeuvre with its forward speed free at every knot and its heading searched again.
+    refined: Option<manoeuvre::Refined>,
 }
 
 /// The figure of [`cusp_leaving`]: per cusp with a plan, one x–y panel with D over the cusp's
-/// ±[`CUSP_MARGIN_S`], M in `o`'s run (re-simulated with its trace) and M on the plan.
+/// ±[`CUSP_MARGIN_S`], M in `o`'s run (re-simulated with its trace), M on the plan and M on the
+/// refined manoeuvre from the track and back.
 fn cusp_plan_figure(o: &Outcome, model: &plant::Model, found: &[CuspPlans]) -> Option<Figure> {
     let traj = Trajectory::of(ScenarioKind::Heart);
     let mut job = o.job.clone();
@@ -1716,29 +1764,39 @@ fn cusp_plan_figure(o: &Outcome, model: &plant::Model, found: &[CuspPlans]) -> O
                 .into_iter()
                 .map(|(_, x, y)| (x, y))
                 .collect();
-            let mut panel = Panel::new(
-                format!(
-                    "cusp at {c} s: plan within {:.2} m at {:.1} N·m",
-                    at.radius, at.torque
+            let mut series = vec![
+                Series::dashed("reference D", d, plots::BLACK_RGB),
+                Series::line(
+                    format!("M, crab at {TARGET_TORQUE_NM} N·m"),
+                    m,
+                    plots::color(1),
                 ),
-                "x (m)",
-                "y (m)",
-                vec![
-                    Series::dashed("reference D", d, plots::BLACK_RGB),
-                    Series::line(
-                        format!("M, crab at {TARGET_TORQUE_NM} N·m"),
-                        m,
-                        plots::color(1),
-                    ),
-                    Series::line("M, plan (V < |η̇|)", p, plots::color(0)),
-                ],
+                Series::line("M, plan (V < |η̇|)", p, plots::color(0)),
+            ];
+            let mut title = format!(
+                "cusp at {c} s: plan within {:.2} m at {:.1} N·m",
+                at.radius, at.torque
             );
+            if let Some(r) = &f.refined {
+                let path = r
+                    .path(model, traj)
+                    .into_iter()
+                    .map(|[x, y]| (x, y))
+                    .collect();
+                series.push(Series::line(
+                    "M, manoeuvre from the track and back",
+                    path,
+                    plots::color(2),
+                ));
+                title += &format!("; manoeuvre {:.1} N·m", r.fine.torque);
+            }
+            let mut panel = Panel::new(title, "x (m)", "y (m)", series);
             panel.equal_aspect = true;
             Some(panel)
         })
         .collect();
     (!panels.is_empty()).then(|| Figure {
-        title: "The heart's cusps: plans that leave in step, and the run".into(),
+        title: "The heart's cusps: plans that leave in step, manoeuvres, and the run".into(),
         width: plots::WIDTH_PX,
         panel_height: 600,
         panels,

@@ -27,7 +27,7 @@ use plant::Model;
 /// Coefficients per curve (θ and ϑ).
 const K: usize = 5;
 /// Integration steps over a manoeuvre.
-const STEPS: usize = 300;
+pub(super) const STEPS: usize = 300;
 /// The pads searched before and after the slow interval, s.
 pub(super) const PADS_S: [f64; 2] = [1.0, 1.3];
 /// The looser bounds on |D − M| searched first, m (then the bound asked).
@@ -35,7 +35,16 @@ pub(super) const HOMOTOPY_M: [f64; 4] = [0.6, 0.45, 0.36, 0.33];
 /// Penalty of the search, N·m per m outside the bound or off D at the end.
 const PENALTY: f64 = 1e4;
 /// A manoeuvre counts when it keeps within the bound and ends on D to this, m.
-const ACCEPT_M: f64 = 1e-3;
+pub(super) const ACCEPT_M: f64 = 1e-3;
+/// [`refine`]'s passes over the heading's bumps: the simplex's steps (rad) and iterations each.
+pub(super) const REFINE_PASSES: ([f64; 1], u64) = ([0.1], 100);
+/// The weight of the forward speed's smoothing term in [`least_torque_speed`], N·m·s²/m²: where
+/// the peak torque does not bind, the programme alone leaves ϑ free to zigzag between knots; this
+/// picks the smoothest of the speeds of (nearly) equal peak (measured at the cusp of 20 s: the
+/// zigzag's energy Σ(Δ²ϑ)² 150 times smaller, the peak 0.002 N·m higher).
+const SMOOTH: f64 = 1.0;
+/// A refined manoeuvre is checked again at this many times as many knots.
+pub(super) const CHECK_FACTOR: usize = 16;
 
 /// The state of the on-track motion at time t in drive direction `dir` (±1): heading θ and
 /// forward speed ϑ with `Ḋ = ϑ·h + η̇·n`; None where the reference is slower than the slip.
@@ -138,57 +147,394 @@ pub(super) struct Outcome {
     pub turn: f64,
 }
 
+/// A manoeuvre's path at its knots `t0 + i·(t1 − t0)/STEPS`, i = 0..=STEPS: the heading θ
+/// (rad), its rate θ̇ (rad/s) and the forward speed ϑ (m/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Knot {
+    /// θ, rad.
+    pub theta: f64,
+    /// θ̇, rad/s.
+    pub yaw_rate: f64,
+    /// ϑ, m/s.
+    pub fwd: f64,
+}
+
 impl Manoeuvre {
+    /// The curves at the knots.
+    pub fn knots(&self) -> Vec<Knot> {
+        let span = self.t1 - self.t0;
+        (0..=STEPS)
+            .map(|i| {
+                let s = i as f64 / STEPS as f64;
+                let (theta, yaw_rate) = curve(&self.theta, &self.c_theta, s, span);
+                let (fwd, _) = curve(&self.fwd, &self.c_fwd, s, span);
+                Knot {
+                    theta,
+                    yaw_rate,
+                    fwd,
+                }
+            })
+            .collect()
+    }
+
     /// Integrates M from D at t0 and the torque along the way.
     pub fn follow(&self, model: &Model, traj: Trajectory) -> Outcome {
-        let span = self.t1 - self.t0;
-        let dt = span / STEPS as f64;
-        let state = |i: usize| {
-            let s = i as f64 / STEPS as f64;
-            let t = self.t0 + s * span;
-            let (th, w) = curve(&self.theta, &self.c_theta, s, span);
-            let (fwd, _) = curve(&self.fwd, &self.c_fwd, s, span);
-            (t, th, w, fwd)
-        };
-        let mass = model.mass_matrix();
-        let mut m = traj.sample(self.t0).p;
-        let (mut torque, mut radius) = (0.0_f64, 0.0_f64);
-        let (t, _, w, fwd) = state(0);
-        let mut before = model.wheel_speeds_for(t, fwd, w);
-        for i in 0..STEPS {
-            let (t, th, _, fwd) = state(i);
-            // M over the step by the midpoint rule (θ and ϑ at the step's middle).
-            let (t2, th2, w2, f2) = state(i + 1);
-            let (tm, thm, fm) = (0.5 * (t + t2), 0.5 * (th + th2), 0.5 * (fwd + f2));
-            let eta = model.signals.slip(tm).eta_dot;
-            let (sn, cs) = thm.sin_cos();
-            m[0] += dt * (fm * cs - eta * sn);
-            m[1] += dt * (fm * sn + eta * cs);
-            let after = model.wheel_speeds_for(t2, f2, w2);
-            let accel = [(after[0] - before[0]) / dt, (after[1] - before[1]) / dt];
-            let mid = [0.5 * (after[0] + before[0]), 0.5 * (after[1] + before[1])];
-            let hold = model.holding_torque(tm, mid);
-            for k in 0..2 {
-                let tau = (mass[(k, 0)] * accel[0] + mass[(k, 1)] * accel[1] + hold[k]).abs();
-                // f64::max drops a NaN: such a path takes no finite torque.
-                torque = if tau.is_nan() {
-                    f64::INFINITY
-                } else {
-                    torque.max(tau)
-                };
-            }
-            let d = traj.sample(t2).p;
-            radius = radius.max((d[0] - m[0]).hypot(d[1] - m[1]));
-            before = after;
+        follow(model, traj, (self.t0, self.t1), &self.knots())
+    }
+}
+
+/// The time of knot `i` of `n` steps over [t0, t1].
+fn knot_time((t0, t1): (f64, f64), i: usize, n: usize) -> f64 {
+    t0 + i as f64 / n as f64 * (t1 - t0)
+}
+
+/// The wheel torques of (2) over the step of length `dt` from t to t2 (forward speeds `fwd` at
+/// its two knots, yaw rates from `a`, `b`): `plant::Model`'s M v̇, with v̇ the wheel speeds'
+/// difference over dt, plus the holding torque at the step's middle. Affine in the two forward speeds: the yaw rate fixes
+/// the wheels' speed difference, so the B v and C η̇ of (2) are linear in the common speed.
+fn step_torque(
+    model: &Model,
+    (t, t2, dt): (f64, f64, f64),
+    (a, b): (&Knot, &Knot),
+    fwd: (f64, f64),
+) -> [f64; 2] {
+    let mass = model.mass_matrix();
+    let before = model.wheel_speeds_for(t, fwd.0, a.yaw_rate);
+    let after = model.wheel_speeds_for(t2, fwd.1, b.yaw_rate);
+    let accel = [(after[0] - before[0]) / dt, (after[1] - before[1]) / dt];
+    let mid = [0.5 * (after[0] + before[0]), 0.5 * (after[1] + before[1])];
+    let hold = model.holding_torque(0.5 * (t + t2), mid);
+    [0, 1].map(|k| mass[(k, 0)] * accel[0] + mass[(k, 1)] * accel[1] + hold[k])
+}
+
+/// Integrates M from D at t0 along `knots` (n + 1 of them, evenly over [t0, t1]) by the
+/// midpoint rule, `Ṁ = ϑ·h + η̇·n` under the plant's slip (θ and ϑ at the step's middle), and the torque
+/// of (2) along the way ([`step_torque`]).
+fn follow(model: &Model, traj: Trajectory, span: (f64, f64), knots: &[Knot]) -> Outcome {
+    trace(model, traj, span, knots, |_| {})
+}
+
+/// [`follow`], handing M at every knot after the first to `visit`.
+fn trace(
+    model: &Model,
+    traj: Trajectory,
+    span: (f64, f64),
+    knots: &[Knot],
+    mut visit: impl FnMut([f64; 2]),
+) -> Outcome {
+    let n = knots.len() - 1;
+    let dt = (span.1 - span.0) / n as f64;
+    let mut m = traj.sample(span.0).p;
+    let (mut torque, mut radius) = (0.0_f64, 0.0_f64);
+    for i in 0..n {
+        let (a, b) = (&knots[i], &knots[i + 1]);
+        let (t, t2) = (knot_time(span, i, n), knot_time(span, i + 1, n));
+        let (thm, fm) = (0.5 * (a.theta + b.theta), 0.5 * (a.fwd + b.fwd));
+        let eta = model.signals.slip(0.5 * (t + t2)).eta_dot;
+        let (sn, cs) = thm.sin_cos();
+        m[0] += dt * (fm * cs - eta * sn);
+        m[1] += dt * (fm * sn + eta * cs);
+        for tau in step_torque(model, (t, t2, dt), (a, b), (a.fwd, b.fwd)) {
+            // f64::max drops a NaN: such a path takes no finite torque.
+            torque = if tau.is_nan() {
+                f64::INFINITY
+            } else {
+                torque.max(tau.abs())
+            };
         }
-        let d = traj.sample(self.t1).p;
-        Outcome {
-            torque,
-            radius,
-            end_miss: (d[0] - m[0]).hypot(d[1] - m[1]),
-            turn: self.theta.end.0 - self.theta.start.0,
+        visit(m);
+        let d = traj.sample(t2).p;
+        radius = radius.max((d[0] - m[0]).hypot(d[1] - m[1]));
+    }
+    let d = traj.sample(span.1).p;
+    Outcome {
+        torque,
+        radius,
+        end_miss: (d[0] - m[0]).hypot(d[1] - m[1]),
+        turn: knots[n].theta - knots[0].theta,
+    }
+}
+
+/// The forward speed of least peak torque for a given heading (a second-order cone programme,
+/// solved by `clarabel`).
+///
+/// For fixed θ(t) the yaw rate is fixed, so the wheels' speed difference is too, and (1)–(2)
+/// are affine in the forward speed: M moves by `Ṁ = ϑ·h + η̇·n` with h and n known, and the
+/// torque of each step is affine in ϑ at its two knots ([`step_torque`]). Over the knots'
+/// ϑ_i (ϑ_0 and ϑ_N fixed to the track's, as the manoeuvre's ends are), the positions M_i
+/// (integrated as [`follow`] does, as equalities) and the peak torque τ̄, the programme
+///
+/// ```text
+/// minimise   τ̄ + PENALTY·σ + SMOOTH·Σ(ϑ_i+1 − ϑ_i)²/2
+/// subject to −τ̄ ≤ τ_k,i(ϑ_i, ϑ_i+1) ≤ τ̄,   |M_i − D(t_i)| ≤ ρ + σ,   |M_N − D(t_N)| ≤ σ,   σ ≥ 0
+/// ```
+///
+/// is convex, so its optimum is the least peak torque over every forward-speed profile at the
+/// knots, not only a family of curves. σ > 0 says the heading cannot keep M within ρ and end on
+/// D. (The small smoothing term only chooses among speeds of equal peak; [`SMOOTH`].) Returns
+/// (ϑ at the knots, τ̄ + PENALTY·σ), or None if the solver fails.
+pub(super) fn least_torque_speed(
+    model: &Model,
+    traj: Trajectory,
+    span: (f64, f64),
+    heading: &[Knot],
+    ends: (f64, f64),
+    max_radius: f64,
+) -> Option<(Vec<f64>, f64)> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{
+        DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    };
+    let n = heading.len() - 1;
+    let dt = (span.1 - span.0) / n as f64;
+    // Variables: ϑ_0..ϑ_N, then (Mx, My)_0..N, then τ̄ and σ.
+    let fwd = |i: usize| i;
+    let mx = |i: usize| n + 1 + 2 * i;
+    let my = |i: usize| n + 2 + 2 * i;
+    let (peak, slack) = (3 * (n + 1), 3 * (n + 1) + 1);
+    let vars = slack + 1;
+    let mut rows = Rows::default();
+    // Equalities: the ends' forward speeds, M_0 = D(t0), and the midpoint rule of [`follow`].
+    rows.push(&[(fwd(0), 1.0)], ends.0);
+    rows.push(&[(fwd(n), 1.0)], ends.1);
+    let d0 = traj.sample(span.0).p;
+    rows.push(&[(mx(0), 1.0)], d0[0]);
+    rows.push(&[(my(0), 1.0)], d0[1]);
+    for i in 0..n {
+        let (t, t2) = (knot_time(span, i, n), knot_time(span, i + 1, n));
+        let thm = 0.5 * (heading[i].theta + heading[i + 1].theta);
+        let eta = model.signals.slip(0.5 * (t + t2)).eta_dot;
+        let (sn, cs) = thm.sin_cos();
+        let h = 0.5 * dt;
+        rows.push(
+            &[
+                (mx(i + 1), 1.0),
+                (mx(i), -1.0),
+                (fwd(i), -h * cs),
+                (fwd(i + 1), -h * cs),
+            ],
+            -dt * eta * sn,
+        );
+        rows.push(
+            &[
+                (my(i + 1), 1.0),
+                (my(i), -1.0),
+                (fwd(i), -h * sn),
+                (fwd(i + 1), -h * sn),
+            ],
+            dt * eta * cs,
+        );
+    }
+    let zeros = rows.b.len();
+    // Inequalities: σ ≥ 0 and τ̄ ∓ τ ≥ 0 for each wheel and step, τ = c + c_a·ϑ_i + c_b·ϑ_i+1.
+    rows.push(&[(slack, -1.0)], 0.0);
+    for i in 0..n {
+        let times = (knot_time(span, i, n), knot_time(span, i + 1, n), dt);
+        let knots = (&heading[i], &heading[i + 1]);
+        let c = step_torque(model, times, knots, (0.0, 0.0));
+        let ca = step_torque(model, times, knots, (1.0, 0.0));
+        let cb = step_torque(model, times, knots, (0.0, 1.0));
+        for k in 0..2 {
+            let (a, bb) = (ca[k] - c[k], cb[k] - c[k]);
+            rows.push(&[(peak, -1.0), (fwd(i), a), (fwd(i + 1), bb)], -c[k]);
+            rows.push(&[(peak, -1.0), (fwd(i), -a), (fwd(i + 1), -bb)], c[k]);
         }
     }
+    let nonneg = rows.b.len() - zeros;
+    // Cones: (ρ + σ, M_i − D(t_i)), and (σ, M_N − D(t_N)) at the end.
+    for i in 1..=n {
+        let d = traj.sample(knot_time(span, i, n)).p;
+        rows.push(&[(slack, -1.0)], if i < n { max_radius } else { 0.0 });
+        rows.push(&[(mx(i), -1.0)], -d[0]);
+        rows.push(&[(my(i), -1.0)], -d[1]);
+    }
+    let mut cones = vec![
+        SupportedConeT::ZeroConeT(zeros),
+        SupportedConeT::NonnegativeConeT(nonneg),
+    ];
+    cones.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
+    let Rows { i, j, v, b } = rows;
+    let a = CscMatrix::new_from_triplets(b.len(), vars, i, j, v);
+    // [`SMOOTH`]·Σ(ϑ_i+1 − ϑ_i)²/2: the upper triangle of its Hessian (repeats are summed).
+    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..n {
+        for (a, b, v) in [(i, i, SMOOTH), (i + 1, i + 1, SMOOTH), (i, i + 1, -SMOOTH)] {
+            pi.push(fwd(a));
+            pj.push(fwd(b));
+            pv.push(v);
+        }
+    }
+    let p = CscMatrix::new_from_triplets(vars, vars, pi, pj, pv);
+    let mut q = vec![0.0; vars];
+    q[peak] = 1.0;
+    q[slack] = PENALTY;
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .build()
+        .ok()?;
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    let sol = &solver.solution;
+    matches!(
+        sol.status,
+        SolverStatus::Solved | SolverStatus::AlmostSolved
+    )
+    .then(|| (sol.x[..=n].to_vec(), sol.x[peak] + PENALTY * sol.x[slack]))
+}
+
+/// The constraint rows of [`least_torque_speed`] as triplets: row r says that
+/// `b_r − Σ_j A_rj·x_j` lies in the row's cone.
+#[derive(Default)]
+struct Rows {
+    i: Vec<usize>,
+    j: Vec<usize>,
+    v: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl Rows {
+    fn push(&mut self, entries: &[(usize, f64)], rhs: f64) {
+        let r = self.b.len();
+        for &(c, v) in entries {
+            self.i.push(r);
+            self.j.push(c);
+            self.v.push(v);
+        }
+        self.b.push(rhs);
+    }
+}
+
+/// A manoeuvre whose forward speed is free at every knot: the heading of a [`Manoeuvre`] and
+/// the forward speed [`least_torque_speed`] gives it.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Refined {
+    /// The manoeuvre whose heading (and ends) it keeps.
+    pub heading: Manoeuvre,
+    /// The knots, ϑ from the programme.
+    pub knots: Vec<Knot>,
+    /// How it goes, by [`follow`] (not the programme's own figure).
+    pub outcome: Outcome,
+    /// How it goes at [`CHECK_FACTOR`] times as many knots ([`Refined::resampled`]).
+    pub fine: Outcome,
+}
+
+impl Refined {
+    /// M along it, from D at the start, at the programme's knots.
+    pub fn path(&self, model: &Model, traj: Trajectory) -> Vec<[f64; 2]> {
+        let span = (self.heading.t0, self.heading.t1);
+        let mut path = vec![traj.sample(span.0).p];
+        trace(model, traj, span, &self.knots, |m| path.push(m));
+        path
+    }
+
+    /// The same path at `factor` times as many knots: θ and θ̇ from the heading's curves, ϑ
+    /// interpolated linearly between the programme's knots. [`follow`] on it checks the plan
+    /// at a finer step than the one it was optimised at.
+    pub fn resampled(&self, factor: usize) -> Vec<Knot> {
+        let m = &self.heading;
+        let span = m.t1 - m.t0;
+        let n = STEPS * factor;
+        (0..=n)
+            .map(|j| {
+                let s = j as f64 / n as f64;
+                let (theta, yaw_rate) = curve(&m.theta, &m.c_theta, s, span);
+                let (i, frac) = (j / factor, (j % factor) as f64 / factor as f64);
+                let fwd = if i == STEPS {
+                    self.knots[STEPS].fwd
+                } else {
+                    self.knots[i].fwd + frac * (self.knots[i + 1].fwd - self.knots[i].fwd)
+                };
+                Knot {
+                    theta,
+                    yaw_rate,
+                    fwd,
+                }
+            })
+            .collect()
+    }
+}
+
+/// The cost of a heading for the programme: its optimum (∞ if the solver fails).
+#[derive(Clone, Copy)]
+struct HeadingCost<'a> {
+    model: &'a Model,
+    traj: Trajectory,
+    base: Manoeuvre,
+    max_radius: f64,
+}
+
+impl HeadingCost<'_> {
+    fn with(&self, p: &[f64]) -> Manoeuvre {
+        let mut m = self.base;
+        m.c_theta.copy_from_slice(p);
+        m
+    }
+
+    fn solve(&self, m: &Manoeuvre) -> Option<(Vec<Knot>, f64)> {
+        let mut knots = m.knots();
+        let (fwd, cost) = least_torque_speed(
+            self.model,
+            self.traj,
+            (m.t0, m.t1),
+            &knots,
+            (m.fwd.start.0, m.fwd.end.0),
+            self.max_radius,
+        )?;
+        for (k, f) in knots.iter_mut().zip(fwd) {
+            k.fwd = f;
+        }
+        Some((knots, cost))
+    }
+}
+
+impl argmin::core::CostFunction for HeadingCost<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, p: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        Ok(self.solve(&self.with(p)).map_or(f64::INFINITY, |(_, c)| {
+            if c.is_nan() {
+                f64::INFINITY
+            } else {
+                c
+            }
+        }))
+    }
+}
+
+/// From manoeuvre `m`: the forward speed of least torque for its heading, then a Nelder–Mead
+/// search over the heading's bumps with that inner optimum as the cost (passes of `iters`
+/// iterations at each of `steps`, rad). None if the programme fails on the result.
+pub(super) fn refine(
+    model: &Model,
+    traj: Trajectory,
+    m: &Manoeuvre,
+    max_radius: f64,
+    steps: &[f64],
+    iters: u64,
+) -> Option<Refined> {
+    let problem = HeadingCost {
+        model,
+        traj,
+        base: *m,
+        max_radius,
+    };
+    let mut x = m.c_theta.to_vec();
+    for &step in steps {
+        x = super::orbit::nelder_mead_pass(problem, x, |_| 3.0 * step, iters);
+    }
+    let heading = problem.with(&x);
+    let (knots, _) = problem.solve(&heading)?;
+    let span = (heading.t0, heading.t1);
+    let outcome = follow(model, traj, span, &knots);
+    let mut r = Refined {
+        heading,
+        knots,
+        outcome,
+        fine: outcome,
+    };
+    r.fine = follow(model, traj, span, &r.resampled(CHECK_FACTOR));
+    Some(r)
 }
 
 /// The manoeuvre over [t0, t1] with drive directions `dirs` at the ends and `turns` whole
@@ -381,5 +727,80 @@ mod tests {
             "the outcome is the manoeuvre's own"
         );
         assert_eq!(best(&model, traj, iv, 80.0, 0.3).map(|b| b.2), Some(o));
+    }
+
+    /// The programme on one heading (the Hermite curve without bumps at 60 s): its speed
+    /// starts and ends at the track's, keeps M within the bound and ends on D, its optimum is
+    /// the peak torque that (2) gives along it, and a looser bound never costs more; where the
+    /// bound cannot be kept, the cost says so.
+    #[test]
+    fn the_programme_keeps_its_bounds_and_its_optimum_is_the_torque_along_it() {
+        let model = Model::from_config(&Config::default());
+        let traj = Trajectory::Heart;
+        let (from, to) =
+            super::super::orbit::slow_interval(&model, traj, 60.0, 80.0).expect("slow");
+        let m = base(&model, traj, (from - 1.0, to + 1.0), (1.0, 1.0), 0.0).expect("on track");
+        let mut knots = m.knots();
+        let ends = (m.fwd.start.0, m.fwd.end.0);
+        let mut before = f64::INFINITY;
+        for rho in [1.0, 2.0, 4.0] {
+            let (fwd, cost) =
+                least_torque_speed(&model, traj, (m.t0, m.t1), &knots, ends, rho).expect("solved");
+            assert!((fwd[0] - ends.0).abs() < 1e-6 && (fwd[STEPS] - ends.1).abs() < 1e-6);
+            for (k, f) in knots.iter_mut().zip(&fwd) {
+                k.fwd = *f;
+            }
+            let o = follow(&model, traj, (m.t0, m.t1), &knots);
+            assert!(o.radius <= rho + 1e-6 && o.end_miss < 1e-6, "{rho}: {o:?}");
+            assert!(
+                (o.torque - cost).abs() < 1e-3 * cost,
+                "{rho}: {o:?} against {cost}"
+            );
+            assert!(cost <= before + 1e-6, "{rho}: {cost} after {before}");
+            before = cost;
+        }
+        // Without bumps this heading cannot keep M within 0.5 m: the slack takes the excess
+        // (measured 0.044 m), and the cost says so.
+        let (fwd, cost) =
+            least_torque_speed(&model, traj, (m.t0, m.t1), &knots, ends, 0.5).expect("solved");
+        for (k, f) in knots.iter_mut().zip(&fwd) {
+            k.fwd = *f;
+        }
+        let o = follow(&model, traj, (m.t0, m.t1), &knots);
+        assert!(
+            o.radius > 0.5 + 0.01 && cost > PENALTY * 0.01,
+            "{o:?}: {cost}"
+        );
+    }
+
+    /// A witness at the cusp of 20 s, the tightest: the heading the report's search found
+    /// (pad 1 s, forwards in, backwards out, no extra turn), with the forward speed of the
+    /// programme, keeps M within 0.3 m of D and takes less than 20 N·m, also at 16 times as many
+    /// knots (measured 16.3 N·m, 0.3001 m).
+    #[test]
+    fn a_manoeuvre_through_the_cusp_of_twenty_seconds_fits_twenty_newton_metres() {
+        let model = Model::from_config(&Config::default());
+        let traj = Trajectory::Heart;
+        let (from, to) =
+            super::super::orbit::slow_interval(&model, traj, 20.0, 80.0).expect("slow");
+        let mut m = base(&model, traj, (from - 1.0, to + 1.0), (1.0, -1.0), 0.0).expect("on track");
+        m.c_theta = [
+            -47.30357933983494,
+            63.83860105123702,
+            111.59580731341362,
+            -25.553803610338647,
+            -100.94215200663697,
+        ];
+        let r = refine(&model, traj, &m, 0.3, &[], 0).expect("solved");
+        for o in [r.outcome, r.fine] {
+            assert!(
+                o.radius <= 0.3 + ACCEPT_M && o.end_miss <= ACCEPT_M,
+                "{o:?}"
+            );
+            assert!(o.torque < 20.0, "{o:?}");
+        }
+        assert_eq!(r.heading, m, "no pass, the heading is kept");
+        assert_eq!(r.knots.len(), STEPS + 1);
+        assert_eq!(r.path(&model, traj).len(), STEPS + 1);
     }
 }
