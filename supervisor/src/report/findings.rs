@@ -1688,7 +1688,7 @@ fn cusp_leaving(
          and (2) are affine in ϑ: M's path is linear in it and each step's torque is affine in \
          ϑ at its two knots. The least peak torque over every forward speed at the knots, with \
          |D − M| ≤ {AIM_CUSP_M} m and M back on D at the end, is then a second-order cone \
-         programme, solved exactly by an interior-point solver (`clarabel`) in about 50 ms; a \
+         programme, solved exactly by an interior-point solver (`clarabel`); a \
          Nelder–Mead pass over the heading's bumps ({iters} iterations) takes that optimum as \
          its cost. The result is checked by integrating it again at {fine}× as many knots (the \
          heading from its curve, the speed interpolated). A manoeuvre found is a witness, an \
