@@ -974,6 +974,44 @@ pub fn default_out_path() -> PathBuf {
     ))
 }
 
+/// [`default_out_path`], claimed for this run: the file is created empty and exclusively
+/// (`O_EXCL`), and if a run that started in the same second already has the name, the next free
+/// one of `<stamp>-2.mcap`, `<stamp>-3.mcap`, … is taken. Two runs at once must not write one
+/// file: each would truncate the other's log. Where `runs/` cannot be created or written, the
+/// plain name comes back and the recorder reports the error as it would have.
+pub fn claim_default_out_path() -> PathBuf {
+    claim_unique(&default_out_path())
+}
+
+/// `base` or the first free `<stem>-N.<ext>` beside it (N = 2, 3, …), created empty (see
+/// [`claim_default_out_path`]).
+fn claim_unique(base: &std::path::Path) -> PathBuf {
+    if let Some(dir) = base.parent().filter(|d| !d.as_os_str().is_empty()) {
+        let _ = std::fs::create_dir_all(dir);
+    }
+    let stem = base.file_stem().map(|s| s.to_string_lossy().into_owned());
+    let ext = base.extension().map(|s| s.to_string_lossy().into_owned());
+    for n in 1..1000 {
+        let candidate = match (n, &stem) {
+            (1, _) | (_, None) => base.to_path_buf(),
+            (n, Some(stem)) => base.with_file_name(match &ext {
+                Some(ext) => format!("{stem}-{n}.{ext}"),
+                None => format!("{stem}-{n}"),
+            }),
+        };
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&candidate)
+        {
+            Ok(_) => return candidate,
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(_) => break,
+        }
+    }
+    base.to_path_buf()
+}
+
 /// Days since 1970-01-01 → (year, month, day) (H. Hinnant's `civil_from_days`).
 fn civil_from_days(z: i64) -> (i64, u32, u32) {
     let z = z + 719_468;
@@ -991,6 +1029,22 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Two claims of one name get two files: the name, then `-2`, then `-3`.
+    #[test]
+    fn claimed_names_never_collide() {
+        let dir = std::env::temp_dir().join(format!("wmr-claim-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let base = dir.join("20261217T152745Z.mcap");
+        let a = claim_unique(&base);
+        let b = claim_unique(&base);
+        let c = claim_unique(&base);
+        assert_eq!(a, base);
+        assert_eq!(b, dir.join("20261217T152745Z-2.mcap"));
+        assert_eq!(c, dir.join("20261217T152745Z-3.mcap"));
+        assert!(a.exists() && b.exists() && c.exists(), "each is created");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn gaps_count_missing_messages() {

@@ -21,7 +21,8 @@ pub struct RunArgs {
     /// Write one CSV row per plant tick (t,x,y,theta,w_r,w_l,tau_r,tau_l,x_d,y_d,vd_r,vd_l).
     #[arg(long, value_name = "FILE.csv")]
     pub trace: Option<PathBuf>,
-    /// Record every topic to this MCAP log (default: runs/<UTC date-time>.mcap).
+    /// Record every topic to this MCAP log (default: runs/<UTC date-time>.mcap, with -2, -3, …
+    /// when a run that started in the same second has the name).
     #[arg(long, value_name = "FILE.mcap")]
     pub out: Option<PathBuf>,
     /// Also serve every recorded channel live over the Foxglove WebSocket protocol on ADDR
@@ -57,7 +58,7 @@ pub fn run(a: &RunArgs) -> Result<(), Failure> {
     let log = a
         .out
         .clone()
-        .unwrap_or_else(supervisor::record::default_out_path);
+        .unwrap_or_else(supervisor::record::claim_default_out_path);
     let mut rec = supervisor::record::RunRecording::start(&log, &opts.cfg, opts.clock, live)
         .map_err(super::record_failure)?;
     if let Some(addr) = rec.live_addr() {

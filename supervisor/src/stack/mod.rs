@@ -600,15 +600,26 @@ pub fn run_stack(
 /// 2-vCPU VM: 27× real time spread over both CPUs, 46–56× on one (BENCHMARKS.md). Every loop
 /// without an explicit `realtime.<loop>.cpu` is put on the last of the `ncpu` CPUs; explicit
 /// settings win. Realtime placement is left as configured.
+///
+/// The three loops also get one SCHED_FIFO priority, the highest of the three configured. In
+/// lockstep their relative priorities order nothing (one of them runs at a time), but two
+/// lockstep stacks on the same CPU need one: with the realtime priorities (80/79/70) the stack
+/// that started first kept the CPU at 79–80 for its whole run, the other's position loop at 70
+/// ran only in its gaps, and its plant fell silent past `realtime.heartbeat_timeout_ms`
+/// (measured: 5 of 6 simultaneous starts failed, stalls of 1.1–1.3 s). At one priority each
+/// hand-off queues behind the other stack's, and both run.
 pub fn lockstep_placement(cfg: &Config, ncpu: usize) -> Config {
     let mut placed = cfg.clone();
     let cpu = ncpu.saturating_sub(1);
+    let r = &placed.realtime;
+    let priority = r.plant.priority.max(r.inner.priority).max(r.outer.priority);
     for l in [
         &mut placed.realtime.plant,
         &mut placed.realtime.inner,
         &mut placed.realtime.outer,
     ] {
         l.cpu.get_or_insert(cpu);
+        l.priority = priority;
     }
     placed
 }
@@ -913,19 +924,33 @@ mod tests {
     use super::*;
 
     #[test]
-    fn lockstep_puts_unplaced_loops_on_the_last_cpu_and_keeps_explicit_ones() {
+    fn lockstep_puts_unplaced_loops_on_the_last_cpu_at_one_priority_and_keeps_explicit_cpus() {
         let mut cfg = Config::default();
         cfg.realtime.outer.cpu = Some(0);
+        cfg.realtime.inner.priority = 85;
         let placed = lockstep_placement(&cfg, 4);
         assert_eq!(placed.realtime.plant.cpu, Some(3));
         assert_eq!(placed.realtime.inner.cpu, Some(3));
         assert_eq!(placed.realtime.outer.cpu, Some(0), "an explicit CPU wins");
         assert_eq!(placed.realtime.supervisor.cpu, None, "only the loops");
+        for l in [
+            placed.realtime.plant,
+            placed.realtime.inner,
+            placed.realtime.outer,
+        ] {
+            assert_eq!(l.priority, 85, "the highest of the three");
+        }
+        assert_eq!(
+            placed.realtime.supervisor.priority, cfg.realtime.supervisor.priority,
+            "only the loops"
+        );
         let one = lockstep_placement(&Config::default(), 1);
         assert_eq!(one.realtime.plant.cpu, Some(0));
+        assert_eq!(one.realtime.outer.priority, 80, "the default plant's");
         let mut back = placed.clone();
-        back.realtime.plant.cpu = cfg.realtime.plant.cpu;
-        back.realtime.inner.cpu = cfg.realtime.inner.cpu;
+        back.realtime.plant = cfg.realtime.plant;
+        back.realtime.inner = cfg.realtime.inner;
+        back.realtime.outer.priority = cfg.realtime.outer.priority;
         assert_eq!(back, cfg, "nothing else changes");
     }
 }
