@@ -454,18 +454,14 @@ impl Refined {
     }
 }
 
-/// The cost of a heading for the programme: its optimum (∞ if the solver fails).
+/// The cost of a heading for the programme: its optimum (∞ if the solver fails). The problem
+/// is [`Cost`]'s; only θ's bumps are searched.
 #[derive(Clone, Copy)]
-struct HeadingCost<'a> {
-    model: &'a Model,
-    traj: Trajectory,
-    base: Manoeuvre,
-    max_radius: f64,
-}
+struct HeadingCost<'a>(Cost<'a>);
 
 impl HeadingCost<'_> {
     fn with(&self, p: &[f64]) -> Manoeuvre {
-        let mut m = self.base;
+        let mut m = self.0.base;
         m.c_theta.copy_from_slice(p);
         m
     }
@@ -473,12 +469,12 @@ impl HeadingCost<'_> {
     fn solve(&self, m: &Manoeuvre) -> Option<(Vec<Knot>, f64)> {
         let mut knots = m.knots();
         let (fwd, cost) = least_torque_speed(
-            self.model,
-            self.traj,
+            self.0.model,
+            self.0.traj,
             (m.t0, m.t1),
             &knots,
             (m.fwd.start.0, m.fwd.end.0),
-            self.max_radius,
+            self.0.max_radius,
         )?;
         for (k, f) in knots.iter_mut().zip(fwd) {
             k.fwd = f;
@@ -513,12 +509,12 @@ pub(super) fn refine(
     steps: &[f64],
     iters: u64,
 ) -> Option<Refined> {
-    let problem = HeadingCost {
+    let problem = HeadingCost(Cost {
         model,
         traj,
         base: *m,
         max_radius,
-    };
+    });
     let mut x = m.c_theta.to_vec();
     for &step in steps {
         x = super::orbit::nelder_mead_pass(problem, x, |_| 3.0 * step, iters);
