@@ -263,6 +263,22 @@ pub mod stack_support {
             self.signal(processes, "-CONT");
         }
 
+        /// [`Self::stall`] where the processes may already be gone (a run that has stopped by
+        /// itself): false, and nothing sent, if `kill -0` finds one of them missing.
+        pub fn stall_if_alive(&self, processes: &[&str], ms: u64) -> bool {
+            let alive = processes.iter().all(|p| {
+                Command::new("kill")
+                    .args(["-0", &self.pid(p).to_string()])
+                    .stderr(std::process::Stdio::null())
+                    .status()
+                    .is_ok_and(|s| s.success())
+            });
+            if alive {
+                self.stall(processes, ms);
+            }
+            alive
+        }
+
         /// Waits for the end; returns the output and every stderr line.
         pub fn finish(mut self) -> (Output, String) {
             let o = self.child.wait_with_output().expect("wait");

@@ -317,7 +317,10 @@ fn a_plant_behind_real_time_fails_the_run_unless_allowed() {
         ]);
         run.wait_ready();
         std::thread::sleep(Duration::from_millis(1000));
-        run.stall(&["plant"], 400);
+        // On a host that cannot hold 1 kHz (measured on a degraded VM: 100 ms behind within
+        // 0.2 s) the run fails by itself before the stall; that overrun is then the one said,
+        // and the checks below hold as well.
+        run.stall_if_alive(&["plant"], 400);
         let (o, err) = run.finish();
         let said = err
             .lines()
