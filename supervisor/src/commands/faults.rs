@@ -12,7 +12,7 @@ pub struct FaultsArgs {
     pub config: ConfigArgs,
     /// A subset in under a minute: the reference, SIGSTOP of all three for 100 ms, SIGSTOP of
     /// the velocity loop for 250 ms, SIGKILL of the velocity loop, NaN from it, SIGKILL of the
-    /// supervisor; each run 8 s.
+    /// supervisor; each run 10 s.
     #[arg(long)]
     pub quick: bool,
     /// Print one JSON object instead of the table.

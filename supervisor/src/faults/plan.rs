@@ -84,16 +84,20 @@ impl Case {
     }
 }
 
-/// The longest run of `--quick`, s.
-pub const QUICK_DURATION_S: f64 = 8.0;
+/// The longest run of `--quick`, s. At 8 s (stalls at 1.0, 1.4 and 1.8 s, the steady window
+/// from 4 s) the default law's 250 ms velocity-loop case passed for 5 of 20 stall times 13 ms
+/// apart (`supervisor sim --stall`, the emulation of the real stack): its recovery was still
+/// in the window, and the verdict was the stall's phase. At 10 s it passes for 20 of 20
+/// (steady Δ +1.3 to +3.3 mm against 7.6 mm allowed).
+pub const QUICK_DURATION_S: f64 = 10.0;
 
 /// The cases for a run of `duration_s`: the full campaign, or the `quick` subset.
 ///
 /// Stalls are injected three times, at 25, 30 and 35 % of the run (so the steady-state window,
 /// the last half, measures the recovery); kills at 30 %; NaN three times from 30 %; the load
 /// from 25 % for 40 % of the run. In the quick subset's short runs the stalls start at 12.5 %
-/// instead: a 250 ms zero-torque stall under slip needs about 2 s to be made up, which a stall
-/// at 35 % of 8 s would not leave before the steady window.
+/// instead: a 250 ms zero-torque stall under slip needs 2–3 s to be made up, which a stall
+/// at 35 % of a 10 s run would not leave before the steady window.
 pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
     let d = duration_s;
     let stall_at = if quick { 0.125 } else { 0.25 };
@@ -206,7 +210,7 @@ mod tests {
         let q = plan(QUICK_DURATION_S, true);
         assert_eq!(q.len(), 6);
         assert_eq!(q[1].label(), "SIGSTOP all three 100 ms ×3");
-        assert_eq!(q[1].at_s, 1.0);
+        assert_eq!(q[1].at_s, 1.25);
         assert_eq!(plan(20.0, false)[1].at_s, 5.0);
         assert_eq!(q[3].label(), "SIGKILL inner_loop");
         assert_eq!(q[3].targets(), vec!["inner_loop"]);
