@@ -19,7 +19,8 @@ pub struct ReportArgs {
     /// The default `.` regenerates the committed report when run at the repository root.
     #[arg(long, value_name = "DIR", default_value = ".")]
     pub out: PathBuf,
-    /// Thin the sweeps (a few points each, no rate grid): a smoke test, not the report.
+    /// Thin the sweeps (a few points each, no rate grid) and skip the manoeuvre searches of
+    /// §5.7: a smoke test, not the report.
     #[arg(long)]
     pub quick: bool,
 }

@@ -71,6 +71,7 @@ pub(super) fn findings(
     w: &mut String,
     outcomes: &[Outcome],
     figs: &mut Figures,
+    quick: bool,
 ) -> Result<(), ReportError> {
     let _ = writeln!(w, "## 5. Where and why our results differ from the paper\n");
     steady_error_under_slip(w, outcomes);
@@ -79,7 +80,7 @@ pub(super) fn findings(
     smc_baseline(w, outcomes);
     overshoot_and_oscillation(w, outcomes);
     loop_rates(w, outcomes);
-    new_controller(w, outcomes, figs)
+    new_controller(w, outcomes, figs, quick)
 }
 
 /// The DOB's oval paper run.
@@ -779,6 +780,7 @@ fn new_controller(
     w: &mut String,
     outcomes: &[Outcome],
     figs: &mut Figures,
+    quick: bool,
 ) -> Result<(), ReportError> {
     let _ = writeln!(
         w,
@@ -801,7 +803,7 @@ fn new_controller(
     targets_table(w, outcomes);
     smallest_limits_table(w, outcomes);
     heart_under_the_target_limit(w, outcomes);
-    cusp_orbit_budget(w, outcomes, figs)?;
+    cusp_orbit_budget(w, outcomes, figs, quick)?;
     crab_lookahead_sweep(w, outcomes);
     crab_c2_sweep(w, outcomes);
     Ok(())
@@ -1341,6 +1343,7 @@ fn cusp_orbit_budget(
     w: &mut String,
     outcomes: &[Outcome],
     figs: &mut Figures,
+    quick: bool,
 ) -> Result<(), ReportError> {
     let Some(o) = sweep_point(
         outcomes,
@@ -1431,20 +1434,23 @@ fn cusp_orbit_budget(
         list_or_none(&fits),
         list_or_none(&neither),
     );
-    cusp_leaving(w, o, &model, &law, figs)
+    cusp_leaving(w, o, &model, &law, figs, quick)
 }
 
 /// §5.7, after [`cusp_orbit_budget`]: leaving in step. Per cusp whose slow interval ends within
 /// the run: the circles about the moving D that the robot can leave in step with the reference
 /// (`orbit::leaving_radius`), on each side, and the plan of least torque within the aim's radius
 /// (`orbit::best_plan`); `law` lists the cusps where the quasi-steady orbit of the aim's radius
-/// fits and the measured error is larger.
+/// fits and the measured error is larger. `quick` (`report --quick`) skips the searches of the
+/// manoeuvre from the track and back (`manoeuvre::best`, `manoeuvre::refine`): they take about
+/// a minute, the rest of the report seconds.
 fn cusp_leaving(
     w: &mut String,
     o: &Outcome,
     model: &plant::Model,
     law: &[String],
     figs: &mut Figures,
+    quick: bool,
 ) -> Result<(), ReportError> {
     use rayon::prelude::*;
     let traj = Trajectory::of(ScenarioKind::Heart);
@@ -1458,7 +1464,11 @@ fn cusp_leaving(
                 let circles = [-1.0, 1.0]
                     .map(|side| orbit::leaving_radius(model, traj, from, to, side, MAX_LEAVING_M));
                 let plan = orbit::best_plan(model, traj, from, to, AIM_CUSP_M);
-                let manoeuvre = manoeuvre::best(model, traj, (from, to), end, AIM_CUSP_M);
+                let manoeuvre = if quick {
+                    None
+                } else {
+                    manoeuvre::best(model, traj, (from, to), end, AIM_CUSP_M)
+                };
                 let (steps, iters) = manoeuvre::REFINE_PASSES;
                 let refined = manoeuvre.as_ref().and_then(|(_, m, _)| {
                     manoeuvre::refine(model, traj, m, AIM_CUSP_M, &steps, iters)
@@ -1672,7 +1682,15 @@ fn cusp_leaving(
             man_short.join(", ")
         )
     };
-    let _ = writeln!(
+    if quick {
+        let _ = writeln!(
+            w,
+            "The way in and out (the manoeuvre from the track and back, `report/manoeuvre.rs`) \
+             is searched by the full `supervisor report` only (about a minute of searches); \
+             `--quick` skips it.\n"
+        );
+    } else {
+        let _ = writeln!(
         w,
         "The way in and out. A manoeuvre (`report/manoeuvre.rs`) starts on the track {pads} s \
          before the interval and ends on it as long after: at both ends M is on D and drives \
@@ -1707,6 +1725,7 @@ fn cusp_leaving(
         iters = manoeuvre::REFINE_PASSES.1,
         fine = manoeuvre::CHECK_FACTOR,
     );
+    }
     if let Some(fig) = figure {
         let path = figs.draw("cusp_plans.png", &fig)?;
         let _ = writeln!(
@@ -1715,8 +1734,13 @@ fn cusp_leaving(
              Each panel: D (dashed) and, within ±{CUSP_MARGIN_S} s of the cusp, M in the run \
              with `crab` at {TARGET_TORQUE_NM} N·m, and M on the plan over the interval where \
              V < |η̇| (it starts and ends off D by its radius: the way into and out of it is \
-             not part of the plan), and M on the manoeuvre from the track and back with the \
-             forward speed free (it starts and ends on D).\n"
+             not part of the plan){}.\n",
+            if quick {
+                ""
+            } else {
+                ", and M on the manoeuvre from the track and back with the forward speed free \
+                 (it starts and ends on D)"
+            }
         );
     }
     Ok(())

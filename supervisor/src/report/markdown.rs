@@ -109,7 +109,7 @@ pub fn write_report(
     torque_peaks(w, outcomes, base);
     extras(w, outcomes);
     sweeps(w, outcomes, &mut figs)?;
-    findings(w, outcomes, &mut figs)?;
+    findings(w, outcomes, &mut figs, quick)?;
     metric_definitions(w, outcomes);
     corrections(w);
     own_choices(w, outcomes, base);
