@@ -252,7 +252,7 @@ fn crab_reverses_twice_a_lap_without_kink_impulses() -> Result<()> {
 }
 
 /// Lockstep `run` with `crab` is bit-identical to `sim`, and both its log and a realtime crab
-/// log re-simulate bit for bit.
+/// log (at a 20 N·m torque limit) re-simulate bit for bit.
 #[test]
 fn crab_runs_in_lockstep_bit_for_bit_and_resims() {
     let _one = one_stack_at_a_time();
@@ -289,9 +289,14 @@ fn crab_runs_in_lockstep_bit_for_bit_and_resims() {
     );
     assert_eq!(a.lines().count(), 4001);
     assert!(a == b, "lockstep crab differs from sim");
+    // The realtime run under a motor's 20 N·m (the issue's target case, with its governor and
+    // rate limit in the log): without a limit, three seconds of a starved host were seen to
+    // throw an unlimited `crab` run past the divergence bound (ARCHITECTURE.md, "Emulated
+    // stalls"), and this test is about the log re-simulating, not about the host.
     let o = supervisor()
         .args(["run", "--json"])
         .args(opts)
+        .args(["--set", "controller.torque_limit_nm=20"])
         .arg("--out")
         .arg(&rt_log)
         .output()
