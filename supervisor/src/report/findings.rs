@@ -1661,27 +1661,6 @@ fn cusp_leaving(
         )
     };
     let _ = writeln!(w, "{verdict}\n");
-    let man_verdict = if man_short.is_empty() {
-        format!(
-            "A manoeuvre from the track and back within {AIM_CUSP_M} m fits {TARGET_TORQUE_NM} \
-             N·m at every cusp with an end, as checked at the finer knots: {}. The way in and \
-             out included, the aim is within the plant's reach for a controller that knew the \
-             slip ahead, with a margin larger than the plans over the interval alone suggested: \
-             the bumps held the forward speed to one family of curves, and the programme shows \
-             what that family cost. The excess of the measured errors is the law's.",
-            man_fit.join(", ")
-        )
-    } else {
-        format!(
-            "A manoeuvre from the track and back within {AIM_CUSP_M} m fits {TARGET_TORQUE_NM} \
-             N·m at: {}; the best found needs more at: {}. Whether the aim fits \
-             {TARGET_TORQUE_NM} N·m at all is open at those cusps (the speed is optimal for the \
-             heading found, but another heading could need less; none found within the limit \
-             is no proof that none exists).",
-            list_or_none(&man_fit),
-            man_short.join(", ")
-        )
-    };
     if quick {
         let _ = writeln!(
             w,
@@ -1690,41 +1669,62 @@ fn cusp_leaving(
              `--quick` skips it.\n"
         );
     } else {
+        let man_verdict = if man_short.is_empty() {
+            format!(
+                "A manoeuvre from the track and back within {AIM_CUSP_M} m fits {TARGET_TORQUE_NM} \
+                 N·m at every cusp with an end, as checked at the finer knots: {}. The way in and \
+                 out included, the aim is within the plant's reach for a controller that knew the \
+                 slip ahead, with a margin larger than the plans over the interval alone suggested: \
+                 the bumps held the forward speed to one family of curves, and the programme shows \
+                 what that family cost. The excess of the measured errors is the law's.",
+                man_fit.join(", ")
+            )
+        } else {
+            format!(
+                "A manoeuvre from the track and back within {AIM_CUSP_M} m fits {TARGET_TORQUE_NM} \
+                 N·m at: {}; the best found needs more at: {}. Whether the aim fits \
+                 {TARGET_TORQUE_NM} N·m at all is open at those cusps (the speed is optimal for the \
+                 heading found, but another heading could need less; none found within the limit \
+                 is no proof that none exists).",
+                list_or_none(&man_fit),
+                man_short.join(", ")
+            )
+        };
         let _ = writeln!(
-        w,
-        "The way in and out. A manoeuvre (`report/manoeuvre.rs`) starts on the track {pads} s \
-         before the interval and ends on it as long after: at both ends M is on D and drives \
-         with the crab angle that follows D, Ḋ = ϑ·h + η̇·n (forwards or backwards), which fixes \
-         the heading θ, the forward speed ϑ and their rates there. In between θ and ϑ are cubic \
-         Hermite curves meeting those ends plus five bumps each (vanishing with their slopes at \
-         both ends), M is integrated from D under the plant's slip ({steps} midpoint steps), \
-         and the torque is (2) in full. A Nelder–Mead search finds the bumps of least peak \
-         torque that keep |D − M| ≤ {AIM_CUSP_M} m and end on D, for each drive direction at \
-         the two ends and −1, 0 or +1 extra turn, the bound tightened in stages from {loose} m \
-         (a direct search scattered by 10–20 N·m).\n\n\
-         Then the forward speed is set free. For a fixed heading the yaw rate is fixed, so (1) \
-         and (2) are affine in ϑ: M's path is linear in it and each step's torque is affine in \
-         ϑ at its two knots. The least peak torque over every forward speed at the knots, with \
-         |D − M| ≤ {AIM_CUSP_M} m and M back on D at the end, is then a second-order cone \
-         programme, solved exactly by an interior-point solver (`clarabel`); a \
-         Nelder–Mead pass over the heading's bumps ({iters} iterations) takes that optimum as \
-         its cost. The result is checked by integrating it again at {fine}× as many knots (the \
-         heading from its curve, the speed interpolated). A manoeuvre found is a witness, an \
-         upper bound on the torque the aim needs; none found proves nothing.\n\n\
-         | cusp t (s) | pad (s) | largest \\|D − M\\| (m) | turn (rad) | torque, bumps (N·m) \
-         | torque, speed free (N·m) | checked at {fine}× the knots: \\|D − M\\| (m) / torque (N·m) |\n\
-         |---|---|---|---|---|---|---|\n{}\n\n{man_verdict}\n",
-        man_rows.join("\n"),
-        pads = manoeuvre::PADS_S
-            .iter()
-            .map(|p| format!("{p}"))
-            .collect::<Vec<_>>()
-            .join(" or "),
-        loose = manoeuvre::HOMOTOPY_M[0],
-        steps = manoeuvre::STEPS,
-        iters = manoeuvre::REFINE_PASSES.1,
-        fine = manoeuvre::CHECK_FACTOR,
-    );
+            w,
+            "The way in and out. A manoeuvre (`report/manoeuvre.rs`) starts on the track {pads} s \
+             before the interval and ends on it as long after: at both ends M is on D and drives \
+             with the crab angle that follows D, Ḋ = ϑ·h + η̇·n (forwards or backwards), which fixes \
+             the heading θ, the forward speed ϑ and their rates there. In between θ and ϑ are cubic \
+             Hermite curves meeting those ends plus five bumps each (vanishing with their slopes at \
+             both ends), M is integrated from D under the plant's slip ({steps} midpoint steps), \
+             and the torque is (2) in full. A Nelder–Mead search finds the bumps of least peak \
+             torque that keep |D − M| ≤ {AIM_CUSP_M} m and end on D, for each drive direction at \
+             the two ends and −1, 0 or +1 extra turn, the bound tightened in stages from {loose} m \
+             (a direct search scattered by 10–20 N·m).\n\n\
+             Then the forward speed is set free. For a fixed heading the yaw rate is fixed, so (1) \
+             and (2) are affine in ϑ: M's path is linear in it and each step's torque is affine in \
+             ϑ at its two knots. The least peak torque over every forward speed at the knots, with \
+             |D − M| ≤ {AIM_CUSP_M} m and M back on D at the end, is then a second-order cone \
+             programme, solved exactly by an interior-point solver (`clarabel`); a \
+             Nelder–Mead pass over the heading's bumps ({iters} iterations) takes that optimum as \
+             its cost. The result is checked by integrating it again at {fine}× as many knots (the \
+             heading from its curve, the speed interpolated). A manoeuvre found is a witness, an \
+             upper bound on the torque the aim needs; none found proves nothing.\n\n\
+             | cusp t (s) | pad (s) | largest \\|D − M\\| (m) | turn (rad) | torque, bumps (N·m) \
+             | torque, speed free (N·m) | checked at {fine}× the knots: \\|D − M\\| (m) / torque (N·m) |\n\
+             |---|---|---|---|---|---|---|\n{}\n\n{man_verdict}\n",
+            man_rows.join("\n"),
+            pads = manoeuvre::PADS_S
+                .iter()
+                .map(|p| format!("{p}"))
+                .collect::<Vec<_>>()
+                .join(" or "),
+            loose = manoeuvre::HOMOTOPY_M[0],
+            steps = manoeuvre::STEPS,
+            iters = manoeuvre::REFINE_PASSES.1,
+            fine = manoeuvre::CHECK_FACTOR,
+        );
     }
     if let Some(fig) = figure {
         let path = figs.draw("cusp_plans.png", &fig)?;
