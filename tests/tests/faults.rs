@@ -447,3 +447,40 @@ fn a_host_stall_in_the_reference_run_sends_it_for_a_second_attempt() {
     assert_eq!(case["case"]["name"], "stall-inner_loop-250ms");
     assert_eq!(case["verdict"]["outcome"], "finished", "{case}");
 }
+
+/// `faults --emulate` as a user runs it: the quick campaign's velocity-loop case at 20 phases,
+/// on the simulator. The default law passes every phase (exit 0); `crab` without a torque
+/// limit none (exit 1, the table says 0/20 and names the cases left to the real stack).
+#[test]
+fn the_emulated_campaign_judges_every_phase() {
+    let o = supervisor()
+        .args(["faults", "--emulate", "--quick", "--json"])
+        .output()
+        .expect("spawn supervisor faults --emulate");
+    let j = json(&o);
+    assert_eq!(o.status.code(), Some(0), "{j}");
+    assert_eq!(j["cases"][0]["name"], "stall-inner_loop-250ms", "{j}");
+    assert_eq!(j["cases"][0]["passed"], 20, "{j}");
+    assert_eq!(j["runs_failed"], 0, "{j}");
+    let o = supervisor()
+        .args([
+            "faults",
+            "--emulate",
+            "--quick",
+            "--set",
+            "controller.outer_mode=crab",
+        ])
+        .output()
+        .expect("spawn supervisor faults --emulate");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(
+        out.contains("SIGSTOP inner_loop 250 ms ×3") && out.contains("0/20"),
+        "{out}"
+    );
+    assert!(
+        out.contains("not emulated") && out.contains("kill-supervisor"),
+        "{out}"
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("20 of 20 emulated runs failed"));
+}

@@ -19,12 +19,34 @@ pub struct FaultsArgs {
     #[arg(long)]
     pub json: bool,
     /// Directory for each case's log, summary and stderr (default: runs/faults-<UTC date-time>/).
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", conflicts_with = "emulate")]
     pub out: Option<PathBuf>,
     /// Run only the cases whose name contains one of these (comma-separated, e.g.
     /// `stall-all,kill`); the reference run always runs.
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub only: Vec<String>,
+    /// Instead of the real stack: run the campaign's stalls of one loop (inner_loop,
+    /// outer_loop) on the in-process simulator (`sim --stall`), each at --phases stall times
+    /// --phase-step-ms apart, judged as the real campaign judges them; about a second, no logs,
+    /// deterministic. Exit 1 if any run fails.
+    #[arg(long)]
+    pub emulate: bool,
+    /// With --emulate: runs per case, the stall times shifted by 0, 1, 2, … steps.
+    #[arg(long, value_name = "N", default_value_t = supervisor::faults::emulate::DEFAULT_PHASES,
+          requires = "emulate", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub phases: u32,
+    /// With --emulate: the step between phases, ms.
+    #[arg(long, value_name = "MS", default_value_t = supervisor::faults::emulate::DEFAULT_PHASE_STEP_MS,
+          requires = "emulate", value_parser = parse_step)]
+    pub phase_step_ms: f64,
+}
+
+/// `--phase-step-ms`: a finite number ≥ 0.
+fn parse_step(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err(format!("expected a number of ms ≥ 0, got `{s}`")),
+    }
 }
 
 /// The `--config/--scenario/--controller/--set` arguments, to pass on to every run.
@@ -73,6 +95,9 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
                 names.join(", ")
             )));
         }
+    }
+    if a.emulate {
+        return emulate(a, &cfg, &cases);
     }
     let out_dir = a.out.clone().unwrap_or_else(|| {
         let p = supervisor::record::default_out_path();
@@ -127,6 +152,54 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
             "{} of {} fault cases failed",
             campaign.failed,
             campaign.cases.len()
+        )));
+    }
+    Ok(())
+}
+
+/// `supervisor faults --emulate`.
+fn emulate(
+    a: &FaultsArgs,
+    cfg: &msgs::config::Config,
+    cases: &[plan::Case],
+) -> Result<(), Failure> {
+    use indicatif::{ProgressBar, ProgressStyle};
+    use std::io::IsTerminal;
+    use supervisor::faults::emulate;
+    let emulated = cases
+        .iter()
+        .filter(|c| matches!(&c.fault, plan::Fault::Stall { targets, .. } if targets.len() == 1 && targets[0] != "plant"))
+        .count();
+    let bar = if std::io::stderr().is_terminal() {
+        let b = ProgressBar::new((emulated * a.phases as usize) as u64);
+        b.set_style(
+            ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} runs")
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+    let result = emulate::emulate(cfg, cases, a.phases, a.phase_step_ms, || bar.inc(1));
+    bar.finish_and_clear();
+    let campaign = result.map_err(|e| match e {
+        emulate::EmulateError::NothingToEmulate => Failure::Usage(format!("--emulate: {e}")),
+        other => Failure::Run(other.to_string()),
+    })?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string(&campaign).expect("campaign serialises")
+        );
+    } else {
+        print!("{}", campaign.table());
+    }
+    if !campaign.pass() {
+        return Err(Failure::Run(format!(
+            "{} of {} emulated runs failed",
+            campaign.runs_failed,
+            campaign.runs_failed + campaign.runs_passed
         )));
     }
     Ok(())

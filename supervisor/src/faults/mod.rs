@@ -21,6 +21,7 @@
 //! on its second attempt; the first is kept beside it ([`FirstAttempt`]) and the table says so.
 //! A real failure fails twice.
 
+pub mod emulate;
 pub mod judge;
 pub mod plan;
 

@@ -1,0 +1,441 @@
+//! `supervisor faults --emulate`: the campaign's loop stalls on the in-process simulator, at
+//! many phases, in about a second.
+//!
+//! Theory of operation. A real campaign injects each stall once, at one instant of a noisy
+//! machine, so its verdict on a law that recovers by the skin of its teeth is the stall's phase
+//! against the loops' ticks (measured: the default law's 250 ms velocity-loop case of 8 s runs
+//! passed for 5 of 20 stall times 13 ms apart). Here every stall case of [`super::plan::plan`]
+//! whose target one loop process is (`inner_loop` or `outer_loop`) runs on
+//! [`Simulator::with_stalls`] (the real stack's gate rules on an ideal machine, ARCHITECTURE.md
+//! "Emulated stalls") once per phase: the case's stall times shifted by `k · step` for
+//! k = 0 … phases − 1. Each run is judged as the real campaign judges a stall's outcome
+//! ([`super::judge`]): no divergence, and a steady-state mean error within 10 % (or 5 mm) of
+//! the reference run's, the same configuration without a stall. What the simulator cannot do
+//! (stalls of the plant or of all three, kills, NaN, load, the plant's safe state) is left to
+//! the real campaign and listed as not emulated. Deterministic: the same configuration gives the
+//! same table, bit for bit, whatever the number of threads.
+
+use super::judge::{STEADY_ABS_TOL_M, STEADY_REL_TOL};
+use super::plan::{Case, Fault};
+use crate::metrics::Metrics;
+use crate::sim::{EmulatedStall, SimError, Simulator, StalledLoop};
+use crate::trace::TraceRow;
+use msgs::config::Config;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// How many phases and how far apart, by default: 20 phases 13 ms apart (13 ms is no multiple
+/// of any loop's period, so the stall meets every loop at a different point of its cycle).
+pub const DEFAULT_PHASES: u32 = 20;
+/// See [`DEFAULT_PHASES`], ms.
+pub const DEFAULT_PHASE_STEP_MS: f64 = 13.0;
+
+/// One run of one case at one phase.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PhaseRun {
+    /// The shift of every stall time, ms.
+    pub offset_ms: f64,
+    /// Steady-state mean |D − M|, m (None when diverged).
+    pub steady_mean_m: Option<f64>,
+    /// Its difference from the reference run's, m.
+    pub steady_delta_m: Option<f64>,
+    /// Largest |D − M| of the run, m (None when diverged).
+    pub max_m: Option<f64>,
+    /// When the run diverged, s.
+    pub diverged_at_s: Option<f64>,
+    /// The verdict.
+    pub pass: bool,
+}
+
+/// One case of the campaign over all phases.
+#[derive(Debug, Clone, Serialize)]
+pub struct EmulatedCase {
+    /// The campaign's case name, e.g. `stall-inner_loop-250ms`.
+    pub name: String,
+    /// Its label, e.g. `SIGSTOP inner_loop 250 ms ×3`.
+    pub label: String,
+    /// The stall times at phase 0, s.
+    pub at_s: Vec<f64>,
+    /// Every phase, in order.
+    pub phases: Vec<PhaseRun>,
+    /// Phases that passed.
+    pub passed: usize,
+}
+
+/// The whole emulated campaign.
+#[derive(Debug, Clone, Serialize)]
+pub struct EmulatedCampaign {
+    /// Scenario name.
+    pub scenario: String,
+    /// Controller kind.
+    pub controller: String,
+    /// Outer mode.
+    pub outer_mode: String,
+    /// Torque limit, N·m (None: unlimited).
+    pub torque_limit_nm: Option<f64>,
+    /// Run length, s.
+    pub duration_s: f64,
+    /// The reference run's steady-state mean error, m.
+    pub reference_steady_mean_m: f64,
+    /// The tolerance on the steady-state mean's difference, m.
+    pub tolerance_m: f64,
+    /// Phases per case.
+    pub phases: u32,
+    /// Phase step, ms.
+    pub phase_step_ms: f64,
+    /// The emulated cases.
+    pub cases: Vec<EmulatedCase>,
+    /// The cases of the plan left to the real stack (names).
+    pub not_emulated: Vec<String>,
+    /// Runs (case × phase) that passed.
+    pub runs_passed: usize,
+    /// Runs that failed.
+    pub runs_failed: usize,
+}
+
+/// Why the emulation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum EmulateError {
+    /// The reference run itself diverged: nothing to compare with.
+    #[error("the reference run (no stall) {0}")]
+    Reference(SimError),
+    /// No case of the selection can be emulated.
+    #[error(
+        "none of the selected cases can be emulated (only stalls of inner_loop or outer_loop can)"
+    )]
+    NothingToEmulate,
+}
+
+/// The loop a case stalls, when the simulator can stall it alone.
+fn emulated_loop(case: &Case) -> Option<(StalledLoop, f64, u32)> {
+    match &case.fault {
+        Fault::Stall { targets, ms, times } if targets.len() == 1 => StalledLoop::ALL
+            .into_iter()
+            .find(|l| l.name() == targets[0])
+            .map(|l| (l, *ms as f64, *times)),
+        _ => None,
+    }
+}
+
+/// Runs `cfg` with `stalls`: the metrics, or the divergence.
+fn run(cfg: &Config, stalls: &[EmulatedStall]) -> Result<Metrics, SimError> {
+    let mut sim = Simulator::with_stalls(cfg, stalls);
+    let mut rows: Vec<TraceRow> = Vec::with_capacity(cfg.ticks().min(1 << 22) as usize);
+    sim.run(|r| rows.push(r.row()))?;
+    Ok(Metrics::of(&rows, cfg))
+}
+
+fn diverged_at(e: &SimError) -> f64 {
+    match e {
+        SimError::NonFinite { t, .. } | SimError::ErrorBound { t, .. } => *t,
+    }
+}
+
+/// The emulated campaign of `cases` (the [`super::plan::plan`] of `cfg`'s duration) for `cfg`:
+/// `phases` runs per emulated case, `step_ms` apart. `progress` is called once per run done.
+pub fn emulate(
+    cfg: &Config,
+    cases: &[Case],
+    phases: u32,
+    step_ms: f64,
+    progress: impl Fn() + Sync,
+) -> Result<EmulatedCampaign, EmulateError> {
+    let reference = run(cfg, &[]).map_err(EmulateError::Reference)?;
+    let clean = reference.error.steady_mean_m;
+    let tol = (STEADY_REL_TOL * clean).max(STEADY_ABS_TOL_M);
+    let mut not_emulated = Vec::new();
+    let mut plans = Vec::new();
+    for c in cases {
+        match (&c.fault, emulated_loop(c)) {
+            (Fault::Clean, _) => {}
+            (_, Some(l)) => plans.push((c, l)),
+            (_, None) => not_emulated.push(c.name.clone()),
+        }
+    }
+    if plans.is_empty() {
+        return Err(EmulateError::NothingToEmulate);
+    }
+    let end = cfg.duration_s();
+    let jobs: Vec<(usize, u32)> = (0..plans.len())
+        .flat_map(|i| (0..phases).map(move |k| (i, k)))
+        .collect();
+    let runs: Vec<PhaseRun> = jobs
+        .par_iter()
+        .map(|&(i, k)| {
+            let (c, (process, ms, times)) = plans[i];
+            let offset_s = k as f64 * step_ms / 1000.0;
+            let stalls: Vec<EmulatedStall> = (0..times)
+                .map(|j| EmulatedStall {
+                    process,
+                    at_s: c.at_s + j as f64 * c.every_s + offset_s,
+                    ms,
+                })
+                .filter(|s| s.at_s < end)
+                .collect();
+            let r = run(cfg, &stalls);
+            progress();
+            match r {
+                Ok(m) => {
+                    let delta = m.error.steady_mean_m - clean;
+                    PhaseRun {
+                        offset_ms: k as f64 * step_ms,
+                        steady_mean_m: Some(m.error.steady_mean_m),
+                        steady_delta_m: Some(delta),
+                        max_m: Some(m.error.max_m),
+                        diverged_at_s: None,
+                        // As `judge`: |Δ| within the tolerance (NaN fails).
+                        pass: delta.abs() <= tol,
+                    }
+                }
+                Err(e) => PhaseRun {
+                    offset_ms: k as f64 * step_ms,
+                    steady_mean_m: None,
+                    steady_delta_m: None,
+                    max_m: None,
+                    diverged_at_s: Some(diverged_at(&e)),
+                    pass: false,
+                },
+            }
+        })
+        .collect();
+    let per = phases as usize;
+    let cases: Vec<EmulatedCase> = plans
+        .iter()
+        .enumerate()
+        .map(|(i, (c, (_, _, times)))| {
+            let phases = runs[i * per..(i + 1) * per].to_vec();
+            EmulatedCase {
+                name: c.name.clone(),
+                label: c.label(),
+                at_s: (0..*times).map(|j| c.at_s + j as f64 * c.every_s).collect(),
+                passed: phases.iter().filter(|p| p.pass).count(),
+                phases,
+            }
+        })
+        .collect();
+    let runs_passed = runs.iter().filter(|p| p.pass).count();
+    Ok(EmulatedCampaign {
+        scenario: cfg.scenario.name.name().to_string(),
+        controller: cfg.controller.kind.name().to_string(),
+        outer_mode: cfg.controller.outer_mode.name().to_string(),
+        torque_limit_nm: cfg.controller.torque_limit_nm,
+        duration_s: end,
+        reference_steady_mean_m: clean,
+        tolerance_m: tol,
+        phases,
+        phase_step_ms: step_ms,
+        runs_failed: runs.len() - runs_passed,
+        runs_passed,
+        cases,
+        not_emulated,
+    })
+}
+
+impl EmulatedCampaign {
+    /// Whether every run of every case passed.
+    pub fn pass(&self) -> bool {
+        self.runs_failed == 0
+    }
+
+    /// The table for the terminal.
+    pub fn table(&self) -> String {
+        let mm = |m: f64| m * 1000.0;
+        let mut s = format!(
+            "emulated campaign (sim --stall): {} / {} / {}, {}, {} s runs, each case at {} phases {} ms apart\n\
+             reference steady mean {:.2} mm; a run passes with no divergence and a steady mean within {:.2} mm of it\n\n",
+            self.scenario,
+            self.controller,
+            self.outer_mode,
+            match self.torque_limit_nm {
+                Some(t) => format!("torque limit {t} N·m"),
+                None => "no torque limit".to_string(),
+            },
+            self.duration_s,
+            self.phases,
+            self.phase_step_ms,
+            mm(self.reference_steady_mean_m),
+            mm(self.tolerance_m),
+        );
+        s += &format!(
+            "{:<32} {:>7}  {:>29}  {:>8}  {:>9}  failing phases (offset ms)\n",
+            "fault", "passed", "steady Δ mm: min / med / max", "max mm", "diverged"
+        );
+        for c in &self.cases {
+            let mut d: Vec<f64> = c.phases.iter().filter_map(|p| p.steady_delta_m).collect();
+            d.sort_by(f64::total_cmp);
+            let stats = if d.is_empty() {
+                "—".to_string()
+            } else {
+                format!(
+                    "{:+.2} / {:+.2} / {:+.2}",
+                    mm(d[0]),
+                    mm(d[d.len() / 2]),
+                    mm(d[d.len() - 1])
+                )
+            };
+            let worst = c
+                .phases
+                .iter()
+                .filter_map(|p| p.max_m)
+                .fold(f64::NAN, f64::max);
+            let diverged = c
+                .phases
+                .iter()
+                .filter(|p| p.diverged_at_s.is_some())
+                .count();
+            let failing: Vec<String> = c
+                .phases
+                .iter()
+                .filter(|p| !p.pass)
+                .map(|p| format!("{:.0}", p.offset_ms))
+                .collect();
+            s += &format!(
+                "{:<32} {:>7}  {:>29}  {:>8}  {:>9}  {}\n",
+                c.label,
+                format!("{}/{}", c.passed, c.phases.len()),
+                stats,
+                if worst.is_nan() {
+                    "—".to_string()
+                } else {
+                    format!("{:.0}", mm(worst))
+                },
+                diverged,
+                if failing.is_empty() {
+                    "—".to_string()
+                } else {
+                    failing.join(" ")
+                }
+            );
+        }
+        if !self.not_emulated.is_empty() {
+            s += &format!(
+                "\nnot emulated (the real stack only, `supervisor faults`): {}\n",
+                self.not_emulated.join(", ")
+            );
+        }
+        s += &format!(
+            "\n{} of {} runs passed; {} of {} cases passed at every phase\n",
+            self.runs_passed,
+            self.runs_passed + self.runs_failed,
+            self.cases
+                .iter()
+                .filter(|c| c.passed == c.phases.len())
+                .count(),
+            self.cases.len()
+        );
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::faults::plan::plan;
+    use msgs::config::OuterMode;
+
+    fn cfg(mode: OuterMode, duration: f64) -> Config {
+        let mut c = Config::default();
+        c.controller.outer_mode = mode;
+        c.scenario.duration_s = Some(duration);
+        c
+    }
+
+    fn only(cases: &[Case], name: &str) -> Vec<Case> {
+        cases
+            .iter()
+            .filter(|c| c.fault == Fault::Clean || c.name == name)
+            .cloned()
+            .collect()
+    }
+
+    /// The quick campaign's velocity-loop case: `lookahead` passes it at every phase, `crab`
+    /// (no torque limit) at none (README: still 38 mm off in the steady window); each phase is
+    /// the `sim --stall` run of its shifted times, and the plant and all-three case is listed as
+    /// not emulated.
+    #[test]
+    fn the_quick_velocity_loop_case_separates_the_modes() {
+        let cases = plan(10.0, true);
+        let picked: Vec<Case> = cases
+            .iter()
+            .filter(|c| c.name == "clean" || c.name.starts_with("stall-"))
+            .cloned()
+            .collect();
+        let look = emulate(&cfg(OuterMode::Lookahead, 10.0), &picked, 3, 13.0, || {}).unwrap();
+        assert_eq!(look.not_emulated, vec!["stall-all-100ms".to_string()]);
+        assert_eq!(look.cases.len(), 1);
+        assert_eq!(look.cases[0].name, "stall-inner_loop-250ms");
+        assert_eq!(look.cases[0].at_s, vec![1.25, 1.75, 2.25]);
+        assert_eq!(look.cases[0].passed, 3, "{}", look.table());
+        assert!(look.pass());
+        let crab = emulate(&cfg(OuterMode::Crab, 10.0), &picked, 3, 13.0, || {}).unwrap();
+        assert_eq!(crab.cases[0].passed, 0, "{}", crab.table());
+        assert!(!crab.pass());
+        assert_eq!(crab.runs_failed, 3);
+        // Phase 1 is `sim --stall inner_loop:250@1.263,1.763,2.263`.
+        let c = cfg(OuterMode::Crab, 10.0);
+        let stalls = crate::sim::parse_stalls("inner_loop:250@1.263,1.763,2.263").unwrap();
+        let m = run(&c, &stalls).unwrap();
+        assert_eq!(
+            crab.cases[0].phases[1].steady_mean_m,
+            Some(m.error.steady_mean_m)
+        );
+        assert!(crab.table().contains("0/3"), "{}", crab.table());
+    }
+
+    /// Bit for bit the same campaign on one thread as on the pool.
+    #[test]
+    fn deterministic_whatever_the_threads() {
+        let c = cfg(OuterMode::Lookahead, 6.0);
+        let cases = only(&plan(6.0, false), "stall-outer_loop-100ms");
+        let a = emulate(&c, &cases, 4, 13.0, || {}).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let b = pool.install(|| emulate(&c, &cases, 4, 13.0, || {}).unwrap());
+        assert_eq!(
+            serde_json::to_string(&a).unwrap(),
+            serde_json::to_string(&b).unwrap()
+        );
+    }
+
+    #[test]
+    fn a_selection_without_loop_stalls_is_an_error() {
+        let cases = only(&plan(6.0, false), "kill-plant");
+        assert!(matches!(
+            emulate(&cfg(OuterMode::Lookahead, 6.0), &cases, 2, 13.0, || {}),
+            Err(EmulateError::NothingToEmulate)
+        ));
+    }
+
+    /// A diverging phase fails and is counted, not a panic: the heart with the default law
+    /// diverges after the full campaign's three 250 ms velocity-loop stalls (at 20, 24, 28 s)
+    /// shifted by 78 ms (2 of the default 20 phases diverge), not after the unshifted ones.
+    #[test]
+    fn a_diverging_phase_fails_and_is_counted() {
+        let mut c = cfg(OuterMode::Lookahead, 80.0);
+        c.scenario.name = msgs::config::ScenarioKind::Heart;
+        let cases = only(&plan(80.0, false), "stall-inner_loop-250ms");
+        let e = emulate(&c, &cases, 2, 78.0, || {}).unwrap();
+        let p = &e.cases[0].phases;
+        assert!(p[0].pass && p[0].diverged_at_s.is_none(), "{}", e.table());
+        assert!(!p[1].pass && p[1].diverged_at_s.is_some(), "{}", e.table());
+        assert_eq!((e.runs_passed, e.runs_failed), (1, 1));
+        assert!(e.table().contains("1/2"), "{}", e.table());
+    }
+
+    /// A reference run that diverges is an error naming it (the heart at 5 N·m diverges by
+    /// itself).
+    #[test]
+    fn a_diverging_reference_is_reported() {
+        let mut c = cfg(OuterMode::Lookahead, 10.0);
+        c.scenario.name = msgs::config::ScenarioKind::Heart;
+        c.controller.torque_limit_nm = Some(5.0);
+        let cases = only(&plan(10.0, true), "stall-inner_loop-250ms");
+        let e = emulate(&c, &cases, 1, 13.0, || {}).unwrap_err();
+        assert!(
+            e.to_string().contains("reference run (no stall) diverged"),
+            "{e}"
+        );
+    }
+}
