@@ -139,14 +139,7 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
             )
         })
         .map_err(|e| Failure::Run(e.to_string()))?;
-    if a.json {
-        println!(
-            "{}",
-            serde_json::to_string(&campaign).expect("campaign serialises")
-        );
-    } else {
-        print!("{}", campaign.table());
-    }
+    super::print_json_or_table(a.json, &campaign, || campaign.table());
     if campaign.failed > 0 {
         return Err(Failure::Run(format!(
             "{} of {} fault cases failed",
@@ -166,10 +159,7 @@ fn emulate(
     use indicatif::{ProgressBar, ProgressStyle};
     use std::io::IsTerminal;
     use supervisor::faults::emulate;
-    let emulated = cases
-        .iter()
-        .filter(|c| matches!(&c.fault, plan::Fault::Stall { targets, .. } if targets.len() == 1 && targets[0] != "plant"))
-        .count();
+    let emulated = cases.iter().filter(|c| emulate::can_emulate(c)).count();
     let bar = if std::io::stderr().is_terminal() {
         let b = ProgressBar::new((emulated * a.phases as usize) as u64);
         b.set_style(
@@ -187,14 +177,7 @@ fn emulate(
         emulate::EmulateError::NothingToEmulate => Failure::Usage(format!("--emulate: {e}")),
         other => Failure::Run(other.to_string()),
     })?;
-    if a.json {
-        println!(
-            "{}",
-            serde_json::to_string(&campaign).expect("campaign serialises")
-        );
-    } else {
-        print!("{}", campaign.table());
-    }
+    super::print_json_or_table(a.json, &campaign, || campaign.table());
     if !campaign.pass() {
         return Err(Failure::Run(format!(
             "{} of {} emulated runs failed",

@@ -133,13 +133,6 @@ pub fn run(a: &LatencyArgs) -> Result<(), Failure> {
             )
         }));
     }
-    if a.json {
-        println!(
-            "{}",
-            serde_json::to_string(&report).expect("report serialises")
-        );
-    } else {
-        print!("{}", report.table());
-    }
+    super::print_json_or_table(a.json, &report, || report.table());
     Ok(())
 }

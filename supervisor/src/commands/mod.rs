@@ -17,6 +17,22 @@ pub enum Failure {
     Run(String),
 }
 
+/// Prints `value` as one line of JSON (`--json`), or else `table()` for the terminal.
+pub fn print_json_or_table(
+    json: bool,
+    value: &impl serde::Serialize,
+    table: impl FnOnce() -> String,
+) {
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string(value).expect("a summary serialises")
+        );
+    } else {
+        print!("{}", table());
+    }
+}
+
 /// The `--live [ADDR]` of a command, checked (a bad address is a usage error, exit 2).
 pub fn live_addr(arg: Option<&str>) -> Result<Option<std::net::SocketAddr>, Failure> {
     arg.map(supervisor::live::parse_addr)

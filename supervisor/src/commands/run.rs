@@ -85,14 +85,7 @@ pub fn run(a: &RunArgs) -> Result<(), Failure> {
     if let Some(p) = &a.trace {
         super::sim::write_trace(p, &out.rows)?;
     }
-    if a.json {
-        println!(
-            "{}",
-            serde_json::to_string(&out.summary).expect("summary serialises")
-        );
-    } else {
-        print!("{}", out.summary.table());
-    }
+    super::print_json_or_table(a.json, &out.summary, || out.summary.table());
     match out.summary.failure {
         Some(f) => Err(Failure::Run(f)),
         None => Ok(()),

@@ -113,13 +113,6 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     let metrics = Metrics::of(&rows, &cfg);
     let mut summary = SimSummary::new(&cfg, ticks, wall_s, metrics);
     summary.emulated_stalls = stalls;
-    if a.json {
-        println!(
-            "{}",
-            serde_json::to_string(&summary).expect("summary serialises")
-        );
-    } else {
-        print!("{}", summary.table());
-    }
+    super::print_json_or_table(a.json, &summary, || summary.table());
     Ok(())
 }

@@ -106,6 +106,11 @@ pub enum EmulateError {
     NothingToEmulate,
 }
 
+/// Whether the simulator can run `case` (a stall of one loop process, not of the plant).
+pub fn can_emulate(case: &Case) -> bool {
+    emulated_loop(case).is_some()
+}
+
 /// The loop a case stalls, when the simulator can stall it alone.
 fn emulated_loop(case: &Case) -> Option<(StalledLoop, f64, u32)> {
     match &case.fault {
