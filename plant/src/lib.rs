@@ -286,6 +286,40 @@ mod tests {
         assert!((lo - 0.3025).abs() < 1e-9 && (hi - 0.7525).abs() < 1e-9);
     }
 
+    /// Backward drive is unstable in yaw (README, `faults --emulate`: why the heart at 20 N·m
+    /// diverges after stalls). Linearised about equal wheel speeds V, unforced and without slip,
+    /// the B·v term of (2) gives the differential mode (1, −1) the eigenvalue
+    /// λ = −c·r·V / (b·(m11 − m12)), c = mG r²/(2b): with the plant's masses (×1.2) +10 s⁻¹ at
+    /// V = −40 rad/s, −10 s⁻¹ at +40 rad/s. Checked on `derivative` by central differences.
+    #[test]
+    fn backward_drive_is_unstable_in_yaw() {
+        let model = Model::with_params(RobotParams::default().with_mass_scale(0.2), quiet());
+        let c = &model.coeffs;
+        let p = &model.params;
+        let lambda = |v: f64| {
+            let h = 1e-6;
+            let at = |d: f64| {
+                let s = StateVec::new(0.0, 0.0, 0.0, v + d, v - d);
+                let f = model.derivative(0.0, &s, &Vector2::zeros());
+                f[3] - f[4]
+            };
+            // d/dt (φ̇R − φ̇L) per unit of (φ̇R − φ̇L) = (at(h) − at(−h)) / (2·2h)
+            (at(h) - at(-h)) / (4.0 * h)
+        };
+        let predicted = |v: f64| -c.b_coeff * p.r * v / (p.b * (c.m11 - c.m12));
+        assert!((c.b_coeff - 0.45).abs() < 1e-12 && (c.m11 - c.m12 - 0.903).abs() < 1e-3);
+        for v in [-40.0, -10.0, 10.0, 40.0] {
+            assert!(
+                (lambda(v) - predicted(v)).abs() < 1e-6,
+                "V = {v}: {} against {}",
+                lambda(v),
+                predicted(v)
+            );
+        }
+        assert!((lambda(-40.0) - 9.97).abs() < 0.01, "{}", lambda(-40.0));
+        assert!(lambda(40.0) < -9.9);
+    }
+
     #[test]
     fn equal_wheel_speeds_without_slip_drive_straight() {
         // Friction-free and unforced, equal wheel speeds stay equal (B v = 0 when ω = 0).
