@@ -354,7 +354,7 @@ mod tests {
     }
 
     /// The quick campaign's velocity-loop case: `lookahead` passes it at every phase, `crab`
-    /// (no torque limit) at none (README: still 38 mm off in the steady window); each phase is
+    /// (no torque limit) at none (BENCHMARKS.md: still 38 mm off in the steady window); each phase is
     /// the `sim --stall` run of its shifted times, and the plant and all-three case is listed as
     /// not emulated.
     #[test]
