@@ -169,6 +169,15 @@ pub enum SimError {
     },
 }
 
+impl SimError {
+    /// When the run stopped, s of simulated time.
+    pub fn t_s(&self) -> f64 {
+        match self {
+            SimError::NonFinite { t, .. } | SimError::ErrorBound { t, .. } => *t,
+        }
+    }
+}
+
 /// The three components in one process, stepping in lockstep.
 pub struct Simulator {
     cfg: Config,
@@ -362,8 +371,16 @@ impl Simulator {
 
 /// Runs a whole configuration and returns its trace rows (for metrics and comparisons).
 pub fn simulate(cfg: &Config) -> Result<Vec<TraceRow>, SimError> {
+    simulate_with_stalls(cfg, &[])
+}
+
+/// The same with emulated stalls ([`Simulator::with_stalls`]; none: [`simulate`]).
+pub fn simulate_with_stalls(
+    cfg: &Config,
+    stalls: &[EmulatedStall],
+) -> Result<Vec<TraceRow>, SimError> {
     let mut rows = Vec::with_capacity(cfg.ticks().min(1 << 20) as usize);
-    Simulator::new(cfg).run(|r| rows.push(r.row()))?;
+    Simulator::with_stalls(cfg, stalls).run(|r| rows.push(r.row()))?;
     Ok(rows)
 }
 

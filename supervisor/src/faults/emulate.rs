@@ -15,11 +15,10 @@
 //! the real campaign and listed as not emulated. Deterministic: the same configuration gives the
 //! same table, bit for bit, whatever the number of threads.
 
-use super::judge::{STEADY_ABS_TOL_M, STEADY_REL_TOL};
+use super::judge::steady_tolerance_m;
 use super::plan::{Case, Fault};
 use crate::metrics::Metrics;
-use crate::sim::{EmulatedStall, SimError, Simulator, StalledLoop};
-use crate::trace::TraceRow;
+use crate::sim::{simulate_with_stalls, EmulatedStall, SimError, StalledLoop};
 use msgs::config::Config;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -124,16 +123,7 @@ fn emulated_loop(case: &Case) -> Option<(StalledLoop, f64, u32)> {
 
 /// Runs `cfg` with `stalls`: the metrics, or the divergence.
 fn run(cfg: &Config, stalls: &[EmulatedStall]) -> Result<Metrics, SimError> {
-    let mut sim = Simulator::with_stalls(cfg, stalls);
-    let mut rows: Vec<TraceRow> = Vec::with_capacity(cfg.ticks().min(1 << 22) as usize);
-    sim.run(|r| rows.push(r.row()))?;
-    Ok(Metrics::of(&rows, cfg))
-}
-
-fn diverged_at(e: &SimError) -> f64 {
-    match e {
-        SimError::NonFinite { t, .. } | SimError::ErrorBound { t, .. } => *t,
-    }
+    Ok(Metrics::of(&simulate_with_stalls(cfg, stalls)?, cfg))
 }
 
 /// The emulated campaign of `cases` (the [`super::plan::plan`] of `cfg`'s duration) for `cfg`:
@@ -147,7 +137,7 @@ pub fn emulate(
 ) -> Result<EmulatedCampaign, EmulateError> {
     let reference = run(cfg, &[]).map_err(EmulateError::Reference)?;
     let clean = reference.error.steady_mean_m;
-    let tol = (STEADY_REL_TOL * clean).max(STEADY_ABS_TOL_M);
+    let tol = steady_tolerance_m(clean);
     let mut not_emulated = Vec::new();
     let mut plans = Vec::new();
     for c in cases {
@@ -197,7 +187,7 @@ pub fn emulate(
                     steady_mean_m: None,
                     steady_delta_m: None,
                     max_m: None,
-                    diverged_at_s: Some(diverged_at(&e)),
+                    diverged_at_s: Some(e.t_s()),
                     pass: false,
                 },
             }

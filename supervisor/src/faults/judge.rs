@@ -186,6 +186,12 @@ fn safe_after(truths: &[TruthFact], at_ns: u64, window: u64) -> Option<u64> {
         .filter(|&n| n <= window)
 }
 
+/// How far a case's steady-state mean error may be from the reference run's `clean` (m): 10 %
+/// of it, or 5 mm if that is more.
+pub fn steady_tolerance_m(clean: f64) -> f64 {
+    (STEADY_REL_TOL * clean).max(STEADY_ABS_TOL_M)
+}
+
 /// Applies the criteria of the module doc to one case.
 pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
     let mut reasons = Vec::new();
@@ -221,7 +227,7 @@ pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
     };
     let steady_ok = |reasons: &mut Vec<String>| {
         if let (Some(d), Some(clean)) = (steady_delta, lim.clean_steady_m) {
-            let tol = (STEADY_REL_TOL * clean).max(STEADY_ABS_TOL_M);
+            let tol = steady_tolerance_m(clean);
             if d.abs() > tol {
                 reasons.push(format!(
                     "steady-state mean error {:.2} mm from the reference run's (tolerance {:.2} mm)",

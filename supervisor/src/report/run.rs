@@ -11,7 +11,7 @@
 
 use super::cases::{extra_id, paper_id, Group, Job, Variant};
 use crate::metrics::{Metrics, CUSP_MARGIN_S};
-use crate::sim::{SimError, Simulator, TickRecord};
+use crate::sim::{Simulator, TickRecord};
 use crate::trace::TraceRow;
 use inner_loop::impulse::torque_step_nm;
 use msgs::config::{Config, ControllerKind, OuterMode, ScenarioKind};
@@ -244,7 +244,7 @@ pub fn execute(job: &Job) -> Outcome {
     let cusps = traj.cusps(cfg.duration_s());
     let (diverged, diverged_t) = match &result {
         Ok(_) => (None, None),
-        Err(e) => (Some(e.to_string()), Some(divergence_time_s(e))),
+        Err(e) => (Some(e.to_string()), Some(e.t_s())),
     };
     Outcome {
         job: job.clone(),
@@ -267,13 +267,6 @@ pub fn execute(job: &Job) -> Outcome {
 
 fn is_lookahead(cfg: &Config) -> bool {
     cfg.controller.outer_mode == OuterMode::Lookahead
-}
-
-fn divergence_time_s(e: &SimError) -> f64 {
-    match e {
-        SimError::NonFinite { t, .. } => *t,
-        SimError::ErrorBound { t, .. } => *t,
-    }
 }
 
 /// Peak initial oscillation (module doc of [`super`]): with t_c the first time
