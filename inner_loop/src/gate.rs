@@ -16,7 +16,7 @@
 //!     is brought to rest rather than driven by an old command;
 //!   - `restart` (realtime): more than the plant's torque timeout (`plant.torque_timeout_ms`,
 //!     `Config::torque_timeout_ticks`) passed since the previous step, so the plant sat in its
-//!     zero-torque state and the change of e_v across the
+//!     safe state (the drive's brake, not this loop's torque) and the change of e_v across the
 //!     gap says nothing about the disturbance: the shell warm-restarts the controller
 //!     (`VelocityController::resume`: the observer keeps d̂_v and starts its differences again
 //!     from this sample) before stepping.
@@ -238,7 +238,7 @@ mod tests {
         let s = step(g.next(105, r(104)));
         assert!(
             s.restart,
-            "3 ms is: the plant applied zero torque meanwhile"
+            "3 ms is: the plant was in its safe state meanwhile"
         );
         assert_eq!(s.dt, 0.001, "a first step after a restart");
         let s = step(g.next(106, r(104)));

@@ -259,12 +259,21 @@ pub struct PlantConfig {
     pub disturbance_scale: f64,
     /// `plant.substeps`: RK4 steps per plant tick (integration step = tick / substeps).
     pub substeps: u32,
-    /// `plant.torque_timeout_ms`: the plant applies zero torque and raises its safe-state flag
+    /// `plant.torque_timeout_ms`: the plant leaves the torque to its safe-state brake
+    /// (`safe_speed_rad_s`, `brake_gain`) and raises its safe-state flag
     /// when the newest torque answers a state older than this (simulated time, from the tick
     /// numbers, so it means the same at every plant rate), ms; at least one inner period.
     /// Absent: [`DEFAULT_TORQUE_TIMEOUT_MS`] or two inner periods, whichever is longer
     /// ([`Config::torque_timeout_ticks`]).
     pub torque_timeout_ms: Option<u32>,
+    /// `plant.safe_speed_rad_s`: in the timeout's safe state the drive lets a wheel coast up
+    /// to this speed and brakes what it turns faster (`plant::watchdog`), rad/s; ≥ 0. A
+    /// latched SAFE (a loop died) brakes to a stop.
+    pub safe_speed_rad_s: f64,
+    /// `plant.brake_gain`: the safe state's braking torque per rad/s of wheel speed above the
+    /// safe speed, N·m·s/rad (capped at `controller.torque_limit_nm` when set); ≥ 0, 0 = coast
+    /// (exactly zero torque).
+    pub brake_gain: f64,
 }
 
 impl Default for PlantConfig {
@@ -275,6 +284,8 @@ impl Default for PlantConfig {
             disturbance_scale: 1.0,
             substeps: 1,
             torque_timeout_ms: None,
+            safe_speed_rad_s: 30.0,
+            brake_gain: 20.0,
         }
     }
 }
@@ -944,6 +955,16 @@ impl Config {
                 Range::Positive,
             ),
             (
+                "plant.safe_speed_rad_s",
+                self.plant.safe_speed_rad_s,
+                Range::NonNegative,
+            ),
+            (
+                "plant.brake_gain",
+                self.plant.brake_gain,
+                Range::NonNegative,
+            ),
+            (
                 "metrics.settle_band_m",
                 self.metrics.settle_band_m,
                 Range::Positive,
@@ -1289,6 +1310,16 @@ mod tests {
                 "controller.torque_limit_nm",
                 |c| c.controller.torque_limit_nm = Some(1e-9),
                 |c| c.controller.torque_limit_nm = Some(f64::NAN),
+            ),
+            (
+                "plant.safe_speed_rad_s",
+                |c| c.plant.safe_speed_rad_s = 0.0,
+                |c| c.plant.safe_speed_rad_s = -1.0,
+            ),
+            (
+                "plant.brake_gain",
+                |c| c.plant.brake_gain = 0.0,
+                |c| c.plant.brake_gain = f64::NAN,
             ),
             (
                 "controller.crab.max_angle_rad",

@@ -29,7 +29,7 @@
 //! actually elapsed between the samples it uses, which it only knows once the new sample is
 //! there). For a constant Δt the two forms are the same recurrence.
 //!
-//! After a gap in which the drift did not act as the loop assumed (the plant sat in its zero-torque
+//! After a gap in which the drift did not act as the loop assumed (the plant's drive sat in its safe
 //! state, or the reference was held at zero), the difference `e_k − e_{k−1}` across the gap says
 //! nothing about d: [`DisturbanceObserver::resume`] keeps the estimate (the slip and the
 //! disturbance are properties of the robot and the ground, not of the loop) and starts the

@@ -9,7 +9,7 @@
 //!   since the last step, a duplicated or a reordered one).
 //! - [`OuterDecision::Hold`] (realtime): cascade anti-windup. The velocity loop is not answering
 //!   (its newest torque answers a state older than the plant's torque timeout,
-//!   `Config::torque_timeout_ticks`, so the plant is in its zero-torque state): the position
+//!   `Config::torque_timeout_ticks`, so the plant is in its safe state): the position
 //!   observer would integrate an error the wheels cannot follow, so the loop does not step at
 //!   all. Holds are counted by the shell; they change no state of the controller.
 //! - [`OuterDecision::Step`]: step with Δt = ticks since the previous step / plant_hz, and

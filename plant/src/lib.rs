@@ -6,7 +6,7 @@
 //! parameters. [`Model::advance`] integrates one plant tick with fixed-step RK4, the torque held
 //! constant (zero-order hold) and the slip and disturbance signals evaluated at the stage times.
 //! Time and step come in as arguments: no clock, no I/O, no allocation. Same inputs, same bits.
-//! [`watchdog`] holds the torque timeout and the zero-torque safe state.
+//! [`watchdog`] holds the torque timeout and the safe state's brake.
 
 pub mod watchdog;
 

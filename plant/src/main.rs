@@ -18,9 +18,11 @@
 //!   that tick. Without this the catch-up ran at ~15× real time, the wall-clock-paced outer loop
 //!   saw 60–80 ticks between its steps, the velocity loop's reference went stale, and a 250 ms
 //!   stall of the plant diverged. The torque applied over a
-//!   tick is decided by the pure [`plant::watchdog::TorqueWatchdog`]: the newest torque, or zero
-//!   with `safe_state = 1` when it answers a state older than `plant.torque_timeout_ms`, or once
-//!   the supervisor sent SAFE (a loop died).
+//!   tick is decided by the pure [`plant::watchdog::TorqueWatchdog`]: the newest torque, or the
+//!   drive's brake with `safe_state = 1` when it answers a state older than
+//!   `plant.torque_timeout_ms` (wheels coast up to `plant.safe_speed_rad_s`, the excess is
+//!   braked), or the brake to a stop with `safe_state = 2` once the supervisor sent SAFE (a loop
+//!   died).
 //! - `lockstep`: publishes state k and, on inner ticks, waits for the torque answering state k,
 //!   then publishes truth k and integrates: the tick schedule of `supervisor sim`. On outer ticks
 //!   state k is published without notifying the velocity loop: the position loop's reference
@@ -121,7 +123,7 @@ impl Plant {
         Ok(())
     }
 
-    /// Polls the supervisor's commands: SAFE latches the zero-torque state; returns STOP.
+    /// Polls the supervisor's commands: SAFE latches the safe state (the brake to a stop); returns STOP.
     fn poll_control(&mut self) -> anyhow::Result<bool> {
         let c = process::poll_control(&self.rx_control)?;
         if c.safe {
@@ -176,11 +178,15 @@ impl Plant {
     /// Publishes truth for tick k with the watchdog's torque over [t_k, t_k+1), then integrates
     /// to k+1. Returns false when the state is no longer finite.
     fn integrate(&mut self, k: u64) -> anyhow::Result<bool> {
+        let applied = self
+            .watchdog
+            .torque_for(k, [self.state.w_r, self.state.w_l]);
         let Applied {
             torque: tau,
             age_ticks: age,
             safe,
-        } = self.watchdog.torque_for(k);
+            ..
+        } = applied;
         self.safe_ticks += safe as u64;
         let dt = self.schedule.dt(1);
         let t = self.schedule.time_of(k);
@@ -197,7 +203,7 @@ impl Plant {
             disturbance: self.model.signals.disturbance(t),
             applied_torque: tau,
             torque_age_ticks: age,
-            safe_state: safe as u8,
+            safe_state: applied.safe_state(),
             _pad: [0; 7],
         })?;
         self.state = self

@@ -208,7 +208,7 @@ pub struct ProcessReport {
     pub rejected_non_finite: BTreeMap<String, u64>,
     /// Plant only: state publication → reception of the torque answering it.
     pub end_to_end: Option<Percentiles>,
-    /// Plant: ticks in the zero-torque safe state; inner loop: steps with a stale reference;
+    /// Plant: ticks in the safe state (the drive's brake); inner loop: steps with a stale reference;
     /// outer loop: steps held because the velocity loop was not answering.
     pub safety_events: u64,
     /// Inner and outer loop: controller restarts after a gap longer than the plant's torque

@@ -316,7 +316,9 @@ impl Simulator {
         if let Some(r) = self.pending_ref.take() {
             self.newest_ref = Some(r);
         }
-        let applied = self.watchdog.torque_for(k);
+        let applied = self
+            .watchdog
+            .torque_for(k, [self.state.w_r, self.state.w_l]);
         let desired = self.trajectory.sample(t).p;
         let rec = TickRecord {
             k,
@@ -452,8 +454,8 @@ mod tests {
     }
 
     /// A 250 ms stall of the velocity loop from t = 1 s, by its effect: no inner step inside
-    /// the window and steps again after it; the plant's watchdog zeroes the torque once it is
-    /// older than the timeout, exactly until the loop answers again; the position loop holds
+    /// the window and steps again after it; the plant's watchdog hands the torque to its brake
+    /// once it is older than the timeout, exactly until the loop answers again; the position loop holds
     /// (no step) while the velocity loop is silent and restarts after; the run is
     /// deterministic.
     #[test]
@@ -470,7 +472,14 @@ mod tests {
             let age = r.k - (from as u64 - 1);
             assert_eq!(r.applied.safe, age > timeout, "tick {}", r.k);
             if r.applied.safe {
-                assert_eq!(r.tau, [0.0, 0.0], "tick {}", r.k);
+                let w = [r.state.w_r, r.state.w_l];
+                let brake = plant::watchdog::Brake::from_config(&c);
+                assert_eq!(
+                    r.tau,
+                    plant::watchdog::brake_torque(&brake, w, false),
+                    "tick {}",
+                    r.k
+                );
             }
         }
         assert!(recs[to + 5..].iter().all(|r| !r.applied.safe));

@@ -162,7 +162,7 @@ pub struct TimingSummary {
 /// Safety counters of a multi-process run.
 #[derive(Debug, Clone, Copy, Serialize, Default, PartialEq, Eq)]
 pub struct SafetySummary {
-    /// Plant ticks in the zero-torque safe state (from `plant/truth`).
+    /// Plant ticks in the safe state, the drive's brake (from `plant/truth`).
     pub safe_state_ticks: u64,
     /// Inner steps that held v_d = 0 because the reference was stale (from `inner/status`).
     pub ref_stale_steps: u64,

@@ -47,8 +47,10 @@ fn resim_identical(log: &Path) {
 
 /// The velocity loop stopped for 100 ms, then the position loop for 200 ms, in one run. By their
 /// effect in the log:
-/// - every *plant/truth* tick in the safe state applies exactly zero torque, and the safe state
-///   is on exactly while the torque is older than the timeout (2 ticks), and off at the end;
+/// - every *plant/truth* tick in the safe state applies the drive's brake of the wheel speeds
+///   of its *plant/state* (`plant::watchdog::brake_torque`, bit for bit: zero within the safe
+///   speed), and the safe state is on exactly while the torque is older than the timeout
+///   (2 ticks), and off at the end;
 /// - every *inner/status* step with `ref_stale` used v_ref = 0 exactly;
 /// - the position loop held while the velocity loop was silent (counted), and its holds changed
 ///   nothing: `replay resim`, which knows nothing of holds, reproduces every output bit for bit;
@@ -68,6 +70,14 @@ fn safety_rules_act_as_specified_on_a_real_run() {
     let j = json(&o);
     let msgs = bus(&log);
     let timeout = 2; // the default torque timeout at 1 kHz, ticks
+    let brake = plant::watchdog::Brake::from_config(&msgs::config::Config::default());
+    let wheels: std::collections::HashMap<u64, [f64; 2]> = msgs
+        .iter()
+        .filter_map(|m| match m {
+            BusMessage::PlantState(s) => Some((s.header.state_seq, s.wheel_speed)),
+            _ => None,
+        })
+        .collect();
     let mut safe_ticks = 0;
     let mut last_safe = None;
     for m in &msgs {
@@ -83,9 +93,11 @@ fn safety_rules_act_as_specified_on_a_real_run() {
             );
             if safe {
                 safe_ticks += 1;
+                let w = wheels[&t.header.state_seq];
+                let want = plant::watchdog::brake_torque(&brake, w, false);
                 assert!(
-                    t.applied_torque.iter().all(|x| x.to_bits() == 0),
-                    "tick {}: safe state but torque {:?}",
+                    (0..2).all(|i| t.applied_torque[i].to_bits() == want[i].to_bits()),
+                    "tick {}: safe state with wheels {w:?} but torque {:?}, the brake gives {want:?}",
                     t.header.state_seq,
                     t.applied_torque
                 );
@@ -146,7 +158,7 @@ fn safety_rules_act_as_specified_on_a_real_run() {
 }
 
 /// The plant stopped for 100 ms catches up tick by tick with both loops closed. By effect, in
-/// the 200 ticks after the stall: almost no tick runs in the zero-torque state (an open-loop
+/// the 200 ticks after the stall: almost no tick runs in the safe state (an open-loop
 /// catch-up would apply the torque of the tick before the stall to ~100 ticks, all of them
 /// older than the 2-tick timeout), and the position loop steps every outer period of simulated
 /// time (a wall-clock-paced one would see 60–80 ticks between steps).
@@ -190,7 +202,7 @@ fn a_stalled_plant_catches_up_with_the_loops_closed() {
     let safe = window.iter().filter(|t| t.safe_state != 0).count();
     assert!(
         safe <= 5,
-        "{safe} of the 200 catch-up ticks after tick {k0} ran at zero torque: open loop"
+        "{safe} of the 200 catch-up ticks after tick {k0} ran in the safe state: open loop"
     );
     let outer: Vec<u64> = msgs
         .iter()

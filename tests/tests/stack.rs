@@ -280,10 +280,7 @@ fn killing_the_inner_loop_puts_the_plant_in_its_safe_state() {
         j["failure"]
     );
     let safe = j["safety"]["safe_state_ticks"].as_u64().unwrap_or(0);
-    assert!(
-        safe > 0,
-        "the plant never entered its zero-torque state: {j}"
-    );
+    assert!(safe > 0, "the plant never entered its safe state: {j}");
     assert!(
         j["timing"]["plant"]["safety_events"].as_u64().unwrap_or(0) > 0,
         "the plant's own report shows no safe-state tick"
@@ -317,7 +314,7 @@ fn a_silent_outer_loop_is_named_and_the_inner_loop_holds_zero() {
 }
 
 /// A velocity loop paused for 150 ms (shorter than the heartbeat timeout) comes back: the plant
-/// held zero torque meanwhile, both loops restart their controllers and say so in their status
+/// was in its safe state meanwhile, both loops restart their controllers and say so in their status
 /// messages, the run completes, and `replay resim` reproduces the log bit for bit, restarts
 /// included.
 #[test]
@@ -334,7 +331,7 @@ fn a_paused_inner_loop_recovers_and_resim_reproduces_the_restarts() {
     let j = json(&o);
     assert!(
         j["safety"]["safe_state_ticks"].as_u64().unwrap_or(0) > 0,
-        "the plant never held zero torque during the pause: {}",
+        "the plant never entered its safe state during the pause: {}",
         j["safety"]
     );
     let r = supervisor()

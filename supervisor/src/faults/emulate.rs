@@ -403,20 +403,31 @@ mod tests {
         ));
     }
 
-    /// A diverging phase fails and is counted, not a panic: the heart with the default law
-    /// diverges after the full campaign's three 250 ms velocity-loop stalls (at 20, 24, 28 s)
-    /// shifted by 78 ms (2 of the default 20 phases diverge), not after the unshifted ones.
+    /// A diverging phase fails and is counted, not a panic: on the heart with the default law
+    /// and a drive that coasts in its safe state (`plant.brake_gain = 0`), the full campaign's
+    /// three 250 ms velocity-loop stalls (at 20, 24, 28 s) shifted by 78 ms diverge (the second
+    /// begins with the wheels at 80–155 rad/s, which coast on), the unshifted ones do not. With
+    /// the default brake the same phase passes (`plant::watchdog`).
     #[test]
     fn a_diverging_phase_fails_and_is_counted() {
         let mut c = cfg(OuterMode::Lookahead, 80.0);
         c.scenario.name = msgs::config::ScenarioKind::Heart;
         let cases = only(&plan(80.0, false), "stall-inner_loop-250ms");
-        let e = emulate(&c, &cases, 2, 78.0, || {}).unwrap();
+        let mut coast = c.clone();
+        coast.plant.brake_gain = 0.0;
+        let e = emulate(&coast, &cases, 2, 78.0, || {}).unwrap();
         let p = &e.cases[0].phases;
         assert!(p[0].pass && p[0].diverged_at_s.is_none(), "{}", e.table());
         assert!(!p[1].pass && p[1].diverged_at_s.is_some(), "{}", e.table());
         assert_eq!((e.runs_passed, e.runs_failed), (1, 1));
         assert!(e.table().contains("1/2"), "{}", e.table());
+        let braked = emulate(&c, &cases, 2, 78.0, || {}).unwrap();
+        assert_eq!(
+            (braked.runs_passed, braked.runs_failed),
+            (2, 0),
+            "{}",
+            braked.table()
+        );
     }
 
     /// A reference run that diverges is an error naming it (the heart at 5 N·m diverges by

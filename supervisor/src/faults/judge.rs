@@ -3,8 +3,8 @@
 //! | fault | passes when |
 //! |---|---|
 //! | none (reference) | the run finishes (exit 0), no divergence |
-//! | SIGSTOP of any loop or of all three, ≤ 250 ms | the run finishes, no divergence; steady-state mean error within 10 % (or 5 mm) of the reference run; on every *plant/truth* tick the plant is in its zero-torque state exactly when its torque is older than the timeout (and then applies exactly 0), and it is out of it at the end; a stall longer than the loop's period plus `realtime.gap_event_ms` left a `gap` event for the stalled process |
-//! | SIGKILL of a loop | exit 1 with a failure naming the process, detected within [`KILL_DETECT_MS`]; for the velocity and position loops the plant is in its zero-torque state within [`SAFE_WITHIN_TICKS`] plant ticks; no panic |
+//! | SIGSTOP of any loop or of all three, ≤ 250 ms | the run finishes, no divergence; steady-state mean error within 10 % (or 5 mm) of the reference run; on every *plant/truth* tick the plant is in its safe state exactly when its torque is older than the timeout (and then applies the drive's brake of the wheel speeds of that tick's *plant/state*, `plant::watchdog::brake_torque`, bit for bit), and it is out of it at the end; a stall longer than the loop's period plus `realtime.gap_event_ms` left a `gap` event for the stalled process |
+//! | SIGKILL of a loop | exit 1 with a failure naming the process, detected within [`KILL_DETECT_MS`]; for the velocity and position loops the plant is in its safe state within [`SAFE_WITHIN_TICKS`] plant ticks, applying the brake; no panic |
 //! | SIGKILL of the supervisor | every loop process gone within [`SUPERVISOR_KILL_GONE_MS`]; the log recovers; the next run starts without manual clean-up (and removes the dead run's files) |
 //! | NaN from a loop | no panic; the NaN messages are rejected and counted by their receivers; the run finishes, or stops with the plant safe |
 //! | CPU load | as a stall |
@@ -12,6 +12,7 @@
 //! Latencies are judged here, on the target machine, never in the test suite.
 
 use super::plan::{Case, Fault};
+use plant::watchdog::{brake_torque, Brake};
 use serde::Serialize;
 
 /// A killed loop must be named by the supervisor within this, ms.
@@ -39,10 +40,25 @@ pub struct TruthFact {
     pub publish_mono_ns: u64,
     /// Safe-state flag.
     pub safe: bool,
+    /// The safe state is latched (`safe_state` = 2: SAFE, a loop died).
+    pub latched: bool,
     /// Torque age, ticks.
     pub age_ticks: u64,
     /// Applied torque, N·m.
     pub applied: [f64; 2],
+    /// Wheel speeds of *plant/state* at this tick, rad/s (None: not in the log).
+    pub wheels: Option<[f64; 2]>,
+}
+
+impl TruthFact {
+    /// A safe tick whose torque is not the drive's brake of its wheel speeds
+    /// (`plant::watchdog::brake_torque`, bit for bit); ticks without their state are not judged.
+    fn brake_mismatch(&self, brake: &Brake) -> Option<[f64; 2]> {
+        let w = self.wheels.filter(|_| self.safe)?;
+        let want = brake_torque(brake, w, self.latched);
+        let same = (0..2).all(|i| self.applied[i].to_bits() == want[i].to_bits());
+        (!same).then_some(want)
+    }
 }
 
 /// What happened after a SIGKILL of the supervisor.
@@ -86,6 +102,8 @@ pub struct Limits {
     pub clean_steady_m: Option<f64>,
     /// Plant torque timeout, ticks.
     pub timeout_ticks: u64,
+    /// The plant's safe-state brake.
+    pub brake: Brake,
     /// `realtime.gap_event_ms`.
     pub gap_threshold_ms: f64,
     /// Periods of plant, inner_loop, outer_loop, ms.
@@ -237,7 +255,7 @@ pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
             }
         }
     };
-    // Safe state exactly while the torque is older than the timeout, zero torque then, and
+    // Safe state exactly while the torque is older than the timeout, the brake's torque then, and
     // out of it at the end.
     let consistent = |reasons: &mut Vec<String>| {
         let bad = obs
@@ -250,14 +268,14 @@ pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
                 t.tick, t.safe as u8, t.age_ticks, lim.timeout_ticks
             ));
         }
-        if let Some(t) = obs
+        if let Some((t, want)) = obs
             .truths
             .iter()
-            .find(|t| t.safe && t.applied.iter().any(|x| x.to_bits() != 0))
+            .find_map(|t| t.brake_mismatch(&lim.brake).map(|w| (t, w)))
         {
             reasons.push(format!(
-                "plant tick {}: safe state with a non-zero torque {:?}",
-                t.tick, t.applied
+                "plant tick {}: safe state with the torque {:?}, where the brake gives {:?}",
+                t.tick, t.applied, want
             ));
         }
         if obs.truths.last().is_some_and(|t| t.safe) {
@@ -338,14 +356,14 @@ pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
                     )),
                     None => reasons.push("the plant never entered its safe state".into()),
                 }
-                if let Some(t) = obs
+                if let Some((t, want)) = obs
                     .truths
                     .iter()
-                    .find(|t| t.safe && t.applied.iter().any(|x| x.to_bits() != 0))
+                    .find_map(|t| t.brake_mismatch(&lim.brake).map(|w| (t, w)))
                 {
                     reasons.push(format!(
-                        "plant tick {}: safe state with a non-zero torque",
-                        t.tick
+                        "plant tick {}: safe state with the torque {:?}, where the brake gives {:?}",
+                        t.tick, t.applied, want
                     ));
                 }
             }
@@ -417,6 +435,7 @@ mod tests {
         Limits {
             clean_steady_m: Some(0.08),
             timeout_ticks: 2,
+            brake: Brake::from_config(&msgs::config::Config::default()),
             gap_threshold_ms: 5.0,
             periods_ms: [1.0, 1.0, 4.0],
         }
@@ -437,8 +456,10 @@ mod tests {
                     tick: k,
                     publish_mono_ns: k * MS,
                     safe,
+                    latched: false,
                     age_ticks: if safe { 3 } else { 0 },
                     applied: if safe { [0.0; 2] } else { [1.0, 2.0] },
+                    wheels: Some([5.0, -5.0]),
                 }
             })
             .collect()
@@ -524,9 +545,42 @@ mod tests {
         let all = v.reasons.join("\n");
         assert!(all.contains("steady-state mean error 15.00 mm"), "{all}");
         assert!(all.contains("plant tick 500: safe_state = 0"), "{all}");
-        assert!(all.contains("non-zero torque"), "{all}");
+        assert!(
+            all.contains("plant tick 999: safe state with the torque [1.0, 2.0], where the brake gives [0.0, 0.0]"),
+            "{all}"
+        );
         assert!(all.contains("still in its safe state"), "{all}");
         assert!(all.contains("no gap event for plant"), "{all}");
+    }
+
+    /// The safe state's torque is judged against the brake of the logged wheel speeds: the
+    /// excess over the safe speed on a timeout, to a stop when latched; a tick without its
+    /// state is not judged.
+    #[test]
+    fn a_safe_tick_must_apply_the_brake_of_its_wheel_speeds() {
+        let b = limits().brake;
+        let mut t = truths(Some(10), 20)[10];
+        t.wheels = Some([40.0, -3.0]);
+        t.applied = [-200.0, 0.0];
+        assert_eq!(t.brake_mismatch(&b), None);
+        t.applied = [0.0, 0.0];
+        assert_eq!(t.brake_mismatch(&b), Some([-200.0, 0.0]), "coasting");
+        t.latched = true;
+        t.applied = [-200.0, 0.0];
+        assert_eq!(
+            t.brake_mismatch(&b),
+            Some([-800.0, 60.0]),
+            "latched: to a stop"
+        );
+        t.wheels = None;
+        assert_eq!(t.brake_mismatch(&b), None);
+        let mut running = truths(None, 1)[0];
+        running.wheels = Some([100.0, 100.0]);
+        assert_eq!(
+            running.brake_mismatch(&b),
+            None,
+            "not safe: the loop's torque"
+        );
     }
 
     #[test]

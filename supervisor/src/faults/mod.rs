@@ -278,11 +278,22 @@ pub fn load_tool() -> String {
     }
 }
 
-/// *plant/truth* of a log, in tick order (an unreadable log gives what could be read).
+/// *plant/truth* of a log, in tick order, each with the wheel speeds of its *plant/state* (an
+/// unreadable log gives what could be read).
 fn truths_of(log: &Path) -> Vec<TruthFact> {
-    let Ok(l) = replay::load(log, "faults", |t| t == topics::PLANT_TRUTH) else {
+    let Ok(l) = replay::load(log, "faults", |t| {
+        t == topics::PLANT_TRUTH || t == topics::PLANT_STATE
+    }) else {
         return Vec::new();
     };
+    let wheels: std::collections::HashMap<u64, [f64; 2]> = l
+        .bus
+        .iter()
+        .filter_map(|(_, m)| match m {
+            BusMessage::PlantState(s) => Some((s.header.state_seq, s.wheel_speed)),
+            _ => None,
+        })
+        .collect();
     let mut v: Vec<TruthFact> = l
         .bus
         .iter()
@@ -291,8 +302,10 @@ fn truths_of(log: &Path) -> Vec<TruthFact> {
                 tick: t.header.state_seq,
                 publish_mono_ns: t.header.publish_mono_ns,
                 safe: t.safe_state != 0,
+                latched: t.safe_state == 2,
                 age_ticks: t.torque_age_ticks,
                 applied: t.applied_torque,
+                wheels: wheels.get(&t.header.state_seq).copied(),
             }),
             _ => None,
         })
@@ -328,6 +341,7 @@ impl CampaignOptions {
         Limits {
             clean_steady_m,
             timeout_ticks: self.cfg.torque_timeout_ticks(),
+            brake: plant::watchdog::Brake::from_config(&self.cfg),
             gap_threshold_ms: self.cfg.realtime.gap_event_ms as f64,
             periods_ms: [
                 1000.0 / r.plant_hz as f64,

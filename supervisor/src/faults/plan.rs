@@ -96,7 +96,7 @@ pub const QUICK_DURATION_S: f64 = 10.0;
 /// Stalls are injected three times, at 25, 30 and 35 % of the run (so the steady-state window,
 /// the last half, measures the recovery); kills at 30 %; NaN three times from 30 %; the load
 /// from 25 % for 40 % of the run. In the quick subset's short runs the stalls start at 12.5 %
-/// instead: a 250 ms zero-torque stall under slip needs 2–3 s to be made up, which a stall
+/// instead: a 250 ms stall of the velocity loop under slip needs 2–3 s to be made up, which a stall
 /// at 35 % of a 10 s run would not leave before the steady window.
 pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
     let d = duration_s;
