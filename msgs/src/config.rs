@@ -266,9 +266,9 @@ pub struct PlantConfig {
     /// Absent: [`DEFAULT_TORQUE_TIMEOUT_MS`] or two inner periods, whichever is longer
     /// ([`Config::torque_timeout_ticks`]).
     pub torque_timeout_ms: Option<u32>,
-    /// `plant.safe_speed_rad_s`: in the timeout's safe state the drive lets a wheel coast up
-    /// to this speed and brakes what it turns faster (`plant::watchdog`), rad/s; ≥ 0. A
-    /// latched SAFE (a loop died) brakes to a stop.
+    /// `plant.safe_speed_rad_s`: in the safe state the drive lets a wheel coast up
+    /// to this speed and brakes what it turns faster (`plant::watchdog`), rad/s; ≥ 0 (0: brake
+    /// every wheel to a stop). The same in a latched SAFE (a loop died).
     pub safe_speed_rad_s: f64,
     /// `plant.brake_gain`: the safe state's braking torque per rad/s of wheel speed above the
     /// safe speed, N·m·s/rad (capped at `controller.torque_limit_nm` when set); ≥ 0, 0 = coast

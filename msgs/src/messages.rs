@@ -60,8 +60,7 @@ pub struct PlantTruth {
     pub applied_torque: [f64; 2],
     /// Age of the torque in use: this tick minus the `state_seq` it answered, ticks.
     pub torque_age_ticks: u64,
-    /// 0 running; 1 in the safe state because the torque is too old; 2 in the latched safe
-    /// state (SAFE from the supervisor: a loop died).
+    /// 1 when the plant is in its safe state (torque too old, or SAFE latched), else 0.
     pub safe_state: u8,
     /// Padding, always 0.
     pub _pad: [u8; 7],
@@ -148,7 +147,7 @@ pub mod control_kind {
     /// Progress (on `supervisor/progress`, lockstep only): the supervisor has received the
     /// messages of every plant tick below `header.state_seq`.
     pub const PROGRESS: u32 = 3;
-    /// Safe: a loop process died; the plant latches its safe state (the brake to a stop) at once (sent by
+    /// Safe: a loop process died; the plant latches its safe state at once (sent by
     /// the supervisor's watchdog thread, without waiting for the torque timeout).
     pub const SAFE: u32 = 4;
 }

@@ -20,9 +20,9 @@
 //!   stall of the plant diverged. The torque applied over a
 //!   tick is decided by the pure [`plant::watchdog::TorqueWatchdog`]: the newest torque, or the
 //!   drive's brake with `safe_state = 1` when it answers a state older than
-//!   `plant.torque_timeout_ms` (wheels coast up to `plant.safe_speed_rad_s`, the excess is
-//!   braked), or the brake to a stop with `safe_state = 2` once the supervisor sent SAFE (a loop
-//!   died).
+//!   `plant.torque_timeout_ms`, or once the supervisor sent SAFE (a loop died): the wheels
+//!   coast, exactly zero torque, up to `plant.safe_speed_rad_s`, and what they turn faster is
+//!   braked.
 //! - `lockstep`: publishes state k and, on inner ticks, waits for the torque answering state k,
 //!   then publishes truth k and integrates: the tick schedule of `supervisor sim`. On outer ticks
 //!   state k is published without notifying the velocity loop: the position loop's reference
@@ -123,7 +123,7 @@ impl Plant {
         Ok(())
     }
 
-    /// Polls the supervisor's commands: SAFE latches the safe state (the brake to a stop); returns STOP.
+    /// Polls the supervisor's commands: SAFE latches the safe state; returns STOP.
     fn poll_control(&mut self) -> anyhow::Result<bool> {
         let c = process::poll_control(&self.rx_control)?;
         if c.safe {
@@ -203,7 +203,7 @@ impl Plant {
             disturbance: self.model.signals.disturbance(t),
             applied_torque: tau,
             torque_age_ticks: age,
-            safe_state: applied.safe_state(),
+            safe_state: safe as u8,
             _pad: [0; 7],
         })?;
         self.state = self

@@ -16,16 +16,16 @@
 //! loops had spun its wheels up keeps them spinning. Measured with `supervisor faults --emulate
 //! --scenario heart` before this rule: a 250 ms stall of the velocity loop that began with the
 //! wheels at 80–155 rad/s let the robot coast away at 20 m/s, and the loop resumed 5 m off and
-//! diverged. So the drive brakes, as an industrial drive's safe stop does (IEC 61800-5-2 SS1 /
-//! SLS), from its own encoder: per wheel, `τ = −k·(φ̇ − sat(φ̇, ±v_s))`, k = `plant.brake_gain`,
-//! v_s = `plant.safe_speed_rad_s`, capped at `controller.torque_limit_nm` when set (the motor
-//! gives no more). On a timeout (a loop late or stalled) the wheels coast below v_s: a robot
-//! that tracks at normal speed keeps going, and the loops resume where the robot is (braking
-//! to a stop was measured to slow the recovery: `faults --emulate --quick` 4 of 20 with the
-//! default law instead of 20 of 20). A latched SAFE (a loop is dead) brakes to a stop (v_s = 0).
-//! Once a torque is applied over a tick, held (ZOH); the brake is stable for k·Δt below twice
-//! the wheels' smallest inertia (about 0.36 kg·m² with the plant's masses: Δt < 36 ms at
-//! k = 20).
+//! diverged. So the drive limits the wheels' speed, as an industrial drive's SLS (safely
+//! limited speed, IEC 61800-5-2) does, from its own encoder: per wheel
+//! `τ = −k·(φ̇ − sat(φ̇, ±v_s))`, k = `plant.brake_gain`, v_s = `plant.safe_speed_rad_s`, capped
+//! at `controller.torque_limit_nm` when set (the motor gives no more). Below v_s the wheels
+//! coast at exactly zero torque: a robot that tracks at normal speed keeps going, and the loops
+//! resume where the robot is (braking to a stop, v_s = 0, was measured to slow the recovery:
+//! `faults --emulate --quick` 4 of 20 with the default law instead of 20 of 20). A latched SAFE
+//! (a loop is dead) applies the same rule. Like any torque the brake's is held over the tick
+//! (ZOH); it stays stable while k·Δt is below twice the wheels' smallest inertia (about
+//! 0.36 kg·m² with the plant's masses: Δt < 36 ms at k = 20).
 
 use msgs::config::Config;
 
@@ -48,19 +48,6 @@ pub struct Applied {
     pub age_ticks: u64,
     /// True in the safe state.
     pub safe: bool,
-    /// True once the safe state is latched (a loop died): the brake stops the wheels.
-    pub latched: bool,
-}
-
-impl Applied {
-    /// The `safe_state` of *plant/truth*: 0 running, 1 timeout, 2 latched SAFE.
-    pub fn safe_state(&self) -> u8 {
-        match (self.safe, self.latched) {
-            (false, _) => 0,
-            (true, false) => 1,
-            (true, true) => 2,
-        }
-    }
 }
 
 /// The safe state's brake (module doc).
@@ -93,10 +80,9 @@ impl Brake {
 }
 
 /// The safe state's torque for wheel speeds `w` (rad/s): per wheel `−k·(φ̇ − sat(φ̇, ±v_s))`,
-/// capped at the limit; v_s = 0 when `latched` (brake to a stop). Exactly zero for a wheel
-/// within the safe speed, and with k = 0.
-pub fn brake_torque(b: &Brake, w: [f64; 2], latched: bool) -> [f64; 2] {
-    let vs = if latched { 0.0 } else { b.safe_speed };
+/// capped at the limit. Exactly zero (+0.0) for a wheel within the safe speed, and with k = 0.
+pub fn brake_torque(b: &Brake, w: [f64; 2]) -> [f64; 2] {
+    let vs = b.safe_speed;
     let one = |x: f64| {
         if b.gain == 0.0 || x.abs() <= vs {
             return 0.0;
@@ -168,7 +154,7 @@ impl TorqueWatchdog {
         self.newest.is_some_and(|n| n.state_seq >= k)
     }
 
-    /// Latches the safe state: the brake to a stop from now on, whatever arrives.
+    /// Latches the safe state: the brake's torque from now on, whatever arrives.
     pub fn latch_safe(&mut self) {
         self.latched = true;
     }
@@ -188,13 +174,12 @@ impl TorqueWatchdog {
         let safe = self.latched || age_ticks > self.timeout_ticks;
         Applied {
             torque: if safe {
-                brake_torque(&self.brake, w, self.latched)
+                brake_torque(&self.brake, w)
             } else {
                 torque
             },
             age_ticks,
             safe,
-            latched: self.latched,
         }
     }
 }
@@ -259,7 +244,7 @@ mod tests {
 
     #[test]
     fn a_latched_safe_state_never_releases() {
-        let mut w = TorqueWatchdog::new(20);
+        let mut w = TorqueWatchdog::with_brake(20, brake());
         w.offer(cmd(10, 2.0));
         assert!(!w.is_latched());
         w.latch_safe();
@@ -267,7 +252,11 @@ mod tests {
         w.offer(cmd(11, 2.0));
         let a = w.torque_for(11, STILL);
         assert_eq!((a.torque, a.safe, a.age_ticks), ([0.0; 2], true, 0));
-        assert_eq!(a.safe_state(), 2);
+        assert_eq!(
+            w.torque_for(11, [40.0, 1.0]).torque,
+            [-200.0, 0.0],
+            "the brake's rule"
+        );
     }
 
     fn brake() -> Brake {
@@ -279,19 +268,20 @@ mod tests {
     }
 
     /// The brake by itself: zero within the safe speed, −k times the excess beyond it, against
-    /// the wheel's motion, capped at the limit; latched, to a stop; k = 0 coasts.
+    /// the wheel's motion, capped at the limit; k = 0 coasts.
     #[test]
     fn the_brake_takes_the_excess_over_the_safe_speed() {
         let b = brake();
-        assert_eq!(brake_torque(&b, [29.0, -30.0], false), [0.0, 0.0]);
-        assert_eq!(brake_torque(&b, [40.0, -35.0], false), [-200.0, 100.0]);
-        assert_eq!(brake_torque(&b, [10.0, -2.0], true), [-200.0, 40.0]);
+        assert_eq!(brake_torque(&b, [29.0, -30.0]), [0.0, 0.0]);
+        assert_eq!(brake_torque(&b, [40.0, -35.0]), [-200.0, 100.0]);
         let capped = Brake { limit: 20.0, ..b };
-        assert_eq!(brake_torque(&capped, [40.0, -100.0], false), [-20.0, 20.0]);
-        assert_eq!(
-            brake_torque(&Brake::COAST, [150.0, -150.0], true),
-            [0.0, 0.0]
-        );
+        assert_eq!(brake_torque(&capped, [40.0, -100.0]), [-20.0, 20.0]);
+        assert_eq!(brake_torque(&Brake::COAST, [150.0, -150.0]), [0.0, 0.0]);
+        // Zero is +0.0, bit for bit (the logs and the campaign's judge compare bits): at the
+        // safe speed itself, and coasting.
+        let bits = |t: [f64; 2]| t.map(f64::to_bits);
+        assert_eq!(bits(brake_torque(&b, [30.0, -30.0])), [0, 0]);
+        assert_eq!(bits(brake_torque(&Brake::COAST, [5.0, -5.0])), [0, 0]);
         let c = Config::default();
         assert_eq!(Brake::from_config(&c), b);
         let mut limited = c;
@@ -300,19 +290,17 @@ mod tests {
     }
 
     /// The watchdog applies the brake exactly while it is safe, from the wheel speeds it is
-    /// given; the flag of *plant/truth* says timeout (1) or latched (2).
+    /// given.
     #[test]
     fn the_safe_state_applies_the_brake_of_the_wheel_speeds() {
         let mut w = TorqueWatchdog::with_brake(2, brake());
         w.offer(cmd(0, 3.0));
         let fast = [50.0, -10.0];
         let a = w.torque_for(2, fast);
-        assert_eq!((a.torque, a.safe, a.safe_state()), ([3.0, -3.0], false, 0));
+        assert_eq!((a.torque, a.safe), ([3.0, -3.0], false));
         let a = w.torque_for(3, fast);
-        assert_eq!((a.torque, a.safe, a.safe_state()), ([-400.0, 0.0], true, 1));
-        w.latch_safe();
-        let a = w.torque_for(3, fast);
-        assert_eq!((a.torque, a.safe_state()), ([-1000.0, 200.0], 2));
+        assert_eq!((a.torque, a.safe), ([-400.0, 0.0], true));
+        assert_eq!(w.torque_for(3, STILL).torque, [0.0, 0.0]);
     }
 
     #[test]

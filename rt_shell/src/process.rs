@@ -57,7 +57,7 @@ pub fn announce_and_wait(
 pub struct Commands {
     /// STOP: finish, report, exit.
     pub stop: bool,
-    /// SAFE: a loop died; the plant latches its safe state (the brake to a stop).
+    /// SAFE: a loop died; the plant latches its safe state.
     pub safe: bool,
 }
 

@@ -106,7 +106,7 @@ impl SimPublishers {
             disturbance: r.disturbance,
             applied_torque: r.tau,
             torque_age_ticks: r.applied.age_ticks,
-            safe_state: r.applied.safe_state(),
+            safe_state: r.applied.safe as u8,
             _pad: [0; 7],
         }));
         if let Some(o) = &r.outer {

@@ -476,7 +476,7 @@ mod tests {
                 let brake = plant::watchdog::Brake::from_config(&c);
                 assert_eq!(
                     r.tau,
-                    plant::watchdog::brake_torque(&brake, w, false),
+                    plant::watchdog::brake_torque(&brake, w),
                     "tick {}",
                     r.k
                 );

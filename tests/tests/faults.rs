@@ -94,7 +94,7 @@ fn safety_rules_act_as_specified_on_a_real_run() {
             if safe {
                 safe_ticks += 1;
                 let w = wheels[&t.header.state_seq];
-                let want = plant::watchdog::brake_torque(&brake, w, false);
+                let want = plant::watchdog::brake_torque(&brake, w);
                 assert!(
                     (0..2).all(|i| t.applied_torque[i].to_bits() == want[i].to_bits()),
                     "tick {}: safe state with wheels {w:?} but torque {:?}, the brake gives {want:?}",

@@ -40,8 +40,6 @@ pub struct TruthFact {
     pub publish_mono_ns: u64,
     /// Safe-state flag.
     pub safe: bool,
-    /// The safe state is latched (`safe_state` = 2: SAFE, a loop died).
-    pub latched: bool,
     /// Torque age, ticks.
     pub age_ticks: u64,
     /// Applied torque, N·m.
@@ -55,7 +53,7 @@ impl TruthFact {
     /// (`plant::watchdog::brake_torque`, bit for bit); ticks without their state are not judged.
     fn brake_mismatch(&self, brake: &Brake) -> Option<[f64; 2]> {
         let w = self.wheels.filter(|_| self.safe)?;
-        let want = brake_torque(brake, w, self.latched);
+        let want = brake_torque(brake, w);
         let same = (0..2).all(|i| self.applied[i].to_bits() == want[i].to_bits());
         (!same).then_some(want)
     }
@@ -456,7 +454,6 @@ mod tests {
                     tick: k,
                     publish_mono_ns: k * MS,
                     safe,
-                    latched: false,
                     age_ticks: if safe { 3 } else { 0 },
                     applied: if safe { [0.0; 2] } else { [1.0, 2.0] },
                     wheels: Some([5.0, -5.0]),
@@ -553,25 +550,18 @@ mod tests {
         assert!(all.contains("no gap event for plant"), "{all}");
     }
 
-    /// The safe state's torque is judged against the brake of the logged wheel speeds: the
-    /// excess over the safe speed on a timeout, to a stop when latched; a tick without its
-    /// state is not judged.
+    /// The safe state's torque is judged against the brake of the logged wheel speeds: zero
+    /// within the safe speed, the excess braked beyond it; a tick without its state is not
+    /// judged.
     #[test]
     fn a_safe_tick_must_apply_the_brake_of_its_wheel_speeds() {
         let b = limits().brake;
         let mut t = truths(Some(10), 20)[10];
+        assert_eq!(t.brake_mismatch(&b), None, "within the safe speed: zero");
         t.wheels = Some([40.0, -3.0]);
+        assert_eq!(t.brake_mismatch(&b), Some([-200.0, 0.0]), "coasting");
         t.applied = [-200.0, 0.0];
         assert_eq!(t.brake_mismatch(&b), None);
-        t.applied = [0.0, 0.0];
-        assert_eq!(t.brake_mismatch(&b), Some([-200.0, 0.0]), "coasting");
-        t.latched = true;
-        t.applied = [-200.0, 0.0];
-        assert_eq!(
-            t.brake_mismatch(&b),
-            Some([-800.0, 60.0]),
-            "latched: to a stop"
-        );
         t.wheels = None;
         assert_eq!(t.brake_mismatch(&b), None);
         let mut running = truths(None, 1)[0];

@@ -302,7 +302,6 @@ fn truths_of(log: &Path) -> Vec<TruthFact> {
                 tick: t.header.state_seq,
                 publish_mono_ns: t.header.publish_mono_ns,
                 safe: t.safe_state != 0,
-                latched: t.safe_state == 2,
                 age_ticks: t.torque_age_ticks,
                 applied: t.applied_torque,
                 wheels: wheels.get(&t.header.state_seq).copied(),

@@ -53,7 +53,7 @@ pub enum EventKind {
         /// The loops' common time zero, CLOCK_MONOTONIC ns.
         start_mono_ns: u64,
     },
-    /// The plant reported its safe state (the brake to a stop) after a failure.
+    /// The plant reported its safe state after a failure.
     SafeState,
     /// The watchdog thread saw a loop die and sent SAFE to the plant.
     SafeSent {
@@ -142,10 +142,10 @@ impl fmt::Display for SupervisorEvent {
                 if *mlocked { "on" } else { "off" }
             ),
             EventKind::Start { start_mono_ns } => write!(f, "start at {start_mono_ns} ns"),
-            EventKind::SafeState => write!(f, "plant in its safe state (braking to a stop)"),
+            EventKind::SafeState => write!(f, "plant in its safe state"),
             EventKind::SafeSent { process } => write!(
                 f,
-                "{process} died: SAFE sent, the plant latches its safe state (brake to a stop)"
+                "{process} died: SAFE sent, the plant latches its safe state"
             ),
             EventKind::Gap {
                 process,

@@ -14,7 +14,7 @@
 //!    reap children (a child that exits unexpectedly is a failure naming it), check the age of
 //!    each child's newest message against `realtime.heartbeat_timeout_ms`, check divergence.
 //! 4. Stop when the plant has published its last tick, on SIGINT/SIGTERM, or on failure. On a
-//!    failure in realtime, first wait (bounded) until `plant/truth` shows the (braking) safe
+//!    failure in realtime, first wait (bounded) until `plant/truth` shows the safe
 //!    state. Publish STOP, reap every child (SIGKILL after a grace period), read their timing
 //!    reports, remove the run's shared memory and directory, and return the summary.
 

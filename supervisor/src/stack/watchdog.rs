@@ -7,7 +7,7 @@
 //! blocks in `ppoll` on them. When one becomes readable while the watchdog is armed, the thread
 //! publishes SAFE on *supervisor/control* (its own iceoryx2 node and publisher: the topic has two
 //! publishers, this one and the supervisor's main thread), which the plant reads at its next tick
-//! and latches (`plant::watchdog::TorqueWatchdog::latch_safe`): the brake to a stop without waiting for
+//! and latches (`plant::watchdog::TorqueWatchdog::latch_safe`): its safe state without waiting for
 //! the torque timeout. It then reports the death to the main thread, which names the process and
 //! stops the run. The main thread disarms it before it publishes STOP, so the normal exits at the
 //! end of a run send nothing. The thread never spins: one `ppoll` with a 20 ms timeout per turn
