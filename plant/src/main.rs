@@ -178,15 +178,13 @@ impl Plant {
     /// Publishes truth for tick k with the watchdog's torque over [t_k, t_k+1), then integrates
     /// to k+1. Returns false when the state is no longer finite.
     fn integrate(&mut self, k: u64) -> anyhow::Result<bool> {
-        let applied = self
-            .watchdog
-            .torque_for(k, [self.state.w_r, self.state.w_l]);
         let Applied {
             torque: tau,
             age_ticks: age,
             safe,
-            ..
-        } = applied;
+        } = self
+            .watchdog
+            .torque_for(k, [self.state.w_r, self.state.w_l]);
         self.safe_ticks += safe as u64;
         let dt = self.schedule.dt(1);
         let t = self.schedule.time_of(k);

@@ -455,8 +455,8 @@ mod tests {
 
     /// A 250 ms stall of the velocity loop from t = 1 s, by its effect: no inner step inside
     /// the window and steps again after it; the plant's watchdog hands the torque to its brake
-    /// once it is older than the timeout, exactly until the loop answers again; the position loop holds
-    /// (no step) while the velocity loop is silent and restarts after; the run is
+    /// once it is older than the timeout, exactly until the loop answers again; the position
+    /// loop holds (no step) while the velocity loop is silent and restarts after; the run is
     /// deterministic.
     #[test]
     fn an_inner_stall_makes_the_plant_safe_and_the_loops_restart() {
