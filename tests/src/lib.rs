@@ -279,10 +279,20 @@ pub mod stack_support {
             alive
         }
 
-        /// Waits for the end; returns the output and every stderr line.
+        /// Waits for the end; returns the output and every stderr line. The reader thread may
+        /// not have read the last lines when the child exits (a race seen once in CI: the
+        /// summary's last lines missing), so this reads on until the pipe closes (every process
+        /// holding it has exited), for at most 10 s.
         pub fn finish(mut self) -> (Output, String) {
             let o = self.child.wait_with_output().expect("wait");
-            self.seen.extend(self.lines.try_iter());
+            let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+            loop {
+                let left = deadline.saturating_duration_since(std::time::Instant::now());
+                match self.lines.recv_timeout(left) {
+                    Ok(line) => self.seen.push(line),
+                    Err(_) => break,
+                }
+            }
             (o, self.seen.join("\n"))
         }
     }

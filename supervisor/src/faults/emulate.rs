@@ -11,8 +11,9 @@
 //! k = 0 … phases − 1. Each run is judged as the real campaign judges a stall's outcome
 //! ([`super::judge`]): no divergence, and a steady-state mean error within 10 % (or 5 mm) of
 //! the reference run's, the same configuration without a stall. What the simulator cannot do
-//! (stalls of the plant or of all three, kills, NaN, load, the plant's safe state) is left to
-//! the real campaign and listed as not emulated. Deterministic: the same configuration gives the
+//! (stalls of the plant or of all three, kills, NaN, load) is left to the real campaign and
+//! listed as not emulated; so are the checks of the plant's safe state in its log (the
+//! simulated plant runs the same watchdog and brake, `plant::watchdog`). Deterministic: the same configuration gives the
 //! same table, bit for bit, whatever the number of threads.
 
 use super::judge::steady_tolerance_m;
