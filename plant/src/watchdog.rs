@@ -123,11 +123,6 @@ impl TorqueWatchdog {
         Self::with_brake(cfg.torque_timeout_ticks(), Brake::from_config(cfg))
     }
 
-    /// The safe state's brake.
-    pub fn brake(&self) -> Brake {
-        self.brake
-    }
-
     /// The timeout, plant ticks.
     pub fn timeout_ticks(&self) -> u64 {
         self.timeout_ticks

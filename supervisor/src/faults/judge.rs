@@ -50,10 +50,14 @@ pub struct TruthFact {
 
 impl TruthFact {
     /// A safe tick whose torque is not the drive's brake of its wheel speeds
-    /// (`plant::watchdog::brake_torque`, bit for bit); ticks without their state are not judged.
+    /// (`plant::watchdog::brake_torque`, bit for bit), returning what the brake gives. A tick
+    /// whose *plant/state* is not in the log is held to zero torque, the brake's torque at any
+    /// speed within the safe speed.
     fn brake_mismatch(&self, brake: &Brake) -> Option<[f64; 2]> {
-        let w = self.wheels.filter(|_| self.safe)?;
-        let want = brake_torque(brake, w);
+        if !self.safe {
+            return None;
+        }
+        let want = self.wheels.map_or([0.0; 2], |w| brake_torque(brake, w));
         let same = (0..2).all(|i| self.applied[i].to_bits() == want[i].to_bits());
         (!same).then_some(want)
     }
@@ -551,8 +555,8 @@ mod tests {
     }
 
     /// The safe state's torque is judged against the brake of the logged wheel speeds: zero
-    /// within the safe speed, the excess braked beyond it; a tick without its state is not
-    /// judged.
+    /// within the safe speed, the excess braked beyond it; a tick without its state is held to
+    /// zero.
     #[test]
     fn a_safe_tick_must_apply_the_brake_of_its_wheel_speeds() {
         let b = limits().brake;
@@ -563,6 +567,12 @@ mod tests {
         t.applied = [-200.0, 0.0];
         assert_eq!(t.brake_mismatch(&b), None);
         t.wheels = None;
+        assert_eq!(
+            t.brake_mismatch(&b),
+            Some([0.0, 0.0]),
+            "no state: zero expected"
+        );
+        t.applied = [0.0, 0.0];
         assert_eq!(t.brake_mismatch(&b), None);
         let mut running = truths(None, 1)[0];
         running.wheels = Some([100.0, 100.0]);
