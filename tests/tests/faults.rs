@@ -496,3 +496,27 @@ fn the_emulated_campaign_judges_every_phase() {
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("20 of 20 emulated runs failed"));
 }
+
+/// `faults --emulate --quick --scenario heart`: the heart's quick runs are 30 s (its approach
+/// from the start's cusp takes longer than the oval's), and the default law passes the
+/// velocity-loop case at every phase; the runs' length is in the JSON. With 10 s runs it passed
+/// at 1 of 20 (`faults::plan::QUICK_HEART_DURATION_S`).
+#[test]
+fn the_hearts_quick_campaign_passes_with_the_default_law() {
+    let o = supervisor()
+        .args([
+            "faults",
+            "--emulate",
+            "--quick",
+            "--scenario",
+            "heart",
+            "--json",
+        ])
+        .output()
+        .expect("spawn supervisor faults --emulate");
+    let j = json(&o);
+    assert_eq!(o.status.code(), Some(0), "{j}");
+    assert_eq!(j["cases"][0]["name"], "stall-inner_loop-250ms", "{j}");
+    assert_eq!(j["cases"][0]["passed"], 20, "{j}");
+    assert_eq!(j["cases"][0]["at_s"][0], 3.75, "{j}");
+}

@@ -76,7 +76,7 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
     let mut cfg = a.config.load()?;
     let mut duration = cfg.duration_s();
     if a.quick {
-        duration = duration.min(plan::QUICK_DURATION_S);
+        duration = duration.min(plan::quick_duration_s(cfg.scenario.name));
         cfg.scenario.duration_s = Some(duration);
     }
     let mut cases = plan::plan(duration, a.quick);

@@ -1,5 +1,6 @@
 //! The cases of a fault campaign, as data: one entry per fault, with when it is injected.
 
+use msgs::config::ScenarioKind;
 use serde::Serialize;
 
 /// The processes a fault can target.
@@ -84,12 +85,27 @@ impl Case {
     }
 }
 
-/// The longest run of `--quick`, s. At 8 s (stalls at 1.0, 1.4 and 1.8 s, the steady window
-/// from 4 s) the default law's 250 ms velocity-loop case passed for 5 of 20 stall times 13 ms
-/// apart (`supervisor sim --stall`, the emulation of the real stack): its recovery was still
-/// in the window, and the verdict was the stall's phase. At 10 s it passes for 20 of 20
-/// (steady Δ +1.3 to +3.3 mm against 7.6 mm allowed).
+/// The longest run of `--quick` on the oval, s. At 8 s (stalls at 1.0, 1.4 and 1.8 s, the
+/// steady window from 4 s) the default law's 250 ms velocity-loop case passed for 5 of 20 stall
+/// times 13 ms apart (`supervisor sim --stall`, the emulation of the real stack): its recovery
+/// was still in the window, and the verdict was the stall's phase. At 10 s it passes for 20 of
+/// 20 (steady Δ +1.3 to +3.3 mm against 7.6 mm allowed).
 pub const QUICK_DURATION_S: f64 = 10.0;
+
+/// The longest run of `--quick` on the heart, s. The heart starts at a cusp, off the reference,
+/// and its approach takes longer: with 10 s runs (stalls at 1.25, 1.75, 2.25 s, window from 5 s)
+/// the default law's 250 ms velocity-loop case passed for 1 of 20 stall phases and its 100 ms
+/// one for 0 (the recovery still in the window, +45 mm median), with 20 s runs for 14 and 20, with
+/// 30 s runs for 20 and 20 (BENCHMARKS.md, "`faults --quick` on the heart").
+pub const QUICK_HEART_DURATION_S: f64 = 30.0;
+
+/// The longest run of `--quick` for a scenario, s.
+pub fn quick_duration_s(scenario: ScenarioKind) -> f64 {
+    match scenario {
+        ScenarioKind::Oval => QUICK_DURATION_S,
+        ScenarioKind::Heart => QUICK_HEART_DURATION_S,
+    }
+}
 
 /// The cases for a run of `duration_s`: the full campaign, or the `quick` subset.
 ///
@@ -214,5 +230,19 @@ mod tests {
         assert_eq!(plan(20.0, false)[1].at_s, 5.0);
         assert_eq!(q[3].label(), "SIGKILL inner_loop");
         assert_eq!(q[3].targets(), vec!["inner_loop"]);
+    }
+
+    /// The heart's quick runs are longer than the oval's, and neither is longer than its
+    /// scenario's own run.
+    #[test]
+    fn the_quick_length_is_the_scenarios() {
+        assert_eq!(quick_duration_s(ScenarioKind::Oval), 10.0);
+        assert_eq!(quick_duration_s(ScenarioKind::Heart), 30.0);
+        for k in [ScenarioKind::Oval, ScenarioKind::Heart] {
+            assert!(quick_duration_s(k) <= k.default_duration_s());
+        }
+        let q = plan(quick_duration_s(ScenarioKind::Heart), true);
+        assert_eq!(q[2].name, "stall-inner_loop-250ms");
+        assert_eq!(q[2].at_s, 3.75);
     }
 }
