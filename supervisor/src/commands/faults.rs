@@ -10,9 +10,10 @@ use supervisor::faults::{plan, CampaignOptions};
 pub struct FaultsArgs {
     #[command(flatten)]
     pub config: ConfigArgs,
-    /// A subset in under a minute: the reference, SIGSTOP of all three for 100 ms, SIGSTOP of
-    /// the velocity loop for 250 ms, SIGKILL of the velocity loop, NaN from it, SIGKILL of the
-    /// supervisor; each run 10 s.
+    /// A subset: the reference, SIGSTOP of all three for 100 ms, SIGSTOP of the velocity loop
+    /// for 250 ms, SIGKILL of the velocity loop, NaN from it, SIGKILL of the supervisor; each
+    /// run 10 s on the oval (under a minute), 30 s on the heart (its approach is longer; about
+    /// three minutes).
     #[arg(long)]
     pub quick: bool,
     /// Print one JSON object instead of the table.
