@@ -384,6 +384,12 @@ pub(super) const SWEEP_CRAB_C2: &str = "crab_c2";
 pub(super) const SWEEP_CRAB_HOLD: &str = "crab_hold_share";
 /// The approach-error bound of the new controller at the target torque limit.
 pub(super) const SWEEP_CRAB_APPROACH: &str = "crab_approach_error";
+/// The slip scale near the paper's conditions, for the new controller.
+pub(super) const SWEEP_CRAB_SLIP: &str = "crab_slip";
+/// The plant's model error near the paper's 20 %, for the new controller.
+pub(super) const SWEEP_CRAB_UNCERTAINTY: &str = "crab_uncertainty";
+/// The outer-loop rate of the new controller.
+pub(super) const SWEEP_CRAB_OUTER_RATE: &str = "crab_outer_rate";
 /// The torque limit of the targets, N·m (a point of [`SWEEP_TORQUE_LIMIT`]).
 pub(super) const TARGET_TORQUE_NM: f64 = 20.0;
 /// The key a rate-grid sweep fixes to name its inner rate (§5.6 lists every such sweep).
@@ -621,7 +627,55 @@ pub const SWEEPS: &[Sweep] = &[
         rows: LIMITED_ROWS,
         panels: LIMITED_PANELS,
     },
+    Sweep {
+        id: SWEEP_CRAB_SLIP,
+        title: "The new controller (outer_mode = crab) near the paper's slip (SPEC §2 slip × s)",
+        param: "slip scale s (1)",
+        key: "plant.slip_scale",
+        values: &[0.8, 0.9, 0.95, 1.0, 1.05, 1.1, 1.2],
+        quick_values: &[1.0],
+        fixed: &[],
+        variants: CRAB,
+        log_x: false,
+        full_only: false,
+        lookahead_rows: false,
+        rows: TRACKING_ROWS,
+        panels: CRAB_NEAR_PANELS,
+    },
+    Sweep {
+        id: SWEEP_CRAB_UNCERTAINTY,
+        title: "The new controller (outer_mode = crab) near the paper's 20 % model error",
+        param: "uncertainty u (1)",
+        key: "plant.uncertainty",
+        values: &[0.1, 0.15, 0.19, 0.2, 0.21, 0.25, 0.3],
+        quick_values: &[0.2],
+        fixed: &[],
+        variants: CRAB,
+        log_x: false,
+        full_only: false,
+        lookahead_rows: false,
+        rows: TRACKING_ROWS,
+        panels: CRAB_NEAR_PANELS,
+    },
+    Sweep {
+        id: SWEEP_CRAB_OUTER_RATE,
+        title: "The new controller's (outer_mode = crab) outer-loop rate (plant and inner loop at 1000 Hz)",
+        param: "outer rate (Hz)",
+        key: "rates.outer_hz",
+        values: &[125.0, 200.0, 250.0, 500.0, 1000.0],
+        quick_values: &[250.0],
+        fixed: &[],
+        variants: CRAB,
+        log_x: true,
+        full_only: false,
+        lookahead_rows: false,
+        rows: TRACKING_ROWS,
+        panels: CRAB_NEAR_PANELS,
+    },
 ];
+
+/// The panels of the new controller's sweeps near the paper's conditions.
+const CRAB_NEAR_PANELS: &[Measure] = &[Measure::SteadyMean, Measure::TrackingMax, Measure::CuspMax];
 
 impl Sweep {
     /// The value this sweep fixes for `key`, if it fixes it.
@@ -808,6 +862,23 @@ mod tests {
         }
     }
 
+    /// The sweeps near the paper's conditions pass through the base configuration's point (the
+    /// case that the targets table checks), in the full report and in `--quick`.
+    #[test]
+    fn the_sweeps_near_the_paper_hold_its_point() {
+        let base = Config::default();
+        for (id, at) in [
+            (SWEEP_CRAB_SLIP, base.plant.slip_scale),
+            (SWEEP_CRAB_UNCERTAINTY, base.plant.uncertainty),
+            (SWEEP_CRAB_OUTER_RATE, f64::from(base.rates.outer_hz)),
+        ] {
+            let sw = SWEEPS.iter().find(|s| s.id == id).unwrap();
+            assert!(sw.values.contains(&at), "{id}: {at}");
+            assert_eq!(sw.quick_values, &[at], "{id}");
+            assert_eq!(sw.variants, CRAB, "{id}");
+        }
+    }
+
     #[test]
     fn the_named_entries_exist() {
         for id in [
@@ -819,6 +890,9 @@ mod tests {
             SWEEP_LOOKAHEAD_CRAB,
             SWEEP_CRAB_HOLD,
             SWEEP_CRAB_APPROACH,
+            SWEEP_CRAB_SLIP,
+            SWEEP_CRAB_UNCERTAINTY,
+            SWEEP_CRAB_OUTER_RATE,
         ] {
             assert_eq!(SWEEPS.iter().filter(|s| s.id == id).count(), 1, "{id}");
         }

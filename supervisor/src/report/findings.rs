@@ -10,8 +10,9 @@
 use super::cases::{
     value_text, Sweep, Variant, ALL, BOTH, EXTRA_NOMINAL, EXTRA_ONREF, EXTRA_ONREF_CRAB,
     EXTRA_SMC_SLOW_INNER, INNER_RATE_KEY, L_VALUES, PAPER, SCENARIOS, SWEEPS, SWEEP_CRAB_C2,
-    SWEEP_LOOKAHEAD, SWEEP_LOOKAHEAD_CRAB, SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE, SWEEP_SLIP,
-    SWEEP_TORQUE_LIMIT, TARGET_TORQUE_NM, V_CRAB, V_DOB, V_SMC,
+    SWEEP_CRAB_OUTER_RATE, SWEEP_CRAB_SLIP, SWEEP_CRAB_UNCERTAINTY, SWEEP_LOOKAHEAD,
+    SWEEP_LOOKAHEAD_CRAB, SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE, SWEEP_SLIP, SWEEP_TORQUE_LIMIT,
+    TARGET_TORQUE_NM, V_CRAB, V_DOB, V_SMC,
 };
 use super::manoeuvre;
 use super::markdown::Figures;
@@ -806,6 +807,7 @@ fn new_controller(
     cusp_orbit_budget(w, outcomes, figs, quick)?;
     crab_lookahead_sweep(w, outcomes);
     crab_c2_sweep(w, outcomes);
+    crab_near_the_paper(w, outcomes);
     Ok(())
 }
 
@@ -1910,24 +1912,124 @@ fn crab_lookahead_sweep(w: &mut String, outcomes: &[Outcome]) {
     let _ = writeln!(w);
 }
 
-/// §5.7, last: the C2 sweep of the new controller against the five targets without a torque
-/// limit (oval steady mean ≤ 5 mm, steady max ≤ 10 mm, settled within 2 cm; heart tracking mean
+/// §5.7: the C2 sweep of the new controller against the five targets without a torque limit
+/// (oval steady mean ≤ 5 mm, steady max ≤ 10 mm, settled within 2 cm; heart tracking mean
 /// ≤ 5 mm, tracking max ≤ 20 mm).
 fn crab_c2_sweep(w: &mut String, outcomes: &[Outcome]) {
-    let oval = sweep_points(outcomes, SWEEP_CRAB_C2, ScenarioKind::Oval, &V_CRAB);
-    let heart = sweep_points(outcomes, SWEEP_CRAB_C2, ScenarioKind::Heart, &V_CRAB);
-    if oval.is_empty() || heart.is_empty() {
-        return;
-    }
-    let _ = writeln!(
-        w,
+    let intro = format!(
         "The position-loop gain of the new controller (`{SWEEP_CRAB_C2}`, §4; the paper's \
          C2 = 2 is kept by every other run). Each value against the five targets without a \
          torque limit:\n"
     );
+    let Some(all) = crab_targets_along(w, outcomes, SWEEP_CRAB_C2, "C2 (1/s)", &intro) else {
+        return;
+    };
     let _ = writeln!(
         w,
-        "| C2 (1/s) | oval steady mean / max (mm) | oval settles | heart tracking mean / max (mm) | targets met |"
+        "\n{}\n",
+        if all.is_empty() {
+            "No swept C2 meets all five targets without a torque limit.".to_string()
+        } else {
+            format!(
+                "All five targets without a torque limit are met at C2 = {} 1/s (a faster \
+                 position loop than the paper's 2 1/s; `--set controller.dob.c2=…`); the \
+                 torque-limit targets are not (the sweep above and the tables of this \
+                 section are at C2 = 2).",
+                all.join(", ")
+            )
+        }
+    );
+}
+
+/// §5.7, last: how far the targets hold near the paper's conditions (the slip's scale, the
+/// model error, the outer rate), each value against the five targets without a limit.
+fn crab_near_the_paper(w: &mut String, outcomes: &[Outcome]) {
+    let mut any = false;
+    for (id, header, what, at) in [
+        (SWEEP_CRAB_SLIP, "slip scale", "slip scale", "1"),
+        (SWEEP_CRAB_UNCERTAINTY, "uncertainty", "uncertainty", "0.2"),
+        (
+            SWEEP_CRAB_OUTER_RATE,
+            "outer rate (Hz)",
+            "outer rate",
+            "250 Hz",
+        ),
+    ] {
+        let intro = if any {
+            String::new()
+        } else {
+            "How far the five targets without a torque limit hold near the paper's conditions \
+             (the sweeps `crab_slip`, `crab_uncertainty` and `crab_outer_rate` above; slip 1, \
+             uncertainty 0.2 and 250 Hz are the case that the targets table checks). Every value against the \
+             five targets:\n"
+                .to_string()
+        };
+        let Some(all) = crab_targets_along(w, outcomes, id, header, &intro) else {
+            continue;
+        };
+        any = true;
+        let n = sweep_points(outcomes, id, ScenarioKind::Oval, &V_CRAB).len();
+        let _ = writeln!(
+            w,
+            "\nAll five met at {} of {n} values of the {what} ({}; the targets table's: {at}).\n",
+            all.len(),
+            if all.is_empty() {
+                "none".to_string()
+            } else {
+                all.join(", ")
+            }
+        );
+    }
+    if !any {
+        return;
+    }
+    let heart: Vec<f64> = [
+        SWEEP_CRAB_SLIP,
+        SWEEP_CRAB_UNCERTAINTY,
+        SWEEP_CRAB_OUTER_RATE,
+    ]
+    .iter()
+    .flat_map(|id| sweep_points(outcomes, id, ScenarioKind::Heart, &V_CRAB))
+    .filter(|(_, o)| o.ok())
+    .map(|(_, o)| o.metrics.error.tracking_max_m)
+    .collect();
+    if let (Some(lo), Some(hi)) = (
+        heart.iter().copied().reduce(f64::min),
+        heart.iter().copied().reduce(f64::max),
+    ) {
+        let _ = writeln!(
+            w,
+            "Over these {} heart runs the tracking max goes from {:.1} to {:.1} mm: it is the \
+             recovery after the cusps, the chaotic transient named at the start of this section, so the \
+             heart's targets met at the paper's point are not a margin around it.\n",
+            heart.len(),
+            1e3 * lo,
+            1e3 * hi
+        );
+    }
+}
+
+/// The table of a sweep of the new controller against the five targets without a torque
+/// limit, after `intro`; the values (as printed) that meet all five, or None when the sweep
+/// has not run on both scenarios.
+fn crab_targets_along(
+    w: &mut String,
+    outcomes: &[Outcome],
+    id: &str,
+    param: &str,
+    intro: &str,
+) -> Option<Vec<String>> {
+    let oval = sweep_points(outcomes, id, ScenarioKind::Oval, &V_CRAB);
+    let heart = sweep_points(outcomes, id, ScenarioKind::Heart, &V_CRAB);
+    if oval.is_empty() || heart.is_empty() {
+        return None;
+    }
+    if !intro.is_empty() {
+        let _ = writeln!(w, "{intro}");
+    }
+    let _ = writeln!(
+        w,
+        "| {param} | oval steady mean / max (mm) | oval settles | heart tracking mean / max (mm) | targets met |"
     );
     let _ = writeln!(w, "|---|---|---|---|---|");
     let mut all = Vec::new();
@@ -1967,19 +2069,5 @@ fn crab_c2_sweep(w: &mut String, outcomes: &[Outcome]) {
             cell(h, he.tracking_mean_m, he.tracking_max_m),
         );
     }
-    let _ = writeln!(
-        w,
-        "\n{}\n",
-        if all.is_empty() {
-            "No swept C2 meets all five targets without a torque limit.".to_string()
-        } else {
-            format!(
-                "All five targets without a torque limit are met at C2 = {} 1/s (a faster \
-                 position loop than the paper's 2 1/s; `--set controller.dob.c2=…`); the \
-                 torque-limit targets are not (the sweep above and the tables of this \
-                 section are at C2 = 2).",
-                all.join(", ")
-            )
-        }
-    );
+    Some(all)
 }
