@@ -17,7 +17,10 @@
 //! direction of a standing robot means nothing) and while it is beyond
 //! ±`controller.crab.max_angle_rad` (then M moves against the direction of travel, as while the
 //! robot turns round, which is no crab angle; holding keeps the estimate continuous).
-//! The estimator also gives α̂'s rate over the last step, for the exact derivative of D'.
+//! The estimator also gives α̂'s rate over the last step, for the exact derivative of D': the
+//! rate of the direction of M's velocity where α̂ follows it, 0 where α̂ is held, and no rate for
+//! the jump of a held estimate that follows again (that jump, fed forward, once asked for
+//! 336–2 159 rad/s at a heart's cusp; BENCHMARKS.md).
 //!
 //! The lead (`controller.crab.lead_filter_s` > 0). A first-order filter lags a steadily
 //! turning angle by τ·α̇, and on the oval α turns at 1 rad/s, which left M τ·α̇·l ≈ 6 mm off D
@@ -96,6 +99,10 @@ pub struct CrabEstimator {
     prev: Option<[f64; 3]>,
     vel: Option<[f64; 2]>,
     yaw_rate: Option<f64>,
+    /// The direction of M's filtered velocity from the direction of travel at the last step
+    /// where M was fast enough to have one, rad: α̂'s rate is measured from it, not from a held
+    /// estimate.
+    dir: Option<f64>,
     alpha: f64,
     sign: f64,
     /// α̂'s rate, low-passed over `lead_filter_s`.
@@ -118,6 +125,7 @@ impl CrabEstimator {
             prev: None,
             vel: None,
             yaw_rate: None,
+            dir: None,
             alpha: 0.0,
             sign: 1.0,
             rate_lp: 0.0,
@@ -195,6 +203,7 @@ impl CrabEstimator {
         if a.alpha.abs() > self.params.flip_angle_rad {
             self.sign = -self.sign;
             self.alpha = wrap_pi(self.alpha + std::f64::consts::PI);
+            self.dir = self.dir.map(|d| wrap_pi(d + std::f64::consts::PI));
             // The direction of M's velocity did not move: α̂'s rate is unchanged.
             return (
                 CrabAngle {
@@ -254,8 +263,10 @@ impl CrabEstimator {
         if s != self.sign {
             self.sign = s;
             self.alpha = 0.0;
+            self.dir = None;
         }
-        let before = self.alpha;
+        // α̂'s rate over this step: that of the direction of M's velocity where α̂ follows it.
+        let mut rate = 0.0;
         if let Some(p) = self.prev.filter(|_| dt > 0.0 && dt.is_finite()) {
             let (vx, vy) = ((pose[0] - p[0]) / dt, (pose[1] - p[1]) / dt);
             let turn = wrap_pi(pose[2] - p[2]);
@@ -278,18 +289,25 @@ impl CrabEstimator {
                 // travel, e.g. while it turns round): hold the last estimate rather than clip.
                 let a = (s * v[1]).atan2(s * v[0]);
                 if free || a.abs() <= self.params.max_angle_rad {
+                    // Measured from the velocity's direction at the previous step, which is
+                    // α̂ itself unless α̂ was held there: a held estimate that starts to follow
+                    // again jumps, and that jump is no motion (fed forward as a rate, through
+                    // D' and v1, the jump from a held −1.34 rad to a free −2.83 rad at a
+                    // heart's cusp asked for 336 rad/s, and the direction it reversed then
+                    // chattered for three steps at up to 2 159 rad/s).
+                    if let Some(d) = self.dir {
+                        rate = wrap_pi(a - d) / dt;
+                    }
                     self.alpha = a;
                 }
+                self.dir = Some(a);
+            } else {
+                self.dir = None;
             }
         }
         if dt > 0.0 && dt.is_finite() || self.prev.is_none() {
             self.prev = Some(pose);
         }
-        let rate = if self.prev.is_some() && dt > 0.0 && dt.is_finite() {
-            wrap_pi(self.alpha - before) / dt
-        } else {
-            0.0
-        };
         CrabAngle {
             alpha: self.alpha,
             rate,
@@ -718,15 +736,46 @@ mod tests {
         assert_eq!(near.update(v(deg(100.0)), 0.0, 0.2), (-1.0, true));
     }
 
+    /// A held estimate that follows M's velocity again (the reference reaching full speed,
+    /// `update_reversing`) jumps to the velocity's direction; that jump is no motion and is
+    /// not reported as a rate (its rate fed D' and v1: 336 rad/s asked at a heart's cusp, and
+    /// the direction then reversed back and forth for three steps). M moving steadily
+    /// sideways: the rate is 0 while held and 0 after the jump.
+    #[test]
+    fn a_held_estimate_that_follows_again_jumps_without_a_rate() {
+        let mut est = CrabEstimator::new(params());
+        let dt = 0.004;
+        let mut p = [0.0, 0.0, 0.0];
+        est.update(p, dt);
+        for _ in 0..300 {
+            p[1] += 1.0 * dt; // 1 m/s to the left of the heading: π/2, beyond the 0.8 bound.
+            est.update(p, dt);
+        }
+        let held = est.update(p, dt);
+        assert!(held.alpha <= 0.8, "held at the bound: {held:?}");
+        p[1] += dt;
+        let (a, reversed) = est.update_reversing(p, dt, 1.0);
+        assert!(!reversed, "π/2 is within flip_angle 1.7");
+        assert!(
+            (a.alpha - std::f64::consts::FRAC_PI_2).abs() < 1e-3,
+            "{a:?}"
+        );
+        assert!(a.rate.abs() < 1e-6, "the jump is no rate: {a:?}");
+        p[1] += dt;
+        let (b, _) = est.update_reversing(p, dt, 1.0);
+        assert!(b.rate.abs() < 1e-6, "{b:?}");
+    }
+
     #[test]
     fn held_beyond_the_bound_and_at_low_speed_and_first_pose_is_zero() {
         let mut est = CrabEstimator::new(params());
         assert_eq!(est.update([0.0, 0.0, 0.0], 0.004).alpha, 0.0, "first pose");
-        // 0.6 rad of crab (below the 0.8 bound): taken.
+        // 0.6 rad of crab (below the 0.8 bound): taken. The first direction of M's velocity
+        // is a value, not a motion: no rate (from the initial 0 it would be 150 rad/s).
         let (c, s) = (0.6f64.cos(), 0.6f64.sin());
         let a = est.update([0.004 * c, 0.004 * s, 0.0], 0.004);
         assert!((a.alpha - 0.6).abs() < 1e-12);
-        assert!((a.rate - 0.6 / 0.004).abs() < 1e-9);
+        assert_eq!(a.rate, 0.0);
         // Then pure sideways motion (atan2 = π/2, beyond the bound): held, not clipped.
         let mut p = [0.004 * c, 0.004 * s, 0.0];
         let mut last = a;
