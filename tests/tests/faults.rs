@@ -465,14 +465,7 @@ fn a_host_stall_in_the_reference_run_sends_it_for_a_second_attempt() {
 /// limit none (exit 1, the table says 0/20 and names the cases left to the real stack).
 #[test]
 fn the_emulated_campaign_judges_every_phase() {
-    let o = supervisor()
-        .args(["faults", "--emulate", "--quick", "--json"])
-        .output()
-        .expect("spawn supervisor faults --emulate");
-    let j = json(&o);
-    assert_eq!(o.status.code(), Some(0), "{j}");
-    assert_eq!(j["cases"][0]["name"], "stall-inner_loop-250ms", "{j}");
-    assert_eq!(j["cases"][0]["passed"], 20, "{j}");
+    let j = quick_emulation_passes(&[]);
     assert_eq!(j["runs_failed"], 0, "{j}");
     let o = supervisor()
         .args([
@@ -503,20 +496,21 @@ fn the_emulated_campaign_judges_every_phase() {
 /// at 1 of 20 (`faults::plan::QUICK_HEART_DURATION_S`).
 #[test]
 fn the_hearts_quick_campaign_passes_with_the_default_law() {
+    let j = quick_emulation_passes(&["--scenario", "heart"]);
+    assert_eq!(j["cases"][0]["at_s"][0], 3.75, "{j}");
+}
+
+/// `faults --emulate --quick --json` plus `args`: exit 0, and its one emulated case, the
+/// velocity loop's 250 ms stall, passes at all 20 phases. The JSON.
+fn quick_emulation_passes(args: &[&str]) -> serde_json::Value {
     let o = supervisor()
-        .args([
-            "faults",
-            "--emulate",
-            "--quick",
-            "--scenario",
-            "heart",
-            "--json",
-        ])
+        .args(["faults", "--emulate", "--quick", "--json"])
+        .args(args)
         .output()
         .expect("spawn supervisor faults --emulate");
     let j = json(&o);
     assert_eq!(o.status.code(), Some(0), "{j}");
     assert_eq!(j["cases"][0]["name"], "stall-inner_loop-250ms", "{j}");
     assert_eq!(j["cases"][0]["passed"], 20, "{j}");
-    assert_eq!(j["cases"][0]["at_s"][0], 3.75, "{j}");
+    j
 }

@@ -627,55 +627,61 @@ pub const SWEEPS: &[Sweep] = &[
         rows: LIMITED_ROWS,
         panels: LIMITED_PANELS,
     },
-    Sweep {
-        id: SWEEP_CRAB_SLIP,
-        title: "The new controller (outer_mode = crab) near the paper's slip (SPEC §2 slip × s)",
-        param: "slip scale s (1)",
-        key: "plant.slip_scale",
-        values: &[0.8, 0.9, 0.95, 1.0, 1.05, 1.1, 1.2],
-        quick_values: &[1.0],
-        fixed: &[],
-        variants: CRAB,
-        log_x: false,
-        full_only: false,
-        lookahead_rows: false,
-        rows: TRACKING_ROWS,
-        panels: CRAB_NEAR_PANELS,
-    },
-    Sweep {
-        id: SWEEP_CRAB_UNCERTAINTY,
-        title: "The new controller (outer_mode = crab) near the paper's 20 % model error",
-        param: "uncertainty u (1)",
-        key: "plant.uncertainty",
-        values: &[0.1, 0.15, 0.19, 0.2, 0.21, 0.25, 0.3],
-        quick_values: &[0.2],
-        fixed: &[],
-        variants: CRAB,
-        log_x: false,
-        full_only: false,
-        lookahead_rows: false,
-        rows: TRACKING_ROWS,
-        panels: CRAB_NEAR_PANELS,
-    },
-    Sweep {
-        id: SWEEP_CRAB_OUTER_RATE,
-        title: "The new controller's (outer_mode = crab) outer-loop rate (plant and inner loop at 1000 Hz)",
-        param: "outer rate (Hz)",
-        key: "rates.outer_hz",
-        values: &[125.0, 200.0, 250.0, 500.0, 1000.0],
-        quick_values: &[250.0],
-        fixed: &[],
-        variants: CRAB,
-        log_x: true,
-        full_only: false,
-        lookahead_rows: false,
-        rows: TRACKING_ROWS,
-        panels: CRAB_NEAR_PANELS,
-    },
+    crab_near(
+        SWEEP_CRAB_SLIP,
+        "The new controller (outer_mode = crab) near the paper's slip (SPEC §2 slip × s)",
+        ("slip scale s (1)", "plant.slip_scale"),
+        &[0.8, 0.9, 0.95, 1.0, 1.05, 1.1, 1.2],
+        &[1.0],
+        false,
+    ),
+    crab_near(
+        SWEEP_CRAB_UNCERTAINTY,
+        "The new controller (outer_mode = crab) near the paper's 20 % model error",
+        ("uncertainty u (1)", "plant.uncertainty"),
+        &[0.1, 0.15, 0.19, 0.2, 0.21, 0.25, 0.3],
+        &[0.2],
+        false,
+    ),
+    crab_near(
+        SWEEP_CRAB_OUTER_RATE,
+        "The new controller's (outer_mode = crab) outer-loop rate (plant and inner loop at 1000 Hz)",
+        ("outer rate (Hz)", "rates.outer_hz"),
+        &[125.0, 200.0, 250.0, 500.0, 1000.0],
+        &[250.0],
+        true,
+    ),
 ];
 
 /// The panels of the new controller's sweeps near the paper's conditions.
 const CRAB_NEAR_PANELS: &[Measure] = &[Measure::SteadyMean, Measure::TrackingMax, Measure::CuspMax];
+
+/// A sweep of the new controller near the paper's conditions: `crab` only, the tracking rows,
+/// `quick` its one point (the base configuration's, which the targets table checks).
+const fn crab_near(
+    id: &'static str,
+    title: &'static str,
+    (param, key): (&'static str, &'static str),
+    values: &'static [f64],
+    quick: &'static [f64],
+    log_x: bool,
+) -> Sweep {
+    Sweep {
+        id,
+        title,
+        param,
+        key,
+        values,
+        quick_values: quick,
+        fixed: &[],
+        variants: CRAB,
+        log_x,
+        full_only: false,
+        lookahead_rows: false,
+        rows: TRACKING_ROWS,
+        panels: CRAB_NEAR_PANELS,
+    }
+}
 
 impl Sweep {
     /// The value this sweep fixes for `key`, if it fixes it.
