@@ -884,6 +884,13 @@ fn at_most(
     })
 }
 
+/// The issue's targets without a torque limit, mm: oval steady mean and max, heart tracking mean
+/// and max (and the oval settles within the 2 cm band).
+const OVAL_STEADY_MEAN_MM: f64 = 5.0;
+const OVAL_STEADY_MAX_MM: f64 = 10.0;
+const HEART_TRACKING_MEAN_MM: f64 = 5.0;
+const HEART_TRACKING_MAX_MM: f64 = 20.0;
+
 /// §5.7, the targets of the issue as a met/not-met table.
 fn targets_table(w: &mut String, outcomes: &[Outcome]) {
     let oval = paper(outcomes, ScenarioKind::Oval, &V_CRAB);
@@ -899,14 +906,14 @@ fn targets_table(w: &mut String, outcomes: &[Outcome]) {
         &format!("oval, {free}"),
         "steady mean",
         oval,
-        5.0,
+        OVAL_STEADY_MEAN_MM,
         |o| Some(o.metrics.error.steady_mean_m),
     ));
     push(at_most(
         &format!("oval, {free}"),
         "steady max",
         oval,
-        10.0,
+        OVAL_STEADY_MAX_MM,
         |o| Some(o.metrics.error.steady_max_m),
     ));
     push(oval.map(|o| {
@@ -939,14 +946,14 @@ fn targets_table(w: &mut String, outcomes: &[Outcome]) {
         &format!("heart, {free}"),
         "tracking mean",
         heart,
-        5.0,
+        HEART_TRACKING_MEAN_MM,
         |o| Some(o.metrics.error.tracking_mean_m),
     ));
     push(at_most(
         &format!("heart, {free}"),
         "tracking max",
         heart,
-        20.0,
+        HEART_TRACKING_MAX_MM,
         |o| Some(o.metrics.error.tracking_max_m),
     ));
     push(at_most(
@@ -1944,25 +1951,42 @@ fn crab_c2_sweep(w: &mut String, outcomes: &[Outcome]) {
 /// §5.7, last: how far the targets hold near the paper's conditions (the slip's scale, the
 /// model error, the outer rate), each value against the five targets without a limit.
 fn crab_near_the_paper(w: &mut String, outcomes: &[Outcome]) {
-    let mut any = false;
-    for (id, header, what, at) in [
-        (SWEEP_CRAB_SLIP, "slip scale", "slip scale", "1"),
-        (SWEEP_CRAB_UNCERTAINTY, "uncertainty", "uncertainty", "0.2"),
+    let Some(base) = paper(outcomes, ScenarioKind::Oval, &V_CRAB).map(|o| &o.job.cfg) else {
+        return;
+    };
+    // Each sweep: its id, the table's header, its name in the text, and the paper case's value.
+    let near = [
+        (
+            SWEEP_CRAB_SLIP,
+            "slip scale",
+            "slip scale",
+            format!("{}", base.plant.slip_scale),
+        ),
+        (
+            SWEEP_CRAB_UNCERTAINTY,
+            "uncertainty",
+            "uncertainty",
+            format!("{}", base.plant.uncertainty),
+        ),
         (
             SWEEP_CRAB_OUTER_RATE,
             "outer rate (Hz)",
             "outer rate",
-            "250 Hz",
+            format!("{} Hz", base.rates.outer_hz),
         ),
-    ] {
+    ];
+    let mut any = false;
+    for (id, header, what, at) in &near {
         let intro = if any {
             String::new()
         } else {
-            "How far the five targets without a torque limit hold near the paper's conditions \
-             (the sweeps `crab_slip`, `crab_uncertainty` and `crab_outer_rate` above; slip 1, \
-             uncertainty 0.2 and 250 Hz are the case that the targets table checks). Every value against the \
-             five targets:\n"
-                .to_string()
+            format!(
+                "How far the five targets without a torque limit hold near the paper's \
+                 conditions (the sweeps `crab_slip`, `crab_uncertainty` and `crab_outer_rate` \
+                 above; slip {}, uncertainty {} and {} are the case that the targets table \
+                 checks). Every value against the five targets:\n",
+                near[0].3, near[1].3, near[2].3
+            )
         };
         let Some(all) = crab_targets_along(w, outcomes, id, header, &intro) else {
             continue;
@@ -1983,16 +2007,12 @@ fn crab_near_the_paper(w: &mut String, outcomes: &[Outcome]) {
     if !any {
         return;
     }
-    let heart: Vec<f64> = [
-        SWEEP_CRAB_SLIP,
-        SWEEP_CRAB_UNCERTAINTY,
-        SWEEP_CRAB_OUTER_RATE,
-    ]
-    .iter()
-    .flat_map(|id| sweep_points(outcomes, id, ScenarioKind::Heart, &V_CRAB))
-    .filter(|(_, o)| o.ok())
-    .map(|(_, o)| o.metrics.error.tracking_max_m)
-    .collect();
+    let heart: Vec<f64> = near
+        .iter()
+        .flat_map(|(id, ..)| sweep_points(outcomes, id, ScenarioKind::Heart, &V_CRAB))
+        .filter(|(_, o)| o.ok())
+        .map(|(_, o)| o.metrics.error.tracking_max_m)
+        .collect();
     if let (Some(lo), Some(hi)) = (
         heart.iter().copied().reduce(f64::min),
         heart.iter().copied().reduce(f64::max),
@@ -2047,11 +2067,11 @@ fn crab_targets_along(
         let e = &o.metrics.error;
         let he = &h.metrics.error;
         let met = [
-            o.ok() && e.steady_mean_m <= 0.005,
-            o.ok() && e.steady_max_m <= 0.010,
+            o.ok() && 1e3 * e.steady_mean_m <= OVAL_STEADY_MEAN_MM,
+            o.ok() && 1e3 * e.steady_max_m <= OVAL_STEADY_MAX_MM,
             o.ok() && o.metrics.settling_s.is_some(),
-            h.ok() && he.tracking_mean_m <= 0.005,
-            h.ok() && he.tracking_max_m <= 0.020,
+            h.ok() && 1e3 * he.tracking_mean_m <= HEART_TRACKING_MEAN_MM,
+            h.ok() && 1e3 * he.tracking_max_m <= HEART_TRACKING_MAX_MM,
         ];
         let n = met.iter().filter(|m| **m).count();
         if n == met.len() {
