@@ -31,6 +31,7 @@ pub mod crab;
 pub mod disturbance;
 pub mod gate;
 pub mod governor;
+pub mod plan;
 pub mod trajectory;
 
 use crab::{CrabAngle, CrabEstimator, Direction};

@@ -28,6 +28,7 @@ use inner_loop::{VelocityController, VelocityOutput};
 use msgs::config::{ClockMode, Config};
 use msgs::schedule::Schedule;
 use outer_loop::gate::{OuterDecision, OuterGate};
+use outer_loop::plan::PlanFollower;
 use outer_loop::{Measured, PositionController, PositionOutput, Trajectory};
 use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, Slip, State};
@@ -198,6 +199,8 @@ pub struct Simulator {
     stalls: Vec<(StalledLoop, u64, u64)>,
     /// With stalls: the reference of this tick, handed to the velocity loop at the next.
     pending_ref: Option<RefSample>,
+    /// Plans whose v_d replaces the position law's where they span ([`Simulator::with_plans`]).
+    plans: Option<PlanFollower>,
 }
 
 impl Simulator {
@@ -220,7 +223,17 @@ impl Simulator {
             k: 0,
             stalls: Vec::new(),
             pending_ref: None,
+            plans: None,
         }
+    }
+
+    /// The same run with the position law's v_d replaced, wherever one of `plans` spans the
+    /// time, by the plan's (`outer_loop::plan`; the law still steps, so it keeps its state, and
+    /// takes over again after the plan). For the report's cusp manoeuvres, which know the slip
+    /// ahead: an oracle's, not the stack's.
+    pub fn with_plans(mut self, plans: PlanFollower) -> Simulator {
+        self.plans = Some(plans);
+        self
     }
 
     /// A simulator that emulates `stalls` of the loop processes (module doc). Without stalls it
@@ -274,7 +287,10 @@ impl Simulator {
                     pose: [s.x, s.y, s.theta],
                     wheel_speed: [s.w_r, s.w_l],
                 };
-                let o = self.outer.step(t, &m, step.dt);
+                let mut o = self.outer.step(t, &m, step.dt);
+                if let Some(v) = self.plans.as_ref().and_then(|p| p.v_d(t, m.pose)) {
+                    o.v_d = v;
+                }
                 let r = Some(RefSample {
                     state_seq: k,
                     v_ref: o.v_d,
@@ -400,6 +416,58 @@ mod tests {
         let mut v = Vec::new();
         sim.run(|r| v.push(*r)).expect("finishes");
         v
+    }
+
+    /// A plan made of a run's own motion (its poses and the wheel speeds it achieved), fed back
+    /// over 4–6 s of the oval, keeps the robot on that motion; a plan moved 5 cm sideways pulls
+    /// it over, to within a centimetre by the plan's end; outside the plan the law is in charge
+    /// (before it, the run is the plain one bit for bit).
+    #[test]
+    fn a_plan_replaces_the_position_law_over_its_span() {
+        use outer_loop::plan::{PlanGains, PlanKnot};
+        let c = cfg(7.0);
+        let plain = records(&mut Simulator::new(&c));
+        let gains = PlanGains {
+            k_x: 2.0,
+            k_y: 6.0,
+            k_theta: 4.0,
+        };
+        let plan = |shift: f64| {
+            let knots: Vec<PlanKnot> = plain
+                .iter()
+                .filter(|r| (4.0..=6.0).contains(&r.t))
+                .map(|r| PlanKnot {
+                    t: r.t,
+                    m: [r.state.x + shift, r.state.y],
+                    theta: r.state.theta,
+                    v_d: [r.state.w_r, r.state.w_l],
+                })
+                .collect();
+            PlanFollower::new(vec![knots], gains, c.robot.r, c.robot.b)
+        };
+        let gap = |a: &TickRecord, m: [f64; 2]| (a.state.x - m[0]).hypot(a.state.y - m[1]);
+        for (shift, within) in [(0.0, 0.005), (0.05, 0.01)] {
+            let follower = plan(shift);
+            let run = records(&mut Simulator::new(&c).with_plans(follower.clone()));
+            let before = run.iter().zip(&plain).take_while(|(r, _)| r.t < 4.0);
+            assert!(before.clone().count() > 3000);
+            assert!(before.into_iter().all(|(r, p)| r.state == p.state));
+            let end = run
+                .iter()
+                .rfind(|r| r.t <= 6.0)
+                .expect("a tick in the plan");
+            let k = follower.at(end.t).expect("spanned");
+            assert!(
+                gap(end, k.m) < within,
+                "{shift}: {} m off the plan",
+                gap(end, k.m)
+            );
+            if shift > 0.0 {
+                // Pulled away from the plain run's path towards the shifted plan.
+                let p = plain.iter().find(|p| p.t == end.t).expect("same ticks");
+                assert!(gap(end, [p.state.x, p.state.y]) > 0.04);
+            }
+        }
     }
 
     #[test]

@@ -1476,7 +1476,7 @@ fn cusp_leaving(
                 let manoeuvre = if quick {
                     None
                 } else {
-                    manoeuvre::best(model, traj, (from, to), end, AIM_CUSP_M)
+                    manoeuvre::best(model, traj, (from, to), end, AIM_CUSP_M, None)
                 };
                 let (steps, iters) = manoeuvre::REFINE_PASSES;
                 let refined = manoeuvre.as_ref().and_then(|(_, m, _)| {
@@ -1733,6 +1733,14 @@ fn cusp_leaving(
             steps = manoeuvre::STEPS,
             iters = manoeuvre::REFINE_PASSES.1,
             fine = manoeuvre::CHECK_FACTOR,
+        );
+        let f = super::followed::follow(&o.job.cfg, AIM_CUSP_M, CUSP_MARGIN_S);
+        super::followed::write(
+            w,
+            &f,
+            &o.job.cfg,
+            cusps,
+            (AIM_CUSP_M, CUSP_MARGIN_S, TARGET_TORQUE_NM),
         );
     }
     if let Some(fig) = figure {

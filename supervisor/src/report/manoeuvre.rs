@@ -427,6 +427,36 @@ impl Refined {
         path
     }
 
+    /// The plan for `outer_loop::plan` at `factor` times as many knots ([`Refined::resampled`]):
+    /// M's place, the heading and the wheel speeds of (1) inverted under the plant's slip
+    /// (`plant::Model::wheel_speeds_for`), at each knot.
+    pub fn plan_knots(
+        &self,
+        model: &Model,
+        traj: Trajectory,
+        factor: usize,
+    ) -> Vec<outer_loop::plan::PlanKnot> {
+        let span = (self.heading.t0, self.heading.t1);
+        let knots = self.resampled(factor);
+        let n = knots.len() - 1;
+        let mut path = vec![traj.sample(span.0).p];
+        trace(model, traj, span, &knots, |m| path.push(m));
+        knots
+            .iter()
+            .zip(path)
+            .enumerate()
+            .map(|(i, (k, m))| {
+                let t = knot_time(span, i, n);
+                outer_loop::plan::PlanKnot {
+                    t,
+                    m,
+                    theta: k.theta,
+                    v_d: model.wheel_speeds_for(t, k.fwd, k.yaw_rate),
+                }
+            })
+            .collect()
+    }
+
     /// The same path at `factor` times as many knots: θ and θ̇ from the heading's curves, ϑ
     /// interpolated linearly between the programme's knots. [`follow`] on it checks the plan
     /// at a finer step than the one it was optimised at.
@@ -596,14 +626,16 @@ fn pass(problem: &Cost, x: Vec<f64>, step: f64, iters: u64) -> Vec<f64> {
 
 /// The manoeuvre of least peak torque found that keeps |D − M| ≤ `max_radius` and ends on D
 /// (to [`ACCEPT_M`]), around the slow interval [from, to], over the pads of [`PADS_S`] that stay
-/// within [0, `end`], the drive directions at both ends and −1, 0, +1 extra turns: (pad, the
-/// manoeuvre, how it goes). None if no search ends within the bounds. Deterministic.
+/// within [0, `end`], the drive directions at both ends (at the start only `start_dir`, if
+/// given) and −1, 0, +1 extra turns: (pad, the manoeuvre, how it goes). None if no search ends
+/// within the bounds. Deterministic.
 pub(super) fn best(
     model: &Model,
     traj: Trajectory,
     (from, to): (f64, f64),
     end: f64,
     max_radius: f64,
+    start_dir: Option<f64>,
 ) -> Option<(f64, Manoeuvre, Outcome)> {
     use rayon::prelude::*;
     let dirs = [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)];
@@ -611,6 +643,7 @@ pub(super) fn best(
         .into_iter()
         .filter(|pad| from - pad >= 0.0 && to + pad <= end)
         .flat_map(|pad| dirs.map(|d| (pad, d)))
+        .filter(|&(_, d)| start_dir.is_none_or(|s| s == d.0))
         .flat_map(|(pad, d)| [-1.0, 0.0, 1.0].map(|turns| (pad, d, turns)))
         .collect();
     // Each start on its own; the pick below goes in the starts' order, so the result does not
@@ -713,7 +746,7 @@ mod tests {
         let model = Model::from_config(&Config::default());
         let traj = Trajectory::Heart;
         let iv = super::super::orbit::slow_interval(&model, traj, 60.0, 80.0).expect("slow");
-        let (pad, m, o) = best(&model, traj, iv, 80.0, 0.3).expect("a manoeuvre");
+        let (pad, m, o) = best(&model, traj, iv, 80.0, 0.3, None).expect("a manoeuvre");
         assert!(o.radius <= 0.301 && o.end_miss <= 1e-3, "{o:?}");
         assert!(o.torque < 20.0, "{o:?}");
         assert!(PADS_S.contains(&pad));
@@ -722,7 +755,10 @@ mod tests {
             o,
             "the outcome is the manoeuvre's own"
         );
-        assert_eq!(best(&model, traj, iv, 80.0, 0.3).map(|b| b.2), Some(o));
+        assert_eq!(
+            best(&model, traj, iv, 80.0, 0.3, None).map(|b| b.2),
+            Some(o)
+        );
     }
 
     /// The programme on one heading (the Hermite curve without bumps at 60 s): its speed

@@ -43,6 +43,7 @@
 
 mod cases;
 mod findings;
+mod followed;
 mod manoeuvre;
 mod markdown;
 mod orbit;
