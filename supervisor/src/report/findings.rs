@@ -1494,7 +1494,8 @@ fn cusp_leaving(
             })
         })
         .collect();
-    let figure = cusp_plan_figure(o, model, &found);
+    let followed = (!quick).then(|| super::followed::follow(&o.job.cfg, AIM_CUSP_M, CUSP_MARGIN_S));
+    let figure = cusp_plan_figure(o, model, &found, followed.as_ref());
     type Circle = Option<(f64, orbit::Leaving)>;
     let mut rows: Vec<String> = Vec::new();
     let mut fit: Vec<String> = Vec::new();
@@ -1734,14 +1735,15 @@ fn cusp_leaving(
             iters = manoeuvre::REFINE_PASSES.1,
             fine = manoeuvre::CHECK_FACTOR,
         );
-        let f = super::followed::follow(&o.job.cfg, AIM_CUSP_M, CUSP_MARGIN_S);
-        super::followed::write(
-            w,
-            &f,
-            &o.job.cfg,
-            cusps,
-            (AIM_CUSP_M, CUSP_MARGIN_S, TARGET_TORQUE_NM),
-        );
+        if let Some(f) = &followed {
+            super::followed::write(
+                w,
+                f,
+                &o.job.cfg,
+                cusps,
+                (AIM_CUSP_M, CUSP_MARGIN_S, TARGET_TORQUE_NM),
+            );
+        }
     }
     if let Some(fig) = figure {
         let path = figs.draw("cusp_plans.png", &fig)?;
@@ -1755,8 +1757,10 @@ fn cusp_leaving(
             if quick {
                 ""
             } else {
-                ", and M on the manoeuvre from the track and back with the forward speed free \
-                 (it starts and ends on D)"
+                ", M on the manoeuvre from the track and back with the forward speed free \
+                 (it starts and ends on D), and M in the run with the manoeuvres fed through the \
+                 loops (each searched again for the run's drive direction, so at a cusp where \
+                 the run drives the other way it is another manoeuvre than the one drawn)"
             }
         );
     }
@@ -1784,7 +1788,12 @@ struct CuspPlans {
 /// The figure of [`cusp_leaving`]: per cusp with a plan, one x–y panel with D over the cusp's
 /// ±[`CUSP_MARGIN_S`], M in `o`'s run (re-simulated with its trace), M on the plan and M on the
 /// refined manoeuvre from the track and back.
-fn cusp_plan_figure(o: &Outcome, model: &plant::Model, found: &[CuspPlans]) -> Option<Figure> {
+fn cusp_plan_figure(
+    o: &Outcome,
+    model: &plant::Model,
+    found: &[CuspPlans],
+    followed: Option<&super::followed::FollowedRun>,
+) -> Option<Figure> {
     let traj = Trajectory::of(ScenarioKind::Heart);
     let mut job = o.job.clone();
     job.capture = true;
@@ -1830,6 +1839,19 @@ fn cusp_plan_figure(o: &Outcome, model: &plant::Model, found: &[CuspPlans]) -> O
                     plots::color(2),
                 ));
                 title += &format!("; manoeuvre {:.1} N·m", r.fine.torque);
+            }
+            if let Some(f) = followed.filter(|f| f.cusps.iter().any(|x| x.cusp == c)) {
+                let m: Vec<(f64, f64)> = f
+                    .rows
+                    .iter()
+                    .filter(|r| (r.t - c).abs() <= CUSP_MARGIN_S)
+                    .map(|r| (r.x, r.y))
+                    .collect();
+                series.push(Series::line(
+                    format!("M, manoeuvres fed through the loops at {TARGET_TORQUE_NM} N·m"),
+                    m,
+                    plots::color(3),
+                ));
             }
             let mut panel = Panel::new(title, "x (m)", "y (m)", series);
             panel.equal_aspect = true;

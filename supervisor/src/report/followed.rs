@@ -62,6 +62,8 @@ pub(super) struct FollowedRun {
     pub diverged_t: Option<f64>,
     /// The largest |D − M| within the margin of every cusp after the start, with the cusp, m.
     pub cusp_max: Option<(f64, f64)>,
+    /// The run's trace (up to a divergence).
+    pub rows: Vec<TraceRow>,
 }
 
 /// The run of `cfg` with `plans` in force: its rows, and when it diverged.
@@ -167,6 +169,7 @@ pub(super) fn follow(cfg: &Config, max_radius: f64, margin: f64) -> FollowedRun 
         no_end,
         diverged_t,
         cusp_max,
+        rows,
     }
 }
 
