@@ -129,7 +129,8 @@ pub mod stack_support {
     static ONE_STACK: Mutex<()> = Mutex::new(());
 
     /// Serialises the tests that start real-time stacks (2 vCPUs: concurrent stacks would
-    /// distort each other's rates).
+    /// distort each other's rates), and with them the tests that load every core (the
+    /// emulated fault campaigns), which would starve a stack's catch-up.
     pub fn one_stack_at_a_time() -> MutexGuard<'static, ()> {
         ONE_STACK.lock().unwrap_or_else(|e| e.into_inner())
     }

@@ -465,6 +465,10 @@ fn a_host_stall_in_the_reference_run_sends_it_for_a_second_attempt() {
 /// limit none (exit 1, the table says 0/20 and names the cases left to the real stack).
 #[test]
 fn the_emulated_campaign_judges_every_phase() {
+    // The emulation runs its phases on every core (rayon): not beside a real-time stack of
+    // another test, whose catch-up it starves (measured in CI: 10 of 200 catch-up ticks safe in
+    // `a_stalled_plant_catches_up_with_the_loops_closed`, which allows 5).
+    let _one = one_stack_at_a_time();
     let j = quick_emulation_passes(&[]);
     assert_eq!(j["runs_failed"], 0, "{j}");
     let o = supervisor()
@@ -496,6 +500,8 @@ fn the_emulated_campaign_judges_every_phase() {
 /// at 1 of 20 (`faults::plan::QUICK_HEART_DURATION_S`).
 #[test]
 fn the_hearts_quick_campaign_passes_with_the_default_law() {
+    // On every core, as above.
+    let _one = one_stack_at_a_time();
     let j = quick_emulation_passes(&["--scenario", "heart"]);
     assert_eq!(j["cases"][0]["at_s"][0], 3.75, "{j}");
 }

@@ -269,12 +269,32 @@ pub(super) fn write(
             list.join(", ")
         );
     }
+    // Where the lateral slip changes sign within a manoeuvre (sampled every 10 ms): there a
+    // plan made from the slip at its start would have it wrong in sign.
+    let flips: Vec<String> = f
+        .cusps
+        .iter()
+        .filter(|c| {
+            let n = ((c.span.1 - c.span.0) / 0.01).ceil() as usize;
+            let (lo, hi) = (0..=n)
+                .map(|i| eta((c.span.0 + i as f64 * 0.01).min(c.span.1)))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), e| {
+                    (a.min(e), b.max(e))
+                });
+            lo < 0.0 && hi > 0.0
+        })
+        .map(|c| format!("{} s", c.cusp))
+        .collect();
     let _ = writeln!(
         w,
         "{verdict} So what `crab` lacks for the aim is the plan, not the loops' ability to carry \
-         one out; and a plan needs the slip over the seconds ahead (the table's η̇ changes sign \
-         or by more than its size within each manoeuvre), which the loops learn only as it \
-         comes.\n"
+         one out; and a plan needs the slip over the seconds ahead, which the loops learn only \
+         as it comes (the lateral slip changes sign within the manoeuvre at: {}).\n",
+        if flips.is_empty() {
+            "none".to_string()
+        } else {
+            flips.join(", ")
+        }
     );
 }
 
