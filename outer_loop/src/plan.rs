@@ -35,6 +35,14 @@ pub struct PlanGains {
     pub k_theta: f64,
 }
 
+/// The gains the report follows its manoeuvres with: k_x = 2 1/s (the paper's C2), k_θ = 4 1/s,
+/// k_y = 6 1/(m·s).
+pub const TRACKING_GAINS: PlanGains = PlanGains {
+    k_x: 2.0,
+    k_y: 6.0,
+    k_theta: 4.0,
+};
+
 /// Plans over disjoint spans, each a list of knots in time order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanFollower {
@@ -108,11 +116,7 @@ mod tests {
         }
     }
 
-    const GAINS: PlanGains = PlanGains {
-        k_x: 2.0,
-        k_y: 6.0,
-        k_theta: 4.0,
-    };
+    const GAINS: PlanGains = TRACKING_GAINS;
 
     /// Between knots the plan is interpolated (the heading the short way round); outside every
     /// plan there is none.

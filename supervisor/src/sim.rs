@@ -424,14 +424,9 @@ mod tests {
     /// (before it, the run is the plain one bit for bit).
     #[test]
     fn a_plan_replaces_the_position_law_over_its_span() {
-        use outer_loop::plan::{PlanGains, PlanKnot};
+        use outer_loop::plan::{PlanKnot, TRACKING_GAINS};
         let c = cfg(7.0);
         let plain = records(&mut Simulator::new(&c));
-        let gains = PlanGains {
-            k_x: 2.0,
-            k_y: 6.0,
-            k_theta: 4.0,
-        };
         let plan = |shift: f64| {
             let knots: Vec<PlanKnot> = plain
                 .iter()
@@ -443,7 +438,7 @@ mod tests {
                     v_d: [r.state.w_r, r.state.w_l],
                 })
                 .collect();
-            PlanFollower::new(vec![knots], gains, c.robot.r, c.robot.b)
+            PlanFollower::new(vec![knots], TRACKING_GAINS, c.robot.r, c.robot.b)
         };
         let gap = |a: &TickRecord, m: [f64; 2]| (a.state.x - m[0]).hypot(a.state.y - m[1]);
         for (shift, within) in [(0.0, 0.005), (0.05, 0.01)] {

@@ -1494,7 +1494,7 @@ fn cusp_leaving(
             })
         })
         .collect();
-    let followed = (!quick).then(|| super::followed::follow(&o.job.cfg, AIM_CUSP_M, CUSP_MARGIN_S));
+    let followed = (!quick).then(|| super::followed::follow(&o.job.cfg, AIM_CUSP_M));
     let figure = cusp_plan_figure(o, model, &found, followed.as_ref());
     type Circle = Option<(f64, orbit::Leaving)>;
     let mut rows: Vec<String> = Vec::new();

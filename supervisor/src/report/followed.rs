@@ -3,28 +3,23 @@
 //! Theory of operation. [`manoeuvre`]'s manoeuvres are paths of M, checked against (2) with the
 //! plant's own masses, and they know the slip ahead. This runs the heart again at the torque
 //! limit with `crab`, with the position law's v_d replaced, around each cusp with an end, by the
-//! manoeuvre's wheel speeds plus a tracking law on the pose (`outer_loop::plan`, [`GAINS`]),
-//! through the stack's velocity loop (the `inner_loop` library: its DOB, the nominal masses, the
-//! limit) and the plant. The cusps go in time order: each manoeuvre is searched again for the drive direction that the run
-//! with the earlier manoeuvres has a pad ([`manoeuvre::PADS_S`]) before the slow interval, since
-//! a manoeuvre that starts forwards cannot take over from a robot driving backwards. A
-//! measurement of what a plan is worth to the loops, not a controller: the plan and its wheel
-//! speeds use the slip ahead (an oracle).
+//! manoeuvre's wheel speeds plus a tracking law on the pose (`outer_loop::plan`, with its
+//! `TRACKING_GAINS`), through the stack's velocity loop (the `inner_loop` library: its DOB, the
+//! nominal masses, the limit) and the plant. The cusps go in time order: each manoeuvre is
+//! searched again for the drive direction that the run with the earlier manoeuvres has a pad
+//! ([`manoeuvre::PADS_S`]) before the slow interval, since a manoeuvre that starts forwards
+//! cannot take over from a robot driving backwards. A measurement of what a plan is worth to the
+//! loops, not a controller: the plan and its wheel speeds use the slip ahead (an oracle).
 
+use super::run::CuspWindows;
 use super::{manoeuvre, orbit};
 use crate::sim::Simulator;
 use crate::trace::TraceRow;
 use msgs::config::Config;
-use outer_loop::plan::{PlanFollower, PlanGains, PlanKnot};
+use outer_loop::plan::{PlanFollower, PlanKnot, TRACKING_GAINS as GAINS};
 use outer_loop::Trajectory;
 use plant::Model;
 
-/// The tracking law's gains (k_x 1/s, k_y 1/(m·s), k_θ 1/s).
-pub(super) const GAINS: PlanGains = PlanGains {
-    k_x: 2.0,
-    k_y: 6.0,
-    k_theta: 4.0,
-};
 /// The plan's knots, at this many times the manoeuvre's ([`manoeuvre::Refined::resampled`]).
 const FACTOR: usize = 4;
 
@@ -84,17 +79,9 @@ fn drive_dir(rows: &[TraceRow], t: f64) -> Option<f64> {
     Some(if fwd >= 0.0 { 1.0 } else { -1.0 })
 }
 
-/// The largest |D − M| over the rows within `margin` of `t`.
-fn error_near(rows: &[TraceRow], t: f64, margin: f64) -> f64 {
-    rows.iter()
-        .filter(|r| (r.t - t).abs() <= margin)
-        .map(|r| (r.x_d - r.x).hypot(r.y_d - r.y))
-        .fold(0.0, f64::max)
-}
-
 /// The heart of `cfg` with the manoeuvres of `max_radius` fed forward around its cusps (module
-/// doc); `margin` is the cusp window's half width, s.
-pub(super) fn follow(cfg: &Config, max_radius: f64, margin: f64) -> FollowedRun {
+/// doc).
+pub(super) fn follow(cfg: &Config, max_radius: f64) -> FollowedRun {
     let model = Model::from_config(cfg);
     let traj = Trajectory::of(cfg.scenario.name);
     let end = cfg.duration_s();
@@ -128,6 +115,9 @@ pub(super) fn follow(cfg: &Config, max_radius: f64, margin: f64) -> FollowedRun 
         }
     }
     let (rows, diverged_t) = run(cfg, &plans);
+    // The max |D − M| within the cusp margin of each cusp after the start, as the metrics take it.
+    let near = CuspWindows::of(&rows, &cusps).error_max_per_cusp_m;
+    let error_at = |c: f64| near.iter().find(|x| x.0 == c).map_or(0.0, |x| x.1);
     let follower = PlanFollower::new(plans, GAINS, cfg.robot.r, cfg.robot.b);
     let per_cusp = found
         .into_iter()
@@ -150,18 +140,15 @@ pub(super) fn follow(cfg: &Config, max_radius: f64, margin: f64) -> FollowedRun 
                 span,
                 plan_torque,
                 deviation_m,
-                error_m: error_near(&rows, cusp, margin),
+                error_m: error_at(cusp),
                 torque_nm,
             }
         })
         .collect();
-    let cusp_max = cusps
+    let cusp_max = near
         .iter()
-        .map(|&c| (error_near(&rows, c, margin), c))
-        .fold(None, |best: Option<(f64, f64)>, x| match best {
-            Some(b) if b.0 >= x.0 => Some(b),
-            _ => Some(x),
-        });
+        .map(|&(c, e)| (e, c))
+        .reduce(|b, x| if b.0 >= x.0 { b } else { x });
     FollowedRun {
         cusps: per_cusp,
         bound_m: max_radius,

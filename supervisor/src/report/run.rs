@@ -146,7 +146,7 @@ fn p99(mut v: Vec<f64>) -> Option<f64> {
 
 impl CuspWindows {
     /// The windows of a trace whose reference has cusps at `cusps`.
-    fn of(rows: &[TraceRow], cusps: &[f64]) -> CuspWindows {
+    pub(super) fn of(rows: &[TraceRow], cusps: &[f64]) -> CuspWindows {
         let later: Vec<f64> = cusps.iter().copied().filter(|c| *c > 0.0).collect();
         if later.is_empty() {
             return CuspWindows::default();
