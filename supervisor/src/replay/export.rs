@@ -4,7 +4,10 @@
 //! with prost-reflect, and each message is flattened along its descriptor, so the columns are
 //! the field names (`header.seq`, `wheel_speed_r`, `translation.x`, …) after `log_time_ns` and
 //! `publish_time_ns`. Doubles are written with Rust's shortest round-trip formatting, so the CSV
-//! is lossless. File names are the topics with `/` replaced by `__` (`plant__state.csv`).
+//! is lossless. A repeated field is one cell, its elements joined by `;`; a message inside it
+//! (the scene's entities, their primitives) is written in the protobuf text format
+//! (`id:"robot" cubes{pose{…}}`), which `protoc --decode` and every protobuf library read back.
+//! File names are the topics with `/` replaced by `__` (`plant__state.csv`).
 
 use super::read::{self, Flow, Item};
 use super::ReplayError;
@@ -46,7 +49,21 @@ fn columns(md: &MessageDescriptor, prefix: &str, out: &mut Vec<String>) {
     }
 }
 
+/// One cell: numbers as they are, text, lists, maps and messages quoted (RFC 4180) as needed.
 fn scalar(v: &Value, s: &mut String) {
+    match v {
+        Value::String(_) | Value::Message(_) | Value::List(_) | Value::Map(_) => {
+            let mut t = String::new();
+            raw(v, &mut t);
+            quote(&t, s)
+        }
+        _ => raw(v, s),
+    }
+}
+
+/// A value unquoted: a list's elements joined by `;`, a map's entries as `key=value`, a message
+/// in the protobuf text format.
+fn raw(v: &Value, s: &mut String) {
     match v {
         Value::Bool(b) => s.push_str(if *b { "1" } else { "0" }),
         Value::I32(x) => {
@@ -70,24 +87,30 @@ fn scalar(v: &Value, s: &mut String) {
         Value::EnumNumber(x) => {
             let _ = write!(s, "{x}");
         }
-        Value::String(t) => quote(t, s),
+        Value::String(t) => s.push_str(t),
         Value::Bytes(b) => {
             for byte in b.iter() {
                 let _ = write!(s, "{byte:02x}");
             }
         }
-        Value::Message(m) => quote(&format!("{m:?}"), s),
+        Value::Message(m) => s.push_str(&m.to_text_format()),
         Value::List(l) => {
-            let mut inner = String::new();
             for (i, x) in l.iter().enumerate() {
                 if i > 0 {
-                    inner.push(';');
+                    s.push(';');
                 }
-                scalar(x, &mut inner);
+                raw(x, s);
             }
-            quote(&inner, s)
         }
-        Value::Map(m) => quote(&format!("{m:?}"), s),
+        Value::Map(m) => {
+            for (i, (k, v)) in m.iter().enumerate() {
+                if i > 0 {
+                    s.push(';');
+                }
+                let _ = write!(s, "{k:?}=");
+                raw(v, s);
+            }
+        }
     }
 }
 
@@ -218,4 +241,41 @@ pub fn export_csv(input: &Path, dir: &Path) -> Result<Exported, ReplayError> {
     }
     ex.problem = outcome.problem_line(input);
     Ok(ex)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::proto::schema_for;
+    use foxglove::Encode as _;
+
+    /// The scene's entities (a repeated message) are one cell in the protobuf text format, which
+    /// parses back to the same message: not Rust's debug dump of the descriptors.
+    #[test]
+    fn a_repeated_message_is_written_in_the_text_format() {
+        let schema = schema_for("foxglove.SceneUpdate").unwrap();
+        let pool = DescriptorPool::decode(schema.as_slice()).unwrap();
+        let desc = pool.get_message_by_name("foxglove.SceneUpdate").unwrap();
+        let scene = crate::scene::Scene::new(&msgs::config::Config::default());
+        let mut buf = Vec::new();
+        scene
+            .update(1_000_000_000, [1.0, 2.0, 0.5], [1.1, 2.0], [1.2, 2.1])
+            .encode(&mut buf)
+            .unwrap();
+        let msg = DynamicMessage::decode(desc.clone(), buf.as_slice()).unwrap();
+        let entities = desc.get_field_by_name("entities").unwrap();
+        let mut cell = String::new();
+        scalar(&msg.get_field(&entities), &mut cell);
+        assert!(!cell.contains("Descriptor"), "{cell}");
+        assert!(cell.contains(r#"id:""robot"""#), "{cell}");
+        // Unquote the CSV cell and parse its first entity back.
+        let text = cell[1..cell.len() - 1].replace(r#""""#, r#"""#);
+        let first = text.split(';').next().unwrap();
+        let entity = pool.get_message_by_name("foxglove.SceneEntity").unwrap();
+        let back = DynamicMessage::parse_text_format(entity, first).unwrap();
+        let Value::List(l) = &*msg.get_field(&entities) else {
+            panic!("entities is a list")
+        };
+        assert_eq!(Value::Message(back), l[0]);
+    }
 }
