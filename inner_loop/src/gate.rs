@@ -6,14 +6,19 @@
 //!
 //! - [`InnerDecision::Skip`]: not a tick this loop steps on, or a tick it has already passed
 //!   (a duplicated or reordered state); drop it.
-//! - [`InnerDecision::Wait`] (lockstep only): the reference this tick needs, that of the last
-//!   outer tick `k − k % outer_every` ([`Schedule::reference_tick`]), has not arrived; keep the
-//!   state and wait for it. This is what makes lockstep equal `supervisor sim`.
+//! - [`InnerDecision::Wait`]: keep the state and wait for a reference. Lockstep: the reference
+//!   this tick needs, that of the last outer tick `k − k % outer_every`
+//!   ([`Schedule::reference_tick`]), has not arrived; this is what makes lockstep equal
+//!   `supervisor sim`. Realtime: no reference has arrived yet (the start of a run). Stepping on
+//!   v_d = 0 instead made the start a race: the position loop's first reference came one, two
+//!   or no ticks after the first state, and its arrival stepped e_v by the whole reference,
+//!   which (20) reads as a disturbance impulse (339 N·m at the oval's start). Waiting gives
+//!   lockstep's start whenever the first reference comes within the first tick.
 //! - [`InnerDecision::Step`]: step the controller now, with the reference, the Δt elapsed since the
 //!   previous step (`ticks / plant_hz`), and two flags:
 //!   - `stale` (realtime): the newest reference answers a state older than
-//!     `controller.stale_ref_ms` (or none has arrived): v_d = 0 is used instead, so the robot
-//!     is brought to rest rather than driven by an old command;
+//!     `controller.stale_ref_ms`: v_d = 0 is used instead, so the robot is brought to rest
+//!     rather than driven by an old command;
 //!   - `restart` (realtime): more than the plant's torque timeout (`plant.torque_timeout_ms`,
 //!     `Config::torque_timeout_ticks`) passed since the previous step, so the plant sat in its
 //!     safe state (the drive's brake, not this loop's torque) and the change of e_v across the
@@ -58,7 +63,8 @@ pub struct InnerStep {
 pub enum InnerDecision {
     /// Drop the state.
     Skip,
-    /// Keep the state; the reference it needs is still to come (lockstep).
+    /// Keep the state; the reference it needs is still to come (lockstep), or none has come
+    /// yet (realtime).
     Wait,
     /// Step now.
     Step(InnerStep),
@@ -115,7 +121,7 @@ impl InnerGate {
                     (r.v_ref, r.state_seq, false)
                 }
                 Some(r) => ([0.0; 2], r.state_seq, true),
-                None => ([0.0; 2], 0, true),
+                None => return InnerDecision::Wait,
             },
         };
         let restart = self.clock == ClockMode::Realtime
@@ -195,13 +201,13 @@ mod tests {
     }
 
     #[test]
-    fn realtime_holds_zero_on_a_stale_or_missing_reference() {
+    fn realtime_waits_for_the_first_reference_and_holds_zero_on_a_stale_one() {
         let c = cfg(1000, 1000, 250); // stale after 50 ms = 50 ticks
         let mut g = InnerGate::from_config(&c, ClockMode::Realtime);
-        let s = step(g.next(0, None));
-        assert!(s.stale);
-        assert_eq!(s.v_d, [0.0; 2]);
+        assert_eq!(g.next(0, None), InnerDecision::Wait, "no reference yet");
+        assert_eq!(g.next(1, None), InnerDecision::Wait, "still none");
         let s = step(g.next(1, r(0)));
+        assert_eq!(s.dt, 0.001, "the first step");
         assert!(!s.stale);
         assert_eq!(s.v_d, [1.0, -2.0]);
         let s = step(g.next(50, r(0)));

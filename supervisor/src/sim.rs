@@ -19,7 +19,9 @@
 //! older than `controller.stale_ref_ms`), the position loop holds while the velocity loop is
 //! silent, the plant's watchdog zeroes a torque older than its timeout, and each loop restarts
 //! after its gap by its gate's rule. A reference reaches the velocity loop one plant tick after
-//! the state it answers (the processes' hand-off; in lockstep it is the same tick). There is no
+//! the state it answers (the processes' hand-off; in lockstep it is the same tick), and within
+//! a tick the velocity loop steps before the position loop, as their priorities order them
+//! ([`Simulator::tick`]). There is no
 //! jitter: it is the real stack's schedule on an ideal machine, deterministic, milliseconds a
 //! run. Without stalls nothing of this is used and the run is the lockstep one, bit for bit.
 
@@ -261,73 +263,107 @@ impl Simulator {
             .any(|&(p, from, to)| p == process && (from..to).contains(&k))
     }
 
-    /// Performs tick k (steps 1–4 of the module doc) and returns its record.
-    pub fn tick(&mut self) -> Result<TickRecord, SimError> {
-        let k = self.k;
-        let dt = self.schedule.dt(1);
-        let t = self.schedule.time_of(k);
-        let s = self.state;
-        let newest_torque = self.watchdog.newest().map(|n| n.state_seq);
+    /// The position loop's part of tick k: its gate's decision on state `s`, seeing the
+    /// velocity loop's newest torque `newest_torque`, then the law (and a plan) if it steps.
+    fn outer_part(
+        &mut self,
+        k: u64,
+        t: f64,
+        s: &State,
+        newest_torque: Option<u64>,
+    ) -> Option<PositionOutput> {
         let emulating = !self.stalls.is_empty();
         // Realtime gates step on every new state they are given: the processes' timers call
         // them at their own rate, so the emulation does too.
-        let outer_decision = if emulating
+        let decision = if emulating
             && (!self.schedule.is_outer_tick(k) || self.stalled(StalledLoop::OuterLoop, k))
         {
             OuterDecision::Skip
         } else {
             self.outer_gate.next(k, newest_torque)
         };
-        let outer = match outer_decision {
-            OuterDecision::Step(step) => {
-                if step.restart {
-                    self.outer.resume();
-                }
-                let m = Measured {
-                    pose: [s.x, s.y, s.theta],
-                    wheel_speed: [s.w_r, s.w_l],
-                };
-                let mut o = self.outer.step(t, &m, step.dt);
-                if let Some(v) = self.plans.as_ref().and_then(|p| p.v_d(t, m.pose)) {
-                    o.v_d = v;
-                }
-                let r = Some(RefSample {
-                    state_seq: k,
-                    v_ref: o.v_d,
-                });
-                if emulating {
-                    self.pending_ref = r;
-                } else {
-                    self.newest_ref = r;
-                }
-                Some(o)
-            }
-            OuterDecision::Skip | OuterDecision::Hold => None,
+        let OuterDecision::Step(step) = decision else {
+            return None;
         };
-        let inner_decision = if emulating
+        if step.restart {
+            self.outer.resume();
+        }
+        let m = Measured {
+            pose: [s.x, s.y, s.theta],
+            wheel_speed: [s.w_r, s.w_l],
+        };
+        let mut o = self.outer.step(t, &m, step.dt);
+        if let Some(v) = self.plans.as_ref().and_then(|p| p.v_d(t, m.pose)) {
+            o.v_d = v;
+        }
+        let r = Some(RefSample {
+            state_seq: k,
+            v_ref: o.v_d,
+        });
+        if emulating {
+            self.pending_ref = r;
+        } else {
+            self.newest_ref = r;
+        }
+        Some(o)
+    }
+
+    /// The velocity loop's part of tick k: its gate's decision on the newest reference, then
+    /// the law if it steps, its torque offered to the plant's watchdog.
+    fn inner_part(&mut self, k: u64, s: &State) -> Option<VelocityOutput> {
+        let decision = if !self.stalls.is_empty()
             && (!self.schedule.is_inner_tick(k) || self.stalled(StalledLoop::InnerLoop, k))
         {
             InnerDecision::Skip
         } else {
             self.inner_gate.next(k, self.newest_ref)
         };
-        let inner = match inner_decision {
-            InnerDecision::Step(step) => {
-                if step.restart {
-                    self.inner.resume();
-                }
-                self.v_d = step.v_d;
-                self.v_d_state_seq = step.v_ref_state_seq;
-                let i = self.inner.step([s.w_r, s.w_l], step.v_d, step.dt);
-                self.watchdog.offer(TorqueCommand {
-                    state_seq: k,
-                    torque: i.tau,
-                });
-                Some(i)
+        // Lockstep: the outer loop steps first at every tick, so the reference an inner tick
+        // needs is always there (no Wait).
+        let InnerDecision::Step(step) = decision else {
+            return None;
+        };
+        if step.restart {
+            self.inner.resume();
+        }
+        self.v_d = step.v_d;
+        self.v_d_state_seq = step.v_ref_state_seq;
+        let i = self.inner.step([s.w_r, s.w_l], step.v_d, step.dt);
+        self.watchdog.offer(TorqueCommand {
+            state_seq: k,
+            torque: i.tau,
+        });
+        Some(i)
+    }
+
+    /// Performs tick k (steps 1–4 of the module doc) and returns its record.
+    ///
+    /// Lockstep: the position loop steps first and the velocity loop uses its reference of the
+    /// same tick. Emulating stalls: the processes' order, the velocity loop first (it runs at
+    /// the higher priority, on the reference of an earlier tick, as `pending_ref` hands them
+    /// over), then the position loop, whose gate sees the torque just answered to this state:
+    /// after a stall of the velocity loop the position loop restarts at the tick where it
+    /// comes back, as the real stack's logs show (`inner/status` and `outer/status`
+    /// `restarted` at the same `state_seq`), not one outer period later. Until the first
+    /// reference the velocity loop waits for it (`inner_loop::gate`), so at that tick the
+    /// position loop steps first and its reference is taken at once, as the waiting process
+    /// takes it.
+    pub fn tick(&mut self) -> Result<TickRecord, SimError> {
+        let k = self.k;
+        let dt = self.schedule.dt(1);
+        let t = self.schedule.time_of(k);
+        let s = self.state;
+        let (outer, inner) = if self.stalls.is_empty() || self.newest_ref.is_none() {
+            let newest_torque = self.watchdog.newest().map(|n| n.state_seq);
+            let outer = self.outer_part(k, t, &s, newest_torque);
+            if self.newest_ref.is_none() {
+                self.newest_ref = self.pending_ref.take();
             }
-            // The outer loop steps first at every tick, so the reference an inner tick needs
-            // is always there.
-            InnerDecision::Wait | InnerDecision::Skip => None,
+            (outer, self.inner_part(k, &s))
+        } else {
+            let inner = self.inner_part(k, &s);
+            let newest_torque = self.watchdog.newest().map(|n| n.state_seq);
+            (self.outer_part(k, t, &s, newest_torque), inner)
         };
         if let Some(r) = self.pending_ref.take() {
             self.newest_ref = Some(r);

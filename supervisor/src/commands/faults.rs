@@ -12,8 +12,9 @@ pub struct FaultsArgs {
     pub config: ConfigArgs,
     /// A subset: the reference, SIGSTOP of all three for 100 ms, SIGSTOP of the velocity loop
     /// for 250 ms, SIGKILL of the velocity loop, NaN from it, SIGKILL of the supervisor; each
-    /// run 10 s on the oval (under a minute), 30 s on the heart (its approach is longer; about
-    /// three minutes).
+    /// run 15 s on the oval (about 70 s), 30 s on the heart (its approach is longer; about
+    /// three minutes). Without it, 25 cases of 25 s runs on the oval (about 9.5 minutes) or
+    /// 80 s on the heart, unless --duration says otherwise.
     #[arg(long)]
     pub quick: bool,
     /// Print one JSON object instead of the table.
@@ -75,11 +76,14 @@ fn pass_through(c: &ConfigArgs) -> Vec<String> {
 /// Runs `supervisor faults`.
 pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
     let mut cfg = a.config.load()?;
-    let mut duration = cfg.duration_s();
+    let mut duration = cfg
+        .scenario
+        .duration_s
+        .unwrap_or_else(|| plan::campaign_duration_s(cfg.scenario.name));
     if a.quick {
         duration = duration.min(plan::quick_duration_s(cfg.scenario.name));
-        cfg.scenario.duration_s = Some(duration);
     }
+    cfg.scenario.duration_s = Some(duration);
     let mut cases = plan::plan(duration, a.quick);
     if !a.only.is_empty() {
         cases.retain(|c| {

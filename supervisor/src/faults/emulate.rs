@@ -326,7 +326,7 @@ impl EmulatedCampaign {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::faults::plan::plan;
+    use crate::faults::plan::{plan, QUICK_DURATION_S};
     use msgs::config::OuterMode;
 
     fn cfg(mode: OuterMode, duration: f64) -> Config {
@@ -344,38 +344,46 @@ mod tests {
             .collect()
     }
 
-    /// The quick campaign's velocity-loop case: `lookahead` passes it at every phase, `crab`
-    /// (no torque limit) at none (BENCHMARKS.md: still 38 mm off in the steady window); each phase is
-    /// the `sim --stall` run of its shifted times, and the plant and all-three case is listed as
-    /// not emulated.
+    /// The quick campaign's velocity-loop case with the default law: its 15 s runs pass it at
+    /// every phase; 10 s runs (the steady window from 5 s, 2.5 s after the last stall) fail it
+    /// at the offsets 5 and 6 ms, where the recovery goes the long way round and is still in the
+    /// window (the reason for `QUICK_DURATION_S`). Each phase is the `sim --stall` run of its
+    /// shifted times, and the plant and all-three case is listed as not emulated.
     #[test]
-    fn the_quick_velocity_loop_case_separates_the_modes() {
-        let cases = plan(10.0, true);
-        let picked: Vec<Case> = cases
-            .iter()
-            .filter(|c| c.name == "clean" || c.name.starts_with("stall-"))
-            .cloned()
-            .collect();
-        let look = emulate(&cfg(OuterMode::Lookahead, 10.0), &picked, 3, 13.0, || {}).unwrap();
+    fn the_quick_velocity_loop_case_passes_at_15_s_not_at_10() {
+        let stalls_only = |d: f64| -> Vec<Case> {
+            plan(d, true)
+                .into_iter()
+                .filter(|c| c.name == "clean" || c.name.starts_with("stall-"))
+                .collect()
+        };
+        let c15 = cfg(OuterMode::Lookahead, QUICK_DURATION_S);
+        let look = emulate(&c15, &stalls_only(QUICK_DURATION_S), 3, 13.0, || {}).unwrap();
         assert_eq!(look.not_emulated, vec!["stall-all-100ms".to_string()]);
         assert_eq!(look.cases.len(), 1);
         assert_eq!(look.cases[0].name, "stall-inner_loop-250ms");
-        assert_eq!(look.cases[0].at_s, vec![1.25, 1.75, 2.25]);
+        assert_eq!(look.cases[0].at_s, vec![1.875, 2.625, 3.375]);
         assert_eq!(look.cases[0].passed, 3, "{}", look.table());
         assert!(look.pass());
-        let crab = emulate(&cfg(OuterMode::Crab, 10.0), &picked, 3, 13.0, || {}).unwrap();
-        assert_eq!(crab.cases[0].passed, 0, "{}", crab.table());
-        assert!(!crab.pass());
-        assert_eq!(crab.runs_failed, 3);
-        // Phase 1 is `sim --stall inner_loop:250@1.263,1.763,2.263`.
-        let c = cfg(OuterMode::Crab, 10.0);
-        let stalls = crate::sim::parse_stalls("inner_loop:250@1.263,1.763,2.263").unwrap();
-        let m = run(&c, &stalls).unwrap();
+        let c10 = cfg(OuterMode::Lookahead, 10.0);
+        let short = emulate(&c10, &stalls_only(10.0), 7, 1.0, || {}).unwrap();
+        let failing: Vec<usize> = short.cases[0]
+            .phases
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| !p.pass)
+            .map(|(i, _)| i)
+            .collect();
+        assert_eq!(failing, vec![5, 6], "{}", short.table());
+        assert!(!short.pass());
+        // Phase 5 is `sim --duration 10 --stall inner_loop:250@1.255,1.755,2.255`.
+        let stalls = crate::sim::parse_stalls("inner_loop:250@1.255,1.755,2.255").unwrap();
+        let m = run(&c10, &stalls).unwrap();
         assert_eq!(
-            crab.cases[0].phases[1].steady_mean_m,
+            short.cases[0].phases[5].steady_mean_m,
             Some(m.error.steady_mean_m)
         );
-        assert!(crab.table().contains("0/3"), "{}", crab.table());
+        assert!(short.table().contains("5/7"), "{}", short.table());
     }
 
     /// Bit for bit the same campaign on one thread as on the pool.
@@ -406,8 +414,8 @@ mod tests {
 
     /// A diverging phase fails and is counted, not a panic: on the heart with the default law
     /// and a drive that coasts in its safe state (`plant.brake_gain = 0`), the full campaign's
-    /// three 250 ms velocity-loop stalls (at 20, 24, 28 s) shifted by 78 ms diverge (the second
-    /// begins with the wheels at 80–155 rad/s, which coast on), the unshifted ones do not. With
+    /// three 250 ms velocity-loop stalls (at 20, 24, 28 s) shifted by 30 ms diverge (a stall
+    /// that begins with the wheels spun up lets them coast on), the unshifted ones do not. With
     /// the default brake the same phase passes (`plant::watchdog`).
     #[test]
     fn a_diverging_phase_fails_and_is_counted() {
@@ -416,13 +424,13 @@ mod tests {
         let cases = only(&plan(80.0, false), "stall-inner_loop-250ms");
         let mut coast = c.clone();
         coast.plant.brake_gain = 0.0;
-        let e = emulate(&coast, &cases, 2, 78.0, || {}).unwrap();
+        let e = emulate(&coast, &cases, 2, 30.0, || {}).unwrap();
         let p = &e.cases[0].phases;
         assert!(p[0].pass && p[0].diverged_at_s.is_none(), "{}", e.table());
         assert!(!p[1].pass && p[1].diverged_at_s.is_some(), "{}", e.table());
         assert_eq!((e.runs_passed, e.runs_failed), (1, 1));
         assert!(e.table().contains("1/2"), "{}", e.table());
-        let braked = emulate(&c, &cases, 2, 78.0, || {}).unwrap();
+        let braked = emulate(&c, &cases, 2, 30.0, || {}).unwrap();
         assert_eq!(
             (braked.runs_passed, braked.runs_failed),
             (2, 0),

@@ -87,10 +87,14 @@ impl Case {
 
 /// The longest run of `--quick` on the oval, s. At 8 s (stalls at 1.0, 1.4 and 1.8 s, the
 /// steady window from 4 s) the default law's 250 ms velocity-loop case passed for 5 of 20 stall
-/// times 13 ms apart (`supervisor sim --stall`, the emulation of the real stack): its recovery
-/// was still in the window, and the verdict was the stall's phase. At 10 s it passes for 20 of
-/// 20 (steady Δ +1.3 to +3.3 mm against 7.6 mm allowed).
-pub const QUICK_DURATION_S: f64 = 10.0;
+/// times 13 ms apart (`supervisor sim --stall`, the emulation of the real stack). At 10 s the
+/// real stack failed it in 2 of 4 campaigns on 2026-12-21 (+26.5 mm against 7.57 mm allowed), and the
+/// emulation, once it ordered the loops within a tick as the processes do, failed it at 11 of
+/// 100 stall times 1 ms apart: after the third stall the recovery can go the long way round
+/// (0.8 m off) and is still in the window from 5 s. At 15 s (stalls at 1.875, 2.625, 3.375 s,
+/// window from 7.5 s) it passes at 100 of 100, within 0.05 mm of the reference
+/// (BENCHMARKS.md, "`faults --quick`").
+pub const QUICK_DURATION_S: f64 = 15.0;
 
 /// The longest run of `--quick` on the heart, s. The heart starts at a cusp, off the reference,
 /// and its approach takes longer: with 10 s runs (stalls at 1.25, 1.75, 2.25 s, window from 5 s)
@@ -98,6 +102,26 @@ pub const QUICK_DURATION_S: f64 = 10.0;
 /// one for 0 (the recovery still in the window, +45 mm median), with 20 s runs for 14 and 20, with
 /// 30 s runs for 20 and 20 (BENCHMARKS.md, "`faults --quick` on the heart").
 pub const QUICK_HEART_DURATION_S: f64 = 30.0;
+
+/// The length of the full campaign's runs on the oval when no `--duration` (or
+/// `scenario.duration_s`) is given, s; longer than the scenario's own 20 s. With 20 s runs (the
+/// stalls at 5, 6, 7 s, the steady window from 10 s, 2.75 s after the last stall ends) the
+/// default law's 250 ms velocity-loop case failed at 11 of 100 stall times 1 ms apart
+/// (`supervisor faults --emulate --phases 100 --phase-step-ms 1`): the recovery can go the long
+/// way round and still be in the window. With 25 s runs (stalls at 6.25, 7.5, 8.75 s, window
+/// from 12.5 s) every loop-stall case passes at 100 of 100, within 1.6 mm of the reference
+/// against 8.5 mm allowed; with 30 s within 0.05 mm (BENCHMARKS.md, "Stall recovery of the
+/// position modes").
+pub const CAMPAIGN_OVAL_DURATION_S: f64 = 25.0;
+
+/// The length of the full campaign's runs for a scenario when none is configured, s: the
+/// oval's [`CAMPAIGN_OVAL_DURATION_S`], the heart's own 80 s.
+pub fn campaign_duration_s(scenario: ScenarioKind) -> f64 {
+    match scenario {
+        ScenarioKind::Oval => CAMPAIGN_OVAL_DURATION_S,
+        ScenarioKind::Heart => scenario.default_duration_s(),
+    }
+}
 
 /// The longest run of `--quick` for a scenario, s.
 pub fn quick_duration_s(scenario: ScenarioKind) -> f64 {
@@ -226,21 +250,23 @@ mod tests {
         let q = plan(QUICK_DURATION_S, true);
         assert_eq!(q.len(), 6);
         assert_eq!(q[1].label(), "SIGSTOP all three 100 ms ×3");
-        assert_eq!(q[1].at_s, 1.25);
+        assert_eq!(q[1].at_s, 1.875);
         assert_eq!(plan(20.0, false)[1].at_s, 5.0);
         assert_eq!(q[3].label(), "SIGKILL inner_loop");
         assert_eq!(q[3].targets(), vec!["inner_loop"]);
     }
 
     /// The heart's quick runs are longer than the oval's, and neither is longer than its
-    /// scenario's own run.
+    /// scenario's own run; the full campaign's oval runs are longer than the scenario's.
     #[test]
     fn the_quick_length_is_the_scenarios() {
-        assert_eq!(quick_duration_s(ScenarioKind::Oval), 10.0);
+        assert_eq!(quick_duration_s(ScenarioKind::Oval), 15.0);
         assert_eq!(quick_duration_s(ScenarioKind::Heart), 30.0);
         for k in [ScenarioKind::Oval, ScenarioKind::Heart] {
             assert!(quick_duration_s(k) <= k.default_duration_s());
+            assert!(campaign_duration_s(k) >= k.default_duration_s());
         }
+        assert_eq!(campaign_duration_s(ScenarioKind::Oval), 25.0);
         let q = plan(quick_duration_s(ScenarioKind::Heart), true);
         assert_eq!(q[2].name, "stall-inner_loop-250ms");
         assert_eq!(q[2].at_s, 3.75);
