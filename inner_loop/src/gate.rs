@@ -9,10 +9,14 @@
 //! - [`InnerDecision::Wait`]: keep the state and wait for a reference. Lockstep: the reference
 //!   this tick needs, that of the last outer tick `k − k % outer_every`
 //!   ([`Schedule::reference_tick`]), has not arrived; this is what makes lockstep equal
-//!   `supervisor sim`. Realtime: no reference has arrived yet (the start of a run). Stepping on
-//!   v_d = 0 instead made the start a race: the position loop's first reference came one, two
-//!   or no ticks after the first state, and its arrival stepped e_v by the whole reference,
-//!   which (20) reads as a disturbance impulse (339 N·m at the oval's start). Waiting gives
+//!   `supervisor sim`. Realtime: no reference has arrived yet (the start of a run), for at most
+//!   the plant's torque timeout: from then on the loop steps on v_d = 0 (`stale`), so that it
+//!   answers the plant before the timeout, and the position loop, which holds while the
+//!   velocity loop is not answering (`outer_loop::gate`), is not waited for in turn (a
+//!   deadlock: measured once in two `faults --quick` when the waiting had no bound). Stepping on
+//!   v_d = 0 from the first state made the start a race: the first reference came one, two or
+//!   no ticks after the first state, and its arrival stepped e_v by the whole reference, which
+//!   (20) reads as a disturbance impulse (339 N·m at the oval's start). Waiting gives
 //!   lockstep's start whenever the first reference comes within the first tick.
 //! - [`InnerDecision::Step`]: step the controller now, with the reference, the Δt elapsed since the
 //!   previous step (`ticks / plant_hz`), and two flags:
@@ -121,7 +125,8 @@ impl InnerGate {
                     (r.v_ref, r.state_seq, false)
                 }
                 Some(r) => ([0.0; 2], r.state_seq, true),
-                None => return InnerDecision::Wait,
+                None if k < self.restart_ticks => return InnerDecision::Wait,
+                None => ([0.0; 2], 0, true),
             },
         };
         let restart = self.clock == ClockMode::Realtime
@@ -203,9 +208,16 @@ mod tests {
     #[test]
     fn realtime_waits_for_the_first_reference_and_holds_zero_on_a_stale_one() {
         let c = cfg(1000, 1000, 250); // stale after 50 ms = 50 ticks
+
+        // No reference for the torque timeout (2 ticks): it steps on v_d = 0 to answer the plant.
+        let mut late = InnerGate::from_config(&c, ClockMode::Realtime);
+        assert_eq!(late.next(0, None), InnerDecision::Wait, "no reference yet");
+        assert_eq!(late.next(1, None), InnerDecision::Wait, "still none");
+        let s = step(late.next(2, None));
+        assert!(s.stale);
+        assert_eq!(s.v_d, [0.0; 2]);
         let mut g = InnerGate::from_config(&c, ClockMode::Realtime);
         assert_eq!(g.next(0, None), InnerDecision::Wait, "no reference yet");
-        assert_eq!(g.next(1, None), InnerDecision::Wait, "still none");
         let s = step(g.next(1, r(0)));
         assert_eq!(s.dt, 0.001, "the first step");
         assert!(!s.stale);

@@ -537,6 +537,30 @@ mod tests {
         }
     }
 
+    /// The start of a realtime run cannot deadlock. The position loop holds while the velocity
+    /// loop has not answered within the torque timeout, and the velocity loop waits for the
+    /// first reference: with the position loop's first state late (tick 5), the velocity loop
+    /// still answers by the timeout (on v_d = 0), and the position loop then steps. Without the
+    /// bound on the wait, both waited and the run stopped (`faults --quick`, once in two).
+    #[test]
+    fn a_late_position_loop_at_the_start_does_not_deadlock_the_gates() {
+        let c = Config::default();
+        let mut inner = InnerGate::from_config(&c, ClockMode::Realtime);
+        let mut outer = OuterGate::from_config(&c, ClockMode::Realtime);
+        let mut newest_torque = None;
+        for k in 0..5 {
+            if let InnerDecision::Step(s) = inner.next(k, None) {
+                assert!(s.stale && s.v_d == [0.0; 2]);
+                newest_torque = Some(k);
+            }
+        }
+        assert_eq!(newest_torque, Some(4));
+        assert!(matches!(
+            outer.next(5, newest_torque),
+            OuterDecision::Step(_)
+        ));
+    }
+
     /// Without stalls the emulating simulator is the lockstep one, bit for bit.
     #[test]
     fn no_stall_is_the_lockstep_run() {

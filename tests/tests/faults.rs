@@ -462,8 +462,9 @@ fn a_host_stall_in_the_reference_run_sends_it_for_a_second_attempt() {
 
 /// `faults --emulate` as a user runs it: the quick campaign's velocity-loop case at 20 phases,
 /// on the simulator. The default law passes every phase (exit 0); `crab` without a torque
-/// limit fails one, the offset 26 ms, where it is still 23 mm further off in the steady window
-/// (exit 1; the table says 19/20 and names the cases left to the real stack).
+/// limit fails four, the offsets 0–39 ms, where it is still up to 15 mm further off in the
+/// steady window of the 12 s runs (exit 1; the table says 16/20 and names the cases left to the
+/// real stack).
 #[test]
 fn the_emulated_campaign_judges_every_phase() {
     // The emulation runs its phases on every core (rayon): not beside a real-time stack of
@@ -485,14 +486,14 @@ fn the_emulated_campaign_judges_every_phase() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{out}");
     assert!(
-        out.contains("SIGSTOP inner_loop 250 ms ×3") && out.contains("19/20"),
+        out.contains("SIGSTOP inner_loop 250 ms ×3") && out.contains("16/20"),
         "{out}"
     );
     assert!(
         out.contains("not emulated") && out.contains("kill-supervisor"),
         "{out}"
     );
-    assert!(String::from_utf8_lossy(&o.stderr).contains("1 of 20 emulated runs failed"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("4 of 20 emulated runs failed"));
 }
 
 /// `faults --emulate --quick --scenario heart`: the heart's quick runs are 30 s (its approach

@@ -12,7 +12,7 @@ pub struct FaultsArgs {
     pub config: ConfigArgs,
     /// A subset: the reference, SIGSTOP of all three for 100 ms, SIGSTOP of the velocity loop
     /// for 250 ms, SIGKILL of the velocity loop, NaN from it, SIGKILL of the supervisor; each
-    /// run 15 s on the oval (about 70 s), 30 s on the heart (its approach is longer; about
+    /// run 12 s on the oval (under a minute), 30 s on the heart (its approach is longer; about
     /// three minutes). Without it, 25 cases of 25 s runs on the oval (about 9.5 minutes) or
     /// 80 s on the heart, unless --duration says otherwise.
     #[arg(long)]

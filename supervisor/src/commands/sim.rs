@@ -33,7 +33,7 @@ pub struct SimArgs {
     pub live: Option<String>,
     /// Emulate a stall of a loop process (repeatable): LOOP (inner_loop or outer_loop) does not
     /// step for MS ms from each time T (s), as after a SIGSTOP of the real stack; the gates then
-    /// run their realtime rules. E.g. `--stall inner_loop:250@1.875,2.625,3.375 --duration 15`
+    /// run their realtime rules. E.g. `--stall inner_loop:250@1.5,2.1,2.7 --duration 12`
     /// is the velocity-loop case of `faults --quick`. Deterministic, no jitter (ARCHITECTURE.md,
     /// "Emulated stalls").
     #[arg(long, value_name = "LOOP:MS@T[,T...]", value_parser = supervisor::sim::parse_stalls)]

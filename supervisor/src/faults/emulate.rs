@@ -344,25 +344,25 @@ mod tests {
             .collect()
     }
 
-    /// The quick campaign's velocity-loop case with the default law: its 15 s runs pass it at
+    /// The quick campaign's velocity-loop case with the default law: its 12 s runs pass it at
     /// every phase; 10 s runs (the steady window from 5 s, 2.5 s after the last stall) fail it
     /// at the offsets 5 and 6 ms, where the recovery goes the long way round and is still in the
     /// window (the reason for `QUICK_DURATION_S`). Each phase is the `sim --stall` run of its
     /// shifted times, and the plant and all-three case is listed as not emulated.
     #[test]
-    fn the_quick_velocity_loop_case_passes_at_15_s_not_at_10() {
+    fn the_quick_velocity_loop_case_passes_at_12_s_not_at_10() {
         let stalls_only = |d: f64| -> Vec<Case> {
             plan(d, true)
                 .into_iter()
                 .filter(|c| c.name == "clean" || c.name.starts_with("stall-"))
                 .collect()
         };
-        let c15 = cfg(OuterMode::Lookahead, QUICK_DURATION_S);
-        let look = emulate(&c15, &stalls_only(QUICK_DURATION_S), 3, 13.0, || {}).unwrap();
+        let c12 = cfg(OuterMode::Lookahead, QUICK_DURATION_S);
+        let look = emulate(&c12, &stalls_only(QUICK_DURATION_S), 3, 13.0, || {}).unwrap();
         assert_eq!(look.not_emulated, vec!["stall-all-100ms".to_string()]);
         assert_eq!(look.cases.len(), 1);
         assert_eq!(look.cases[0].name, "stall-inner_loop-250ms");
-        assert_eq!(look.cases[0].at_s, vec![1.875, 2.625, 3.375]);
+        assert_eq!(look.cases[0].at_s, vec![1.5, 2.1, 2.7]);
         assert_eq!(look.cases[0].passed, 3, "{}", look.table());
         assert!(look.pass());
         let c10 = cfg(OuterMode::Lookahead, 10.0);

@@ -88,13 +88,14 @@ impl Case {
 /// The longest run of `--quick` on the oval, s. At 8 s (stalls at 1.0, 1.4 and 1.8 s, the
 /// steady window from 4 s) the default law's 250 ms velocity-loop case passed for 5 of 20 stall
 /// times 13 ms apart (`supervisor sim --stall`, the emulation of the real stack). At 10 s the
-/// real stack failed it in 2 of 4 campaigns on 2026-12-21 (+26.5 mm against 7.57 mm allowed), and the
-/// emulation, once it ordered the loops within a tick as the processes do, failed it at 11 of
-/// 100 stall times 1 ms apart: after the third stall the recovery can go the long way round
-/// (0.8 m off) and is still in the window from 5 s. At 15 s (stalls at 1.875, 2.625, 3.375 s,
-/// window from 7.5 s) it passes at 100 of 100, within 0.05 mm of the reference
-/// (BENCHMARKS.md, "`faults --quick`").
-pub const QUICK_DURATION_S: f64 = 15.0;
+/// real stack failed it in 2 of 4 campaigns on 2026-12-21 (+26.5 mm against 7.57 mm allowed),
+/// and the emulation, once it ordered the loops within a tick as the processes do, failed it at
+/// 26 of 121 stall times 0.5 ms apart within ±30 ms of the nominal ones: after the third stall
+/// the recovery can go the long way round (0.8 m off) and is still in the window from 5 s. At
+/// 12 s (stalls at 1.5, 2.1, 2.7 s, window from 6 s) it passes at all 121, and at the first 20
+/// phases 13 ms apart that `faults --emulate --quick` runs; 12 s keeps the quick campaign under
+/// a minute (BENCHMARKS.md, "`faults --quick`").
+pub const QUICK_DURATION_S: f64 = 12.0;
 
 /// The longest run of `--quick` on the heart, s. The heart starts at a cusp, off the reference,
 /// and its approach takes longer: with 10 s runs (stalls at 1.25, 1.75, 2.25 s, window from 5 s)
@@ -135,12 +136,14 @@ pub fn quick_duration_s(scenario: ScenarioKind) -> f64 {
 ///
 /// Stalls are injected three times, at 25, 30 and 35 % of the run (so the steady-state window,
 /// the last half, measures the recovery); kills at 30 %; NaN three times from 30 %; the load
-/// from 25 % for 40 % of the run. In the quick subset's short runs the stalls start at 12.5 %
-/// instead: a 250 ms stall of the velocity loop under slip needs 2–3 s to be made up, which a stall
-/// at 35 % of a 10 s run would not leave before the steady window.
+/// from 25 % for 40 % of the run. In the quick subset's short runs the stalls and the kills
+/// start at 12.5 % instead: a 250 ms stall of the velocity loop under slip needs 2–3 s to be
+/// made up, which a stall at 35 % of a 12 s run would not leave before the steady window, and a
+/// kill ends its run, so an early one shortens the campaign.
 pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
     let d = duration_s;
     let stall_at = if quick { 0.125 } else { 0.25 };
+    let kill_at = if quick { 0.125 } else { 0.3 };
     let mut cases = vec![Case {
         name: "clean".into(),
         fault: Fault::Clean,
@@ -167,7 +170,7 @@ pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
     let kill = |target: &'static str| Case {
         name: format!("kill-{target}"),
         fault: Fault::Kill { target },
-        at_s: 0.3 * d,
+        at_s: kill_at * d,
         every_s: 0.0,
     };
     let nan = |target: &'static str| Case {
@@ -179,7 +182,7 @@ pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
     let kill_sup = Case {
         name: "kill-supervisor".into(),
         fault: Fault::KillSupervisor,
-        at_s: 0.3 * d,
+        at_s: kill_at * d,
         every_s: 0.0,
     };
     if quick {
@@ -250,7 +253,8 @@ mod tests {
         let q = plan(QUICK_DURATION_S, true);
         assert_eq!(q.len(), 6);
         assert_eq!(q[1].label(), "SIGSTOP all three 100 ms ×3");
-        assert_eq!(q[1].at_s, 1.875);
+        assert_eq!(q[1].at_s, 1.5);
+        assert_eq!(q[3].at_s, 1.5, "quick kills at 12.5 % too");
         assert_eq!(plan(20.0, false)[1].at_s, 5.0);
         assert_eq!(q[3].label(), "SIGKILL inner_loop");
         assert_eq!(q[3].targets(), vec!["inner_loop"]);
@@ -260,7 +264,7 @@ mod tests {
     /// scenario's own run; the full campaign's oval runs are longer than the scenario's.
     #[test]
     fn the_quick_length_is_the_scenarios() {
-        assert_eq!(quick_duration_s(ScenarioKind::Oval), 15.0);
+        assert_eq!(quick_duration_s(ScenarioKind::Oval), 12.0);
         assert_eq!(quick_duration_s(ScenarioKind::Heart), 30.0);
         for k in [ScenarioKind::Oval, ScenarioKind::Heart] {
             assert!(quick_duration_s(k) <= k.default_duration_s());
