@@ -110,8 +110,9 @@ pub const QUICK_HEART_DURATION_S: f64 = 30.0;
 /// default law's 250 ms velocity-loop case failed at 11 of 100 stall times 1 ms apart
 /// (`supervisor faults --emulate --phases 100 --phase-step-ms 1`): the recovery can go the long
 /// way round and still be in the window. With 25 s runs (stalls at 6.25, 7.5, 8.75 s, window
-/// from 12.5 s) every loop-stall case passes at 100 of 100, within 1.6 mm of the reference
-/// against 8.5 mm allowed; with 30 s within 0.05 mm (BENCHMARKS.md, "Stall recovery of the
+/// from 12.5 s) the velocity loop's four cases pass at 100 of 100, within 1.6 mm of the
+/// reference against 8.5 mm allowed (with 30 s within 0.05 mm), and every loop-stall case at
+/// the 20 phases 13 ms apart of `faults --emulate` (BENCHMARKS.md, "Stall recovery of the
 /// position modes").
 pub const CAMPAIGN_OVAL_DURATION_S: f64 = 25.0;
 

@@ -6,8 +6,9 @@
 //! `publish_time_ns`. Doubles are written with Rust's shortest round-trip formatting, so the CSV
 //! is lossless. A repeated field is one cell, its elements joined by `;`; a message inside it
 //! (the scene's entities, their primitives) is written in the protobuf text format
-//! (`id:"robot" cubes{pose{…}}`), which `protoc --decode` and every protobuf library read back.
-//! File names are the topics with `/` replaced by `__` (`plant__state.csv`).
+//! (`id:"robot",cubes:[{pose{…}}]`), which the text-format parsers read back (`protoc
+//! --encode`, prost-reflect's `parse_text_format`, as the unit test does). File names are the
+//! topics with `/` replaced by `__` (`plant__state.csv`).
 
 use super::read::{self, Flow, Item};
 use super::ReplayError;
