@@ -264,15 +264,10 @@ impl Simulator {
     }
 
     /// The position loop's part of tick k: its gate's decision on state `s`, seeing the
-    /// velocity loop's newest torque `newest_torque`, then the law (and a plan) if it steps.
-    fn outer_part(
-        &mut self,
-        k: u64,
-        t: f64,
-        s: &State,
-        newest_torque: Option<u64>,
-    ) -> Option<PositionOutput> {
+    /// velocity loop's newest torque so far, then the law (and a plan) if it steps.
+    fn outer_part(&mut self, k: u64, t: f64, s: &State) -> Option<PositionOutput> {
         let emulating = !self.stalls.is_empty();
+        let newest_torque = self.watchdog.newest().map(|n| n.state_seq);
         // Realtime gates step on every new state they are given: the processes' timers call
         // them at their own rate, so the emulation does too.
         let decision = if emulating
@@ -354,16 +349,14 @@ impl Simulator {
         let t = self.schedule.time_of(k);
         let s = self.state;
         let (outer, inner) = if self.stalls.is_empty() || self.newest_ref.is_none() {
-            let newest_torque = self.watchdog.newest().map(|n| n.state_seq);
-            let outer = self.outer_part(k, t, &s, newest_torque);
+            let outer = self.outer_part(k, t, &s);
             if self.newest_ref.is_none() {
                 self.newest_ref = self.pending_ref.take();
             }
             (outer, self.inner_part(k, &s))
         } else {
             let inner = self.inner_part(k, &s);
-            let newest_torque = self.watchdog.newest().map(|n| n.state_seq);
-            (self.outer_part(k, t, &s, newest_torque), inner)
+            (self.outer_part(k, t, &s), inner)
         };
         if let Some(r) = self.pending_ref.take() {
             self.newest_ref = Some(r);
