@@ -446,6 +446,87 @@ impl Default for CrabParams {
     }
 }
 
+/// `[controller.cusp]`: the receding-horizon cusp planner (`outer_loop::cusp`, beyond the
+/// paper): where the reference is slower than the slip lets M be, it plans M's motion instead
+/// of the law.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CuspParams {
+    /// `controller.cusp.enabled`: whether the planner runs (DOB law, any outer mode).
+    pub enabled: bool,
+    /// `controller.cusp.horizon_s`: the plan's horizon H, s.
+    pub horizon_s: f64,
+    /// `controller.cusp.on_speed_mps`: the planner takes over where the reference is slower
+    /// than this somewhere within the horizon, m/s.
+    pub on_speed_mps: f64,
+    /// `controller.cusp.off_speed_mps`: it keeps command until the reference is faster than
+    /// this over the whole horizon (and M is within `exit_radius_m` of D), m/s.
+    pub off_speed_mps: f64,
+    /// `controller.cusp.enter_radius_m`: it takes over only with M this close to D, m.
+    pub enter_radius_m: f64,
+    /// `controller.cusp.exit_radius_m`: once the reference is fast again, it hands back when M
+    /// is this close to D, m.
+    pub exit_radius_m: f64,
+    /// `controller.cusp.abort_radius_m`: it hands back to the law when M is farther than this
+    /// from D, m.
+    pub abort_radius_m: f64,
+    /// `controller.cusp.radius_m`: the distance from D beyond which the plan pays heavily, m.
+    pub radius_m: f64,
+    /// `controller.cusp.torque_share`: the plan keeps the torque (2) of the nominal robot
+    /// within this share of `controller.torque_limit_nm`, in (0, 1].
+    pub torque_share: f64,
+    /// `controller.cusp.filter_s`: time constant of the low-pass on the slip measured from the
+    /// poses, s.
+    pub filter_s: f64,
+    /// `controller.cusp.rate_filter_s`: time constant of the low-pass on the slip's rates, s.
+    pub rate_filter_s: f64,
+    /// `controller.cusp.predict_s`: the plan takes the slip to go on at its measured rate,
+    /// fading with this time constant, s; 0 = held at its estimate.
+    pub predict_s: f64,
+    /// `controller.cusp.iterations`: Levenberg–Marquardt iterations per step.
+    pub iterations: u32,
+    /// `controller.cusp.weight_error`: weight of |D − M| along the horizon, 1/m.
+    pub weight_error: f64,
+    /// `controller.cusp.weight_radius`: weight of |D − M|'s excess over `radius_m`, 1/m.
+    pub weight_radius: f64,
+    /// `controller.cusp.weight_torque`: weight of the torque's excess, 1/(N·m).
+    pub weight_torque: f64,
+    /// `controller.cusp.weight_change`: weight of the change of ϑ (and b·ω) between knots, s/m.
+    pub weight_change: f64,
+    /// `controller.cusp.weight_wheel`: weight of the wheel speeds, s/rad: of two motions that
+    /// keep M as close, the plan takes the one on slower wheels (under a forward longitudinal
+    /// slip, driving forwards).
+    pub weight_wheel: f64,
+    /// `controller.cusp.weight_end`: weight of |D − M| at the horizon's end, 1/m.
+    pub weight_end: f64,
+}
+
+impl Default for CuspParams {
+    fn default() -> Self {
+        CuspParams {
+            enabled: false,
+            horizon_s: 1.8,
+            on_speed_mps: 0.9,
+            off_speed_mps: 1.5,
+            enter_radius_m: 0.3,
+            exit_radius_m: 0.05,
+            abort_radius_m: 1.5,
+            radius_m: 0.2,
+            torque_share: 0.9,
+            filter_s: 0.03,
+            rate_filter_s: 0.15,
+            predict_s: 2.0,
+            iterations: 4,
+            weight_error: 1.0,
+            weight_radius: 20.0,
+            weight_torque: 5.0,
+            weight_change: 0.3,
+            weight_wheel: 0.005,
+            weight_end: 5.0,
+        }
+    }
+}
+
 /// `[controller]`: which laws run and how.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -494,6 +575,8 @@ pub struct ControllerConfig {
     pub smc: SmcGains,
     /// `[controller.crab]`.
     pub crab: CrabParams,
+    /// `[controller.cusp]`.
+    pub cusp: CuspParams,
 }
 
 impl Default for ControllerConfig {
@@ -514,6 +597,7 @@ impl Default for ControllerConfig {
             dob: DobGains::default(),
             smc: SmcGains::default(),
             crab: CrabParams::default(),
+            cusp: CuspParams::default(),
         }
     }
 }
@@ -935,6 +1019,91 @@ impl Config {
                 Range::NonNegative,
             ),
             (
+                "controller.cusp.horizon_s",
+                self.controller.cusp.horizon_s,
+                Range::Positive,
+            ),
+            (
+                "controller.cusp.on_speed_mps",
+                self.controller.cusp.on_speed_mps,
+                Range::Positive,
+            ),
+            (
+                "controller.cusp.off_speed_mps",
+                self.controller.cusp.off_speed_mps,
+                Range::Positive,
+            ),
+            (
+                "controller.cusp.enter_radius_m",
+                self.controller.cusp.enter_radius_m,
+                Range::Positive,
+            ),
+            (
+                "controller.cusp.exit_radius_m",
+                self.controller.cusp.exit_radius_m,
+                Range::Positive,
+            ),
+            (
+                "controller.cusp.abort_radius_m",
+                self.controller.cusp.abort_radius_m,
+                Range::Positive,
+            ),
+            (
+                "controller.cusp.radius_m",
+                self.controller.cusp.radius_m,
+                Range::Positive,
+            ),
+            (
+                "controller.cusp.torque_share",
+                self.controller.cusp.torque_share,
+                Range::Positive,
+            ),
+            (
+                "controller.cusp.filter_s",
+                self.controller.cusp.filter_s,
+                Range::NonNegative,
+            ),
+            (
+                "controller.cusp.rate_filter_s",
+                self.controller.cusp.rate_filter_s,
+                Range::NonNegative,
+            ),
+            (
+                "controller.cusp.predict_s",
+                self.controller.cusp.predict_s,
+                Range::NonNegative,
+            ),
+            (
+                "controller.cusp.weight_error",
+                self.controller.cusp.weight_error,
+                Range::NonNegative,
+            ),
+            (
+                "controller.cusp.weight_radius",
+                self.controller.cusp.weight_radius,
+                Range::NonNegative,
+            ),
+            (
+                "controller.cusp.weight_torque",
+                self.controller.cusp.weight_torque,
+                Range::NonNegative,
+            ),
+            (
+                "controller.cusp.weight_change",
+                self.controller.cusp.weight_change,
+                Range::NonNegative,
+            ),
+            (
+                "controller.cusp.weight_wheel",
+                self.controller.cusp.weight_wheel,
+                Range::NonNegative,
+            ),
+            (
+                "controller.cusp.weight_end",
+                self.controller.cusp.weight_end,
+                Range::NonNegative,
+            ),
+            (
                 "controller.accel_share",
                 self.controller.accel_share,
                 Range::Positive,
@@ -1019,10 +1188,27 @@ impl Config {
         for (key, share) in [
             ("controller.accel_share", self.controller.accel_share),
             ("controller.hold_share", self.controller.hold_share),
+            (
+                "controller.cusp.torque_share",
+                self.controller.cusp.torque_share,
+            ),
         ] {
             if share > 1.0 {
                 return err(key, format!("must be at most 1, got {share}"));
             }
+        }
+        let cusp = &self.controller.cusp;
+        if cusp.off_speed_mps < cusp.on_speed_mps {
+            return err(
+                "controller.cusp.off_speed_mps",
+                format!(
+                    "must be at least controller.cusp.on_speed_mps ({}), got {}",
+                    cusp.on_speed_mps, cusp.off_speed_mps
+                ),
+            );
+        }
+        if cusp.iterations == 0 {
+            return err("controller.cusp.iterations", "must be at least 1".into());
         }
         let rev = self.controller.crab.reverse_angle_rad;
         if !(std::f64::consts::FRAC_PI_2..=std::f64::consts::PI).contains(&rev) {

@@ -28,6 +28,7 @@
 //! I/O, no allocation.
 
 pub mod crab;
+pub mod cusp;
 pub mod disturbance;
 pub mod gate;
 pub mod governor;
@@ -365,6 +366,8 @@ pub struct DobPosition {
     blend: Option<Blend>,
     /// `controller.approach_error_m` under a torque limit: the C2·e term uses e clipped to it.
     approach: Option<f64>,
+    /// A drive direction to take at the next step (the cusp planner's hand-back).
+    pending_direction: Option<f64>,
 }
 
 impl DobPosition {
@@ -379,6 +382,7 @@ impl DobPosition {
             last: None,
             blend: None,
             approach: None,
+            pending_direction: None,
         }
     }
 
@@ -387,6 +391,13 @@ impl DobPosition {
     pub fn with_approach_error(mut self, bound: Option<f64>) -> Self {
         self.approach = bound;
         self
+    }
+
+    /// Mode `crab`: drive in direction `s` (±1) from the next step on, with the bumpless change
+    /// of a reversal where it differs from the direction in force (the cusp planner hands back
+    /// a robot that may have turned round).
+    pub fn take_direction(&mut self, s: f64) {
+        self.pending_direction = Some(s);
     }
 
     /// After a gap (see [`gate`]): keeps d̂_p, restarts the observer's differences from the next
@@ -401,9 +412,16 @@ impl DobPosition {
     /// elapsed since the previous step's sample (ignored on the first step).
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
         let r = self.geometry.trajectory.sample(t);
-        let (a, s, flipped) =
+        let (a, mut s, mut flipped) =
             self.geometry
                 .crab_angle(&mut self.crab, &mut self.direction, &r, m.pose, dt);
+        if let Some(want) = self.pending_direction.take() {
+            if self.geometry.mode == OuterMode::Crab && want != s {
+                self.direction.reverse();
+                s = self.direction.sign();
+                flipped = true;
+            }
+        }
         if flipped {
             // P moved to the other side of M (without the blend e_P jumps by 2l): not a
             // disturbance.
@@ -587,6 +605,8 @@ pub struct PositionController {
     pub limit: Option<RateLimit>,
     /// With `controller.torque_limit_nm`.
     pub governor: Option<HoldGovernor>,
+    /// With `controller.cusp.enabled` (DOB law).
+    pub cusp: Option<cusp::CuspPlanner>,
 }
 
 impl PositionController {
@@ -607,10 +627,13 @@ impl PositionController {
                 c.smc.phi_p,
             )),
         };
+        let cusp = (c.cusp.enabled && c.kind == ControllerKind::Dob && c.torque_limit_nm.is_some())
+            .then(|| cusp::CuspPlanner::new(c.cusp, g.trajectory, cfg.robot, c.torque_limit_nm));
         PositionController {
             law,
             limit: RateLimit::from_config(cfg),
             governor: HoldGovernor::from_config(cfg),
+            cusp,
         }
     }
 
@@ -624,6 +647,9 @@ impl PositionController {
         if let Some(g) = &mut self.governor {
             g.resume();
         }
+        if let Some(p) = &mut self.cusp {
+            p.resume();
+        }
     }
 
     /// One step; see [`DobPosition::step`]. Under a torque limit v_d is governed (scaled to
@@ -636,6 +662,24 @@ impl PositionController {
         if let Some(g) = &mut self.governor {
             g.observe(m, dt);
             o.v_d = g.apply(o.v_d);
+        }
+        if let Some(p) = &mut self.cusp {
+            let was = p.active();
+            if let Some(v) = p.step(t, m.pose, m.wheel_speed, dt, o.v_d) {
+                o.v_d = v;
+            } else if was {
+                // Handed back: the law drives the way the robot now moves along the reference.
+                if let PositionLaw::Dob(c) = &mut self.law {
+                    let rv = c.geometry.trajectory.sample(t).v;
+                    let (sn, cs) = m.pose[2].sin_cos();
+                    let want = if rv[0] * cs + rv[1] * sn >= 0.0 {
+                        1.0
+                    } else {
+                        -1.0
+                    };
+                    c.take_direction(want);
+                }
+            }
         }
         if let Some(l) = &mut self.limit {
             o.v_d = l.apply(o.v_d, dt);

@@ -1,0 +1,518 @@
+//! The cusp planner (`controller.cusp`, beyond the paper): a receding-horizon plan of M's motion
+//! where the reference is slower than the slip can let M be.
+//!
+//! Theory of operation. Under lateral slip M moves sideways in its own frame at η̇ whatever the
+//! wheels do (SPEC §1, (1)), so where the reference is slower than |η̇| (the heart's cusps) M
+//! cannot stay on D: the closest it can keep is a loop about D, and the look-ahead laws, which
+//! regulate a point l ahead of M, ask for a yaw rate of |η̇|/l there, far beyond a 20 N·m motor.
+//! The planner takes over from the law while the reference within the horizon H
+//! (`horizon_s`) is slower than `on_speed_mps`, and M is within `enter_radius_m` of D when that
+//! starts. At every step it plans M's forward speed ϑ and yaw rate ω over the next H, piecewise
+//! linear over [`SEGMENTS`] segments, from the measured pose, with what it knows:
+//!
+//! - the reference over the horizon (the trajectory is known ahead);
+//! - the slip only as measured so far: M's body-frame velocity and yaw rate from the successive
+//!   poses, minus what the wheels give, low-passed (`filter_s`): the longitudinal slip γ̄, the
+//!   slip's yaw rate ω_s and the lateral slip η̇, held constant over the horizon (it is not
+//!   known ahead; the replanning at every step is what follows it);
+//! - the robot's nominal dynamics (2), for the torque the plan needs.
+//!
+//! The plan minimises, by Levenberg–Marquardt on finite differences (a fixed number of
+//! iterations, warm-started from the previous plan), the sum of squares of: |D − M| along the
+//! horizon, its excess over `radius_m` (heavily), the excess of the torque (2) over
+//! `torque_share` of `controller.torque_limit_nm` (nominal masses; the wheel speeds from (1)
+//! inverted with the slip estimates), the change of ϑ and ω between knots, and |D − M| at the
+//! horizon's end. The command is the plan's (ϑ, ω) one step ahead, as wheel speeds by (1)
+//! inverted. When the reference is faster than `on_speed_mps` over the whole horizon again, the
+//! planner hands back to the law, whose state has been stepped all along.
+//!
+//! It is an online controller: no oracle, the slip is learnt as it comes. Pure: no clock, no
+//! I/O, no allocation (fixed-size arrays).
+
+use crate::trajectory::Trajectory;
+use msgs::config::{CuspParams, RobotParams};
+use msgs::robot::DynamicsCoeffs;
+use nalgebra::{SMatrix, SVector};
+
+/// Segments of the plan over the horizon.
+pub const SEGMENTS: usize = 8;
+const PARAMS: usize = 2 * SEGMENTS;
+const SUBSTEPS: usize = 4;
+const STEPS: usize = SEGMENTS * SUBSTEPS;
+/// Residuals: per step 2 (D − M), 1 (excess radius), 2 (excess torque), 2 (wheel speeds); the
+/// knots' changes;
+/// the end.
+const RESIDUALS: usize = STEPS * 7 + PARAMS + 2;
+
+type Params = SVector<f64, PARAMS>;
+
+/// The slip as the planner measures it from the poses and the wheel speeds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct SlipEstimate {
+    /// γ̄ = (γ̇R + γ̇L)/2, m/s.
+    fwd: f64,
+    /// ω_s = (γ̇R − γ̇L)/(2b), rad/s.
+    yaw: f64,
+    /// η̇, m/s.
+    lat: f64,
+    /// η̈ (the rate of the filtered η̇), m/s².
+    lat_rate: f64,
+    /// The rates of `fwd` and `yaw`.
+    fwd_rate: f64,
+    yaw_rate: f64,
+    /// The second derivatives of `fwd`, `yaw` and `lat`.
+    fwd_acc: f64,
+    yaw_acc: f64,
+    lat_acc: f64,
+    /// M's forward speed and yaw rate (filtered), m/s and rad/s.
+    speed: f64,
+    omega: f64,
+}
+
+/// What the planner needs of a sample: time, pose, wheel speeds.
+#[derive(Debug, Clone, Copy)]
+struct Start {
+    t: f64,
+    pose: [f64; 3],
+    fwd: f64,
+    omega: f64,
+}
+
+/// The receding-horizon cusp planner.
+#[derive(Debug, Clone, Copy)]
+pub struct CuspPlanner {
+    params: CuspParams,
+    trajectory: Trajectory,
+    robot: RobotParams,
+    coeffs: DynamicsCoeffs,
+    torque_max: Option<f64>,
+    /// The previous pose and wheel speeds.
+    prev: Option<([f64; 3], [f64; 2])>,
+    slip: Option<SlipEstimate>,
+    /// The plan in force: its start time, start (ϑ, ω) and knots.
+    plan: Option<(f64, [f64; 2], Params)>,
+    /// The last command as (ϑ, ω).
+    last: Option<[f64; 2]>,
+    /// Steps planned so far (for the metrics and tests).
+    planned: u64,
+}
+
+/// `a` wrapped into [−π, π).
+fn wrap(a: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    (a + PI).rem_euclid(TAU) - PI
+}
+
+/// Exact first-order low-pass of `x` towards `raw` over `dt` with time constant `tau`.
+fn low_pass(x: f64, raw: f64, dt: f64, tau: f64) -> f64 {
+    if tau <= 0.0 {
+        return raw;
+    }
+    let a = (-dt / tau).exp();
+    a * x + (1.0 - a) * raw
+}
+
+impl CuspPlanner {
+    /// A planner for the trajectory, the nominal robot and the torque limit (if any).
+    pub fn new(
+        params: CuspParams,
+        trajectory: Trajectory,
+        robot: RobotParams,
+        torque_limit: Option<f64>,
+    ) -> Self {
+        CuspPlanner {
+            params,
+            trajectory,
+            robot,
+            coeffs: DynamicsCoeffs::new(&robot),
+            torque_max: torque_limit.map(|l| l * params.torque_share),
+            prev: None,
+            slip: None,
+            plan: None,
+            last: None,
+            planned: 0,
+        }
+    }
+
+    /// Whether the planner is in command.
+    pub fn active(&self) -> bool {
+        self.plan.is_some()
+    }
+
+    /// Steps planned so far.
+    pub fn planned(&self) -> u64 {
+        self.planned
+    }
+
+    /// After a gap: the next sample starts the differences again, and the planner hands back.
+    pub fn resume(&mut self) {
+        self.prev = None;
+        self.plan = None;
+        self.last = None;
+    }
+
+    /// Updates the slip estimate with the sample `dt` after the previous one.
+    fn observe(&mut self, pose: [f64; 3], wheels: [f64; 2], dt: f64) {
+        let Some((p0, w0)) = self.prev else {
+            self.prev = Some((pose, wheels));
+            return;
+        };
+        if !(dt > 0.0 && dt.is_finite()) {
+            return;
+        }
+        self.prev = Some((pose, wheels));
+        let (r, b) = (self.robot.r, self.robot.b);
+        let dth = wrap(pose[2] - p0[2]);
+        let mid = p0[2] + 0.5 * dth;
+        let (sn, cs) = mid.sin_cos();
+        let (dx, dy) = (pose[0] - p0[0], pose[1] - p0[1]);
+        // The chord in the body frame at the mid heading, (1) over the interval.
+        let v_fwd = (cs * dx + sn * dy) / dt;
+        let v_lat = (-sn * dx + cs * dy) / dt;
+        let omega = dth / dt;
+        let wr = 0.5 * (wheels[0] + w0[0]);
+        let wl = 0.5 * (wheels[1] + w0[1]);
+        // (1): ϑ = r(φ̇R + φ̇L)/2 + γ̄, ω = r(φ̇R − φ̇L)/(2b) + ω_s.
+        let fwd_slip = v_fwd - r * (wr + wl) / 2.0;
+        let yaw_slip = omega - r * (wr - wl) / (2.0 * b);
+        let tau = self.params.filter_s;
+        self.slip = Some(match self.slip {
+            None => SlipEstimate {
+                fwd: fwd_slip,
+                yaw: yaw_slip,
+                lat: v_lat,
+                lat_rate: 0.0,
+                fwd_rate: 0.0,
+                yaw_rate: 0.0,
+                fwd_acc: 0.0,
+                yaw_acc: 0.0,
+                lat_acc: 0.0,
+                speed: v_fwd,
+                omega,
+            },
+            Some(s) => {
+                let lat = low_pass(s.lat, v_lat, dt, tau);
+                let fwd = low_pass(s.fwd, fwd_slip, dt, tau);
+                let yaw = low_pass(s.yaw, yaw_slip, dt, tau);
+                let rt = self.params.rate_filter_s;
+                let lat_rate = low_pass(s.lat_rate, (lat - s.lat) / dt, dt, rt);
+                let fwd_rate = low_pass(s.fwd_rate, (fwd - s.fwd) / dt, dt, rt);
+                let yaw_rate = low_pass(s.yaw_rate, (yaw - s.yaw) / dt, dt, rt);
+                SlipEstimate {
+                    fwd,
+                    yaw,
+                    lat,
+                    lat_rate,
+                    fwd_rate,
+                    yaw_rate,
+                    lat_acc: low_pass(s.lat_acc, (lat_rate - s.lat_rate) / dt, dt, rt),
+                    fwd_acc: low_pass(s.fwd_acc, (fwd_rate - s.fwd_rate) / dt, dt, rt),
+                    yaw_acc: low_pass(s.yaw_acc, (yaw_rate - s.yaw_rate) / dt, dt, rt),
+                    speed: low_pass(s.speed, v_fwd, dt, tau),
+                    omega: low_pass(s.omega, omega, dt, tau),
+                }
+            }
+        });
+    }
+
+    /// The slowest reference speed over the horizon from `t`.
+    fn slowest_ahead(&self, t: f64) -> f64 {
+        let h = self.params.horizon_s;
+        (0..=STEPS)
+            .map(|i| {
+                let v = self.trajectory.sample(t + h * i as f64 / STEPS as f64).v;
+                v[0].hypot(v[1])
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// One step at time `t` with the measured pose and wheel speeds, `dt` after the previous
+    /// sample, and the law's command `law_v_d`: the planner's wheel-speed command while it is
+    /// in command, else None (the law's stands).
+    pub fn step(
+        &mut self,
+        t: f64,
+        pose: [f64; 3],
+        wheels: [f64; 2],
+        dt: f64,
+        law_v_d: [f64; 2],
+    ) -> Option<[f64; 2]> {
+        self.observe(pose, wheels, dt);
+        let slip = self.slip?;
+        let (r, b) = (self.robot.r, self.robot.b);
+        // Hysteresis: it takes over where the reference ahead slows below `on_speed_mps`, and
+        // keeps command until it is above `off_speed_mps` over the whole horizon.
+        let v_min = self.slowest_ahead(t);
+        let slow = if self.plan.is_some() {
+            v_min < self.params.off_speed_mps
+        } else {
+            v_min < self.params.on_speed_mps
+        };
+        let d = self.trajectory.sample(t).p;
+        let dist = (d[0] - pose[0]).hypot(d[1] - pose[1]);
+        let to_motion = |v: [f64; 2]| {
+            [
+                r * (v[0] + v[1]) / 2.0 + slip.fwd,
+                r * (v[0] - v[1]) / (2.0 * b) + slip.yaw,
+            ]
+        };
+        // Once the reference is fast again: back to the law with M on D, or with M farther than
+        // `radius_m` (the law's approach catches a fast reference up better than a plan
+        // that failed to).
+        let done = !slow
+            && (self.plan.is_none()
+                || dist < self.params.exit_radius_m
+                || dist > self.params.radius_m);
+        if done || dist > self.params.abort_radius_m {
+            self.plan = None;
+            self.last = Some(to_motion(law_v_d));
+            return None;
+        }
+        if self.plan.is_none() && dist > self.params.enter_radius_m {
+            self.last = Some(to_motion(law_v_d));
+            return None;
+        }
+        let start_cmd = self.last.unwrap_or([slip.speed, slip.omega]);
+        let start = Start {
+            t,
+            pose,
+            fwd: start_cmd[0],
+            omega: start_cmd[1],
+        };
+        let x0 = self.warm_start(&start);
+        let x = self.solve(&start, &slip, x0);
+        // The command one step ahead (the interval just measured stands for the next).
+        let ahead = if dt > 0.0 && dt.is_finite() {
+            dt
+        } else {
+            0.004
+        };
+        let [fwd, omega] = Self::motion_at(&start, &x, ahead, self.params.horizon_s);
+        self.plan = Some((t, [start.fwd, start.omega], x));
+        self.last = Some([fwd, omega]);
+        self.planned += 1;
+        // (1) inverted with the slip estimates.
+        let sl = self.slip_at(&slip, t, t + ahead);
+        let (u, w) = (fwd - sl.fwd, omega - sl.yaw);
+        Some([(u + b * w) / r, (u - b * w) / r])
+    }
+
+    /// The previous plan shifted to start at `start.t`, or a plan holding the start's motion.
+    fn warm_start(&self, start: &Start) -> Params {
+        let h = self.params.horizon_s;
+        let mut x = Params::zeros();
+        match self.plan {
+            Some((t0, s0, p)) => {
+                let prev = Start {
+                    t: t0,
+                    pose: start.pose,
+                    fwd: s0[0],
+                    omega: s0[1],
+                };
+                for j in 0..SEGMENTS {
+                    let tau = (start.t - t0) + h * (j + 1) as f64 / SEGMENTS as f64;
+                    let m = Self::motion_at(&prev, &p, tau.min(h), h);
+                    x[2 * j] = m[0];
+                    x[2 * j + 1] = m[1];
+                }
+            }
+            None => {
+                for j in 0..SEGMENTS {
+                    x[2 * j] = start.fwd;
+                    x[2 * j + 1] = start.omega;
+                }
+            }
+        }
+        x
+    }
+
+    /// (ϑ, ω) of the plan `x` from `start` at `tau` into the horizon `h`.
+    fn motion_at(start: &Start, x: &Params, tau: f64, h: f64) -> [f64; 2] {
+        let seg = h / SEGMENTS as f64;
+        let f = (tau / seg).clamp(0.0, SEGMENTS as f64);
+        let j = (f.floor() as usize).min(SEGMENTS - 1);
+        let frac = f - j as f64;
+        let knot = |k: usize| -> [f64; 2] {
+            if k == 0 {
+                [start.fwd, start.omega]
+            } else {
+                [x[2 * (k - 1)], x[2 * (k - 1) + 1]]
+            }
+        };
+        let (a, b) = (knot(j), knot(j + 1));
+        [a[0] + frac * (b[0] - a[0]), a[1] + frac * (b[1] - a[1])]
+    }
+
+    /// The residuals of plan `x` (module doc) into `out`; returns the cost ½|r|².
+    fn residuals(
+        &self,
+        start: &Start,
+        slip: &SlipEstimate,
+        refs: &[[f64; 2]; STEPS],
+        x: &Params,
+        out: &mut [f64; RESIDUALS],
+    ) -> f64 {
+        let p = &self.params;
+        let (r, b) = (self.robot.r, self.robot.b);
+        let c = &self.coeffs;
+        let h = p.horizon_s;
+        let seg = h / SEGMENTS as f64;
+        let dt = seg / SUBSTEPS as f64;
+        let (mut px, mut py, mut th) = (start.pose[0], start.pose[1], start.pose[2]);
+        let knot = |k: usize| -> [f64; 2] {
+            if k == 0 {
+                [start.fwd, start.omega]
+            } else {
+                [x[2 * (k - 1)], x[2 * (k - 1) + 1]]
+            }
+        };
+        let mut i = 0;
+        for j in 0..SEGMENTS {
+            let (ka, kb) = (knot(j), knot(j + 1));
+            // The segment's rates: dϑ/dt, dω/dt.
+            let (acc, yaw_acc) = ((kb[0] - ka[0]) / seg, (kb[1] - ka[1]) / seg);
+            for s in 0..SUBSTEPS {
+                let f_mid = (s as f64 + 0.5) / SUBSTEPS as f64;
+                let sl = self.slip_at(slip, start.t, start.t + (j as f64 + f_mid) * seg);
+                let eta = sl.lat;
+                let fwd = ka[0] + f_mid * (kb[0] - ka[0]);
+                let omega = ka[1] + f_mid * (kb[1] - ka[1]);
+                // (1) at the mid heading over the substep.
+                let (sn, cs) = (th + 0.5 * omega * dt).sin_cos();
+                px += dt * (fwd * cs - eta * sn);
+                py += dt * (fwd * sn + eta * cs);
+                th += omega * dt;
+                let k = j * SUBSTEPS + s;
+                let (ex, ey) = (refs[k][0] - px, refs[k][1] - py);
+                let dist = ex.hypot(ey);
+                out[i] = p.weight_error * ex;
+                out[i + 1] = p.weight_error * ey;
+                out[i + 2] = p.weight_radius * (dist - p.radius_m).max(0.0);
+                // (2) with the wheel speeds of (1) inverted: M v̇ + B v + C η̇ + G η̈.
+                let (u, w) = (fwd - sl.fwd, omega - sl.yaw);
+                let (vr, vl) = ((u + b * w) / r, (u - b * w) / r);
+                let (ar, al) = ((acc + b * yaw_acc) / r, (acc - b * yaw_acc) / r);
+                let tau_r = c.m11 * ar
+                    + c.m12 * al
+                    + c.b_coeff * omega * vl
+                    + c.c_coeff * omega * eta
+                    + c.g_coeff * sl.lat_rate;
+                let tau_l = c.m12 * ar + c.m11 * al - c.b_coeff * omega * vr
+                    + c.c_coeff * omega * eta
+                    - c.g_coeff * sl.lat_rate;
+                let (e_r, e_l) = match self.torque_max {
+                    Some(m) => ((tau_r.abs() - m).max(0.0), (tau_l.abs() - m).max(0.0)),
+                    None => (0.0, 0.0),
+                };
+                out[i + 3] = p.weight_torque * e_r;
+                out[i + 4] = p.weight_torque * e_l;
+                out[i + 5] = p.weight_wheel * vr;
+                out[i + 6] = p.weight_wheel * vl;
+                i += 7;
+            }
+            out[i] = p.weight_change * (kb[0] - ka[0]);
+            out[i + 1] = p.weight_change * b * (kb[1] - ka[1]);
+            i += 2;
+        }
+        let last = refs[STEPS - 1];
+        out[i] = p.weight_end * (last[0] - px);
+        out[i + 1] = p.weight_end * (last[1] - py);
+        0.5 * out.iter().map(|v| v * v).sum::<f64>()
+    }
+
+    /// The slip assumed at time `t` of a plan made at `now_t` (module doc): each component goes
+    /// on along its measured rate and curvature, which fade with the time constant `predict_s`,
+    /// x(τ) = x̂ + ẋ̂·T(1 − e^{−τ/T}) + ½ẍ̂·τ²·e^{−τ/T}; held (x̂) for T = 0.
+    fn slip_at(&self, now: &SlipEstimate, now_t: f64, t: f64) -> SlipEstimate {
+        let tp = self.params.predict_s;
+        if tp <= 0.0 {
+            return SlipEstimate {
+                lat_rate: 0.0,
+                ..*now
+            };
+        }
+        let tau = (t - now_t).max(0.0);
+        let decay = (-tau / tp).exp();
+        let k = tp * (1.0 - decay);
+        let q = 0.5 * tau * tau * decay;
+        SlipEstimate {
+            fwd: now.fwd + now.fwd_rate * k + now.fwd_acc * q,
+            yaw: now.yaw + now.yaw_rate * k + now.yaw_acc * q,
+            lat: now.lat + now.lat_rate * k + now.lat_acc * q,
+            lat_rate: (now.lat_rate + now.lat_acc * tau) * decay,
+            ..*now
+        }
+    }
+
+    /// D over the horizon from `t`.
+    fn references(&self, t: f64) -> [[f64; 2]; STEPS] {
+        let h = self.params.horizon_s;
+        let mut refs = [[0.0; 2]; STEPS];
+        for (k, r) in refs.iter_mut().enumerate() {
+            *r = self
+                .trajectory
+                .sample(t + h * (k + 1) as f64 / STEPS as f64)
+                .p;
+        }
+        refs
+    }
+
+    /// Levenberg–Marquardt from `x0`, `iterations` steps.
+    fn solve(&self, start: &Start, slip: &SlipEstimate, x0: Params) -> Params {
+        let refs = self.references(start.t);
+        let mut x = x0;
+        let mut r0 = [0.0; RESIDUALS];
+        let mut r1 = [0.0; RESIDUALS];
+        let mut jac = [[0.0; RESIDUALS]; PARAMS];
+        let mut cost = self.residuals(start, slip, &refs, &x, &mut r0);
+        let mut lambda = 1e-2;
+        for _ in 0..self.params.iterations {
+            for (k, col) in jac.iter_mut().enumerate() {
+                let step = 1e-6 * (1.0 + x[k].abs());
+                let mut xk = x;
+                xk[k] += step;
+                self.residuals(start, slip, &refs, &xk, &mut r1);
+                for (c, (a, b)) in col.iter_mut().zip(r1.iter().zip(r0.iter())) {
+                    *c = (a - b) / step;
+                }
+            }
+            let mut jtj = SMatrix::<f64, PARAMS, PARAMS>::zeros();
+            let mut jtr = Params::zeros();
+            for a in 0..PARAMS {
+                jtr[a] = jac[a].iter().zip(r0.iter()).map(|(j, r)| j * r).sum();
+                for bb in a..PARAMS {
+                    let v: f64 = jac[a].iter().zip(jac[bb].iter()).map(|(p, q)| p * q).sum();
+                    jtj[(a, bb)] = v;
+                    jtj[(bb, a)] = v;
+                }
+            }
+            let mut improved = false;
+            for _ in 0..8 {
+                let mut a = jtj;
+                for k in 0..PARAMS {
+                    a[(k, k)] += lambda * (jtj[(k, k)] + 1e-6);
+                }
+                let Some(ch) = a.cholesky() else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let dx = ch.solve(&(-jtr));
+                let xn = x + dx;
+                let cn = self.residuals(start, slip, &refs, &xn, &mut r1);
+                if cn.is_finite() && cn < cost {
+                    x = xn;
+                    cost = cn;
+                    r0 = r1;
+                    lambda = (lambda / 3.0).max(1e-9);
+                    improved = true;
+                    break;
+                }
+                lambda *= 10.0;
+            }
+            if !improved {
+                break;
+            }
+        }
+        x
+    }
+}
