@@ -166,9 +166,16 @@ impl CuspPlanner {
         let mid = p0[2] + 0.5 * dth;
         let (sn, cs) = mid.sin_cos();
         let (dx, dy) = (pose[0] - p0[0], pose[1] - p0[1]);
-        // The chord in the body frame at the mid heading, (1) over the interval.
-        let v_fwd = (cs * dx + sn * dy) / dt;
-        let v_lat = (-sn * dx + cs * dy) / dt;
+        // The chord in the body frame at the mid heading, (1) over the interval: exact on an
+        // arc once its length is scaled by (Δθ/2)/sin(Δθ/2).
+        let half = 0.5 * dth;
+        let arc = if half.abs() > 1e-9 {
+            half / half.sin()
+        } else {
+            1.0
+        };
+        let v_fwd = arc * (cs * dx + sn * dy) / dt;
+        let v_lat = arc * (-sn * dx + cs * dy) / dt;
         let omega = dth / dt;
         let wr = 0.5 * (wheels[0] + w0[0]);
         let wl = 0.5 * (wheels[1] + w0[1]);
@@ -514,5 +521,147 @@ impl CuspPlanner {
             }
         }
         x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The SPEC §2 slip at time t: (γ̇R, γ̇L, η̇).
+    fn slip(t: f64) -> [f64; 3] {
+        [1.0 + t.sin(), 1.0 + t.cos(), t.sin()]
+    }
+
+    /// Moves `pose` over `dt` with the wheel speeds `w` under the slip `s` by (1), on the exact
+    /// arc.
+    fn advance(pose: &mut [f64; 3], w: [f64; 2], s: [f64; 3], dt: f64) {
+        let p = RobotParams::default();
+        let fwd = p.r * (w[0] + w[1]) / 2.0 + (s[0] + s[1]) / 2.0;
+        let omega = p.r * (w[0] - w[1]) / (2.0 * p.b) + (s[0] - s[1]) / (2.0 * p.b);
+        let mid = pose[2] + 0.5 * omega * dt;
+        let chord = if omega != 0.0 {
+            2.0 * (0.5 * omega * dt).sin() / omega
+        } else {
+            dt
+        };
+        let (sn, cs) = mid.sin_cos();
+        pose[0] += chord * (cs * fwd - sn * s[2]);
+        pose[1] += chord * (sn * fwd + cs * s[2]);
+        pose[2] += omega * dt;
+    }
+
+    fn planner(traj: Trajectory) -> CuspPlanner {
+        CuspPlanner::new(
+            CuspParams {
+                enabled: true,
+                ..CuspParams::default()
+            },
+            traj,
+            RobotParams::default(),
+            Some(20.0),
+        )
+    }
+
+    /// With constant wheel speeds and slip the estimate is the slip, from the poses alone
+    /// (the chord at the mid heading is exact on an arc), and its rates are zero.
+    #[test]
+    fn the_slip_is_measured_from_the_poses_and_the_wheels() {
+        let mut p = planner(Trajectory::Heart);
+        let (w, s) = ([6.0, 4.0], [0.7, 0.3, -0.4]);
+        let mut pose = [1.0, 2.0, 0.3];
+        for _ in 0..2000 {
+            p.observe(pose, w, 0.004);
+            advance(&mut pose, w, s, 0.004);
+        }
+        let e = p.slip.expect("estimated");
+        let b = RobotParams::default().b;
+        assert!((e.fwd - 0.5).abs() < 1e-9, "{e:?}");
+        assert!((e.yaw - 0.4 / (2.0 * b)).abs() < 1e-9, "{}", e.yaw);
+        assert!((e.lat + 0.4).abs() < 1e-9, "{}", e.lat);
+        assert!(e.lat_rate.abs() < 1e-6 && e.lat_acc.abs() < 1e-6);
+    }
+
+    /// The oval's reference never slows below 1 m/s: the planner never takes over, whatever M
+    /// does.
+    #[test]
+    fn the_planner_never_takes_over_on_the_oval() {
+        let mut p = planner(Trajectory::Oval);
+        let mut pose = [1.0, 1.0, 0.0];
+        for k in 0..2500 {
+            let t = k as f64 * 0.004;
+            assert_eq!(p.step(t, pose, [5.0, 5.0], 0.004, [5.0, 5.0]), None);
+            advance(&mut pose, [5.0, 5.0], slip(t), 0.004);
+        }
+        assert_eq!(p.planned(), 0);
+    }
+
+    /// On a kinematic robot (the wheels at v_d at once) under the full slip of SPEC §2, started
+    /// on D 1.5 s before the heart's cusp at 20 s, the planner takes over, keeps M within the
+    /// aim of 0.3 m of D through the cusp, where the reference is slower than the slip, and
+    /// hands back once the reference is fast again and M is on D.
+    #[test]
+    fn the_planner_keeps_m_near_d_through_a_heart_cusp_and_hands_back() {
+        let traj = Trajectory::Heart;
+        let rp = RobotParams::default();
+        let t0 = 18.5;
+        let d0 = traj.sample(t0);
+        let s0 = slip(t0);
+        let speed = d0.v[0].hypot(d0.v[1]);
+        // The heading whose body velocity (ϑ, η̇) is Ḋ.
+        let fwd = (speed * speed - s0[2] * s0[2]).sqrt();
+        let theta = d0.v[1].atan2(d0.v[0]) - s0[2].atan2(fwd);
+        let mut pose = [d0.p[0], d0.p[1], theta];
+        let w0 = (fwd - (s0[0] + s0[1]) / 2.0) / rp.r;
+        let mut w = [w0, w0];
+        let mut p = planner(traj);
+        let (dt, sub) = (0.004, 4);
+        let (mut worst, mut active_at_cusp, mut handed_back) = (0.0f64, false, None);
+        for k in 0..1500 {
+            let t = t0 + k as f64 * dt;
+            if let Some(v) = p.step(t, pose, w, dt, w) {
+                assert!(v.iter().all(|x| x.is_finite()));
+                w = v;
+            } else if p.planned() > 0 && handed_back.is_none() {
+                handed_back = Some(t);
+            }
+            if (t - 20.0).abs() < 0.5 * dt {
+                active_at_cusp = p.active();
+            }
+            for j in 0..sub {
+                advance(
+                    &mut pose,
+                    w,
+                    slip(t + j as f64 * dt / sub as f64),
+                    dt / sub as f64,
+                );
+            }
+            if handed_back.is_none() {
+                let d = traj.sample(t + dt).p;
+                worst = worst.max((d[0] - pose[0]).hypot(d[1] - pose[1]));
+            }
+        }
+        assert!(active_at_cusp, "the planner is in command at the cusp");
+        assert!(worst <= 0.3, "max |D − M| while planning {worst:.3} m");
+        let back = handed_back.expect("handed back");
+        assert!((21.0..24.0).contains(&back), "handed back at {back}");
+    }
+
+    /// A gap drops the plan (the next one starts afresh from the measured pose; the slip
+    /// estimate is kept).
+    #[test]
+    fn resume_drops_the_plan() {
+        let mut p = planner(Trajectory::Heart);
+        let d = Trajectory::Heart.sample(19.0).p;
+        let pose = [d[0], d[1], 0.0];
+        p.step(19.0, pose, [1.0, 1.0], 0.004, [1.0, 1.0]);
+        assert!(p
+            .step(19.004, pose, [1.0, 1.0], 0.004, [1.0, 1.0])
+            .is_some());
+        p.resume();
+        assert!(!p.active() && p.prev.is_none() && p.slip.is_some());
+        assert!(p
+            .step(19.008, pose, [1.0, 1.0], 0.004, [1.0, 1.0])
+            .is_some());
     }
 }
