@@ -467,6 +467,9 @@ pub struct CuspParams {
     /// `controller.cusp.exit_radius_m`: once the reference is fast again, it hands back when M
     /// is this close to D, m.
     pub exit_radius_m: f64,
+    /// `controller.cusp.release_radius_m`: once the reference is fast, it also hands back when M
+    /// is farther than this from D (a plan that fails to catch up), m.
+    pub release_radius_m: f64,
     /// `controller.cusp.abort_radius_m`: it hands back to the law when M is farther than this
     /// from D, m.
     pub abort_radius_m: f64,
@@ -510,6 +513,7 @@ impl Default for CuspParams {
             off_speed_mps: 1.5,
             enter_radius_m: 0.3,
             exit_radius_m: 0.05,
+            release_radius_m: 0.6,
             abort_radius_m: 1.5,
             radius_m: 0.2,
             torque_share: 0.9,
@@ -1041,6 +1045,11 @@ impl Config {
             (
                 "controller.cusp.exit_radius_m",
                 self.controller.cusp.exit_radius_m,
+                Range::Positive,
+            ),
+            (
+                "controller.cusp.release_radius_m",
+                self.controller.cusp.release_radius_m,
                 Range::Positive,
             ),
             (

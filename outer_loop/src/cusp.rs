@@ -264,12 +264,12 @@ impl CuspPlanner {
             ]
         };
         // Once the reference is fast again: back to the law with M on D, or with M farther than
-        // `radius_m` (the law's approach catches a fast reference up better than a plan
-        // that failed to).
+        // `release_radius_m` (the law's approach catches a fast reference up better than a
+        // plan that failed to).
         let done = !slow
             && (self.plan.is_none()
                 || dist < self.params.exit_radius_m
-                || dist > self.params.radius_m);
+                || dist > self.params.release_radius_m);
         if done || dist > self.params.abort_radius_m {
             self.plan = None;
             self.last = Some(to_motion(law_v_d));

@@ -71,6 +71,18 @@ pub const V_CRAB: Variant = Variant {
     sets: &[("controller.outer_mode", "crab")],
 };
 
+/// The new controller with the cusp planner (`controller.cusp`, beyond the paper): built only
+/// under a torque limit, so without one its runs are [`V_CRAB`]'s.
+pub const V_CRAB_PLAN: Variant = Variant {
+    name: "crab_plan",
+    label: "DOB crab + cusp planner",
+    controller: ControllerKind::Dob,
+    sets: &[
+        ("controller.outer_mode", "crab"),
+        ("controller.cusp.enabled", "true"),
+    ],
+};
+
 /// One simulation to run.
 #[derive(Debug, Clone)]
 pub struct Job {
@@ -90,8 +102,10 @@ pub struct Job {
 pub(super) const SCENARIOS: [ScenarioKind; 2] = [ScenarioKind::Oval, ScenarioKind::Heart];
 /// Both of the paper's controllers, DOB first.
 pub(super) const BOTH: &[Variant] = &[V_DOB, V_SMC];
-/// The paper's controllers and the new one.
-pub(super) const ALL: &[Variant] = &[V_DOB, V_CRAB, V_SMC];
+/// The paper's controllers and the new one (with and without the cusp planner).
+pub(super) const ALL: &[Variant] = &[V_DOB, V_CRAB, V_CRAB_PLAN, V_SMC];
+/// The new controller without and with the cusp planner.
+const CRAB_AND_PLAN: &[Variant] = &[V_CRAB, V_CRAB_PLAN];
 const DOB: &[Variant] = &[V_DOB];
 const CRAB: &[Variant] = &[V_CRAB];
 /// The look-ahead distances swept, m.
@@ -390,6 +404,12 @@ pub(super) const SWEEP_CRAB_SLIP: &str = "crab_slip";
 pub(super) const SWEEP_CRAB_UNCERTAINTY: &str = "crab_uncertainty";
 /// The outer-loop rate of the new controller.
 pub(super) const SWEEP_CRAB_OUTER_RATE: &str = "crab_outer_rate";
+/// The slip scale near the paper's at the target torque limit, with and without the planner.
+pub(super) const SWEEP_PLAN_SLIP: &str = "plan_slip";
+/// The model error near the paper's at the target torque limit, with and without the planner.
+pub(super) const SWEEP_PLAN_UNCERTAINTY: &str = "plan_uncertainty";
+/// The outer rate at the target torque limit, with and without the planner.
+pub(super) const SWEEP_PLAN_OUTER_RATE: &str = "plan_outer_rate";
 /// The torque limit of the targets, N·m (a point of [`SWEEP_TORQUE_LIMIT`]).
 pub(super) const TARGET_TORQUE_NM: f64 = 20.0;
 /// The key a rate-grid sweep fixes to name its inner rate (§5.6 lists every such sweep).
@@ -651,7 +671,54 @@ pub const SWEEPS: &[Sweep] = &[
         &[250.0],
         true,
     ),
+    plan_near(
+        SWEEP_PLAN_SLIP,
+        "The new controller at a 20 N·m torque limit, with and without the cusp planner, near the paper's slip (SPEC §2 slip × s)",
+        ("slip scale s (1)", "plant.slip_scale"),
+        &[0.8, 0.9, 0.95, 1.0, 1.05, 1.1, 1.2],
+        false,
+    ),
+    plan_near(
+        SWEEP_PLAN_UNCERTAINTY,
+        "The new controller at a 20 N·m torque limit, with and without the cusp planner, near the paper's 20 % model error",
+        ("uncertainty u (1)", "plant.uncertainty"),
+        &[0.1, 0.15, 0.19, 0.2, 0.21, 0.25, 0.3],
+        false,
+    ),
+    plan_near(
+        SWEEP_PLAN_OUTER_RATE,
+        "The new controller at a 20 N·m torque limit, with and without the cusp planner: outer-loop rate (plant and inner loop at 1000 Hz)",
+        ("outer rate (Hz)", "rates.outer_hz"),
+        &[125.0, 200.0, 250.0, 500.0, 1000.0],
+        true,
+    ),
 ];
+
+/// A sweep of the new controller with and without the cusp planner at the target torque limit
+/// near the paper's conditions; `quick`: the paper's point only.
+const fn plan_near(
+    id: &'static str,
+    title: &'static str,
+    (param, key): (&'static str, &'static str),
+    values: &'static [f64],
+    log_x: bool,
+) -> Sweep {
+    Sweep {
+        id,
+        title,
+        param,
+        key,
+        values,
+        quick_values: &[],
+        fixed: AT_TARGET_LIMIT,
+        variants: CRAB_AND_PLAN,
+        log_x,
+        full_only: true,
+        lookahead_rows: false,
+        rows: LIMITED_ROWS,
+        panels: &[Measure::CuspMax, Measure::TrackingMax, Measure::Saturated],
+    }
+}
 
 /// The panels of the new controller's sweeps near the paper's conditions.
 const CRAB_NEAR_PANELS: &[Measure] = &[Measure::SteadyMean, Measure::TrackingMax, Measure::CuspMax];
@@ -857,7 +924,13 @@ mod tests {
         };
         assert_eq!(*key, "controller.torque_limit_nm");
         assert_eq!(value.parse::<f64>().unwrap(), TARGET_TORQUE_NM);
-        for id in [SWEEP_CRAB_HOLD, SWEEP_CRAB_APPROACH] {
+        for id in [
+            SWEEP_CRAB_HOLD,
+            SWEEP_CRAB_APPROACH,
+            SWEEP_PLAN_SLIP,
+            SWEEP_PLAN_UNCERTAINTY,
+            SWEEP_PLAN_OUTER_RATE,
+        ] {
             let sw = SWEEPS.iter().find(|s| s.id == id).unwrap();
             assert_eq!(sw.fixed, AT_TARGET_LIMIT);
             assert!(
@@ -882,6 +955,15 @@ mod tests {
             assert!(sw.values.contains(&at), "{id}: {at}");
             assert_eq!(sw.quick_values, &[at], "{id}");
             assert_eq!(sw.variants, CRAB, "{id}");
+        }
+        for (id, at) in [
+            (SWEEP_PLAN_SLIP, base.plant.slip_scale),
+            (SWEEP_PLAN_UNCERTAINTY, base.plant.uncertainty),
+            (SWEEP_PLAN_OUTER_RATE, f64::from(base.rates.outer_hz)),
+        ] {
+            let sw = SWEEPS.iter().find(|s| s.id == id).unwrap();
+            assert!(sw.values.contains(&at), "{id}: {at}");
+            assert_eq!(sw.variants, CRAB_AND_PLAN, "{id}");
         }
     }
 
@@ -919,6 +1001,8 @@ mod tests {
             .any(|s| s.fixed_value(INNER_RATE_KEY).is_some()));
     }
 
+    /// Every controller has its paper case on each scenario, except the planner's variant:
+    /// without a torque limit the planner is not built, so its case would be `crab`'s.
     #[test]
     fn paper_cases_are_every_scenario_and_controller() {
         for sc in SCENARIOS {
@@ -927,7 +1011,8 @@ mod tests {
                     .iter()
                     .filter(|p| p.scenario == sc && p.variant == *v)
                     .count();
-                assert_eq!(n, 1, "{} {}", sc.name(), v.name);
+                let want = usize::from(*v != V_CRAB_PLAN);
+                assert_eq!(n, want, "{} {}", sc.name(), v.name);
             }
         }
         let mut names: Vec<&str> = ALL.iter().map(|v| v.name).collect();

@@ -11,8 +11,9 @@ use super::cases::{
     value_text, Sweep, Variant, ALL, BOTH, EXTRA_NOMINAL, EXTRA_ONREF, EXTRA_ONREF_CRAB,
     EXTRA_SMC_SLOW_INNER, INNER_RATE_KEY, L_VALUES, PAPER, SCENARIOS, SWEEPS, SWEEP_CRAB_C2,
     SWEEP_CRAB_OUTER_RATE, SWEEP_CRAB_SLIP, SWEEP_CRAB_UNCERTAINTY, SWEEP_LOOKAHEAD,
-    SWEEP_LOOKAHEAD_CRAB, SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE, SWEEP_SLIP, SWEEP_TORQUE_LIMIT,
-    TARGET_TORQUE_NM, V_CRAB, V_DOB, V_SMC,
+    SWEEP_LOOKAHEAD_CRAB, SWEEP_LOOKAHEAD_NOSLIP, SWEEP_OUTER_RATE, SWEEP_PLAN_OUTER_RATE,
+    SWEEP_PLAN_SLIP, SWEEP_PLAN_UNCERTAINTY, SWEEP_SLIP, SWEEP_TORQUE_LIMIT, TARGET_TORQUE_NM,
+    V_CRAB, V_CRAB_PLAN, V_DOB, V_SMC,
 };
 use super::manoeuvre;
 use super::markdown::Figures;
@@ -805,10 +806,184 @@ fn new_controller(
     smallest_limits_table(w, outcomes);
     heart_under_the_target_limit(w, outcomes);
     cusp_orbit_budget(w, outcomes, figs, quick)?;
+    cusp_planner(w, outcomes);
     crab_lookahead_sweep(w, outcomes);
     crab_c2_sweep(w, outcomes);
     crab_near_the_paper(w, outcomes);
     Ok(())
+}
+
+/// §5.7: the cusp planner (`outer_loop::cusp`) at the target limit beside `crab` alone, per
+/// cusp, and along the sweeps near the paper's point.
+fn cusp_planner(w: &mut String, outcomes: &[Outcome]) {
+    let at = |v: &Variant| {
+        sweep_point(
+            outcomes,
+            SWEEP_TORQUE_LIMIT,
+            ScenarioKind::Heart,
+            v,
+            TARGET_TORQUE_NM,
+        )
+    };
+    let (Some(crab), Some(plan)) = (at(&V_CRAB), at(&V_CRAB_PLAN)) else {
+        return;
+    };
+    let p = &plan.job.cfg.controller.cusp;
+    let _ = writeln!(
+        w,
+        "The cusp planner (`controller.cusp.enabled = true`, `outer_loop/src/cusp.rs`): an \
+         online controller that makes the plan the manoeuvres above show is needed, from what \
+         the position loop knows. Where the reference ahead (known: the trajectory is given) \
+         slows below {on} m/s within the horizon of {h} s, and M is within {enter} m of D, it \
+         takes over from the law; at every outer step it plans M's forward speed and yaw rate \
+         over the horizon ({seg} linear segments) from the measured pose, with the slip measured \
+         so far from the poses and the wheel speeds (low-passed over {f} s) and extrapolated along \
+         its measured rate and curvature, fading over {pr} s: the slip ahead is not known, and \
+         replanning at every step is what follows it. The cost is |D − M| along the horizon, \
+         heavily its excess over {rad} m, the excess of the nominal torque (2) over {share} of \
+         the limit, the wheel speeds, the changes between knots and |D − M| at the end; \
+         {it} Levenberg–Marquardt iterations per step, warm-started from the last plan. It \
+         hands back to the law (whose state has been stepped all along, its drive direction set \
+         to the robot's) once the reference is faster than {off} m/s over the whole horizon and \
+         M is within {exit} m of D (or farther than {rel} m: a plan that fails to catch up hands \
+         over to the law's approach), and whenever M is farther than {abort} m. Without a torque limit it is not \
+         built (the unlimited law holds the cusps within {free:.2} m by itself, above), and on \
+         the oval it never takes over.\n",
+        on = p.on_speed_mps,
+        h = p.horizon_s,
+        enter = p.enter_radius_m,
+        seg = outer_loop::cusp::SEGMENTS,
+        f = p.filter_s,
+        pr = p.predict_s,
+        rad = p.radius_m,
+        share = p.torque_share,
+        it = p.iterations,
+        off = p.off_speed_mps,
+        exit = p.exit_radius_m,
+        rel = p.release_radius_m,
+        abort = p.abort_radius_m,
+        free = paper(outcomes, ScenarioKind::Heart, &V_CRAB)
+            .and_then(|o| o.metrics.error.cusp_max_m)
+            .unwrap_or(f64::NAN),
+    );
+    let per = |o: &Outcome, c: f64| {
+        o.cusps
+            .error_max_per_cusp_m
+            .iter()
+            .find(|(t, _)| (t - c).abs() < 1e-9)
+            .map(|(_, e)| format!("{e:.3}"))
+            .unwrap_or_else(|| "—".into())
+    };
+    let mut rows = Vec::new();
+    for (c, _) in &crab.cusps.error_max_per_cusp_m {
+        rows.push(format!("| {c} | {} | {} |", per(crab, *c), per(plan, *c)));
+    }
+    let cell = |o: &Outcome| match (o.diverged_t, o.metrics.error.cusp_max_m) {
+        (Some(t), _) => format!("diverged at t = {t:.2} s"),
+        (None, Some(e)) => format!(
+            "finished, max {e:.3} m ({:.2}× the aim), saturated fraction {:.3}",
+            e / AIM_CUSP_M,
+            o.metrics.torque_saturated_fraction
+        ),
+        (None, None) => "finished".into(),
+    };
+    let _ = writeln!(
+        w,
+        "The heart at {TARGET_TORQUE_NM} N·m (`{}` and `{}`): `crab` alone {}; with the planner \
+         {}. Max error within ±{CUSP_MARGIN_S} s of each cusp after the start (m):\n\n\
+         | cusp t (s) | `crab` | `crab` + cusp planner |\n|---|---|---|\n{}\n",
+        crab.job.id,
+        plan.job.id,
+        cell(crab),
+        cell(plan),
+        rows.join("\n")
+    );
+    // Along the sweeps near the paper's point: how often each meets the aim.
+    let mut lines = Vec::new();
+    let mut misses: Vec<f64> = Vec::new();
+    let mut crab_all: Vec<f64> = Vec::new();
+    for (id, name) in [
+        (SWEEP_PLAN_SLIP, "slip scale"),
+        (SWEEP_PLAN_UNCERTAINTY, "model error"),
+        (SWEEP_PLAN_OUTER_RATE, "outer rate"),
+    ] {
+        let count = |v: &Variant| {
+            let pts = sweep_points(outcomes, id, ScenarioKind::Heart, v);
+            let ok: Vec<String> = pts
+                .iter()
+                .filter(|(_, o)| {
+                    o.ok() && o.metrics.error.cusp_max_m.is_some_and(|e| e <= AIM_CUSP_M)
+                })
+                .map(|(x, _)| format!("{x}"))
+                .collect();
+            let div = pts.iter().filter(|(_, o)| !o.ok()).count();
+            (ok, pts.len(), div)
+        };
+        let ((a, n, da), (b, m, db)) = (count(&V_CRAB), count(&V_CRAB_PLAN));
+        if n == 0 && m == 0 {
+            continue;
+        }
+        let cusp_of = |v: &Variant| -> Vec<f64> {
+            sweep_points(outcomes, id, ScenarioKind::Heart, v)
+                .iter()
+                .filter(|(_, o)| o.ok())
+                .filter_map(|(_, o)| o.metrics.error.cusp_max_m)
+                .collect()
+        };
+        misses.extend(
+            cusp_of(&V_CRAB_PLAN)
+                .into_iter()
+                .filter(|e| *e > AIM_CUSP_M),
+        );
+        crab_all.extend(cusp_of(&V_CRAB));
+        let diverged = |d: usize| match d {
+            0 => "none diverged".to_string(),
+            d => format!("{d} diverged"),
+        };
+        lines.push(format!(
+            "- {name} (`{id}`): the aim met at {} of {n} values by `crab` ({}), at {} of {m} with \
+             the planner ({}; met at {}).",
+            a.len(),
+            diverged(da),
+            b.len(),
+            diverged(db),
+            list_or_none(&b),
+        ));
+    }
+    if !lines.is_empty() {
+        let _ = writeln!(
+            w,
+            "Near the paper's point, at {TARGET_TORQUE_NM} N·m (the sweeps `{SWEEP_PLAN_SLIP}`, \
+             `{SWEEP_PLAN_UNCERTAINTY}` and `{SWEEP_PLAN_OUTER_RATE}`, §4), the aim of \
+             {AIM_CUSP_M} m at the cusps:\n\n{}\n\n{}\n",
+            lines.join("\n"),
+            range_text(&misses, &crab_all),
+        );
+    }
+}
+
+/// The sentence on the planner's misses along the near sweeps beside `crab`'s range there.
+fn range_text(misses: &[f64], crab: &[f64]) -> String {
+    let span = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        format!("{lo:.2} to {hi:.2} m")
+    };
+    let crab_text = if crab.is_empty() {
+        String::new()
+    } else {
+        format!(" (`crab` alone, at the same points: {})", span(crab))
+    };
+    if misses.is_empty() {
+        format!("The planner met the aim at every point that finished{crab_text}.")
+    } else {
+        format!(
+            "Where the planner misses the aim its max error near the cusps is {}{crab_text}: \
+             the result at a cusp is the outcome of a nonconvex search on a prediction of the \
+             slip, not a margin.",
+            span(misses)
+        )
+    }
 }
 
 /// §5.7, first paragraph: the crab runs beside the `lookahead` ones, without a limit.
@@ -1007,6 +1182,81 @@ fn targets_table(w: &mut String, outcomes: &[Outcome]) {
     }
     let met = rows.iter().filter(|c| c.met).count();
     let _ = writeln!(w, "\n{met} of {} targets met.\n", rows.len());
+    // The same limited targets with the cusp planner; without a torque limit the planner is not
+    // built, so the unlimited rows above are its runs too.
+    let plan = |sc| {
+        sweep_point(
+            outcomes,
+            SWEEP_TORQUE_LIMIT,
+            sc,
+            &V_CRAB_PLAN,
+            TARGET_TORQUE_NM,
+        )
+    };
+    let (oval_p, heart_p) = (plan(ScenarioKind::Oval), plan(ScenarioKind::Heart));
+    let mut planned: Vec<Check> = Vec::new();
+    let case = format!("{limited}, cusp planner");
+    planned.extend(at_most(
+        &format!("oval, {case}"),
+        "steady mean",
+        oval_p,
+        8.0,
+        |o| Some(o.metrics.error.steady_mean_m),
+    ));
+    planned.extend(at_most(
+        &format!("oval, {case}"),
+        "steady max",
+        oval_p,
+        30.0,
+        |o| Some(o.metrics.error.steady_max_m),
+    ));
+    planned.extend(heart_p.map(|o| Check {
+        case: format!("heart, {case}"),
+        target: format!("finishes its {} s", o.job.cfg.duration_s()),
+        run: o.job.id.clone(),
+        measured: status(o).replace("**", ""),
+        met: o.ok(),
+    }));
+    planned.extend(at_most(
+        &format!("heart, {case}"),
+        &format!("max error within ±{CUSP_MARGIN_S} s of the cusps"),
+        heart_p,
+        300.0,
+        |o| o.metrics.error.cusp_max_m,
+    ));
+    if planned.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        w,
+        "With the cusp planner (`controller.cusp.enabled = true`, `outer_loop::cusp`, below), \
+         the limited targets on the same points of the torque-limit sweep:\n"
+    );
+    let _ = writeln!(w, "| case | target | run | measured | met |");
+    let _ = writeln!(w, "|---|---|---|---|---|");
+    for c in &planned {
+        let _ = writeln!(
+            w,
+            "| {} | {} | `{}` | {} | {} |",
+            c.case,
+            c.target,
+            c.run,
+            c.measured,
+            if c.met { "met" } else { "**not met**" }
+        );
+    }
+    let unlimited = rows.len().saturating_sub(4);
+    let unlimited_met = rows.iter().take(unlimited).filter(|c| c.met).count();
+    let p_met = planned.iter().filter(|c| c.met).count();
+    let _ = writeln!(
+        w,
+        "\n{p_met} of {} met. The planner is built only under a torque limit, so the {unlimited} \
+         targets without one are the runs above ({unlimited_met} of them met): with the planner \
+         the new controller meets {} of {} targets.\n",
+        planned.len(),
+        unlimited_met + p_met,
+        unlimited + planned.len()
+    );
 }
 
 /// A run "holds" its reference when it finishes with a steady max error at most this, m (the
@@ -1753,7 +2003,7 @@ fn cusp_leaving(
              Each panel: D (dashed) and, within ±{CUSP_MARGIN_S} s of the cusp, M in the run \
              with `crab` at {TARGET_TORQUE_NM} N·m, and M on the plan over the interval where \
              V < |η̇| (it starts and ends off D by its radius: the way into and out of it is \
-             not part of the plan){}.\n",
+             not part of the plan), M in the same run with the cusp planner (online, below){}.\n",
             if quick {
                 ""
             } else {
@@ -1798,6 +2048,9 @@ fn cusp_plan_figure(
     let mut job = o.job.clone();
     job.capture = true;
     let run = super::run::execute(&job);
+    // The same run with the cusp planner.
+    job.cfg.controller.cusp.enabled = true;
+    let planned = super::run::execute(&job);
     let panels: Vec<Panel> = found
         .iter()
         .filter_map(|f| {
@@ -1839,6 +2092,19 @@ fn cusp_plan_figure(
                     plots::color(2),
                 ));
                 title += &format!("; manoeuvre {:.1} N·m", r.fine.torque);
+            }
+            let pm: Vec<(f64, f64)> = planned
+                .rows
+                .iter()
+                .filter(|r| (r.t - c).abs() <= CUSP_MARGIN_S)
+                .map(|r| (r.x, r.y))
+                .collect();
+            if !pm.is_empty() {
+                series.push(Series::line(
+                    format!("M, crab + cusp planner at {TARGET_TORQUE_NM} N·m"),
+                    pm,
+                    plots::color(4),
+                ));
             }
             if let Some(f) = followed.filter(|f| f.cusps.iter().any(|x| x.cusp == c)) {
                 let m: Vec<(f64, f64)> = f
