@@ -5,29 +5,37 @@
 //! wheels do (SPEC §1, (1)), so where the reference is slower than |η̇| (the heart's cusps) M
 //! cannot stay on D: the closest it can keep is a loop about D, and the look-ahead laws, which
 //! regulate a point l ahead of M, ask for a yaw rate of |η̇|/l there, far beyond a 20 N·m motor.
-//! The planner takes over from the law while the reference within the horizon H
-//! (`horizon_s`) is slower than `on_speed_mps`, and M is within `enter_radius_m` of D when that
-//! starts. At every step it plans M's forward speed ϑ and yaw rate ω over the next H, piecewise
-//! linear over [`SEGMENTS`] segments, from the measured pose, with what it knows:
+//! The planner takes over from the law where the reference within the horizon H (`horizon_s`)
+//! slows below `on_speed_mps` and M is within `enter_radius_m` of D. At every step it plans M's
+//! forward speed ϑ and yaw rate ω over the next H, piecewise linear over [`SEGMENTS`] segments,
+//! from the measured pose, with what it knows:
 //!
 //! - the reference over the horizon (the trajectory is known ahead);
 //! - the slip only as measured so far: M's body-frame velocity and yaw rate from the successive
-//!   poses, minus what the wheels give, low-passed (`filter_s`): the longitudinal slip γ̄, the
-//!   slip's yaw rate ω_s and the lateral slip η̇, held constant over the horizon (it is not
-//!   known ahead; the replanning at every step is what follows it);
-//! - the robot's nominal dynamics (2), for the torque the plan needs.
+//!   poses (the chord at the mid heading, exact on an arc), minus what the wheels give by (1),
+//!   low-passed (`filter_s`): the longitudinal slip γ̄, the slip's yaw rate ω_s and the lateral
+//!   slip η̇, with their rates and curvatures (`rate_filter_s`). The plan takes each to go on
+//!   along them, fading with `predict_s`, x(τ) = x̂ + ẋ̂·T(1 − e^{−τ/T}) + ½ẍ̂·τ²·e^{−τ/T}: the
+//!   slip ahead is not known, and replanning at every step is what follows it;
+//! - the robot's nominal dynamics (2), for the torque the plan needs (the plant's masses differ
+//!   by 20 %, and τ_d and Q γ̈ are left out: `torque_share` < 1 leaves room for them).
 //!
-//! The plan minimises, by Levenberg–Marquardt on finite differences (a fixed number of
-//! iterations, warm-started from the previous plan), the sum of squares of: |D − M| along the
-//! horizon, its excess over `radius_m` (heavily), the excess of the torque (2) over
-//! `torque_share` of `controller.torque_limit_nm` (nominal masses; the wheel speeds from (1)
-//! inverted with the slip estimates), the change of ϑ and ω between knots, and |D − M| at the
-//! horizon's end. The command is the plan's (ϑ, ω) one step ahead, as wheel speeds by (1)
-//! inverted. When the reference is faster than `on_speed_mps` over the whole horizon again, the
-//! planner hands back to the law, whose state has been stepped all along.
+//! The plan minimises, by Levenberg–Marquardt on forward differences (`iterations` per step,
+//! warm-started from the previous plan shifted in time), the sum of squares of: |D − M| along
+//! the horizon, its excess over `radius_m` (heavily), the excess of the torque (2) over
+//! `torque_share` of `controller.torque_limit_nm` (the wheel speeds from (1) inverted with the
+//! predicted slip, their accelerations from the segment's rates), the wheel speeds (of two
+//! motions that keep M as close, the one on slower wheels: under the forward slip, forwards),
+//! the change of ϑ and b·ω between knots, and |D − M| at the horizon's end. The command is the
+//! plan's (ϑ, ω) one step ahead, as wheel speeds by (1) inverted.
+//!
+//! It hands back to the law, whose state has been stepped all along, once the reference is
+//! faster than `off_speed_mps` over the whole horizon and M is within `exit_radius_m` of D or
+//! farther than `release_radius_m` (a plan that fails to catch a fast reference up: the law's
+//! approach does better), and at once when M is farther than `abort_radius_m`.
 //!
 //! It is an online controller: no oracle, the slip is learnt as it comes. Pure: no clock, no
-//! I/O, no allocation (fixed-size arrays).
+//! I/O, no allocation (fixed-size arrays on the stack, about 30 kB).
 
 use crate::trajectory::Trajectory;
 use msgs::config::{CuspParams, RobotParams};
@@ -39,9 +47,8 @@ pub const SEGMENTS: usize = 8;
 const PARAMS: usize = 2 * SEGMENTS;
 const SUBSTEPS: usize = 4;
 const STEPS: usize = SEGMENTS * SUBSTEPS;
-/// Residuals: per step 2 (D − M), 1 (excess radius), 2 (excess torque), 2 (wheel speeds); the
-/// knots' changes;
-/// the end.
+/// Residuals: per step 2 (D − M), 1 (excess radius), 2 (excess torque), 2 (wheel speeds); 2 per
+/// knot (its changes); 2 at the end (D − M).
 const RESIDUALS: usize = STEPS * 7 + PARAMS + 2;
 
 type Params = SVector<f64, PARAMS>;
@@ -144,10 +151,13 @@ impl CuspPlanner {
         self.planned
     }
 
-    /// After a gap: the next sample starts the differences again, and the planner hands back.
+    /// After a gap: the next sample starts the differences again, and the next plan starts from
+    /// M's motion as last measured, not from the last command (the robot coasted meanwhile).
+    /// A plan in force stays in force, as its warm start (handing back in the middle of a cusp
+    /// leaves the law an orbit it did not make: measured, a 5 ms stall of the velocity loop at
+    /// the heart's cusp of 20 s then cost 86 mm of steady mean).
     pub fn resume(&mut self) {
         self.prev = None;
-        self.plan = None;
         self.last = None;
     }
 
@@ -292,7 +302,7 @@ impl CuspPlanner {
         let ahead = if dt > 0.0 && dt.is_finite() {
             dt
         } else {
-            0.004
+            self.params.horizon_s / STEPS as f64
         };
         let [fwd, omega] = Self::motion_at(&start, &x, ahead, self.params.horizon_s);
         self.plan = Some((t, [start.fwd, start.omega], x));
@@ -647,10 +657,10 @@ mod tests {
         assert!((21.0..24.0).contains(&back), "handed back at {back}");
     }
 
-    /// A gap drops the plan (the next one starts afresh from the measured pose; the slip
-    /// estimate is kept).
+    /// A gap keeps the plan in force and the slip estimate, and restarts the differences: the
+    /// next step plans again (from M's motion as last measured).
     #[test]
-    fn resume_drops_the_plan() {
+    fn resume_keeps_the_plan_and_restarts_the_differences() {
         let mut p = planner(Trajectory::Heart);
         let d = Trajectory::Heart.sample(19.0).p;
         let pose = [d[0], d[1], 0.0];
@@ -659,7 +669,7 @@ mod tests {
             .step(19.004, pose, [1.0, 1.0], 0.004, [1.0, 1.0])
             .is_some());
         p.resume();
-        assert!(!p.active() && p.prev.is_none() && p.slip.is_some());
+        assert!(p.active() && p.prev.is_none() && p.last.is_none() && p.slip.is_some());
         assert!(p
             .step(19.008, pose, [1.0, 1.0], 0.004, [1.0, 1.0])
             .is_some());

@@ -147,7 +147,8 @@ fn header(w: &mut String, runs: usize, command: &str, wall_s: f64, quick: bool) 
          configuration given to the command (default: the embedded `config/oval.toml`), with \
          only the keys named in each table changed. Beside the paper's two controllers the \
          report runs a third, not in the paper: the DOB with `controller.outer_mode = crab` \
-         (SPEC §4, \"beyond the paper\"; §5.7 measures it against its targets).\n"
+         (SPEC §4, \"beyond the paper\"; §5.7 measures it against its targets), under a torque \
+         limit also with the cusp planner (`controller.cusp.enabled = true`, §5.7).\n"
     );
 }
 
