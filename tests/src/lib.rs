@@ -319,3 +319,17 @@ pub mod stack_support {
             .unwrap_or_default()
     }
 }
+
+/// The embedded default configuration with dotted-key overrides, as `--set` applies them (the
+/// simulation tests' one way to make a configuration).
+pub fn config(sets: &[(&str, &str)]) -> msgs::config::Config {
+    let o: Vec<msgs::config::Override> = sets
+        .iter()
+        .map(|(k, v)| msgs::config::Override {
+            key: k.to_string(),
+            value: v.to_string(),
+        })
+        .collect();
+    msgs::config::Config::from_toml_str("", msgs::config::EMBEDDED, &o)
+        .expect("valid test configuration")
+}

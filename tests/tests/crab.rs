@@ -2,21 +2,11 @@
 //! converges without slip, runs in lockstep bit for bit like `sim`, and its logs re-simulate.
 
 use anyhow::{ensure, Result};
-use msgs::config::{Config, Override, EMBEDDED};
+use msgs::config::Config;
+use stack_tests::config;
 use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, supervisor};
 use supervisor::metrics::Metrics;
 use supervisor::sim::{simulate, Simulator};
-
-fn config(sets: &[(&str, &str)]) -> Config {
-    let o: Vec<Override> = sets
-        .iter()
-        .map(|(k, v)| Override {
-            key: k.to_string(),
-            value: v.to_string(),
-        })
-        .collect();
-    Config::from_toml_str("", EMBEDDED, &o).expect("valid test configuration")
-}
 
 /// Without slip the robot never crabs: α̂ stays 0 to rounding, so `crab` follows `lookahead`'s
 /// trajectory within 1e-6 m at every tick (disturbance and +20 % uncertainty kept).

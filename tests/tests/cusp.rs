@@ -4,21 +4,10 @@
 //! `sim`, and its logs re-simulate.
 
 use anyhow::{anyhow, ensure, Result};
-use msgs::config::{Config, Override, EMBEDDED};
+use stack_tests::config;
 use stack_tests::stack_support::{one_stack_at_a_time, scratch, supervisor};
 use supervisor::metrics::Metrics;
 use supervisor::sim::simulate;
-
-fn config(sets: &[(&str, &str)]) -> Config {
-    let o: Vec<Override> = sets
-        .iter()
-        .map(|(k, v)| Override {
-            key: k.to_string(),
-            value: v.to_string(),
-        })
-        .collect();
-    Config::from_toml_str("", EMBEDDED, &o).expect("valid test configuration")
-}
 
 const HEART_20: [(&str, &str); 3] = [
     ("scenario.name", "heart"),

@@ -13,7 +13,7 @@
 //!
 //! at the repository root (it rewrites REPRODUCTION.md and figures/ in about 20 s).
 
-use msgs::config::{Config, Override, EMBEDDED};
+use stack_tests::config;
 use std::path::Path;
 use supervisor::metrics::Metrics;
 use supervisor::sim::simulate;
@@ -29,17 +29,6 @@ const REGENERATE: &str = "if the change is deliberate, regenerate the report at 
 fn reproduction() -> String {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../REPRODUCTION.md");
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
-
-fn config(sets: &[(&str, &str)]) -> Config {
-    let o: Vec<Override> = sets
-        .iter()
-        .map(|(k, v)| Override {
-            key: k.to_string(),
-            value: v.to_string(),
-        })
-        .collect();
-    Config::from_toml_str("", EMBEDDED, &o).expect("valid test configuration")
 }
 
 fn metrics(sets: &[(&str, &str)]) -> Metrics {

@@ -2,7 +2,8 @@
 //! reproduction report (issue 2's tests).
 
 use anyhow::{ensure, Context, Result};
-use msgs::config::{Config, ControllerKind, Override, ScenarioKind, EMBEDDED};
+use msgs::config::{Config, ControllerKind, ScenarioKind};
+use stack_tests::config;
 use stack_tests::mcap_support::{supervisor_bin, target_dir};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -13,17 +14,6 @@ use supervisor::ConfigSource;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn config(sets: &[(&str, &str)]) -> Config {
-    let o: Vec<Override> = sets
-        .iter()
-        .map(|(k, v)| Override {
-            key: k.to_string(),
-            value: v.to_string(),
-        })
-        .collect();
-    Config::from_toml_str("", EMBEDDED, &o).expect("valid test configuration")
 }
 
 fn metrics(cfg: &Config) -> Result<Metrics> {

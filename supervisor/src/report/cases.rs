@@ -695,28 +695,21 @@ pub const SWEEPS: &[Sweep] = &[
 ];
 
 /// A sweep of the new controller with and without the cusp planner at the target torque limit
-/// near the paper's conditions; `quick`: the paper's point only.
+/// near the paper's conditions ([`crab_near`]'s, with the limited rows; not in `--quick`).
 const fn plan_near(
     id: &'static str,
     title: &'static str,
-    (param, key): (&'static str, &'static str),
+    param_key: (&'static str, &'static str),
     values: &'static [f64],
     log_x: bool,
 ) -> Sweep {
     Sweep {
-        id,
-        title,
-        param,
-        key,
-        values,
-        quick_values: &[],
         fixed: AT_TARGET_LIMIT,
         variants: CRAB_AND_PLAN,
-        log_x,
         full_only: true,
-        lookahead_rows: false,
         rows: LIMITED_ROWS,
         panels: &[Measure::CuspMax, Measure::TrackingMax, Measure::Saturated],
+        ..crab_near(id, title, param_key, values, &[], log_x)
     }
 }
 

@@ -1066,6 +1066,58 @@ const OVAL_STEADY_MAX_MM: f64 = 10.0;
 const HEART_TRACKING_MEAN_MM: f64 = 5.0;
 const HEART_TRACKING_MAX_MM: f64 = 20.0;
 
+/// The issue's four targets under the target torque limit, on the torque-limit sweep's oval and
+/// heart points of one controller; `limited` names the case ("torque limit 20 N·m", …).
+fn limited_checks(limited: &str, oval: Option<&Outcome>, heart: Option<&Outcome>) -> Vec<Check> {
+    let mut rows = Vec::new();
+    rows.extend(at_most(
+        &format!("oval, {limited}"),
+        "steady mean",
+        oval,
+        8.0,
+        |o| Some(o.metrics.error.steady_mean_m),
+    ));
+    rows.extend(at_most(
+        &format!("oval, {limited}"),
+        "steady max",
+        oval,
+        30.0,
+        |o| Some(o.metrics.error.steady_max_m),
+    ));
+    rows.extend(heart.map(|o| Check {
+        case: format!("heart, {limited}"),
+        target: format!("finishes its {} s", o.job.cfg.duration_s()),
+        run: o.job.id.clone(),
+        measured: status(o).replace("**", ""),
+        met: o.ok(),
+    }));
+    rows.extend(at_most(
+        &format!("heart, {limited}"),
+        &format!("max error within ±{CUSP_MARGIN_S} s of the cusps"),
+        heart,
+        1000.0 * AIM_CUSP_M,
+        |o| o.metrics.error.cusp_max_m,
+    ));
+    rows
+}
+
+/// A met/not-met table of `rows`.
+fn checks_table(w: &mut String, rows: &[Check]) {
+    let _ = writeln!(w, "| case | target | run | measured | met |");
+    let _ = writeln!(w, "|---|---|---|---|---|");
+    for c in rows {
+        let _ = writeln!(
+            w,
+            "| {} | {} | `{}` | {} | {} |",
+            c.case,
+            c.target,
+            c.run,
+            c.measured,
+            if c.met { "met" } else { "**not met**" }
+        );
+    }
+}
+
 /// §5.7, the targets of the issue as a met/not-met table.
 fn targets_table(w: &mut String, outcomes: &[Outcome]) {
     let oval = paper(outcomes, ScenarioKind::Oval, &V_CRAB);
@@ -1131,34 +1183,7 @@ fn targets_table(w: &mut String, outcomes: &[Outcome]) {
         HEART_TRACKING_MAX_MM,
         |o| Some(o.metrics.error.tracking_max_m),
     ));
-    push(at_most(
-        &format!("oval, {limited}"),
-        "steady mean",
-        oval_l,
-        8.0,
-        |o| Some(o.metrics.error.steady_mean_m),
-    ));
-    push(at_most(
-        &format!("oval, {limited}"),
-        "steady max",
-        oval_l,
-        30.0,
-        |o| Some(o.metrics.error.steady_max_m),
-    ));
-    push(heart_l.map(|o| Check {
-        case: format!("heart, {limited}"),
-        target: format!("finishes its {} s", o.job.cfg.duration_s()),
-        run: o.job.id.clone(),
-        measured: status(o).replace("**", ""),
-        met: o.ok(),
-    }));
-    push(at_most(
-        &format!("heart, {limited}"),
-        &format!("max error within ±{CUSP_MARGIN_S} s of the cusps"),
-        heart_l,
-        300.0,
-        |o| o.metrics.error.cusp_max_m,
-    ));
+    rows.extend(limited_checks(&limited, oval_l, heart_l));
     if rows.is_empty() {
         return;
     }
@@ -1167,19 +1192,7 @@ fn targets_table(w: &mut String, outcomes: &[Outcome]) {
         "The issue's targets for the new controller, each checked on the run named (the paper's \
          case with `outer_mode = crab`, or the point of the torque-limit sweep):\n"
     );
-    let _ = writeln!(w, "| case | target | run | measured | met |");
-    let _ = writeln!(w, "|---|---|---|---|---|");
-    for c in &rows {
-        let _ = writeln!(
-            w,
-            "| {} | {} | `{}` | {} | {} |",
-            c.case,
-            c.target,
-            c.run,
-            c.measured,
-            if c.met { "met" } else { "**not met**" }
-        );
-    }
+    checks_table(w, &rows);
     let met = rows.iter().filter(|c| c.met).count();
     let _ = writeln!(w, "\n{met} of {} targets met.\n", rows.len());
     // The same limited targets with the cusp planner; without a torque limit the planner is not
@@ -1194,36 +1207,7 @@ fn targets_table(w: &mut String, outcomes: &[Outcome]) {
         )
     };
     let (oval_p, heart_p) = (plan(ScenarioKind::Oval), plan(ScenarioKind::Heart));
-    let mut planned: Vec<Check> = Vec::new();
-    let case = format!("{limited}, cusp planner");
-    planned.extend(at_most(
-        &format!("oval, {case}"),
-        "steady mean",
-        oval_p,
-        8.0,
-        |o| Some(o.metrics.error.steady_mean_m),
-    ));
-    planned.extend(at_most(
-        &format!("oval, {case}"),
-        "steady max",
-        oval_p,
-        30.0,
-        |o| Some(o.metrics.error.steady_max_m),
-    ));
-    planned.extend(heart_p.map(|o| Check {
-        case: format!("heart, {case}"),
-        target: format!("finishes its {} s", o.job.cfg.duration_s()),
-        run: o.job.id.clone(),
-        measured: status(o).replace("**", ""),
-        met: o.ok(),
-    }));
-    planned.extend(at_most(
-        &format!("heart, {case}"),
-        &format!("max error within ±{CUSP_MARGIN_S} s of the cusps"),
-        heart_p,
-        300.0,
-        |o| o.metrics.error.cusp_max_m,
-    ));
+    let planned = limited_checks(&format!("{limited}, cusp planner"), oval_p, heart_p);
     if planned.is_empty() {
         return;
     }
@@ -1232,19 +1216,7 @@ fn targets_table(w: &mut String, outcomes: &[Outcome]) {
         "With the cusp planner (`controller.cusp.enabled = true`, `outer_loop::cusp`, below), \
          the limited targets on the same points of the torque-limit sweep:\n"
     );
-    let _ = writeln!(w, "| case | target | run | measured | met |");
-    let _ = writeln!(w, "|---|---|---|---|---|");
-    for c in &planned {
-        let _ = writeln!(
-            w,
-            "| {} | {} | `{}` | {} | {} |",
-            c.case,
-            c.target,
-            c.run,
-            c.measured,
-            if c.met { "met" } else { "**not met**" }
-        );
-    }
+    checks_table(w, &planned);
     let unlimited = rows.len().saturating_sub(4);
     let unlimited_met = rows.iter().take(unlimited).filter(|c| c.met).count();
     let p_met = planned.iter().filter(|c| c.met).count();
