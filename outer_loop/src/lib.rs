@@ -653,7 +653,9 @@ impl PositionController {
     }
 
     /// One step; see [`DobPosition::step`]. Under a torque limit v_d is governed (scaled to
-    /// the hold-torque budget), then rate-limited.
+    /// the hold-torque budget), replaced by the cusp planner's while it is in command
+    /// ([`cusp`]), then rate-limited. The law steps every time, so that its state is current
+    /// when the planner hands back.
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
         let mut o = match &mut self.law {
             PositionLaw::Dob(c) => c.step(t, m, dt),
@@ -668,7 +670,8 @@ impl PositionController {
             if let Some(v) = p.step(t, m.pose, m.wheel_speed, dt, o.v_d) {
                 o.v_d = v;
             } else if was {
-                // Handed back: the law drives the way the robot now moves along the reference.
+                // Handed back: the law drives in the direction of the heading that points along
+                // the reference (the planner may have left the robot turned round).
                 if let PositionLaw::Dob(c) = &mut self.law {
                     let rv = c.geometry.trajectory.sample(t).v;
                     let (sn, cs) = m.pose[2].sin_cos();
