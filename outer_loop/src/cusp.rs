@@ -32,7 +32,8 @@
 //! It hands back to the law, whose state has been stepped all along, once the reference is
 //! faster than `off_speed_mps` over the whole horizon and M is within `exit_radius_m` of D or
 //! farther than `release_radius_m` (a plan that fails to catch a fast reference up: the law's
-//! approach does better), and at once when M is farther than `abort_radius_m`.
+//! approach does better; not after a gap in the plan, where the law would get a robot a stall
+//! threw off), and at once when M is farther than `abort_radius_m`.
 //!
 //! It is an online controller: no oracle, the slip is learnt as it comes. Pure: no clock, no
 //! I/O, no allocation (fixed-size arrays on the stack, about 30 kB).
@@ -102,6 +103,9 @@ pub struct CuspPlanner {
     last: Option<[f64; 2]>,
     /// Steps planned so far (for the metrics and tests).
     planned: u64,
+    /// A gap came while a plan was in force: until it hands back, the planner keeps command
+    /// however far M is (up to `abort_radius_m`).
+    gapped: bool,
 }
 
 /// `a` wrapped into [−π, π).
@@ -138,6 +142,7 @@ impl CuspPlanner {
             plan: None,
             last: None,
             planned: 0,
+            gapped: false,
         }
     }
 
@@ -152,13 +157,16 @@ impl CuspPlanner {
     }
 
     /// After a gap: the next sample starts the differences again, and the next plan starts from
-    /// M's motion as last measured, not from the last command (the robot coasted meanwhile).
+    /// M's motion as last measured, not from the last command (the robot coasted meanwhile);
+    /// a plan in force then keeps command until M is back on D (not released beyond
+    /// `release_radius_m`).
     /// A plan in force stays in force, as its warm start (handing back in the middle of a cusp
     /// leaves the law an orbit it did not make: measured, a 5 ms stall of the velocity loop at
     /// the heart's cusp of 20 s then cost 86 mm of steady mean).
     pub fn resume(&mut self) {
         self.prev = None;
         self.last = None;
+        self.gapped |= self.plan.is_some();
     }
 
     /// Updates the slip estimate with the sample `dt` after the previous one.
@@ -279,9 +287,10 @@ impl CuspPlanner {
         let done = !slow
             && (self.plan.is_none()
                 || dist < self.params.exit_radius_m
-                || dist > self.params.release_radius_m);
+                || (dist > self.params.release_radius_m && !self.gapped));
         if done || dist > self.params.abort_radius_m {
             self.plan = None;
+            self.gapped = false;
             self.last = Some(to_motion(law_v_d));
             return None;
         }
@@ -655,6 +664,34 @@ mod tests {
         assert!(worst <= 0.3, "max |D − M| while planning {worst:.3} m");
         let back = handed_back.expect("handed back");
         assert!((21.0..24.0).contains(&back), "handed back at {back}");
+    }
+
+    /// Once the reference is fast, a plan farther than `release_radius_m` from D hands back,
+    /// unless a gap came while it was in force: then it keeps command (up to `abort_radius_m`),
+    /// since the law would be handed a robot that a stall threw off (measured with `faults
+    /// --emulate` on the heart at 20 N·m: 61 of the long stalls' 80 runs pass, 49 without).
+    #[test]
+    fn after_a_gap_the_plan_keeps_command_beyond_the_release_radius() {
+        let traj = Trajectory::Heart;
+        let run = |gap: bool| {
+            let mut p = planner(traj);
+            let d = traj.sample(19.0).p;
+            let pose = [d[0], d[1], 0.0];
+            p.step(19.0, pose, [1.0, 1.0], 0.004, [1.0, 1.0]);
+            assert!(p
+                .step(19.004, pose, [1.0, 1.0], 0.004, [1.0, 1.0])
+                .is_some());
+            if gap {
+                p.resume();
+                p.step(19.5, pose, [1.0, 1.0], 0.004, [1.0, 1.0]);
+            }
+            // 23 s: the reference fast over the whole horizon, M 0.8 m from D.
+            let r = traj.sample(23.0);
+            let off = [r.p[0] + 0.8, r.p[1], 0.0];
+            p.step(23.0, off, [1.0, 1.0], 0.004, [1.0, 1.0]).is_some()
+        };
+        assert!(!run(false), "without a gap the plan hands back");
+        assert!(run(true), "after a gap the plan keeps command");
     }
 
     /// A gap keeps the plan in force and the slip estimate, and restarts the differences: the
