@@ -54,27 +54,64 @@ const RESIDUALS: usize = STEPS * 7 + PARAMS + 2;
 
 type Params = SVector<f64, PARAMS>;
 
+/// A low-passed signal with its low-passed rate and curvature (the differences of the filtered
+/// signal, filtered again).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Tracked {
+    x: f64,
+    rate: f64,
+    acc: f64,
+}
+
+impl Tracked {
+    /// A signal first measured at `x`, its rate and curvature 0.
+    fn start(x: f64) -> Self {
+        Tracked {
+            x,
+            ..Self::default()
+        }
+    }
+
+    /// With the raw sample `raw` taken `dt` later: the signal low-passed over `tau`, its rate and
+    /// curvature over `rate_tau`.
+    fn update(self, raw: f64, dt: f64, tau: f64, rate_tau: f64) -> Self {
+        let x = low_pass(self.x, raw, dt, tau);
+        let rate = low_pass(self.rate, (x - self.x) / dt, dt, rate_tau);
+        let acc = low_pass(self.acc, (rate - self.rate) / dt, dt, rate_tau);
+        Tracked { x, rate, acc }
+    }
+
+    /// x̂ + ẋ̂·k + ẍ̂·q (the prediction of [`CuspPlanner::slip_at`]).
+    fn ahead(&self, k: f64, q: f64) -> f64 {
+        self.x + self.rate * k + self.acc * q
+    }
+}
+
 /// The slip as the planner measures it from the poses and the wheel speeds.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct SlipEstimate {
     /// γ̄ = (γ̇R + γ̇L)/2, m/s.
-    fwd: f64,
+    fwd: Tracked,
     /// ω_s = (γ̇R − γ̇L)/(2b), rad/s.
-    yaw: f64,
+    yaw: Tracked,
     /// η̇, m/s.
-    lat: f64,
-    /// η̈ (the rate of the filtered η̇), m/s².
-    lat_rate: f64,
-    /// The rates of `fwd` and `yaw`.
-    fwd_rate: f64,
-    yaw_rate: f64,
-    /// The second derivatives of `fwd`, `yaw` and `lat`.
-    fwd_acc: f64,
-    yaw_acc: f64,
-    lat_acc: f64,
+    lat: Tracked,
     /// M's forward speed and yaw rate (filtered), m/s and rad/s.
     speed: f64,
     omega: f64,
+}
+
+/// The slip a plan assumes at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Slip {
+    /// γ̄, m/s.
+    fwd: f64,
+    /// ω_s, rad/s.
+    yaw: f64,
+    /// η̇, m/s.
+    lat: f64,
+    /// η̈, m/s².
+    lat_rate: f64,
 }
 
 /// What the planner needs of a sample: time, pose, wheel speeds.
@@ -101,7 +138,7 @@ pub struct CuspPlanner {
     plan: Option<(f64, [f64; 2], Params)>,
     /// The last command as (ϑ, ω).
     last: Option<[f64; 2]>,
-    /// Steps planned so far (for the metrics and tests).
+    /// Steps planned so far (for the tests).
     planned: u64,
     /// A gap came while a plan was in force: until it hands back, the planner keeps command
     /// however far M is (up to `abort_radius_m`).
@@ -157,12 +194,11 @@ impl CuspPlanner {
     }
 
     /// After a gap: the next sample starts the differences again, and the next plan starts from
-    /// M's motion as last measured, not from the last command (the robot coasted meanwhile);
-    /// a plan in force then keeps command until M is back on D (not released beyond
-    /// `release_radius_m`).
-    /// A plan in force stays in force, as its warm start (handing back in the middle of a cusp
-    /// leaves the law an orbit it did not make: measured, a 5 ms stall of the velocity loop at
-    /// the heart's cusp of 20 s then cost 86 mm of steady mean).
+    /// M's motion as last measured, not from the last command (the robot coasted meanwhile). A
+    /// plan in force stays in force, as its warm start, and keeps command until M is back on D
+    /// (not released beyond `release_radius_m`): handing back in the middle of a cusp leaves
+    /// the law an orbit it did not make (measured: a 5 ms stall of the velocity loop at the
+    /// heart's cusp of 20 s then cost 86 mm of steady mean).
     pub fn resume(&mut self) {
         self.prev = None;
         self.last = None;
@@ -203,36 +239,18 @@ impl CuspPlanner {
         let tau = self.params.filter_s;
         self.slip = Some(match self.slip {
             None => SlipEstimate {
-                fwd: fwd_slip,
-                yaw: yaw_slip,
-                lat: v_lat,
-                lat_rate: 0.0,
-                fwd_rate: 0.0,
-                yaw_rate: 0.0,
-                fwd_acc: 0.0,
-                yaw_acc: 0.0,
-                lat_acc: 0.0,
+                fwd: Tracked::start(fwd_slip),
+                yaw: Tracked::start(yaw_slip),
+                lat: Tracked::start(v_lat),
                 speed: v_fwd,
                 omega,
             },
             Some(s) => {
-                let lat = low_pass(s.lat, v_lat, dt, tau);
-                let fwd = low_pass(s.fwd, fwd_slip, dt, tau);
-                let yaw = low_pass(s.yaw, yaw_slip, dt, tau);
                 let rt = self.params.rate_filter_s;
-                let lat_rate = low_pass(s.lat_rate, (lat - s.lat) / dt, dt, rt);
-                let fwd_rate = low_pass(s.fwd_rate, (fwd - s.fwd) / dt, dt, rt);
-                let yaw_rate = low_pass(s.yaw_rate, (yaw - s.yaw) / dt, dt, rt);
                 SlipEstimate {
-                    fwd,
-                    yaw,
-                    lat,
-                    lat_rate,
-                    fwd_rate,
-                    yaw_rate,
-                    lat_acc: low_pass(s.lat_acc, (lat_rate - s.lat_rate) / dt, dt, rt),
-                    fwd_acc: low_pass(s.fwd_acc, (fwd_rate - s.fwd_rate) / dt, dt, rt),
-                    yaw_acc: low_pass(s.yaw_acc, (yaw_rate - s.yaw_rate) / dt, dt, rt),
+                    fwd: s.fwd.update(fwd_slip, dt, tau, rt),
+                    yaw: s.yaw.update(yaw_slip, dt, tau, rt),
+                    lat: s.lat.update(v_lat, dt, tau, rt),
                     speed: low_pass(s.speed, v_fwd, dt, tau),
                     omega: low_pass(s.omega, omega, dt, tau),
                 }
@@ -277,8 +295,8 @@ impl CuspPlanner {
         let dist = (d[0] - pose[0]).hypot(d[1] - pose[1]);
         let to_motion = |v: [f64; 2]| {
             [
-                r * (v[0] + v[1]) / 2.0 + slip.fwd,
-                r * (v[0] - v[1]) / (2.0 * b) + slip.yaw,
+                r * (v[0] + v[1]) / 2.0 + slip.fwd.x,
+                r * (v[0] - v[1]) / (2.0 * b) + slip.yaw.x,
             ]
         };
         // Once the reference is fast again: back to the law with M on D, or with M farther than
@@ -449,24 +467,25 @@ impl CuspPlanner {
     /// The slip assumed at time `t` of a plan made at `now_t` (module doc): each component goes
     /// on along its measured rate and curvature, which fade with the time constant `predict_s`,
     /// x(τ) = x̂ + ẋ̂·T(1 − e^{−τ/T}) + ½ẍ̂·τ²·e^{−τ/T}; held (x̂) for T = 0.
-    fn slip_at(&self, now: &SlipEstimate, now_t: f64, t: f64) -> SlipEstimate {
+    fn slip_at(&self, now: &SlipEstimate, now_t: f64, t: f64) -> Slip {
         let tp = self.params.predict_s;
         if tp <= 0.0 {
-            return SlipEstimate {
+            return Slip {
+                fwd: now.fwd.x,
+                yaw: now.yaw.x,
+                lat: now.lat.x,
                 lat_rate: 0.0,
-                ..*now
             };
         }
         let tau = (t - now_t).max(0.0);
         let decay = (-tau / tp).exp();
         let k = tp * (1.0 - decay);
         let q = 0.5 * tau * tau * decay;
-        SlipEstimate {
-            fwd: now.fwd + now.fwd_rate * k + now.fwd_acc * q,
-            yaw: now.yaw + now.yaw_rate * k + now.yaw_acc * q,
-            lat: now.lat + now.lat_rate * k + now.lat_acc * q,
-            lat_rate: (now.lat_rate + now.lat_acc * tau) * decay,
-            ..*now
+        Slip {
+            fwd: now.fwd.ahead(k, q),
+            yaw: now.yaw.ahead(k, q),
+            lat: now.lat.ahead(k, q),
+            lat_rate: (now.lat.rate + now.lat.acc * tau) * decay,
         }
     }
 
@@ -595,10 +614,10 @@ mod tests {
         }
         let e = p.slip.expect("estimated");
         let b = RobotParams::default().b;
-        assert!((e.fwd - 0.5).abs() < 1e-9, "{e:?}");
-        assert!((e.yaw - 0.4 / (2.0 * b)).abs() < 1e-9, "{}", e.yaw);
-        assert!((e.lat + 0.4).abs() < 1e-9, "{}", e.lat);
-        assert!(e.lat_rate.abs() < 1e-6 && e.lat_acc.abs() < 1e-6);
+        assert!((e.fwd.x - 0.5).abs() < 1e-9, "{e:?}");
+        assert!((e.yaw.x - 0.4 / (2.0 * b)).abs() < 1e-9, "{e:?}");
+        assert!((e.lat.x + 0.4).abs() < 1e-9, "{e:?}");
+        assert!(e.lat.rate.abs() < 1e-6 && e.lat.acc.abs() < 1e-6);
     }
 
     /// The oval's reference never slows below 1 m/s: the planner never takes over, whatever M
