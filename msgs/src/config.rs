@@ -419,10 +419,14 @@ pub struct CrabParams {
     /// reference, D' is first moved to P's new place and eased back with this time constant, s
     /// (bumpless: e_P and e_p1 do not jump through the singularity of h). 0 = jump.
     pub flip_blend_s: f64,
-    /// `controller.crab.fade_s`: the rotation is faded in (out), smoothly over this time, once M
-    /// is within l of D (farther than 2l), s: off track, as in a transient or after a stall, the
-    /// law is `lookahead`'s. 0 = always applied.
+    /// `controller.crab.fade_s`: the rotation is faded in (out), smoothly over this time, once
+    /// |e_P| < l and |α̂| < `fade_in_angle_rad` (once |e_P| > 2l), s: off track, as in a
+    /// transient or after a stall, the law is `lookahead`'s. 0 = always applied.
     pub fade_s: f64,
+    /// `controller.crab.fade_in_angle_rad`: the rotation fades in only while |α̂| (before the
+    /// lead) is below this, rad: after a stall the robot coasts sideways, α̂ near ±90° describes
+    /// the coast, and rotating D' by it sent e_p1 through 0. Positive; ≥ π = no such gate.
+    pub fade_in_angle_rad: f64,
     /// `controller.crab.reverse_angle_rad`: when the reference starts moving, the drive
     /// direction reverses only if the reference points more than this from it, rad, in
     /// [π/2, π]: a reference across the heading (the heart's start) keeps the robot driving
@@ -441,6 +445,7 @@ impl Default for CrabParams {
             lead_filter_s: 0.7,
             flip_blend_s: 0.2,
             fade_s: 0.5,
+            fade_in_angle_rad: 0.5,
             reverse_angle_rad: 2.0944,
         }
     }
@@ -1023,6 +1028,11 @@ impl Config {
                 Range::NonNegative,
             ),
             (
+                "controller.crab.fade_in_angle_rad",
+                self.controller.crab.fade_in_angle_rad,
+                Range::Positive,
+            ),
+            (
                 "controller.cusp.horizon_s",
                 self.controller.cusp.horizon_s,
                 Range::Positive,
@@ -1535,6 +1545,11 @@ mod tests {
                 "controller.crab.fade_s",
                 |c| c.controller.crab.fade_s = 0.0,
                 |c| c.controller.crab.fade_s = f64::NEG_INFINITY,
+            ),
+            (
+                "controller.crab.fade_in_angle_rad",
+                |c| c.controller.crab.fade_in_angle_rad = 1e-9,
+                |c| c.controller.crab.fade_in_angle_rad = 0.0,
             ),
             (
                 "scenario.start_pose",

@@ -36,11 +36,20 @@
 //! 250 ms stall of the velocity loop the robot has coasted 0.4 m under the slip), and rotating
 //! D' by it sent M to e_p1 ≈ 0, the singular region of h (measured: +97 to +289 mm of steady
 //! error after three such stalls). So the rotation is weighted by w = 3p² − 2p³, its phase p
-//! moving at 1/`fade_s` towards 1 once M is within l of D and towards 0 while it is farther
-//! than 2l (unchanged between), and off track the law is `lookahead`'s (measured: the full
-//! campaign's 17 stall cases pass). w's rate starts and ends at 0: a first order, whose rate
-//! jumps, stepped D' by l·α̂/τ per second and asked for 989 N·m on the oval where M first came
-//! within l (0.5 s of smooth fade: 36 N·m, as without the fade).
+//! moving at 1/`fade_s` towards 1 once the law's error |e_P| (its last step) is below l and
+//! |α̂| below `controller.crab.fade_in_angle_rad`, towards 0 while |e_P| is above 2l
+//! (unchanged otherwise), and off track the law is `lookahead`'s. The fade is judged by e_P,
+//! not by |D − M|: off track the law is `lookahead`'s, which holds P on D' and M
+//! 2l·sin(α/2) off D, more than l wherever |α| > 60°, so a rule on |D − M| could wait for
+//! the rotation indefinitely (measured: M 85 mm off on average and up to 168 mm after the quick
+//! campaign's stalls, the rotation back only at 5.28 s). And it waits for a calm angle: a robot
+//! that coasted sideways through a stall comes back with α̂ near the ±1.45 rad clip, and fading
+//! in a rotation that large sent e_p1 through 0 (measured, `supervisor faults --emulate
+//! --set controller.outer_mode=crab [--quick]`: 160 of 160 and 20 of 20 runs pass with the
+//! gate at 0.5–0.7 rad, 154 and 16 with the |D − M| rule; 0.3 rad: 7 of 20 quick, 0.8 rad: 17).
+//! w's rate starts and ends at 0: a first order, whose rate jumps, stepped D' by l·α̂/τ per
+//! second and asked for 989 N·m on the oval where M first came within l (0.5 s of smooth fade:
+//! 36 N·m, as without the fade).
 //!
 //! The drive direction ([`Direction`]). A differential-drive robot can follow a path forwards
 //! or backwards. Where the reference stops and leaves in the opposite direction (the heart's
@@ -109,6 +118,8 @@ pub struct CrabEstimator {
     rate_lp: f64,
     /// The phase of the rotation's weight (`fade_s`) and where it is heading (0 or 1).
     fade: (f64, f64),
+    /// |e_P| of the law's last step.
+    track: f64,
 }
 
 /// `a` wrapped into [−π, π).
@@ -130,22 +141,36 @@ impl CrabEstimator {
             sign: 1.0,
             rate_lp: 0.0,
             fade: (0.0, 0.0),
+            track: f64::INFINITY,
         }
     }
 
-    /// The rotation's weight w and its rate (`controller.crab.fade_s` > 0): a phase p moves
-    /// towards 1 at 1/`fade_s` once M is within `l` of D (`dist`), towards 0 while it is farther
-    /// than 2l, and stays between; `w = 3p² − 2p³`, so w and its rate are continuous (a rate
+    /// |e_P| of the law's last step, m (infinite before the first): what [`Self::fade`] judges
+    /// "on track" by.
+    pub fn track_error(&self) -> f64 {
+        self.track
+    }
+
+    /// Records |e_P| of the law's step, for the next [`Self::fade`].
+    pub fn record_track_error(&mut self, e: f64) {
+        self.track = e;
+    }
+
+    /// The rotation's weight w and its rate (`controller.crab.fade_s` > 0), judged by |e_P| of
+    /// the law's last step (`track`): a phase p moves towards 1 at 1/`fade_s` once |e_P| < `l`
+    /// *and* |α̂| (before the lead) < `controller.crab.fade_in_angle_rad`, towards 0 while
+    /// |e_P| > 2l, and stays between; `w = 3p² − 2p³`, so w and its rate are continuous (a rate
     /// that jumped would step D' and so v_d). (1, 0) when `fade_s` = 0.
-    pub fn fade(&mut self, dist: f64, l: f64, dt: f64) -> (f64, f64) {
+    pub fn fade(&mut self, track: f64, l: f64, dt: f64) -> (f64, f64) {
         let dur = self.params.fade_s;
         if dur <= 0.0 {
             return (1.0, 0.0);
         }
         let (p, mut goal) = self.fade;
-        if dist < l {
+        let calm = self.alpha.abs() < self.params.fade_in_angle_rad;
+        if track < l && calm {
             goal = 1.0;
-        } else if dist > 2.0 * l {
+        } else if track > 2.0 * l {
             goal = 0.0;
         }
         let smooth = |p: f64| p * p * (3.0 - 2.0 * p);
@@ -400,6 +425,7 @@ mod tests {
             lead_filter_s: 0.0,
             flip_blend_s: 0.0,
             fade_s: 0.0,
+            fade_in_angle_rad: std::f64::consts::PI,
             reverse_angle_rad: std::f64::consts::FRAC_PI_2,
         }
     }
@@ -563,6 +589,42 @@ mod tests {
         let (out, rate) = est.fade(0.25, 0.1, dt);
         assert!(out < 1.0 && rate < 0.0, "beyond 2l it fades out");
         assert_eq!(est.fade(0.25, 0.1, 0.0), (out, 0.0), "no time, no change");
+    }
+
+    /// The fade-in waits for a calm estimate: a robot on track (|e_P| < l) that moves at 0.6 rad
+    /// off its heading, as it coasts sideways after a stall, does not get the rotation while
+    /// `fade_in_angle_rad` = 0.5; with 0.7 it does. Fading out does not wait.
+    #[test]
+    fn the_rotation_fades_in_only_at_a_calm_angle() {
+        let dt = 0.004;
+        let run = |gate: f64| {
+            let mut est = CrabEstimator::new(CrabParams {
+                fade_s: 0.2,
+                fade_in_angle_rad: gate,
+                max_angle_rad: 1.2,
+                ..params()
+            });
+            let mut pose = [0.0, 0.0, 0.3];
+            let (sin, cos) = 0.6f64.sin_cos();
+            // The first sample only starts the differences: no estimate yet to judge.
+            est.update_in(pose, dt, 1.0);
+            advance(&mut pose, cos, sin, 0.0, dt);
+            let mut w = 0.0;
+            for _ in 0..200 {
+                let a = est.update_in(pose, dt, 1.0);
+                w = est.fade(0.05, 0.1, dt).0;
+                assert!(a.alpha.abs() < 0.6 + 1e-9);
+                advance(&mut pose, cos, sin, 0.0, dt);
+            }
+            assert!((est.update_in(pose, dt, 1.0).alpha - 0.6).abs() < 1e-6);
+            (est, w)
+        };
+        let (mut gated, w) = run(0.5);
+        assert_eq!(w, 0.0, "|α̂| = 0.6 > 0.5: no fade-in");
+        let (mut open, w) = run(0.7);
+        assert_eq!(w, 1.0, "|α̂| = 0.6 < 0.7: faded in");
+        assert!(open.fade(0.25, 0.1, dt).0 < 1.0, "beyond 2l it fades out");
+        assert_eq!(gated.fade(0.15, 0.1, dt).0, 0.0, "held between l and 2l");
     }
 
     /// A change of direction with the lead on: the estimate restarts at the angle measured from

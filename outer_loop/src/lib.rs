@@ -139,7 +139,7 @@ impl OuterGeometry {
                 // Reverse only while tracking: M within l of D and the reference at full speed.
                 let dist = (r.p[0] - pose[0]).hypot(r.p[1] - pose[1]);
                 let far = dist > self.lookahead_m;
-                let (w, w_dot) = est.fade(dist, self.lookahead_m, dt);
+                let (w, w_dot) = est.fade(est.track_error(), self.lookahead_m, dt);
                 let faded = |a: CrabAngle| CrabAngle {
                     alpha: w * a.alpha,
                     rate: w * a.rate + w_dot * a.alpha,
@@ -441,6 +441,7 @@ impl DobPosition {
         let g = &self.geometry;
         let off = Blend::step(&mut self.blend, g, t, &r, a, m.pose, s, flipped);
         let f = g.frame(&r, m.pose, a, s, off);
+        self.crab.record_track_error(f.e.norm());
         let (v_d, d_hat) = self.law(&f, m.wheel_speed, dt);
         PositionOutput {
             v_d,
@@ -532,6 +533,7 @@ impl SmcPosition {
         let g = &self.geometry;
         let off = Blend::step(&mut self.blend, g, t, &r, a, m.pose, s, flipped);
         let f = g.frame(&r, m.pose, a, s, off);
+        self.crab.record_track_error(f.e.norm());
         let sw = f.e.map(|s| self.switching.apply(s, self.phi));
         let v = -(h_inv(&f.h) * (f.t_xdot + f.e * self.c_p + sw * self.k_p));
         PositionOutput {
@@ -847,7 +849,10 @@ mod tests {
     /// poses' yaw rate (here −2 rad/s) minus the wheels', r(φ̇R − φ̇L)/(2b) = 0.5 rad/s.
     #[test]
     fn a_reversal_shifts_d_hat_p2_by_the_slip_yaw_rate_term() {
-        let g = geometry(OuterMode::Crab);
+        let mut g = geometry(OuterMode::Crab);
+        // M is held on D at 1.2–2 rad off its heading (|e_P| ≈ 2l·sin(α/2) > l without the
+        // rotation): the rotation always applied, as once faded in.
+        g.crab.fade_s = 0.0;
         let mut c = DobPosition::new(g, 2.0, 300.0);
         let dt = 0.004;
         let wheels = [3.0, 1.0];

@@ -825,8 +825,9 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
          oval: α̇ = 1 rad/s, a lag of τ·α̇·l ≈ 6 mm without it). Where the drive direction changes \
          at a stop of the reference, D' starts where P now is and eases back with the time \
          constant {} s (bumpless, instead of a 2l jump of e_P through the singularity of h). \
-         The rotation is applied on track only: it fades in smoothly over {} s once M \
-         is within l of D and out while M is farther than 2l, where the law is `lookahead`'s. \
+         The rotation is applied on track only: it fades in smoothly over {} s once the \
+         law's error |e_P| is below l and |α̂| below {} rad, and out while |e_P| is above 2l, \
+         where the law is `lookahead`'s. \
          The drive direction chosen when the reference starts from a stop reverses only for \
          a reference more than {:.0}° from the direction in force \
          (`controller.crab.reverse_angle_rad`; the heart's start leaves at 90° to the heading).\n\
@@ -863,6 +864,7 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
         c.crab.lead_filter_s,
         c.crab.flip_blend_s,
         c.crab.fade_s,
+        c.crab.fade_in_angle_rad,
         c.crab.reverse_angle_rad.to_degrees(),
         c.hold_share,
         c.accel_share,
