@@ -457,7 +457,8 @@ impl Default for CrabParams {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CuspParams {
-    /// `controller.cusp.enabled`: whether the planner runs (DOB law, any outer mode).
+    /// `controller.cusp.enabled`: whether the planner runs (DOB law, any outer mode, and only
+    /// under `controller.torque_limit_nm`). Default true.
     pub enabled: bool,
     /// `controller.cusp.horizon_s`: the plan's horizon H, s.
     pub horizon_s: f64,
@@ -512,7 +513,7 @@ pub struct CuspParams {
 impl Default for CuspParams {
     fn default() -> Self {
         CuspParams {
-            enabled: false,
+            enabled: true,
             horizon_s: 1.8,
             on_speed_mps: 0.9,
             off_speed_mps: 1.5,
@@ -542,7 +543,8 @@ impl Default for CuspParams {
 pub struct ControllerConfig {
     /// `controller.kind`: `dob` | `smc`.
     pub kind: ControllerKind,
-    /// `controller.outer_mode`: `lookahead` | `switch` (SPEC §4).
+    /// `controller.outer_mode`: `crab` (default, beyond the paper) | `lookahead` (the paper's,
+    /// as corrected) | `switch` (SPEC §4).
     pub outer_mode: OuterMode,
     /// `controller.lookahead_m`: look-ahead distance l, m (lookahead mode).
     pub lookahead_m: f64,
@@ -592,7 +594,7 @@ impl Default for ControllerConfig {
     fn default() -> Self {
         ControllerConfig {
             kind: ControllerKind::Dob,
-            outer_mode: OuterMode::Lookahead,
+            outer_mode: OuterMode::Crab,
             lookahead_m: 0.1,
             advance_min_speed_mps: 0.2,
             switch_gamma_m: 0.05,

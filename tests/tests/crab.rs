@@ -8,11 +8,29 @@ use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, supervisor}
 use supervisor::metrics::Metrics;
 use supervisor::sim::{simulate, Simulator};
 
+/// `crab` is the default outer mode (issue 8), with the cusp planner on (built only under a
+/// torque limit); the shipped heart file says the same.
+#[test]
+fn crab_is_the_default() {
+    use msgs::config::OuterMode;
+    for c in [config(&[]), Config::default()] {
+        assert_eq!(c.controller.outer_mode, OuterMode::Crab);
+        assert!(c.controller.cusp.enabled);
+    }
+    let heart = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/heart.toml");
+    let text = std::fs::read_to_string(&heart).expect("config/heart.toml");
+    let c = Config::from_toml_str(&text, "heart.toml", &[]).expect("heart.toml loads");
+    assert_eq!(c.controller.outer_mode, OuterMode::Crab);
+}
+
 /// Without slip the robot never crabs: α̂ stays 0 to rounding, so `crab` follows `lookahead`'s
 /// trajectory within 1e-6 m at every tick (disturbance and +20 % uncertainty kept).
 #[test]
 fn crab_without_slip_is_lookahead() -> Result<()> {
-    let noslip = [("plant.slip_scale", "0")];
+    let noslip = [
+        ("plant.slip_scale", "0"),
+        ("controller.outer_mode", "lookahead"),
+    ];
     let la = simulate(&config(&noslip)).map_err(|e| anyhow::anyhow!("{e}"))?;
     let cr = simulate(&config(&[
         ("plant.slip_scale", "0"),
@@ -53,7 +71,7 @@ fn crab_converges_without_slip() -> Result<()> {
 /// regression bound, not the target: the figures are in REPRODUCTION.md).
 #[test]
 fn crab_beats_lookahead_under_slip() -> Result<()> {
-    let la = config(&[]);
+    let la = config(&[("controller.outer_mode", "lookahead")]);
     let cr = config(&[("controller.outer_mode", "crab")]);
     let m = |c: &Config| -> Result<Metrics> {
         let rows = simulate(c).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -158,6 +176,8 @@ fn crab_finishes_the_heart_at_twenty_newton_metres() -> Result<()> {
         ("controller.outer_mode", "crab"),
         ("controller.torque_limit_nm", "20"),
         ("scenario.name", "heart"),
+        // `crab` alone: the cusp planner (on by default) is `tests/cusp.rs`'s.
+        ("controller.cusp.enabled", "false"),
     ];
     let with = |sets: &[(&str, &str)]| {
         let mut all = base.to_vec();

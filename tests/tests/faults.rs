@@ -461,10 +461,10 @@ fn a_host_stall_in_the_reference_run_sends_it_for_a_second_attempt() {
 }
 
 /// `faults --emulate` as a user runs it: the quick campaign's velocity-loop case at 20 phases,
-/// on the simulator. The default law passes every phase (exit 0); `crab` without a torque
-/// limit fails four, the offsets 0–39 ms, where it is still up to 15 mm further off in the
-/// steady window of the 12 s runs (exit 1; the table says 16/20 and names the cases left to the
-/// real stack).
+/// on the simulator. The default law (`crab`) and the paper's (`lookahead`) pass every phase
+/// (exit 0); under a motor's 20 N·m `crab` fails five, where the way back is torque-limited and
+/// longer than the 12 s runs (exit 1; the table says 15/20 and names the cases left to the real
+/// stack).
 #[test]
 fn the_emulated_campaign_judges_every_phase() {
     // The emulation runs its phases on every core (rayon): not beside a real-time stack of
@@ -473,27 +473,30 @@ fn the_emulated_campaign_judges_every_phase() {
     let _one = one_stack_at_a_time();
     let j = quick_emulation_passes(&[]);
     assert_eq!(j["runs_failed"], 0, "{j}");
+    assert_eq!(j["outer_mode"], "crab", "{j}");
+    let j = quick_emulation_passes(&["--set", "controller.outer_mode=lookahead"]);
+    assert_eq!(j["outer_mode"], "lookahead", "{j}");
     let o = supervisor()
         .args([
             "faults",
             "--emulate",
             "--quick",
             "--set",
-            "controller.outer_mode=crab",
+            "controller.torque_limit_nm=20",
         ])
         .output()
         .expect("spawn supervisor faults --emulate");
     let out = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{out}");
     assert!(
-        out.contains("SIGSTOP inner_loop 250 ms ×3") && out.contains("16/20"),
+        out.contains("SIGSTOP inner_loop 250 ms ×3") && out.contains("15/20"),
         "{out}"
     );
     assert!(
         out.contains("not emulated") && out.contains("kill-supervisor"),
         "{out}"
     );
-    assert!(String::from_utf8_lossy(&o.stderr).contains("4 of 20 emulated runs failed"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("5 of 20 emulated runs failed"));
 }
 
 /// `faults --emulate --quick --scenario heart`: the heart's quick runs are 30 s (its approach

@@ -16,6 +16,7 @@
 use stack_tests::config;
 use std::path::Path;
 use supervisor::metrics::Metrics;
+use supervisor::report::PAPER_BASE;
 use supervisor::sim::simulate;
 
 const TOL_M: f64 = 1e-4;
@@ -31,8 +32,12 @@ fn reproduction() -> String {
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
+/// The metrics of a report case: the paper's outer mode and no planner
+/// (`supervisor::report::PAPER_BASE`, as every case of the report starts), then `sets`.
 fn metrics(sets: &[(&str, &str)]) -> Metrics {
-    let cfg = config(sets);
+    let mut all = PAPER_BASE.to_vec();
+    all.extend_from_slice(sets);
+    let cfg = config(&all);
     let rows = simulate(&cfg).unwrap_or_else(|e| panic!("{sets:?}: {e}"));
     Metrics::of(&rows, &cfg)
 }

@@ -25,7 +25,11 @@ fn metrics(cfg: &Config) -> Result<Metrics> {
 /// mean error is below 1 mm (the +20 % plant uncertainty is kept).
 #[test]
 fn dob_lookahead_converges_on_the_oval_without_slip() -> Result<()> {
-    let cfg = config(&[("plant.slip_scale", "0"), ("plant.disturbance_scale", "0")]);
+    let cfg = config(&[
+        ("plant.slip_scale", "0"),
+        ("plant.disturbance_scale", "0"),
+        ("controller.outer_mode", "lookahead"),
+    ]);
     let m = metrics(&cfg)?;
     ensure!(
         m.error.steady_mean_m < 1e-3,
@@ -49,7 +53,12 @@ fn dob_lookahead_converges_on_the_oval_without_slip() -> Result<()> {
 fn every_paper_case_stays_bounded_under_full_conditions() -> Result<()> {
     for sc in ["oval", "heart"] {
         for k in ["dob", "smc"] {
-            let cfg = config(&[("scenario.name", sc), ("controller.kind", k)]);
+            // The paper's cases: its outer mode (the report's `PAPER_BASE`).
+            let cfg = config(&[
+                ("scenario.name", sc),
+                ("controller.kind", k),
+                ("controller.outer_mode", "lookahead"),
+            ]);
             let rows = simulate(&cfg).map_err(|e| anyhow::anyhow!("{sc}/{k}: {e}"))?;
             ensure!(rows.len() as u64 == cfg.ticks(), "{sc}/{k}: short run");
             ensure!(
@@ -101,6 +110,7 @@ fn a_diverged_run_is_a_result() {
         ("scenario.name", "heart"),
         ("controller.kind", "smc"),
         ("controller.smc.c_v", "2"),
+        ("controller.outer_mode", "lookahead"),
     ]);
     let job = report::Job {
         id: "test/smc-slow-inner".into(),

@@ -344,8 +344,8 @@ mod tests {
             .collect()
     }
 
-    /// The quick campaign's velocity-loop case with the default law: its 12 s runs pass it at
-    /// every phase; 10 s runs (the steady window from 5 s, 2.5 s after the last stall) fail it
+    /// The quick campaign's velocity-loop case with `lookahead` (the default law until
+    /// 2026-12-22): its 12 s runs pass it at every phase; 10 s runs (the steady window from 5 s, 2.5 s after the last stall) fail it
     /// at the offsets 5 and 6 ms, where the recovery goes the long way round and is still in the
     /// window (the reason for `QUICK_DURATION_S`). Each phase is the `sim --stall` run of its
     /// shifted times, and the plant and all-three case is listed as not emulated.
@@ -412,7 +412,7 @@ mod tests {
         ));
     }
 
-    /// A diverging phase fails and is counted, not a panic: on the heart with the default law
+    /// A diverging phase fails and is counted, not a panic: on the heart with `lookahead`
     /// and a drive that coasts in its safe state (`plant.brake_gain = 0`), the full campaign's
     /// three 250 ms velocity-loop stalls (at 20, 24, 28 s) shifted by 30 ms diverge (a stall
     /// that begins with the wheels spun up lets them coast on), the unshifted ones do not. With

@@ -85,8 +85,9 @@ impl Case {
     }
 }
 
-/// The longest run of `--quick` on the oval, s. At 8 s (stalls at 1.0, 1.4 and 1.8 s, the
-/// steady window from 4 s) the default law's 250 ms velocity-loop case passed for 5 of 20 stall
+/// The longest run of `--quick` on the oval, s ("the default law" below: `lookahead`, the
+/// default until 2026-12-22; `crab` passes the 12 s case at every phase too). At 8 s (stalls
+/// at 1.0, 1.4 and 1.8 s, the steady window from 4 s) the default law's 250 ms velocity-loop case passed for 5 of 20 stall
 /// times 13 ms apart (`supervisor sim --stall`, the emulation of the real stack). At 10 s the
 /// real stack failed it in 2 of 4 campaigns on 2026-12-21 (+26.5 mm against 7.57 mm allowed),
 /// and the emulation, once it ordered the loops within a tick as the processes do, failed it at

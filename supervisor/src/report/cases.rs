@@ -1,7 +1,8 @@
 //! What the report runs, as data: the paper's four cases and the new controller beside them,
 //! the extra single cases and the sweeps, and [`plan`], which turns them into [`Job`]s.
 //!
-//! Theory of operation. A case is a list of dotted-key overrides of the base configuration;
+//! Theory of operation. A case is a list of dotted-key overrides of the base configuration
+//! (after [`PAPER_BASE`], which pins the paper's outer mode);
 //! [`derive`] applies them through the same path as `--set` (so every derived configuration is
 //! validated), and [`plan`] walks [`PAPER`], [`EXTRAS`] and [`SWEEPS`] in that order, each on
 //! both scenarios. A controller as the report runs it is a [`Variant`]: a kind and the
@@ -48,8 +49,15 @@ pub struct Variant {
     pub sets: &'static [(&'static str, &'static str)],
 }
 
-/// The paper's proposed controller as corrected (DOB, the base configuration's outer mode:
-/// `lookahead` by default).
+/// What every case starts from beyond the base configuration: the paper's outer mode
+/// (`lookahead`, not the default `crab`) and no cusp planner, so that a case that names
+/// neither is the paper's controller; the new controller's variants and cases set them.
+pub const PAPER_BASE: &[(&str, &str)] = &[
+    ("controller.outer_mode", "lookahead"),
+    ("controller.cusp.enabled", "false"),
+];
+
+/// The paper's proposed controller as corrected (DOB, outer mode `lookahead`: [`PAPER_BASE`]).
 pub const V_DOB: Variant = Variant {
     name: "dob",
     label: "DOB",
@@ -790,7 +798,8 @@ pub(super) fn derive(
     )
 }
 
-/// The overrides every job starts with: its scenario and controller, then `sets`.
+/// The overrides every job starts with: its scenario and controller, the paper's outer mode
+/// without the planner ([`PAPER_BASE`]), then `sets`.
 fn case_sets<'a>(
     sc: ScenarioKind,
     k: ControllerKind,
@@ -800,6 +809,7 @@ fn case_sets<'a>(
         ("scenario.name", sc.name().into()),
         ("controller.kind", k.name().into()),
     ];
+    s.extend(PAPER_BASE.iter().map(|(a, b)| (*a, b.to_string())));
     s.extend(sets);
     s
 }
@@ -1013,8 +1023,9 @@ mod tests {
         assert_eq!(names.len(), ALL.len(), "variant names are ids");
     }
 
-    /// The crab variant is outer mode crab, the others keep the base's mode; the torque-limit
-    /// sweep has the point of the targets.
+    /// The crab variant is outer mode crab, the paper's controllers `lookahead` whatever the
+    /// base's default (`PAPER_BASE`), the planner only where a variant asks for it; the
+    /// torque-limit sweep has the point of the targets.
     #[test]
     fn variants_make_their_configuration() {
         let base = Config::default();
@@ -1025,9 +1036,17 @@ mod tests {
             cfg("paper/oval/crab").controller.outer_mode,
             OuterMode::Crab
         );
-        assert_eq!(
-            cfg("paper/heart/dob").controller.outer_mode,
-            base.controller.outer_mode
+        assert_eq!(base.controller.outer_mode, OuterMode::Crab, "the default");
+        for id in ["paper/heart/dob", "paper/oval/smc", "extra/oval/tau50"] {
+            assert_eq!(cfg(id).controller.outer_mode, OuterMode::Lookahead, "{id}");
+            assert!(!cfg(id).controller.cusp.enabled, "{id}");
+        }
+        assert!(!cfg("torque_limit/heart/crab/20").controller.cusp.enabled);
+        assert!(
+            cfg("torque_limit/heart/crab_plan/20")
+                .controller
+                .cusp
+                .enabled
         );
         assert_eq!(cfg("paper/heart/crab").controller.kind, ControllerKind::Dob);
         let t = cfg("torque_limit/heart/crab/20");

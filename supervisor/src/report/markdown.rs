@@ -145,9 +145,12 @@ fn header(w: &mut String, runs: usize, command: &str, wall_s: f64, quick: bool) 
          disturbances and wheel slips*. The model, laws and scenarios are those of SPEC.md \
          (§1–§6), the paper with its printing errors corrected (listed below). All runs use the \
          configuration given to the command (default: the embedded `config/oval.toml`), with \
-         only the keys named in each table changed. Beside the paper's two controllers the \
-         report runs a third, not in the paper: the DOB with `controller.outer_mode = crab` \
-         (SPEC §4, \"beyond the paper\"; §5.7 measures it against its targets), under a torque \
+         only the keys named in each table changed; every case starts from the paper's outer \
+         mode, `controller.outer_mode = lookahead`, without the cusp planner (`PAPER_BASE` in \
+         `report/cases.rs`), although the stack's default is `crab` with the planner. Beside \
+         the paper's two controllers the report runs a third, not in the paper: the DOB with \
+         `controller.outer_mode = crab` (SPEC §4, \"beyond the paper\"; §5.7 measures it \
+         against its targets; the default outer mode since it meets them), under a torque \
          limit also with the cusp planner (`controller.cusp.enabled = true`, §5.7).\n"
     );
 }
@@ -760,7 +763,7 @@ fn corrections(w: &mut String) {
          `v2 = −h⁻¹(C2 e_p + d̂_p)`, which we use.\n\
          3. (28) leaves v1 = −h⁻¹T ẋ_D singular on track (det h = −r² e_p1/(2b)) and its second \
          branch maps position errors straight onto wheel speeds (not dimensionally \
-         consistent); replaced by the `lookahead` mode (default: regulate P = M + l·u_θ towards \
+         consistent); replaced by the `lookahead` mode (the paper's cases: regulate P = M + l·u_θ towards \
          D' = D + l·ẋ_D/max(|ẋ_D|, v0)) and the `switch` mode (|e_p1| < γ replaced by \
          sign(e_p1)·γ inside h).\n\
          4. (35) prints the last term of y_D as `cos(πt/20)`; the heart curve needs \

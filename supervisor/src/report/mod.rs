@@ -50,7 +50,7 @@ mod orbit;
 mod run;
 
 pub use cases::{plan, Group, Job, Sweep, SWEEPS};
-pub use cases::{Measure, Variant};
+pub use cases::{Measure, Variant, PAPER_BASE};
 pub use markdown::{write_report, ReportFiles};
 pub use run::{execute, run_all, CuspWindows, Outcome, SlowReference};
 
