@@ -269,6 +269,8 @@ fn the_quick_fault_campaign_runs_every_case() {
         .output()
         .expect("spawn supervisor faults");
     let j = json(&o);
+    assert_eq!(j["outer_mode"], "crab", "the default law: {j}");
+    assert!(j["torque_limit_nm"].is_null(), "{j}");
     let cases = j["cases"].as_array().expect("cases");
     assert_eq!(cases.len(), 6, "{j}");
     let case = |name: &str| {

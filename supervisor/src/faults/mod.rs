@@ -125,6 +125,10 @@ pub struct Campaign {
     pub scenario: String,
     /// Controller kind.
     pub controller: String,
+    /// `controller.outer_mode` (`crab` by default).
+    pub outer_mode: String,
+    /// `controller.torque_limit_nm`, if any.
+    pub torque_limit_nm: Option<f64>,
     /// Run length of each case, s.
     pub duration_s: f64,
     /// The load generator used by the load case.
@@ -575,6 +579,8 @@ impl CampaignOptions {
         Ok(Campaign {
             scenario: self.cfg.scenario.name.name().into(),
             controller: self.cfg.controller.kind.name().into(),
+            outer_mode: self.cfg.controller.outer_mode.name().into(),
+            torque_limit_nm: self.cfg.controller.torque_limit_nm,
             duration_s: self.cfg.duration_s(),
             load_tool: load_tool(),
             failed: results.len() - passed,
@@ -591,8 +597,16 @@ impl Campaign {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "fault campaign: {} / {}, {} s per run, load by {}",
-            self.scenario, self.controller, self.duration_s, self.load_tool
+            "fault campaign: {} / {} / {}, {}, {} s per run, load by {}",
+            self.scenario,
+            self.controller,
+            self.outer_mode,
+            match self.torque_limit_nm {
+                Some(t) => format!("torque limit {t} N·m"),
+                None => "no torque limit".into(),
+            },
+            self.duration_s,
+            self.load_tool
         );
         let _ = writeln!(
             s,
