@@ -513,6 +513,28 @@ fn the_hearts_quick_campaign_passes_with_the_default_law() {
     assert_eq!(j["cases"][0]["at_s"][0], 3.75, "{j}");
 }
 
+/// `faults --emulate --scenario heart`, the full plan's 8 loop-stall cases at 20 phases: the
+/// default law passes all 160 runs, judged by the tracking mean (the steady window without the
+/// cusps' ±2 s, `faults::judge`). Judged by the steady mean, which includes the cusps, where a
+/// stall can put the run on the other of two paths through them, 75 passed, every failing
+/// phase by +5.40 mm (BENCHMARKS.md, "The error judged").
+#[test]
+fn the_hearts_full_emulated_campaign_passes_with_the_default_law() {
+    // On every core, as above.
+    let _one = one_stack_at_a_time();
+    let o = supervisor()
+        .args(["faults", "--emulate", "--scenario", "heart", "--json"])
+        .output()
+        .expect("spawn supervisor faults --emulate");
+    let j = json(&o);
+    assert_eq!(o.status.code(), Some(0), "{j}");
+    assert_eq!(j["outer_mode"], "crab", "{j}");
+    assert_eq!(j["runs_passed"], 160, "{j}");
+    // The judged figure leaves the cusps out: well below the clean run's steady mean (10.2 mm).
+    let clean = j["reference_tracking_mean_m"].as_f64().expect("reference");
+    assert!(clean < 0.005, "{j}");
+}
+
 /// `faults --emulate --quick --json` plus `args`: exit 0, and its one emulated case, the
 /// velocity loop's 250 ms stall, passes at all 20 phases. The JSON.
 fn quick_emulation_passes(args: &[&str]) -> serde_json::Value {

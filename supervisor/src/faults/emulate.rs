@@ -9,14 +9,15 @@
 //! [`Simulator::with_stalls`] (the real stack's gate rules on an ideal machine, ARCHITECTURE.md
 //! "Emulated stalls") once per phase: the case's stall times shifted by `k · step` for
 //! k = 0 … phases − 1. Each run is judged as the real campaign judges a stall's outcome
-//! ([`super::judge`]): no divergence, and a steady-state mean error within 10 % (or 5 mm) of
+//! ([`super::judge`]): no divergence, and a tracking mean error (`error.tracking_mean_m`, the
+//! steady window without the cusps' ±2 s; on the oval the steady mean) within 10 % (or 5 mm) of
 //! the reference run's, the same configuration without a stall. What the simulator cannot do
 //! (stalls of the plant or of all three, kills, NaN, load) is left to the real campaign and
 //! listed as not emulated; so are the checks of the plant's safe state in its log (the
 //! simulated plant runs the same watchdog and brake, `plant::watchdog`). Deterministic: the same configuration gives the
 //! same table, bit for bit, whatever the number of threads.
 
-use super::judge::steady_tolerance_m;
+use super::judge::tracking_tolerance_m;
 use super::plan::{Case, Fault};
 use crate::metrics::Metrics;
 use crate::sim::{simulate_with_stalls, EmulatedStall, SimError, StalledLoop};
@@ -35,10 +36,10 @@ pub const DEFAULT_PHASE_STEP_MS: f64 = 13.0;
 pub struct PhaseRun {
     /// The shift of every stall time, ms.
     pub offset_ms: f64,
-    /// Steady-state mean |D − M|, m (None when diverged).
-    pub steady_mean_m: Option<f64>,
+    /// Tracking mean |D − M| (`error.tracking_mean_m`), m (None when diverged).
+    pub tracking_mean_m: Option<f64>,
     /// Its difference from the reference run's, m.
-    pub steady_delta_m: Option<f64>,
+    pub tracking_delta_m: Option<f64>,
     /// Largest |D − M| of the run, m (None when diverged).
     pub max_m: Option<f64>,
     /// When the run diverged, s.
@@ -75,9 +76,9 @@ pub struct EmulatedCampaign {
     pub torque_limit_nm: Option<f64>,
     /// Run length, s.
     pub duration_s: f64,
-    /// The reference run's steady-state mean error, m.
-    pub reference_steady_mean_m: f64,
-    /// The tolerance on the steady-state mean's difference, m.
+    /// The reference run's tracking mean error, m.
+    pub reference_tracking_mean_m: f64,
+    /// The tolerance on the tracking mean's difference, m.
     pub tolerance_m: f64,
     /// Phases per case.
     pub phases: u32,
@@ -137,8 +138,8 @@ pub fn emulate(
     progress: impl Fn() + Sync,
 ) -> Result<EmulatedCampaign, EmulateError> {
     let reference = run(cfg, &[]).map_err(EmulateError::Reference)?;
-    let clean = reference.error.steady_mean_m;
-    let tol = steady_tolerance_m(clean);
+    let clean = reference.error.tracking_mean_m;
+    let tol = tracking_tolerance_m(clean);
     let mut not_emulated = Vec::new();
     let mut plans = Vec::new();
     for c in cases {
@@ -172,11 +173,11 @@ pub fn emulate(
             progress();
             match r {
                 Ok(m) => {
-                    let delta = m.error.steady_mean_m - clean;
+                    let delta = m.error.tracking_mean_m - clean;
                     PhaseRun {
                         offset_ms: k as f64 * step_ms,
-                        steady_mean_m: Some(m.error.steady_mean_m),
-                        steady_delta_m: Some(delta),
+                        tracking_mean_m: Some(m.error.tracking_mean_m),
+                        tracking_delta_m: Some(delta),
                         max_m: Some(m.error.max_m),
                         diverged_at_s: None,
                         // As `judge`: |Δ| within the tolerance (NaN fails).
@@ -185,8 +186,8 @@ pub fn emulate(
                 }
                 Err(e) => PhaseRun {
                     offset_ms: k as f64 * step_ms,
-                    steady_mean_m: None,
-                    steady_delta_m: None,
+                    tracking_mean_m: None,
+                    tracking_delta_m: None,
                     max_m: None,
                     diverged_at_s: Some(e.t_s()),
                     pass: false,
@@ -216,7 +217,7 @@ pub fn emulate(
         outer_mode: cfg.controller.outer_mode.name().to_string(),
         torque_limit_nm: cfg.controller.torque_limit_nm,
         duration_s: end,
-        reference_steady_mean_m: clean,
+        reference_tracking_mean_m: clean,
         tolerance_m: tol,
         phases,
         phase_step_ms: step_ms,
@@ -238,7 +239,7 @@ impl EmulatedCampaign {
         let mm = |m: f64| m * 1000.0;
         let mut s = format!(
             "emulated campaign (sim --stall): {} / {} / {}, {}, {} s runs, each case at {} phases {} ms apart\n\
-             reference steady mean {:.2} mm; a run passes with no divergence and a steady mean within {:.2} mm of it\n\n",
+             reference tracking mean {:.2} mm (the steady window without ±2 s of the cusps); a run passes with no divergence and a tracking mean within {:.2} mm of it\n\n",
             self.scenario,
             self.controller,
             self.outer_mode,
@@ -249,15 +250,15 @@ impl EmulatedCampaign {
             self.duration_s,
             self.phases,
             self.phase_step_ms,
-            mm(self.reference_steady_mean_m),
+            mm(self.reference_tracking_mean_m),
             mm(self.tolerance_m),
         );
         s += &format!(
             "{:<32} {:>7}  {:>29}  {:>8}  {:>9}  failing phases (offset ms)\n",
-            "fault", "passed", "steady Δ mm: min / med / max", "max mm", "diverged"
+            "fault", "passed", "tracking Δ mm: min / med / max", "max mm", "diverged"
         );
         for c in &self.cases {
-            let mut d: Vec<f64> = c.phases.iter().filter_map(|p| p.steady_delta_m).collect();
+            let mut d: Vec<f64> = c.phases.iter().filter_map(|p| p.tracking_delta_m).collect();
             d.sort_by(f64::total_cmp);
             let stats = if d.is_empty() {
                 "—".to_string()
@@ -380,8 +381,8 @@ mod tests {
         let stalls = crate::sim::parse_stalls("inner_loop:250@1.255,1.755,2.255").unwrap();
         let m = run(&c10, &stalls).unwrap();
         assert_eq!(
-            short.cases[0].phases[5].steady_mean_m,
-            Some(m.error.steady_mean_m)
+            short.cases[0].phases[5].tracking_mean_m,
+            Some(m.error.tracking_mean_m)
         );
         assert!(short.table().contains("5/7"), "{}", short.table());
     }

@@ -339,10 +339,10 @@ impl CampaignOptions {
         a
     }
 
-    fn limits(&self, clean_steady_m: Option<f64>) -> Limits {
+    fn limits(&self, clean_tracking_m: Option<f64>) -> Limits {
         let r = &self.cfg.rates;
         Limits {
-            clean_steady_m,
+            clean_tracking_m,
             timeout_ticks: self.cfg.torque_timeout_ticks(),
             brake: plant::watchdog::Brake::from_config(&self.cfg),
             gap_threshold_ms: self.cfg.realtime.gap_event_ms as f64,
@@ -358,7 +358,7 @@ impl CampaignOptions {
     fn run_case(
         &self,
         case: &Case,
-        clean_steady_m: Option<f64>,
+        clean_tracking_m: Option<f64>,
     ) -> Result<CaseResult, CampaignError> {
         let t_case = mono_ns();
         let log = self.out_dir.join(format!("{}.mcap", case.name));
@@ -498,7 +498,7 @@ impl CampaignOptions {
             HOST_STALL_MS,
             INJECTION_MARGIN_MS,
         );
-        let mut verdict = judge(case, &obs, &self.limits(clean_steady_m));
+        let mut verdict = judge(case, &obs, &self.limits(clean_tracking_m));
         if ready.is_none() {
             verdict.pass = false;
             verdict.reasons.insert(
@@ -570,7 +570,7 @@ impl CampaignOptions {
                 r.first_attempt = Some(first);
             }
             if case.fault == Fault::Clean {
-                clean = r.verdict.steady_mean_m;
+                clean = r.verdict.tracking_mean_m;
             }
             progress(i + 1, self.cases.len(), &r);
             results.push(r);
@@ -611,7 +611,7 @@ impl Campaign {
         let _ = writeln!(
             s,
             "{:<28}{:>8}  {:>12}  {:>11}  {:<34}{:>12}  result",
-            "fault", "when s", "detected ms", "safe after", "outcome", "steady Δ mm"
+            "fault", "when s", "detected ms", "safe after", "outcome", "tracking Δ mm"
         );
         for r in &self.cases {
             let v = &r.verdict;
@@ -634,8 +634,8 @@ impl Campaign {
             );
             let steady = match (
                 r.case.fault == Fault::Clean,
-                v.steady_mean_m,
-                v.steady_delta_m,
+                v.tracking_mean_m,
+                v.tracking_delta_m,
             ) {
                 (true, Some(m), _) => format!("{:.2} (ref)", m * 1000.0),
                 (false, _, Some(d)) if judged => format!("{:+.2}", d * 1000.0),
@@ -708,8 +708,8 @@ mod tests {
                 outcome: "finished".into(),
                 detected_ms: None,
                 safe_after_ticks: None,
-                steady_mean_m: None,
-                steady_delta_m: None,
+                tracking_mean_m: None,
+                tracking_delta_m: None,
                 rejected_non_finite: 0,
             },
             exit_code: Some(0),
