@@ -123,8 +123,9 @@ fn cycles(j: &serde_json::Value, p: &str) -> f64 {
 #[test]
 fn realtime_run_keeps_its_rates_and_tracks_like_lockstep() {
     let _one = one_stack_at_a_time();
+    // 10 s: the steady window (the last half) starts after the transient (below).
     let rt = supervisor()
-        .args(["run", "--duration", "6", "--json"])
+        .args(["run", "--duration", "10", "--json"])
         .output()
         .expect("spawn");
     assert!(
@@ -133,7 +134,7 @@ fn realtime_run_keeps_its_rates_and_tracks_like_lockstep() {
         describe(&rt)
     );
     let ls = supervisor()
-        .args(["run", "--clock", "lockstep", "--duration", "6", "--json"])
+        .args(["run", "--clock", "lockstep", "--duration", "10", "--json"])
         .output()
         .expect("spawn");
     assert!(
@@ -143,44 +144,48 @@ fn realtime_run_keeps_its_rates_and_tracks_like_lockstep() {
     );
     let (rt, ls) = (json(&rt), json(&ls));
     assert_eq!(rt["clock"], "realtime");
-    assert_eq!(rt["ticks"], 6000);
+    assert_eq!(rt["ticks"], 10_000);
     // Rates. The plant runs exactly its ticks. The position loop's timer fires once per
     // deadline (late deadlines are served back to back, never merged), so the steps it drove,
     // `cycles − catch_up_steps`, are its 250 Hz; the catch-up steps come on top, taken whenever
     // the plant woke a whole period late on an outer tick and waited for that tick's reference
     // (on this VM 1–390 in idle 6 s runs; a CI run once had ~190). The velocity loop steps
     // once per state it sees; states that queued up while it was not scheduled are merged into
-    // one step on the newest (on this VM 40–120 of 6000 in an idle run), so its bound is a
+    // one step on the newest (on this VM 40–120 of 6000 in an idle 6 s run), so its bound is a
     // floor. The bounds are fixed: a run that lived through gaps (this VM's vCPUs are
     // sometimes not scheduled for ~100 ms) must still meet them, since surviving them is what
     // the gates are for. How late the loops run is measured by `supervisor latency`, not here.
-    assert_eq!(cycles(&rt, "plant"), 6000.0);
+    assert_eq!(cycles(&rt, "plant"), 10_000.0);
     let outer = &rt["timing"]["outer_loop"];
     let catch_up = outer["catch_up_steps"].as_f64().expect("catch_up_steps");
     let timer_steps = cycles(&rt, "outer_loop") - catch_up;
     assert!(
-        (timer_steps - 1500.0).abs() <= 0.05 * 1500.0,
-        "outer_loop: {timer_steps} steps on its own deadlines, expected 1500 ± 5 %"
+        (timer_steps - 2500.0).abs() <= 0.05 * 2500.0,
+        "outer_loop: {timer_steps} steps on its own deadlines, expected 2500 ± 5 %"
     );
-    assert!(catch_up <= 1500.0, "outer_loop: {catch_up} catch-up steps");
+    assert!(catch_up <= 2500.0, "outer_loop: {catch_up} catch-up steps");
     let inner = cycles(&rt, "inner_loop");
     assert!(
-        (0.9 * 6000.0..=6000.0).contains(&inner),
-        "inner_loop: {inner} steps, expected 5400–6000 (one per state, a few merged)"
+        (0.9 * 10_000.0..=10_000.0).contains(&inner),
+        "inner_loop: {inner} steps, expected 9000–10000 (one per state, a few merged)"
     );
     assert_eq!(
-        rt["timing"]["inner_loop"]["received"]["plant/state"], 6000,
+        rt["timing"]["inner_loop"]["received"]["plant/state"], 10_000,
         "the velocity loop lost states"
     );
-    assert_eq!(rt["timing"]["plant"]["published"]["plant/state"], 6000);
-    assert!(rt["timing"]["end_to_end"]["count"].as_u64().unwrap_or(0) > 5000);
-    // Tracking as in lockstep once the transient is over. (The transients differ: in
-    // realtime the velocity loop's first step comes before the first reference, holds v_d = 0,
-    // and the reference's arrival one tick later is a step that (20)'s L1·e_v feed-through turns
-    // into a torque kick; lockstep has the reference from tick 0.) The bound is fixed at 10 %:
-    // measured on this VM against lockstep's 98.1 mm, quiet runs (≤ 20 gaps) give 96.8–97.3 mm
-    // (−1.4 %, the reference one tick later), a noisy one with 152 gaps and 386 catch-up steps
-    // 105.7 mm (+7.8 %); a broken clock or Δt is off by far more (or diverges).
+    assert_eq!(rt["timing"]["plant"]["published"]["plant/state"], 10_000);
+    assert!(rt["timing"]["end_to_end"]["count"].as_u64().unwrap_or(0) > 9000);
+    // Tracking as in lockstep once the transient is over. The transients differ: in realtime
+    // the velocity loop's first steps can come before the first reference (the position loop
+    // starts up to a few ticks after the plant), hold v_d = 0, and the reference's arrival is
+    // a step that (20)'s L1·e_v feed-through turns into a torque kick; lockstep has the
+    // reference from tick 0. Under the full slip the default law's transient (crab) is
+    // sensitive to that start: a CI run whose position loop first stepped on the plant's tick
+    // 4 settled 0.6 s earlier than lockstep, and its 6 s run's steady mean, over 3–6 s where
+    // the transient ends, was 2.78 mm against lockstep's 4.81 mm. Over 5–10 s the transient
+    // is over: lockstep 1.83 mm, realtime 1.91–2.09 mm in 11 runs on this VM (idle and with
+    // two CPU hogs, 0–10 gaps; the late start among them: 1.91 mm). The bound, 10 % or 1 mm,
+    // catches a broken clock or Δt, which is off by far more (or diverges).
     let steady = |j: &serde_json::Value| j["error"]["steady_mean_m"].as_f64().expect("steady");
     let (a, b) = (steady(&rt), steady(&ls));
     assert!(
