@@ -11,7 +11,9 @@
 //! motion of D' that α̂ itself causes: a loop that was measured to diverge in 0.15–3 s). Between
 //! two samples Δt apart, M's velocity is the chord (p_k − p_{k−1})/Δt expressed in the body frame
 //! at the mid heading (θ_{k−1} + θ_k)/2 — exact on a circular arc, so without lateral slip the
-//! estimate is 0 to rounding. Both components are low-passed (exact first order, time constant
+//! estimate is 0 to rounding there, and to the chord's O(Δt²) error where speed or yaw rate
+//! change (on the heart without slip, with the drive's reversal off, that leaves M up to
+//! 1.7e-5 m from `lookahead`'s; `tests/tests/crab.rs`). Both components are low-passed (exact first order, time constant
 //! `controller.crab.tau_s`, so the filter is the same at every Δt), α̂ = atan2 of the filtered
 //! components, held while the filtered speed is below `controller.crab.min_speed_mps` (the
 //! direction of a standing robot means nothing) and while it is beyond

@@ -47,6 +47,66 @@ fn crab_without_slip_is_lookahead() -> Result<()> {
     Ok(())
 }
 
+/// The largest distance between the two runs' M over ticks with `t < until` s, m.
+fn worst_apart(sets_a: &[(&str, &str)], sets_b: &[(&str, &str)], until: f64) -> Result<f64> {
+    let a = simulate(&config(sets_a)).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let b = simulate(&config(sets_b)).map_err(|e| anyhow::anyhow!("{e}"))?;
+    ensure!(a.len() == b.len());
+    Ok(a.iter()
+        .zip(&b)
+        .filter(|(r, _)| r.t < until)
+        .map(|(r, q)| (r.x - q.x).hypot(r.y - q.y))
+        .fold(0.0, f64::max))
+}
+
+/// On the heart without slip `crab` follows `lookahead` within 1e-6 m up to its first cusp
+/// (20 s). There `crab` reverses its drive direction, as the reference leaves backwards
+/// (`controller.crab.reverse_angle_rad`), where `lookahead` turns the robot round: that is a
+/// choice of `crab`, not of its crab angle, and the two paths part (0.143 m at most; `crab`'s
+/// steady mean 4.9 mm, `lookahead`'s 7.9 mm). With the reversal off they stay within 1e-4 m
+/// (measured 1.7e-5 m: without lateral slip the chord estimate gives α̂ = 0 only up to its
+/// O(Δt²) error where speed and yaw rate change, which the hard turns at the cusps amplify),
+/// and with α̂ held at 0 as well (`min_speed_mps` above any speed) they are identical to the
+/// bit: nothing else in `crab` differs.
+#[test]
+fn crab_without_slip_on_the_heart_is_lookahead_but_for_the_reversal() -> Result<()> {
+    let pi = "3.141592653589793";
+    let base = [("plant.slip_scale", "0"), ("scenario.name", "heart")];
+    let with = |extra: &[(&'static str, &'static str)]| -> Vec<(&'static str, &'static str)> {
+        base.iter().chain(extra).copied().collect()
+    };
+    let la = with(&[("controller.outer_mode", "lookahead")]);
+    let cr = with(&[("controller.outer_mode", "crab")]);
+    let before = worst_apart(&la, &cr, 20.0)?;
+    ensure!(
+        before < 1e-6,
+        "crab is {before} m from lookahead before 20 s"
+    );
+    let all = worst_apart(&la, &cr, f64::INFINITY)?;
+    ensure!(
+        all > 0.01,
+        "crab's reversal at the cusps left it {all} m from lookahead"
+    );
+    let no_reversal = [
+        ("controller.outer_mode", "crab"),
+        ("controller.crab.reverse_angle_rad", pi),
+        ("controller.crab.flip_angle_rad", pi),
+    ];
+    let nr = worst_apart(&la, &with(&no_reversal), f64::INFINITY)?;
+    ensure!(
+        nr < 1e-4,
+        "crab without the reversal is {nr} m from lookahead"
+    );
+    let mut held = no_reversal.to_vec();
+    held.push(("controller.crab.min_speed_mps", "100"));
+    let h = worst_apart(&la, &with(&held), f64::INFINITY)?;
+    ensure!(
+        h == 0.0,
+        "crab with α̂ held at 0 and no reversal is {h} m from lookahead"
+    );
+    Ok(())
+}
+
 /// Nominal conditions (no slip, no disturbance, no uncertainty): `crab` converges to
 /// (numerically) zero on the oval.
 #[test]
