@@ -13,10 +13,11 @@
 //! at the mid heading (θ_{k−1} + θ_k)/2 — exact on a circular arc, so without lateral slip the
 //! estimate is 0 to rounding there, and to the chord's O(Δt²) error where speed or yaw rate
 //! change (on the heart without slip, with the drive's reversal off, that leaves M up to
-//! 1.7e-5 m from `lookahead`'s; `tests/tests/crab.rs`). Both components are low-passed (exact first order, time constant
-//! `controller.crab.tau_s`, so the filter is the same at every Δt), α̂ = atan2 of the filtered
-//! components, held while the filtered speed is below `controller.crab.min_speed_mps` (the
-//! direction of a standing robot means nothing) and while it is beyond
+//! 1.7e-5 m from `lookahead`'s; `tests/tests/crab.rs`). Both components are low-passed (exact
+//! first order, time constant `controller.crab.tau_s`, so the filter is the same at every Δt),
+//! α̂ = atan2 of the filtered components, held while the filtered speed is below
+//! `controller.crab.min_speed_mps` (the direction of a standing robot means nothing) and while
+//! it is beyond
 //! ±`controller.crab.max_angle_rad` (then M moves against the direction of travel, as while the
 //! robot turns round, which is no crab angle; holding keeps the estimate continuous).
 //! The estimator also gives α̂'s rate over the last step, for the exact derivative of D': the

@@ -7,6 +7,7 @@ use stack_tests::config;
 use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, supervisor};
 use supervisor::metrics::Metrics;
 use supervisor::sim::{simulate, Simulator};
+use supervisor::trace::TraceRow;
 
 /// `crab` is the default outer mode (issue 8), with the cusp planner on (built only under a
 /// torque limit); the shipped heart file says the same.
@@ -23,40 +24,34 @@ fn crab_is_the_default() {
     assert_eq!(c.controller.outer_mode, OuterMode::Crab);
 }
 
-/// Without slip the robot never crabs: α̂ stays 0 to rounding, so `crab` follows `lookahead`'s
-/// trajectory within 1e-6 m at every tick (disturbance and +20 % uncertainty kept).
-#[test]
-fn crab_without_slip_is_lookahead() -> Result<()> {
-    let noslip = [
-        ("plant.slip_scale", "0"),
-        ("controller.outer_mode", "lookahead"),
-    ];
-    let la = simulate(&config(&noslip)).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let cr = simulate(&config(&[
-        ("plant.slip_scale", "0"),
-        ("controller.outer_mode", "crab"),
-    ]))
-    .map_err(|e| anyhow::anyhow!("{e}"))?;
-    ensure!(la.len() == cr.len());
-    let worst = la
-        .iter()
-        .zip(&cr)
-        .map(|(a, b)| (a.x - b.x).hypot(a.y - b.y))
-        .fold(0.0, f64::max);
-    ensure!(worst < 1e-6, "crab is {worst} m from lookahead");
-    Ok(())
+/// `supervisor sim`'s trace of the default configuration with these keys set.
+fn trace(sets: &[(&str, &str)]) -> Result<Vec<TraceRow>> {
+    simulate(&config(sets)).map_err(|e| anyhow::anyhow!("{e}"))
 }
 
-/// The largest distance between the two runs' M over ticks with `t < until` s, m.
-fn worst_apart(sets_a: &[(&str, &str)], sets_b: &[(&str, &str)], until: f64) -> Result<f64> {
-    let a = simulate(&config(sets_a)).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let b = simulate(&config(sets_b)).map_err(|e| anyhow::anyhow!("{e}"))?;
+/// The largest distance between two runs' M over the ticks with `t < until` s, m.
+fn worst_apart(a: &[TraceRow], b: &[TraceRow], until: f64) -> Result<f64> {
     ensure!(a.len() == b.len());
     Ok(a.iter()
-        .zip(&b)
+        .zip(b)
         .filter(|(r, _)| r.t < until)
         .map(|(r, q)| (r.x - q.x).hypot(r.y - q.y))
         .fold(0.0, f64::max))
+}
+
+/// Without slip the robot never crabs: α̂ stays 0 to rounding, so on the oval `crab` follows
+/// `lookahead`'s trajectory within 1e-6 m at every tick (disturbance and +20 % uncertainty
+/// kept).
+#[test]
+fn crab_without_slip_is_lookahead() -> Result<()> {
+    let la = trace(&[
+        ("plant.slip_scale", "0"),
+        ("controller.outer_mode", "lookahead"),
+    ])?;
+    let cr = trace(&[("plant.slip_scale", "0"), ("controller.outer_mode", "crab")])?;
+    let worst = worst_apart(&la, &cr, f64::INFINITY)?;
+    ensure!(worst < 1e-6, "crab is {worst} m from lookahead");
+    Ok(())
 }
 
 /// On the heart without slip `crab` follows `lookahead` within 1e-6 m up to its first cusp
@@ -71,12 +66,12 @@ fn worst_apart(sets_a: &[(&str, &str)], sets_b: &[(&str, &str)], until: f64) -> 
 #[test]
 fn crab_without_slip_on_the_heart_is_lookahead_but_for_the_reversal() -> Result<()> {
     let pi = "3.141592653589793";
-    let base = [("plant.slip_scale", "0"), ("scenario.name", "heart")];
-    let with = |extra: &[(&'static str, &'static str)]| -> Vec<(&'static str, &'static str)> {
-        base.iter().chain(extra).copied().collect()
+    let heart = |extra: &[(&'static str, &'static str)]| {
+        let base = [("plant.slip_scale", "0"), ("scenario.name", "heart")];
+        trace(&base.iter().chain(extra).copied().collect::<Vec<_>>())
     };
-    let la = with(&[("controller.outer_mode", "lookahead")]);
-    let cr = with(&[("controller.outer_mode", "crab")]);
+    let la = heart(&[("controller.outer_mode", "lookahead")])?;
+    let cr = heart(&[("controller.outer_mode", "crab")])?;
     let before = worst_apart(&la, &cr, 20.0)?;
     ensure!(
         before < 1e-6,
@@ -92,14 +87,14 @@ fn crab_without_slip_on_the_heart_is_lookahead_but_for_the_reversal() -> Result<
         ("controller.crab.reverse_angle_rad", pi),
         ("controller.crab.flip_angle_rad", pi),
     ];
-    let nr = worst_apart(&la, &with(&no_reversal), f64::INFINITY)?;
+    let nr = worst_apart(&la, &heart(&no_reversal)?, f64::INFINITY)?;
     ensure!(
         nr < 1e-4,
         "crab without the reversal is {nr} m from lookahead"
     );
     let mut held = no_reversal.to_vec();
     held.push(("controller.crab.min_speed_mps", "100"));
-    let h = worst_apart(&la, &with(&held), f64::INFINITY)?;
+    let h = worst_apart(&la, &heart(&held)?, f64::INFINITY)?;
     ensure!(
         h == 0.0,
         "crab with α̂ held at 0 and no reversal is {h} m from lookahead"
