@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-const PURE_CRATES: [&str; 4] = ["msgs", "plant", "inner_loop", "outer_loop"];
+const PURE_CRATES: [&str; 5] = ["msgs", "plant", "inner_loop", "outer_loop", "paths"];
 
 /// Uses that do not belong in a pure library.
 const FORBIDDEN: [&str; 10] = [
@@ -28,7 +28,9 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
                 rust_files(&p, out);
             }
         } else if p.extension().is_some_and(|x| x == "rs")
-            && p.file_name().is_some_and(|n| n != "main.rs")
+            // main.rs is a process shell; tests.rs a `#[cfg(test)]` module, which may read its
+            // fixtures from disk.
+            && p.file_name().is_some_and(|n| n != "main.rs" && n != "tests.rs")
         {
             out.push(p);
         }
