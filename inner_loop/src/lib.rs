@@ -209,7 +209,7 @@ impl VelocityController {
                 cfg.robot,
                 c.dob.c1,
                 c.dob.l1,
-                c.torque_limit_nm,
+                cfg.robot.torque_limit_nm,
             )),
             ControllerKind::Smc => VelocityController::Smc(SmcVelocity::new(
                 cfg.robot,
@@ -217,7 +217,7 @@ impl VelocityController {
                 c.smc.k_v,
                 c.smc.switching,
                 c.smc.phi_v,
-                c.torque_limit_nm,
+                cfg.robot.torque_limit_nm,
             )),
         }
     }
@@ -584,7 +584,7 @@ mod tests {
     fn velocity_controller_from_config_steps_the_configured_law() {
         let mut cfg = Config::default();
         cfg.controller.dob.c1 = 3.0;
-        cfg.controller.torque_limit_nm = None;
+        cfg.robot.torque_limit_nm = None;
         let mut vc = VelocityController::from_config(&cfg);
         assert!(matches!(vc, VelocityController::Dob(_)));
         let (v, v_d) = ([5.0, 2.0], [4.0, 3.5]);

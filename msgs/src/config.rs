@@ -25,6 +25,16 @@ pub const DEFAULT_TORQUE_TIMEOUT_MS: u32 = 2;
 /// outer periods are shorter), ms.
 pub const DEFAULT_STALE_REF_MS: u32 = 50;
 
+/// The default position law (`controller.law`).
+pub const DEFAULT_LAW: &str = "slip";
+
+/// The laws of the paper's family, named by their outer mode (and `smc`): giving one sets
+/// `controller.kind` and `controller.outer_mode` to match.
+pub const PAPER_LAWS: [&str; 4] = ["crab", "lookahead", "switch", "smc"];
+
+/// The typed sub-tables of `[controller]`; any other sub-table is a law's own section.
+const CONTROLLER_TABLES: [&str; 5] = ["dob", "smc", "crab", "cusp", "laws"];
+
 /// Name used as the origin of the embedded default configuration.
 pub const EMBEDDED: &str = "<embedded default>";
 
@@ -41,7 +51,9 @@ pub struct ConfigError {
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.key.is_empty() {
+        if self.origin.is_empty() && self.key.is_empty() {
+            write!(f, "{}", self.message)
+        } else if self.key.is_empty() {
             write!(f, "{}: {}", self.origin, self.message)
         } else {
             write!(f, "{}: {}: {}", self.origin, self.key, self.message)
@@ -180,17 +192,106 @@ impl ClockMode {
     }
 }
 
-/// `[scenario]`: which reference, for how long.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+/// `[scenario]`: which reference, for how long, from where.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ScenarioConfig {
-    /// `scenario.name`: `oval` | `heart`.
-    pub name: ScenarioKind,
-    /// `scenario.duration_s`: run length in s; absent = the scenario's own (20 s, 80 s).
+    /// `scenario.path`: a built-in (`oval`, `heart`, `circle`, `figure8`, `lane_change`,
+    /// `sine_lane`, `rounded_rect`, `random`) or a CSV file (`t,x,y[,vx,vy[,ax,ay]]`, module
+    /// doc of the `paths` crate). `scenario.name` is accepted as its old spelling.
+    pub path: String,
+    /// `scenario.path_csv`: a file's text, filled in by the loader when `path` names a file, so
+    /// that every process and every log holds the samples themselves, not a file name. When
+    /// present it is the path (`path` is then only its name).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub path_csv: Option<String>,
+    /// `scenario.duration_s`: run length in s; absent = the path's own (oval 20 s, heart 80 s,
+    /// the other built-ins 30 s, a file its last t).
     pub duration_s: Option<f64>,
     /// `scenario.start_pose`: the robot's start pose [x, y, θ] (m, m, rad); absent = the
-    /// scenario's own (SPEC §6).
+    /// path's own (oval and heart, SPEC §6), else on the path's tangent at t = 0 moved by
+    /// `start_offset`.
     pub start_pose: Option<[f64; 3]>,
+    /// `scenario.start_offset`: [along the tangent m, to its left m, heading rad] of the
+    /// default start of a path without its own start pose.
+    pub start_offset: [f64; 3],
+    /// `[scenario.circle]`: the built-in's parameters (`paths::Path::resolve`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub circle: Option<toml::Table>,
+    /// `[scenario.figure8]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub figure8: Option<toml::Table>,
+    /// `[scenario.lane_change]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lane_change: Option<toml::Table>,
+    /// `[scenario.sine_lane]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sine_lane: Option<toml::Table>,
+    /// `[scenario.rounded_rect]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rounded_rect: Option<toml::Table>,
+    /// `[scenario.random]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub random: Option<toml::Table>,
+}
+
+impl Default for ScenarioConfig {
+    fn default() -> Self {
+        ScenarioConfig {
+            path: "oval".into(),
+            path_csv: None,
+            duration_s: None,
+            start_pose: None,
+            start_offset: [0.0; 3],
+            circle: None,
+            figure8: None,
+            lane_change: None,
+            sine_lane: None,
+            rounded_rect: None,
+            random: None,
+        }
+    }
+}
+
+impl ScenarioConfig {
+    /// The paper's scenario this is, if it is one (`oval` or `heart` by name).
+    pub fn paper(&self) -> Option<ScenarioKind> {
+        match (self.path.as_str(), &self.path_csv) {
+            ("oval", None) => Some(ScenarioKind::Oval),
+            ("heart", None) => Some(ScenarioKind::Heart),
+            _ => None,
+        }
+    }
+
+    /// Resolves the path: the embedded file text when present, else a built-in with its
+    /// `[scenario.<name>]` parameters. Pure: a file must have been read into `path_csv` (the
+    /// loader does it); a name that is neither a built-in nor loaded is an error.
+    pub fn resolve(&self) -> Result<paths::Path, paths::PathError> {
+        if let Some(text) = &self.path_csv {
+            return paths::Path::from_csv(&self.path, text);
+        }
+        let mut params = toml::Table::new();
+        for (name, t) in [
+            ("circle", &self.circle),
+            ("figure8", &self.figure8),
+            ("lane_change", &self.lane_change),
+            ("sine_lane", &self.sine_lane),
+            ("rounded_rect", &self.rounded_rect),
+            ("random", &self.random),
+        ] {
+            if let Some(t) = t {
+                params.insert(name.into(), toml::Value::Table(t.clone()));
+            }
+        }
+        paths::Path::resolve(&self.path, Some(&params), &mut |_| {
+            Err("not a built-in, and no file was loaded for it".into())
+        })
+    }
+
+    /// Whether `path` names a file rather than a built-in.
+    pub fn names_a_file(&self) -> bool {
+        paths::Path::builtin_names().all(|b| b != self.path)
+    }
 }
 
 /// `[robot]`: the nominal parameters of SPEC §1 (what the controllers know).
@@ -213,6 +314,13 @@ pub struct RobotParams {
     pub b: f64,
     /// `robot.r`: wheel radius, m.
     pub r: f64,
+    /// `robot.torque_limit_nm`: the motors' symmetric wheel-torque limit, N·m; absent = none
+    /// (the paper's cases). The plant applies no more than it, as a motor would; both loops
+    /// read this one value: the velocity loop saturates its command and feeds its observer the
+    /// torque applied, the position loop asks for no more acceleration than it gives.
+    /// `robot.torque_limit_nm` is accepted as its old spelling.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torque_limit_nm: Option<f64>,
 }
 
 impl Default for RobotParams {
@@ -226,6 +334,7 @@ impl Default for RobotParams {
             a: 0.2,
             b: 0.3,
             r: 0.15,
+            torque_limit_nm: None,
         }
     }
 }
@@ -271,7 +380,7 @@ pub struct PlantConfig {
     /// every wheel to a stop). The same in a latched SAFE (a loop died).
     pub safe_speed_rad_s: f64,
     /// `plant.brake_gain`: the safe state's braking torque per rad/s of wheel speed above the
-    /// safe speed, N·m·s/rad (capped at `controller.torque_limit_nm` when set); ≥ 0, 0 = coast
+    /// safe speed, N·m·s/rad (capped at `robot.torque_limit_nm` when set); ≥ 0, 0 = coast
     /// (exactly zero torque).
     pub brake_gain: f64,
 }
@@ -458,7 +567,7 @@ impl Default for CrabParams {
 #[serde(deny_unknown_fields, default)]
 pub struct CuspParams {
     /// `controller.cusp.enabled`: whether the planner runs (DOB law, any outer mode, and only
-    /// under `controller.torque_limit_nm`). Default true.
+    /// under `robot.torque_limit_nm`). Default true.
     pub enabled: bool,
     /// `controller.cusp.horizon_s`: the plan's horizon H, s.
     pub horizon_s: f64,
@@ -482,7 +591,7 @@ pub struct CuspParams {
     /// `controller.cusp.radius_m`: the distance from D beyond which the plan pays heavily, m.
     pub radius_m: f64,
     /// `controller.cusp.torque_share`: the plan keeps the torque (2) of the nominal robot
-    /// within this share of `controller.torque_limit_nm`, in (0, 1].
+    /// within this share of `robot.torque_limit_nm`, in (0, 1].
     pub torque_share: f64,
     /// `controller.cusp.filter_s`: time constant of the low-pass on the slip measured from the
     /// poses, s.
@@ -538,10 +647,22 @@ impl Default for CuspParams {
 }
 
 /// `[controller]`: which laws run and how.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerConfig {
-    /// `controller.kind`: `dob` | `smc`.
+    /// `controller.law`: the position law, a name in `outer_loop::law::LAWS`: `slip` (the
+    /// default, beyond the paper), `pid` (the worked example of docs/WRITE_A_CONTROLLER.md),
+    /// or one of the paper's family `crab` | `lookahead` | `switch` | `smc` (these set
+    /// `kind` and `outer_mode` to match). A document or `--set` that gives `kind` or
+    /// `outer_mode` but not `law` selects the paper's family: `smc` for kind `smc`, else the
+    /// outer mode.
+    pub law: String,
+    /// `[controller.<law>]`: each law's own section, parsed and validated by the law (an
+    /// unknown key is an error naming it). Every sub-table of `[controller]` that is not one of
+    /// the typed ones below lands here.
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub laws: std::collections::BTreeMap<String, toml::Table>,
+    /// `controller.kind`: the velocity law, `dob` | `smc`.
     pub kind: ControllerKind,
     /// `controller.outer_mode`: `crab` (default, beyond the paper) | `lookahead` (the paper's,
     /// as corrected) | `switch` (SPEC §4).
@@ -556,10 +677,6 @@ pub struct ControllerConfig {
     /// `controller.h_floor_m`: in lookahead mode, |e_p1| inside h is kept ≥ this (sign kept),
     /// a guard against the singularity when P runs more than l ahead of D', m.
     pub h_floor_m: f64,
-    /// `controller.torque_limit_nm`: symmetric wheel-torque saturation, N·m; absent = none.
-    /// Both loops know it: the velocity observer is fed the applied torque, and the position
-    /// loop rate-limits v_d to the wheel acceleration `accel_share` of it can give.
-    pub torque_limit_nm: Option<f64>,
     /// `controller.accel_share`: with a torque limit, the position loop changes v_d no faster
     /// than `accel_share · torque_limit_nm / λ_max(M)` (rad/s²: the wheel acceleration that
     /// share of the torque gives; the rest is left for the disturbances), in (0, 1].
@@ -593,13 +710,14 @@ pub struct ControllerConfig {
 impl Default for ControllerConfig {
     fn default() -> Self {
         ControllerConfig {
+            law: DEFAULT_LAW.into(),
+            laws: std::collections::BTreeMap::new(),
             kind: ControllerKind::Dob,
             outer_mode: OuterMode::Crab,
             lookahead_m: 0.1,
             advance_min_speed_mps: 0.2,
             switch_gamma_m: 0.05,
             h_floor_m: 0.05,
-            torque_limit_nm: None,
             accel_share: 0.9,
             hold_share: 0.6,
             hold_filter_s: 0.05,
@@ -787,7 +905,8 @@ impl Override {
 
     fn apply(&self, root: &mut toml::Table) -> Result<(), ConfigError> {
         let mut table = root;
-        let parts: Vec<&str> = self.key.split('.').collect();
+        let key = new_spelling(&self.key);
+        let parts: Vec<&str> = key.split('.').collect();
         let (last, path) = parts.split_last().expect("split yields at least one part");
         for (i, part) in path.iter().enumerate() {
             let entry = table
@@ -809,8 +928,140 @@ impl Override {
     }
 }
 
+/// Keys that moved, (old, new): the old spelling is still accepted, in a file and in `--set`.
+const RENAMED: [(&str, &str); 2] = [
+    ("scenario.name", "scenario.path"),
+    ("controller.torque_limit_nm", "robot.torque_limit_nm"),
+];
+
+/// The current spelling of a dotted key.
+fn new_spelling(key: &str) -> &str {
+    RENAMED
+        .iter()
+        .find(|(old, _)| *old == key)
+        .map_or(key, |(_, new)| new)
+}
+
+/// Moves every key of [`RENAMED`] a document spells the old way to its new place (both in one
+/// document is an error naming the old one).
+fn rename_old_keys(table: &mut toml::Table, origin: &str) -> Result<(), ConfigError> {
+    for (old, new) in RENAMED {
+        let (old_sec, old_key) = old.split_once('.').expect("dotted");
+        let (new_sec, new_key) = new.split_once('.').expect("dotted");
+        let Some(toml::Value::Table(sec)) = table.get_mut(old_sec) else {
+            continue;
+        };
+        let Some(v) = sec.remove(old_key) else {
+            continue;
+        };
+        let target = table
+            .entry(new_sec.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let toml::Value::Table(target) = target else {
+            continue;
+        };
+        if target.contains_key(new_key) {
+            return Err(ConfigError {
+                origin: origin.to_string(),
+                key: old.to_string(),
+                message: format!("is the old spelling of {new}: give one of them"),
+            });
+        }
+        target.insert(new_key.to_string(), v);
+    }
+    Ok(())
+}
+
+/// `[controller]`: moves every sub-table that is not a typed one into `controller.laws` (the
+/// laws' own sections), and settles `controller.law` against `kind` / `outer_mode`: an
+/// override of `kind` or `outer_mode` without one of `law` selects the paper's family, as does
+/// a document that gives `kind` or `outer_mode` but no `law`; a paper law sets the two to
+/// match.
+fn select_law(table: &mut toml::Table, overrides: &[Override]) {
+    let ctl = table
+        .entry("controller".to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let toml::Value::Table(ctl) = ctl else {
+        return;
+    };
+    let sections: Vec<String> = ctl
+        .iter()
+        .filter(|(k, v)| v.is_table() && !CONTROLLER_TABLES.contains(&k.as_str()))
+        .map(|(k, _)| k.clone())
+        .collect();
+    for name in sections {
+        if let Some(v) = ctl.remove(&name) {
+            let laws = ctl
+                .entry("laws".to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            if let toml::Value::Table(laws) = laws {
+                laws.insert(name, v);
+            }
+        }
+    }
+    let given = |k: &str| overrides.iter().any(|o| o.key == format!("controller.{k}"));
+    if (given("kind") || given("outer_mode")) && !given("law") {
+        ctl.remove("law");
+    }
+    let text = |v: Option<&toml::Value>| v.and_then(|v| v.as_str()).map(str::to_string);
+    if !ctl.contains_key("law") && (ctl.contains_key("kind") || ctl.contains_key("outer_mode")) {
+        let law = match text(ctl.get("kind")).as_deref() {
+            Some("smc") => "smc".to_string(),
+            _ => text(ctl.get("outer_mode")).unwrap_or_else(|| "crab".into()),
+        };
+        ctl.insert("law".into(), toml::Value::String(law));
+    }
+    match text(ctl.get("law")).as_deref() {
+        Some("smc") => {
+            ctl.insert("kind".into(), toml::Value::String("smc".into()));
+        }
+        Some(mode @ ("crab" | "lookahead" | "switch")) => {
+            ctl.insert("kind".into(), toml::Value::String("dob".into()));
+            ctl.insert("outer_mode".into(), toml::Value::String(mode.into()));
+        }
+        _ => {}
+    }
+}
+
+/// A `scenario.path` that names a file and has no `scenario.path_csv` yet: read it, check it
+/// parses, and put its text into `scenario.path_csv`.
+fn load_path_file(
+    table: &mut toml::Table,
+    origin: &str,
+    overrides: &[Override],
+    read_file: &mut dyn FnMut(&str) -> Result<String, String>,
+) -> Result<(), ConfigError> {
+    let Some(toml::Value::Table(sc)) = table.get_mut("scenario") else {
+        return Ok(());
+    };
+    let Some(toml::Value::String(spec)) = sc.get("path").cloned() else {
+        return Ok(());
+    };
+    if sc.contains_key("path_csv") || paths::Path::builtin_names().any(|b| b == spec) {
+        return Ok(());
+    }
+    let text = read_file(&spec).map_err(|reason| ConfigError {
+        origin: origin_of("scenario.path", origin, overrides),
+        key: "scenario.path".into(),
+        message: format!(
+            "`{spec}` is not a built-in path ({}) and not a readable file: {reason}",
+            paths::Path::builtin_names().collect::<Vec<_>>().join(", ")
+        ),
+    })?;
+    // The file's own error names the file, the line and the column: no origin before it.
+    paths::Path::from_csv(&spec, &text).map_err(|e| ConfigError {
+        origin: String::new(),
+        key: String::new(),
+        message: e.to_string(),
+    })?;
+    sc.insert("path_csv".into(), toml::Value::String(text));
+    Ok(())
+}
+
 impl Config {
-    /// Parses a TOML document, applies the overrides, deserialises and validates.
+    /// Parses a TOML document, applies the overrides, deserialises and validates. A
+    /// `scenario.path` that names a file must already be loaded (`scenario.path_csv`, as in
+    /// every configuration the supervisor hands on); [`Config::from_toml_str_reading`] loads it.
     ///
     /// `origin` names the document in errors (a file name or [`EMBEDDED`]).
     pub fn from_toml_str(
@@ -818,14 +1069,31 @@ impl Config {
         origin: &str,
         overrides: &[Override],
     ) -> Result<Config, ConfigError> {
+        Config::from_toml_str_reading(text, origin, overrides, &mut |_| {
+            Err("no file reader here (the path must be given as scenario.path_csv)".into())
+        })
+    }
+
+    /// [`Config::from_toml_str`], reading a `scenario.path` that names a file with `read_file`
+    /// (the caller's I/O: it returns the text or why not) into `scenario.path_csv`. A file
+    /// that does not parse is one error naming the file, the line and the column.
+    pub fn from_toml_str_reading(
+        text: &str,
+        origin: &str,
+        overrides: &[Override],
+        read_file: &mut dyn FnMut(&str) -> Result<String, String>,
+    ) -> Result<Config, ConfigError> {
         let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError {
             origin: origin.to_string(),
             key: String::new(),
             message: one_line(e.message()),
         })?;
+        rename_old_keys(&mut table, origin)?;
         for o in overrides {
             o.apply(&mut table)?;
         }
+        load_path_file(&mut table, origin, overrides, read_file)?;
+        select_law(&mut table, overrides);
         let config: Config =
             serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
                 // serde_path_to_error's path already ends in an unknown field's own name.
@@ -852,18 +1120,41 @@ impl Config {
         Ok(config)
     }
 
-    /// Run length in s: `scenario.duration_s`, or the scenario's own.
-    pub fn duration_s(&self) -> f64 {
-        self.scenario
-            .duration_s
-            .unwrap_or_else(|| self.scenario.name.default_duration_s())
+    /// The reference path (`scenario.path`), resolved. A validated configuration always
+    /// resolves ([`Config::validate`] checks it).
+    ///
+    /// # Panics
+    /// On a configuration that [`Config::validate`] would reject for `scenario.*`.
+    pub fn path(&self) -> paths::Path {
+        match self.scenario.resolve() {
+            Ok(p) => p,
+            Err(e) => panic!("an unvalidated scenario.path: {e}"),
+        }
     }
 
-    /// Start pose (x, y, θ): `scenario.start_pose`, or the scenario's own (SPEC §6).
+    /// Run length in s: `scenario.duration_s`, or the path's own.
+    pub fn duration_s(&self) -> f64 {
+        match self.scenario.duration_s {
+            Some(d) => d,
+            None => match self.scenario.paper() {
+                Some(k) => k.default_duration_s(),
+                None => self.path().default_duration_s(),
+            },
+        }
+    }
+
+    /// Start pose (x, y, θ): `scenario.start_pose`, or the path's own (SPEC §6), or on its
+    /// tangent at t = 0 moved by `scenario.start_offset`.
     pub fn start_pose(&self) -> [f64; 3] {
-        self.scenario
-            .start_pose
-            .unwrap_or_else(|| self.scenario.name.start_pose())
+        if let Some(p) = self.scenario.start_pose {
+            return p;
+        }
+        if let Some(k) = self.scenario.paper() {
+            return k.start_pose();
+        }
+        let p = self.path();
+        p.own_start_pose()
+            .unwrap_or_else(|| p.start_on_tangent(self.scenario.start_offset))
     }
 
     /// Number of plant ticks in the run.
@@ -1173,13 +1464,33 @@ impl Config {
         if let Some(d) = self.scenario.duration_s {
             checks.push(("scenario.duration_s", d, Range::Positive));
         }
-        if let Some(l) = self.controller.torque_limit_nm {
-            checks.push(("controller.torque_limit_nm", l, Range::Positive));
+        if let Some(l) = self.robot.torque_limit_nm {
+            checks.push(("robot.torque_limit_nm", l, Range::Positive));
         }
         for (key, value, range) in checks {
             range.check(value).map_err(|m| (key.to_string(), m))?;
         }
         let err = |k: &str, m: String| Err((k.to_string(), m));
+        if let Some(bad) = self.scenario.start_offset.iter().find(|v| !v.is_finite()) {
+            return err(
+                "scenario.start_offset",
+                format!("must be three finite numbers [along, left, heading], got {bad}"),
+            );
+        }
+        if let Err(e) = self.scenario.resolve() {
+            use paths::PathError as P;
+            return match &e {
+                P::UnknownKey { key, .. }
+                | P::WrongType { key, .. }
+                | P::OutOfRange { key, .. }
+                | P::NoDraw { key, .. } => {
+                    let text = e.to_string();
+                    let message = text.strip_prefix(&format!("{key}: ")).unwrap_or(&text);
+                    err(key, message.to_string())
+                }
+                _ => err("scenario.path", e.to_string()),
+            };
+        }
         if self.controller.crab.max_angle_rad >= std::f64::consts::FRAC_PI_2 {
             return err(
                 "controller.crab.max_angle_rad",
@@ -1514,9 +1825,9 @@ mod tests {
                 |c| c.scenario.duration_s = Some(MAX_TICKS as f64 / 1000.0 + 0.01),
             ),
             (
-                "controller.torque_limit_nm",
-                |c| c.controller.torque_limit_nm = Some(1e-9),
-                |c| c.controller.torque_limit_nm = Some(f64::NAN),
+                "robot.torque_limit_nm",
+                |c| c.robot.torque_limit_nm = Some(1e-9),
+                |c| c.robot.torque_limit_nm = Some(f64::NAN),
             ),
             (
                 "plant.safe_speed_rad_s",
@@ -1795,7 +2106,7 @@ mod tests {
         assert_eq!(ScenarioKind::Oval.default_duration_s(), 20.0);
         assert_eq!(ScenarioKind::Heart.default_duration_s(), 80.0);
         let mut c = Config::default();
-        c.scenario.name = ScenarioKind::Heart;
+        c.scenario.path = "heart".into();
         assert_eq!((c.duration_s(), c.ticks()), (80.0, 80_000));
         c.scenario.duration_s = Some(1.5);
         c.rates.plant_hz = 2000;
@@ -1917,14 +2228,14 @@ mod tests {
     #[test]
     fn non_default_config_round_trips() {
         let mut c = Config::default();
-        c.scenario.name = ScenarioKind::Heart;
+        c.scenario.path = "heart".into();
         c.scenario.duration_s = Some(12.5);
         c.robot.m_g = 11.0;
         c.plant.torque_timeout_ms = Some(7);
         c.rates.inner_hz = 500;
         c.controller.kind = ControllerKind::Smc;
         c.controller.outer_mode = OuterMode::Crab;
-        c.controller.torque_limit_nm = Some(3.5);
+        c.robot.torque_limit_nm = Some(3.5);
         c.controller.smc.switching = Switching::Saturation;
         c.metrics.settle_band_m = 0.03;
         c.realtime.inner.cpu = Some(1);

@@ -38,6 +38,7 @@ impl DynamicsCoeffs {
             a,
             b,
             r,
+            ..
         } = *p;
         let r2 = r * r;
         let b2 = b * b;

@@ -23,7 +23,7 @@
 //! The plan minimises, by Levenberg–Marquardt on forward differences (`iterations` per step,
 //! warm-started from the previous plan shifted in time), the sum of squares of: |D − M| along
 //! the horizon, its excess over `radius_m` (heavily), the excess of the torque (2) over
-//! `torque_share` of `controller.torque_limit_nm` (the wheel speeds from (1) inverted with the
+//! `torque_share` of `robot.torque_limit_nm` (the wheel speeds from (1) inverted with the
 //! predicted slip, their accelerations from the segment's rates), the wheel speeds (of two
 //! motions that keep M as close, the one on slower wheels: under the forward slip, forwards),
 //! the change of ϑ and b·ω between knots, and |D − M| at the horizon's end. The command is the
@@ -124,7 +124,7 @@ struct Start {
 }
 
 /// The receding-horizon cusp planner.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct CuspPlanner {
     params: CuspParams,
     trajectory: Trajectory,
@@ -605,7 +605,7 @@ mod tests {
     /// (the chord at the mid heading is exact on an arc), and its rates are zero.
     #[test]
     fn the_slip_is_measured_from_the_poses_and_the_wheels() {
-        let mut p = planner(Trajectory::Heart);
+        let mut p = planner(Trajectory::heart());
         let (w, s) = ([6.0, 4.0], [0.7, 0.3, -0.4]);
         let mut pose = [1.0, 2.0, 0.3];
         for _ in 0..2000 {
@@ -624,7 +624,7 @@ mod tests {
     /// does.
     #[test]
     fn the_planner_never_takes_over_on_the_oval() {
-        let mut p = planner(Trajectory::Oval);
+        let mut p = planner(Trajectory::oval());
         let mut pose = [1.0, 1.0, 0.0];
         for k in 0..2500 {
             let t = k as f64 * 0.004;
@@ -640,7 +640,7 @@ mod tests {
     /// hands back once the reference is fast again and M is on D.
     #[test]
     fn the_planner_keeps_m_near_d_through_a_heart_cusp_and_hands_back() {
-        let traj = Trajectory::Heart;
+        let traj = Trajectory::heart();
         let rp = RobotParams::default();
         let t0 = 18.5;
         let d0 = traj.sample(t0);
@@ -652,7 +652,7 @@ mod tests {
         let mut pose = [d0.p[0], d0.p[1], theta];
         let w0 = (fwd - (s0[0] + s0[1]) / 2.0) / rp.r;
         let mut w = [w0, w0];
-        let mut p = planner(traj);
+        let mut p = planner(traj.clone());
         let (dt, sub) = (0.004, 4);
         let (mut worst, mut active_at_cusp, mut handed_back) = (0.0f64, false, None);
         for k in 0..1500 {
@@ -691,9 +691,9 @@ mod tests {
     /// --emulate` on the heart at 20 N·m: 61 of the long stalls' 80 runs pass, 49 without).
     #[test]
     fn after_a_gap_the_plan_keeps_command_beyond_the_release_radius() {
-        let traj = Trajectory::Heart;
+        let traj = Trajectory::heart();
         let run = |gap: bool| {
-            let mut p = planner(traj);
+            let mut p = planner(traj.clone());
             let d = traj.sample(19.0).p;
             let pose = [d[0], d[1], 0.0];
             p.step(19.0, pose, [1.0, 1.0], 0.004, [1.0, 1.0]);
@@ -717,8 +717,8 @@ mod tests {
     /// next step plans again (from M's motion as last measured).
     #[test]
     fn resume_keeps_the_plan_and_restarts_the_differences() {
-        let mut p = planner(Trajectory::Heart);
-        let d = Trajectory::Heart.sample(19.0).p;
+        let mut p = planner(Trajectory::heart());
+        let d = Trajectory::heart().sample(19.0).p;
         let pose = [d[0], d[1], 0.0];
         p.step(19.0, pose, [1.0, 1.0], 0.004, [1.0, 1.0]);
         assert!(p

@@ -43,7 +43,7 @@ pub struct HoldGovernor {
 impl HoldGovernor {
     /// The governor of a configuration; none without a torque limit.
     pub fn from_config(cfg: &Config) -> Option<Self> {
-        let limit = cfg.controller.torque_limit_nm?;
+        let limit = cfg.robot.torque_limit_nm?;
         let c = DynamicsCoeffs::new(&cfg.robot);
         Some(HoldGovernor {
             budget: cfg.controller.hold_share * limit,
@@ -111,7 +111,7 @@ mod tests {
 
     fn governor(limit: f64, share: f64) -> HoldGovernor {
         let mut cfg = Config::default();
-        cfg.controller.torque_limit_nm = Some(limit);
+        cfg.robot.torque_limit_nm = Some(limit);
         cfg.controller.hold_share = share;
         cfg.controller.hold_filter_s = 0.05;
         HoldGovernor::from_config(&cfg).unwrap()

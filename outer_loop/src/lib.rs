@@ -32,7 +32,12 @@ pub mod cusp;
 pub mod disturbance;
 pub mod gate;
 pub mod governor;
+pub mod law;
+pub mod pid;
 pub mod plan;
+pub mod slip;
+
+pub use law::PositionLaw;
 pub mod trajectory;
 
 use crab::{CrabAngle, CrabEstimator, Direction};
@@ -41,6 +46,7 @@ use msgs::config::{Config, ControllerKind, OuterMode, Switching};
 use msgs::observer::DisturbanceObserver;
 use msgs::robot::DynamicsCoeffs;
 use nalgebra::{Matrix2, Vector2};
+
 pub use trajectory::{RefSample, Trajectory};
 
 /// What the position loop measures at one sample: the pose and the wheel speeds.
@@ -68,7 +74,7 @@ pub struct PositionOutput {
 }
 
 /// Geometry and mode shared by both position laws.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct OuterGeometry {
     /// Reference trajectory.
     pub trajectory: Trajectory,
@@ -108,7 +114,7 @@ impl OuterGeometry {
     /// From a configuration.
     pub fn from_config(cfg: &Config) -> Self {
         OuterGeometry {
-            trajectory: Trajectory::of(cfg.scenario.name),
+            trajectory: Trajectory::of(cfg),
             mode: cfg.controller.outer_mode,
             lookahead_m: cfg.controller.lookahead_m,
             v0: cfg.controller.advance_min_speed_mps,
@@ -353,7 +359,7 @@ fn h_inv(h: &Matrix2<f64>) -> Matrix2<f64> {
 }
 
 /// The paper's kinematic controller with disturbance observer, (24)–(27).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct DobPosition {
     geometry: OuterGeometry,
     c2: f64,
@@ -373,12 +379,13 @@ pub struct DobPosition {
 impl DobPosition {
     /// Gains C2, L2 (1/s).
     pub fn new(geometry: OuterGeometry, c2: f64, l2: f64) -> Self {
+        let crab_params = geometry.crab;
         DobPosition {
             geometry,
             c2,
             observer: DisturbanceObserver::new(l2),
-            crab: CrabEstimator::new(geometry.crab),
-            direction: Direction::with_reverse_angle(geometry.crab.reverse_angle_rad),
+            crab: CrabEstimator::new(crab_params),
+            direction: Direction::with_reverse_angle(crab_params.reverse_angle_rad),
             last: None,
             blend: None,
             approach: None,
@@ -490,7 +497,7 @@ impl DobPosition {
 /// gives `ė_P = −C_p e_P − K_p sw(e_P) + d_p`. The linear part is the DOB law's (C_p = C2 by
 /// default), so the switching term stands where the DOB has `d̂_p`. Same geometry (look-ahead
 /// or switch) as the DOB law. SPEC §5's bare `−h⁻¹(T ẋ_D' + K_p sgn(e_P))` is C_p = 0.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct SmcPosition {
     geometry: OuterGeometry,
     c_p: f64,
@@ -511,14 +518,15 @@ impl SmcPosition {
         switching: Switching,
         phi: f64,
     ) -> Self {
+        let crab_params = geometry.crab;
         SmcPosition {
             geometry,
             c_p,
             k_p,
             switching,
             phi,
-            crab: CrabEstimator::new(geometry.crab),
-            direction: Direction::with_reverse_angle(geometry.crab.reverse_angle_rad),
+            crab: CrabEstimator::new(crab_params),
+            direction: Direction::with_reverse_angle(crab_params.reverse_angle_rad),
             blend: None,
         }
     }
@@ -560,7 +568,7 @@ impl RateLimit {
     /// M (its largest eigenvalue, m11 + |m12|: the most inertia a torque on the wheels meets);
     /// none without a torque limit.
     pub fn from_config(cfg: &Config) -> Option<RateLimit> {
-        let limit = cfg.controller.torque_limit_nm?;
+        let limit = cfg.robot.torque_limit_nm?;
         let c = DynamicsCoeffs::new(&cfg.robot);
         Some(RateLimit {
             max_rate: cfg.controller.accel_share * limit / (c.m11 + c.m12.abs()),
@@ -589,8 +597,8 @@ impl RateLimit {
 }
 
 /// The position law chosen by `controller.kind`.
-#[derive(Debug, Clone, Copy)]
-pub enum PositionLaw {
+#[derive(Debug, Clone)]
+pub enum PaperLaw {
     /// (24)–(27).
     Dob(DobPosition),
     /// SPEC §5.
@@ -599,13 +607,13 @@ pub enum PositionLaw {
 
 /// The configured position controller: its law, and under a torque limit the hold-torque
 /// governor and the v_d rate limit.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct PositionController {
     /// The law.
-    pub law: PositionLaw,
-    /// With `controller.torque_limit_nm`.
+    pub law: PaperLaw,
+    /// With `robot.torque_limit_nm`.
     pub limit: Option<RateLimit>,
-    /// With `controller.torque_limit_nm`.
+    /// With `robot.torque_limit_nm`.
     pub governor: Option<HoldGovernor>,
     /// With `controller.cusp.enabled` (DOB law).
     pub cusp: Option<cusp::CuspPlanner>,
@@ -616,12 +624,13 @@ impl PositionController {
     pub fn from_config(cfg: &Config) -> Self {
         let g = OuterGeometry::from_config(cfg);
         let c = &cfg.controller;
+        let trajectory = g.trajectory.clone();
         let law = match c.kind {
-            ControllerKind::Dob => PositionLaw::Dob(
+            ControllerKind::Dob => PaperLaw::Dob(
                 DobPosition::new(g, c.dob.c2, c.dob.l2)
-                    .with_approach_error(c.torque_limit_nm.map(|_| c.approach_error_m)),
+                    .with_approach_error(cfg.robot.torque_limit_nm.map(|_| c.approach_error_m)),
             ),
-            ControllerKind::Smc => PositionLaw::Smc(SmcPosition::new(
+            ControllerKind::Smc => PaperLaw::Smc(SmcPosition::new(
                 g,
                 c.smc.c_p,
                 c.smc.k_p,
@@ -629,8 +638,10 @@ impl PositionController {
                 c.smc.phi_p,
             )),
         };
-        let cusp = (c.cusp.enabled && c.kind == ControllerKind::Dob && c.torque_limit_nm.is_some())
-            .then(|| cusp::CuspPlanner::new(c.cusp, g.trajectory, cfg.robot, c.torque_limit_nm));
+        let cusp = (c.cusp.enabled
+            && c.kind == ControllerKind::Dob
+            && cfg.robot.torque_limit_nm.is_some())
+        .then(|| cusp::CuspPlanner::new(c.cusp, trajectory, cfg.robot, cfg.robot.torque_limit_nm));
         PositionController {
             law,
             limit: RateLimit::from_config(cfg),
@@ -643,8 +654,8 @@ impl PositionController {
     /// sample before the gap; both: the crab estimate starts its differences again).
     pub fn resume(&mut self) {
         match &mut self.law {
-            PositionLaw::Dob(c) => c.resume(),
-            PositionLaw::Smc(c) => c.crab.resume(),
+            PaperLaw::Dob(c) => c.resume(),
+            PaperLaw::Smc(c) => c.crab.resume(),
         }
         if let Some(g) = &mut self.governor {
             g.resume();
@@ -660,8 +671,8 @@ impl PositionController {
     /// when the planner hands back.
     pub fn step(&mut self, t: f64, m: &Measured, dt: f64) -> PositionOutput {
         let mut o = match &mut self.law {
-            PositionLaw::Dob(c) => c.step(t, m, dt),
-            PositionLaw::Smc(c) => c.step(t, m, dt),
+            PaperLaw::Dob(c) => c.step(t, m, dt),
+            PaperLaw::Smc(c) => c.step(t, m, dt),
         };
         if let Some(g) = &mut self.governor {
             g.observe(m, dt);
@@ -674,7 +685,7 @@ impl PositionController {
             } else if was {
                 // Handed back: the law drives in the direction of the heading that points along
                 // the reference (the planner may have left the robot turned round).
-                if let PositionLaw::Dob(c) = &mut self.law {
+                if let PaperLaw::Dob(c) = &mut self.law {
                     let rv = c.geometry.trajectory.sample(t).v;
                     let (sn, cs) = m.pose[2].sin_cos();
                     let want = if rv[0] * cs + rv[1] * sn >= 0.0 {
@@ -755,7 +766,7 @@ mod tests {
                 "reversed {off} m off D"
             );
         }
-        let mut never = g;
+        let mut never = g.clone();
         never.crab.flip_angle_rad = std::f64::consts::PI;
         let held = crab_directions(&never, 0.0);
         assert!(held
@@ -815,7 +826,7 @@ mod tests {
     #[test]
     fn both_laws_blend_after_a_change_of_direction() {
         let mut cfg = config(OuterMode::Crab, ControllerKind::Dob);
-        cfg.scenario.name = msgs::config::ScenarioKind::Heart;
+        cfg.scenario.path = "heart".into();
         let dt = 0.004;
         for kind in [ControllerKind::Dob, ControllerKind::Smc] {
             cfg.controller.kind = kind;
@@ -853,7 +864,7 @@ mod tests {
         // M is held on D at 1.2–2 rad off its heading (|e_P| ≈ 2l·sin(α/2) > l without the
         // rotation): the rotation always applied, as once faded in.
         g.crab.fade_s = 0.0;
-        let mut c = DobPosition::new(g, 2.0, 300.0);
+        let mut c = DobPosition::new(g.clone(), 2.0, 300.0);
         let dt = 0.004;
         let wheels = [3.0, 1.0];
         let mut prev: Option<PositionOutput> = None;
@@ -899,9 +910,9 @@ mod tests {
 
     #[test]
     fn advanced_target_derivative_is_exact() {
-        for traj in [Trajectory::Oval, Trajectory::Heart] {
+        for traj in [Trajectory::oval(), Trajectory::heart()] {
             let g = OuterGeometry {
-                trajectory: traj,
+                trajectory: traj.clone(),
                 ..geometry(OuterMode::Lookahead)
             };
             for i in 1..300 {
@@ -934,7 +945,7 @@ mod tests {
         let l2 = 300.0;
         let d = Vector2::new(0.3, -0.8);
         for dt in [0.001, 0.004, 0.008, 0.020] {
-            let mut c = DobPosition::new(g, 2.0, l2);
+            let mut c = DobPosition::new(g.clone(), 2.0, l2);
             let mut e = Vector2::new(0.2, 0.1);
             let t_xdot = Vector2::new(0.5, -0.2);
             let pole = (-l2 * dt).exp();
@@ -984,7 +995,7 @@ mod tests {
 
     fn regulates_at(dt: f64) {
         let g = geometry(OuterMode::Lookahead);
-        let mut c = DobPosition::new(g, 2.0, 300.0);
+        let mut c = DobPosition::new(g.clone(), 2.0, 300.0);
         let (r, b) = (g.r, g.b);
         let mut pose = [0.7, 1.2, 0.0];
         let n = (3.0 / dt).round() as usize;
@@ -1089,7 +1100,7 @@ mod tests {
     #[test]
     fn geometry_takes_every_key_of_the_configuration() {
         let mut cfg = Config::default();
-        cfg.scenario.name = msgs::config::ScenarioKind::Heart;
+        cfg.scenario.path = "heart".into();
         cfg.controller.outer_mode = OuterMode::Switch;
         cfg.controller.lookahead_m = 0.3;
         cfg.controller.advance_min_speed_mps = 0.15;
@@ -1099,7 +1110,7 @@ mod tests {
         cfg.robot.r = 0.2;
         cfg.robot.b = 0.4;
         let g = OuterGeometry::from_config(&cfg);
-        assert_eq!(g.trajectory, Trajectory::Heart);
+        assert_eq!(g.trajectory, Trajectory::heart());
         assert_eq!(g.mode, OuterMode::Switch);
         assert_eq!(
             (g.lookahead_m, g.v0, g.gamma, g.h_floor, g.r, g.b),
@@ -1162,7 +1173,7 @@ mod tests {
         ] {
             let off = spec_t_inv(theta, e_m);
             let pose = [d[0] - off[0], d[1] - off[1], theta];
-            let mut law = SmcPosition::new(g, 1.5, 0.3, Switching::Saturation, 0.05);
+            let mut law = SmcPosition::new(g.clone(), 1.5, 0.3, Switching::Saturation, 0.05);
             let out = law.step(t, &measured(pose), 0.004);
             assert_eq!(out.target, out.desired);
             for i in 0..2 {
@@ -1197,7 +1208,7 @@ mod tests {
         ] {
             let off = spec_t_inv(theta, e_m);
             let pose = [dp[0] - off[0], dp[1] - off[1], theta];
-            let mut law = SmcPosition::new(g, 1.5, 0.3, Switching::Saturation, 0.05);
+            let mut law = SmcPosition::new(g.clone(), 1.5, 0.3, Switching::Saturation, 0.05);
             let out = law.step(t, &measured(pose), 0.004);
             let e = [e_m[0] - l, e_m[1]];
             let sat = |x: f64| (x / 0.05).clamp(-1.0, 1.0);
@@ -1287,25 +1298,25 @@ mod tests {
         assert!(norm > 0.5, "far off track: |e_P| = {norm}");
         let (h, tx) = (spec_h(e_m[0], e_m[1]), spec_t(pose[2], dp_dot));
         let bound = 0.25;
-        let mut c = DobPosition::new(g, c2, 300.0).with_approach_error(Some(bound));
+        let mut c = DobPosition::new(g.clone(), c2, 300.0).with_approach_error(Some(bound));
         let out = c.step(t, &measured(pose), 0.004);
         let k = bound / norm;
         assert_h_v_is_minus(h, out.v_d, [tx[0] + c2 * k * e[0], tx[1] + c2 * k * e[1]]);
         for (got, want) in out.e_p.iter().zip(e) {
             assert!((got - want).abs() < 1e-12, "e_P is reported whole");
         }
-        let mut wide = DobPosition::new(g, c2, 300.0).with_approach_error(Some(2.0 * norm));
-        let mut paper = DobPosition::new(g, c2, 300.0);
+        let mut wide = DobPosition::new(g.clone(), c2, 300.0).with_approach_error(Some(2.0 * norm));
+        let mut paper = DobPosition::new(g.clone(), c2, 300.0);
         assert_eq!(
             wide.step(t, &measured(pose), 0.004),
             paper.step(t, &measured(pose), 0.004)
         );
         let law = |cfg: &Config| match PositionController::from_config(cfg).law {
-            PositionLaw::Dob(d) => d.approach,
-            PositionLaw::Smc(_) => unreachable!(),
+            PaperLaw::Dob(d) => d.approach,
+            PaperLaw::Smc(_) => unreachable!(),
         };
         assert_eq!(law(&cfg), None);
-        cfg.controller.torque_limit_nm = Some(20.0);
+        cfg.robot.torque_limit_nm = Some(20.0);
         cfg.controller.approach_error_m = 0.3;
         assert_eq!(law(&cfg), Some(0.3));
     }
@@ -1334,10 +1345,10 @@ mod tests {
             last
         };
         let mut pc = PositionController::from_config(&cfg);
-        assert!(matches!(pc.law, PositionLaw::Dob(_)));
+        assert!(matches!(pc.law, PaperLaw::Dob(_)));
         let held = run_up(&mut pc).d_hat;
         assert!(held[0].abs() > 1e-3 && held[1].abs() > 1e-3, "{held:?}");
-        let mut cold = pc;
+        let mut cold = pc.clone();
         pc.resume();
         let jumped = measured([0.2, 1.9, 0.5]);
         assert_eq!(pc.step(0.2, &jumped, 0.1).d_hat, held);
@@ -1361,7 +1372,7 @@ mod tests {
         let g = OuterGeometry::from_config(&cfg);
         let dt = 0.004;
         let mut pc = PositionController::from_config(&cfg);
-        assert!(matches!(pc.law, PositionLaw::Smc(_)));
+        assert!(matches!(pc.law, PaperLaw::Smc(_)));
         // Drive along the heading (0) at 1 m/s while slipping left at 0.3 m/s.
         let mut pose = [0.7, 1.2, 0.0];
         let mut t = 0.0;
@@ -1372,14 +1383,14 @@ mod tests {
             t += dt;
         }
         let held = match &pc.law {
-            PositionLaw::Smc(c) => {
+            PaperLaw::Smc(c) => {
                 let mut est = c.crab;
                 est.update_in(pose, 0.0, 1.0).alpha
             }
-            PositionLaw::Dob(_) => unreachable!(),
+            PaperLaw::Dob(_) => unreachable!(),
         };
         assert!((held - 0.3f64.atan()).abs() < 1e-6, "α̂ = {held}");
-        let mut cold = pc;
+        let mut cold = pc.clone();
         pc.resume();
         let jumped = [pose[0] + 0.5, pose[1] + 0.2, 0.0];
         let out = pc.step(t, &measured(jumped), dt);
@@ -1402,7 +1413,7 @@ mod tests {
     fn rate_limit_from_the_torque_limit() {
         let mut cfg = Config::default();
         assert_eq!(RateLimit::from_config(&cfg), None);
-        cfg.controller.torque_limit_nm = Some(2.0);
+        cfg.robot.torque_limit_nm = Some(2.0);
         cfg.controller.accel_share = 0.5;
         let (m_g, m_w, i_g, i_w, i_d, a, b, r) = (10.0, 2.0, 4.0, 0.1, 0.05, 0.2, 0.3, 0.15);
         let m11 = m_g * (r * r / 4.0 + a * a * r * r / (4.0 * b * b))
@@ -1444,17 +1455,17 @@ mod tests {
     fn position_controller_steps_the_law_then_limits() {
         let mut cfg = config(OuterMode::Lookahead, ControllerKind::Smc);
         let g = OuterGeometry::from_config(&cfg);
-        let mut law = SmcPosition::new(g, 1.5, 0.3, Switching::Saturation, 0.05);
+        let mut law = SmcPosition::new(g.clone(), 1.5, 0.3, Switching::Saturation, 0.05);
         let mut pc = PositionController::from_config(&cfg);
         assert!(pc.limit.is_none());
         let m = measured([1.5, 0.6, 0.4]);
         assert_eq!(pc.step(1.3, &m, 0.004), law.step(1.3, &m, 0.004));
 
-        cfg.controller.torque_limit_nm = Some(1.0);
+        cfg.robot.torque_limit_nm = Some(1.0);
         let mut pc = PositionController::from_config(&cfg);
         let (mut gov, mut rl) = (pc.governor.unwrap(), pc.limit.unwrap());
         let max = rl.max_rate * 0.004;
-        let mut law = SmcPosition::new(g, 1.5, 0.3, Switching::Saturation, 0.05);
+        let mut law = SmcPosition::new(g.clone(), 1.5, 0.3, Switching::Saturation, 0.05);
         let (m1, m2) = (measured([0.7, 1.2, 0.0]), measured([0.2, 1.9, 2.0]));
         let first = pc.step(0.0, &m1, 0.004);
         gov.observe(&m1, 0.004);
@@ -1486,11 +1497,11 @@ mod tests {
     #[test]
     fn crab_target_rotates_the_advance_and_its_derivative_is_exact() {
         let g = OuterGeometry {
-            trajectory: Trajectory::Heart,
+            trajectory: Trajectory::heart(),
             ..geometry(OuterMode::Crab)
         };
         let zero = CrabAngle::default();
-        let oval = Trajectory::Oval.sample(0.9);
+        let oval = Trajectory::oval().sample(0.9);
         assert_eq!(g.crab_target(&oval, zero), g.advanced_target(&oval));
         let alpha: f64 = 0.4;
         let (dp, _) = g.crab_target(&oval, CrabAngle { alpha, rate: 0.0 });
@@ -1502,7 +1513,7 @@ mod tests {
             oval.p[1] + s * off[0] + c * off[1],
         ];
         assert!((dp[0] - want[0]).abs() < 1e-12 && (dp[1] - want[1]).abs() < 1e-12);
-        let cusp = Trajectory::Heart.sample(20.0);
+        let cusp = Trajectory::heart().sample(20.0);
         assert_eq!(
             g.crab_target(&cusp, CrabAngle { alpha, rate: 1.0 }),
             g.advanced_target(&cusp)
@@ -1515,16 +1526,16 @@ mod tests {
         for i in 0..400 {
             let t = 18.0 + i as f64 * 0.01;
             let speed = {
-                let v = Trajectory::Heart.sample(t).v;
+                let v = Trajectory::heart().sample(t).v;
                 v[0].hypot(v[1])
             };
             if speed > g.v0 && speed < g.crab.full_speed_mps {
                 faded += 1;
             }
             let hh = 1e-6;
-            let (pa, _) = g.crab_target(&Trajectory::Heart.sample(t - hh), a_of(t - hh));
-            let (pb, _) = g.crab_target(&Trajectory::Heart.sample(t + hh), a_of(t + hh));
-            let (_, d) = g.crab_target(&Trajectory::Heart.sample(t), a_of(t));
+            let (pa, _) = g.crab_target(&Trajectory::heart().sample(t - hh), a_of(t - hh));
+            let (pb, _) = g.crab_target(&Trajectory::heart().sample(t + hh), a_of(t + hh));
+            let (_, d) = g.crab_target(&Trajectory::heart().sample(t), a_of(t));
             for k in 0..2 {
                 let fd = (pb[k] - pa[k]) / (2.0 * hh);
                 assert!(

@@ -28,7 +28,7 @@ use msgs::messages::{
 use msgs::schedule::Schedule;
 use msgs::topics;
 use outer_loop::gate::{OuterDecision, OuterGate};
-use outer_loop::{Measured, PositionController};
+use outer_loop::{Measured, PositionLaw, Trajectory};
 use rt_shell::args::{run_process, LoopArgs, Started};
 use rt_shell::clock::{mono_ns, DeadlineFd, PeriodicTimer};
 use rt_shell::ipc::{wait_readable, Rx, Tx, READY};
@@ -52,7 +52,9 @@ struct Outer {
     cfg: Config,
     schedule: Schedule,
     gate: OuterGate,
-    ctrl: PositionController,
+    ctrl: Box<dyn PositionLaw>,
+    /// The reference the law is handed, x_D, ẋ_D, ẍ_D at each sample.
+    path: Trajectory,
     tx_ref: Tx<VelocityRef>,
     tx_status: Tx<OuterStatus>,
     stats: LoopStats,
@@ -95,7 +97,8 @@ impl Outer {
             pose: [s.x, s.y, s.theta],
             wheel_speed: s.wheel_speed,
         };
-        let o = self.ctrl.step(t, &m, dt);
+        let r = self.path.sample(t);
+        let o = self.ctrl.step(t, &r, &m, dt);
         let compute_ns = mono_ns().saturating_sub(t0);
         // Fault injection (`supervisor faults`): one NaN reference per SIGUSR1.
         let nan = rt_shell::fault::take_nan_request();
@@ -227,7 +230,8 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     let mut outer = Outer {
         schedule: Schedule::new(&cfg.rates),
         gate: OuterGate::from_config(&cfg, clock),
-        ctrl: PositionController::from_config(&cfg),
+        ctrl: outer_loop::law::build(&cfg)?,
+        path: Trajectory::of(&cfg),
         tx_ref: Tx::new(&node, topics::OUTER_VELOCITY_REF)?,
         tx_status: Tx::new(&node, topics::OUTER_STATUS)?,
         cfg,

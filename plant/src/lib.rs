@@ -395,6 +395,7 @@ mod tests {
             a,
             b,
             r,
+            ..
         } = *p;
         let (x_th, w_r, w_l) = (s[2], s[3], s[4]);
         let g = [k_slip * (1.0 + t.sin()), k_slip * (1.0 + t.cos())];

@@ -19,7 +19,7 @@
 //! diverged. So the drive limits the wheels' speed, as an industrial drive's SLS (safely
 //! limited speed, IEC 61800-5-2) does, from its own encoder: per wheel
 //! `τ = −k·(φ̇ − sat(φ̇, ±v_s))`, k = `plant.brake_gain`, v_s = `plant.safe_speed_rad_s`, capped
-//! at `controller.torque_limit_nm` when set (the motor gives no more). Below v_s the wheels
+//! at `robot.torque_limit_nm` when set (the motor gives no more). Below v_s the wheels
 //! coast at exactly zero torque: a robot that tracks at normal speed keeps going, and the loops
 //! resume where the robot is (braking to a stop, v_s = 0, was measured to slow the recovery:
 //! `faults --emulate --quick` 4 of 20 with the default law instead of 20 of 20). A latched SAFE
@@ -57,7 +57,7 @@ pub struct Brake {
     pub gain: f64,
     /// `plant.safe_speed_rad_s`, rad/s.
     pub safe_speed: f64,
-    /// `controller.torque_limit_nm`, N·m (infinite when absent).
+    /// `robot.torque_limit_nm`, N·m (infinite when absent).
     pub limit: f64,
 }
 
@@ -74,7 +74,7 @@ impl Brake {
         Brake {
             gain: cfg.plant.brake_gain,
             safe_speed: cfg.plant.safe_speed_rad_s,
-            limit: cfg.controller.torque_limit_nm.unwrap_or(f64::INFINITY),
+            limit: cfg.robot.torque_limit_nm.unwrap_or(f64::INFINITY),
         }
     }
 }
@@ -171,7 +171,9 @@ impl TorqueWatchdog {
             torque: if safe {
                 brake_torque(&self.brake, w)
             } else {
-                torque
+                // The motor gives no more than `robot.torque_limit_nm`, whatever is asked.
+                let l = self.brake.limit;
+                [torque[0].clamp(-l, l), torque[1].clamp(-l, l)]
             },
             age_ticks,
             safe,
@@ -190,6 +192,30 @@ mod tests {
             state_seq,
             torque: [t, -t],
         }
+    }
+
+    /// The plant applies at most the motors' limit, whatever the velocity loop commands.
+    #[test]
+    fn the_applied_torque_is_clamped_to_the_motor_limit() {
+        let mut cfg = msgs::Config::default();
+        cfg.robot.torque_limit_nm = Some(20.0);
+        let mut w = TorqueWatchdog::from_config(&cfg);
+        assert!(w.offer(TorqueCommand {
+            state_seq: 0,
+            torque: [35.0, -19.5],
+        }));
+        assert_eq!(w.torque_for(0, STILL).torque, [20.0, -19.5]);
+        assert!(w.offer(TorqueCommand {
+            state_seq: 1,
+            torque: [-1e9, 1e9],
+        }));
+        assert_eq!(w.torque_for(1, STILL).torque, [-20.0, 20.0]);
+        let mut free = TorqueWatchdog::from_config(&msgs::Config::default());
+        assert!(free.offer(TorqueCommand {
+            state_seq: 0,
+            torque: [1e9, -1e9],
+        }));
+        assert_eq!(free.torque_for(0, STILL).torque, [1e9, -1e9]);
     }
 
     #[test]
@@ -280,7 +306,7 @@ mod tests {
         let c = Config::default();
         assert_eq!(Brake::from_config(&c), b);
         let mut limited = c;
-        limited.controller.torque_limit_nm = Some(20.0);
+        limited.robot.torque_limit_nm = Some(20.0);
         assert_eq!(Brake::from_config(&limited).limit, 20.0);
     }
 

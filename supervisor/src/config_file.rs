@@ -12,9 +12,10 @@ pub const DEFAULT_TOML: &str = include_str!("../../config/oval.toml");
 pub struct ConfigSource<'a> {
     /// `--config FILE`; `None` = the embedded default.
     pub file: Option<&'a Path>,
-    /// `--scenario`, applied as `scenario.name=…` before the `--set`s.
+    /// `--scenario` / `--path`, applied as `scenario.path=…` before the `--set`s.
     pub scenario: Option<&'a str>,
-    /// `--controller`, applied as `controller.kind=…` before the `--set`s.
+    /// `--controller`, applied as `controller.law=…` (`dob`: `controller.kind=dob`) before the
+    /// `--set`s.
     pub controller: Option<&'a str>,
     /// Any further shorthands as (key, value), applied before the `--set`s.
     pub extra: Vec<(String, String)>,
@@ -40,13 +41,20 @@ impl ConfigSource<'_> {
         let mut overrides = Vec::new();
         if let Some(s) = self.scenario {
             overrides.push(Override {
-                key: "scenario.name".into(),
+                key: "scenario.path".into(),
                 value: s.into(),
             });
         }
         if let Some(c) = self.controller {
+            // `--controller dob` keeps its old meaning (the paper's DOB family, velocity law
+            // DOB); any other name is a law of the registry.
+            let key = if c == "dob" {
+                "controller.kind"
+            } else {
+                "controller.law"
+            };
             overrides.push(Override {
-                key: "controller.kind".into(),
+                key: key.into(),
                 value: c.into(),
             });
         }
@@ -59,7 +67,18 @@ impl ConfigSource<'_> {
         for s in self.sets {
             overrides.push(Override::parse(s)?);
         }
-        Config::from_toml_str(&text, &origin, &overrides)
+        // A path file is read here, relative to the working directory, and travels on as
+        // text (`scenario.path_csv`) in every configuration handed to a child or a log.
+        let cfg = Config::from_toml_str_reading(&text, &origin, &overrides, &mut |f| {
+            std::fs::read_to_string(f).map_err(|e| e.to_string())
+        })?;
+        // The law parses its own section: a bad key there is a configuration error too.
+        outer_loop::law::check(&cfg).map_err(|e| ConfigError {
+            origin: origin.clone(),
+            key: String::new(),
+            message: e.to_string(),
+        })?;
+        Ok(cfg)
     }
 }
 

@@ -5,6 +5,7 @@
 pub mod bus;
 pub mod config_file;
 pub mod faults;
+pub mod feasibility;
 pub mod latency;
 pub mod live;
 pub mod load;

@@ -42,6 +42,8 @@ enum Command {
     /// Timing and jitter: the stack's wake-up latency beside cyclictest, idle and under load,
     /// as histograms (PNG, CSV) and percentiles; `--max-rate` finds the highest rate it holds.
     Latency(commands::latency::LatencyArgs),
+    /// Paths: `path check FILE|NAME` says whether the robot can follow one (SPEC §8).
+    Path(commands::path::PathArgs),
 }
 
 /// Options that choose and adjust the configuration; shared by every command that runs.
@@ -50,11 +52,19 @@ pub struct ConfigArgs {
     /// TOML configuration file (default: the embedded oval scenario, = config/oval.toml).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Scenario: shorthand for `--set scenario.name=…`.
-    #[arg(long, value_parser = ["oval", "heart"])]
+    /// The paper's scenario: shorthand for `--set scenario.path=…` (oval = the default).
+    #[arg(long, value_parser = ["oval", "heart"], conflicts_with = "path")]
     pub scenario: Option<String>,
-    /// Controller: shorthand for `--set controller.kind=…`.
-    #[arg(long, value_parser = ["dob", "smc"])]
+    /// The reference path: a built-in (oval, heart, circle, figure8, lane_change, sine_lane,
+    /// rounded_rect, random; parameters under `[scenario.<name>]`) or a CSV file with header
+    /// `t,x,y[,vx,vy[,ax,ay]]`. Shorthand for `--set scenario.path=…`; `supervisor path check`
+    /// says whether the robot can follow it.
+    #[arg(long, value_name = "FILE|NAME")]
+    pub path: Option<String>,
+    /// The position law: shorthand for `--set controller.law=…` (slip = the default, pid,
+    /// crab, lookahead, switch, smc; `dob` = the paper's DOB family). Its keys go in
+    /// `[controller.<law>]`.
+    #[arg(long, value_name = "LAW")]
     pub controller: Option<String>,
     /// Run length in s: shorthand for `--set scenario.duration_s=…`.
     #[arg(long, value_name = "S")]
@@ -74,7 +84,7 @@ impl ConfigArgs {
         }
         ConfigSource {
             file: self.config.as_deref(),
-            scenario: self.scenario.as_deref(),
+            scenario: self.scenario.as_deref().or(self.path.as_deref()),
             controller: self.controller.as_deref(),
             extra,
             sets: &self.sets,
@@ -94,6 +104,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => commands::bench::run(a),
         Command::Faults(a) => commands::faults::run(a),
         Command::Latency(a) => commands::latency::run(a),
+        Command::Path(a) => commands::path::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -38,7 +38,7 @@ pub struct Context {
     pub dt: f64,
     /// The reference's cusps, s.
     pub cusps: Vec<f64>,
-    /// `controller.torque_limit_nm`.
+    /// `robot.torque_limit_nm`.
     pub torque_limit_nm: Option<f64>,
 }
 
@@ -47,8 +47,8 @@ impl Context {
     pub fn of(cfg: &Config) -> Context {
         Context {
             dt: cfg.rates.plant_dt(),
-            cusps: Trajectory::of(cfg.scenario.name).cusps(cfg.duration_s()),
-            torque_limit_nm: cfg.controller.torque_limit_nm,
+            cusps: Trajectory::of(cfg).cusps(cfg.duration_s()),
+            torque_limit_nm: cfg.robot.torque_limit_nm,
         }
     }
 }

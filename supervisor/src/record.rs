@@ -70,6 +70,28 @@ pub const META_RECORDING: &str = "recording";
 pub const META_DROPS: &str = "drops";
 /// Name of the metadata record of per-loop timing statistics (written at the end).
 pub const META_TIMING: &str = "timing";
+/// Name of the attachment holding the reference path's samples: a file's text as given, or a
+/// built-in sampled at [`PATH_SAMPLE_HZ`] over one period (closed paths) or the run (open ones,
+/// at most [`PATH_SAMPLE_MAX_S`]), `t,x,y,vx,vy,ax,ay`, itself a valid path file. (The
+/// configuration attachment holds a file's text too, so `replay resim` needs nothing else.)
+pub const PATH_ATTACHMENT: &str = "path.csv";
+/// Sample rate of a built-in's [`PATH_ATTACHMENT`], Hz.
+pub const PATH_SAMPLE_HZ: f64 = 100.0;
+/// Longest span of a built-in's [`PATH_ATTACHMENT`], s (an hour: 8 MB at most).
+pub const PATH_SAMPLE_MAX_S: f64 = 3600.0;
+
+/// The text of [`PATH_ATTACHMENT`] for `cfg`.
+pub fn path_samples(cfg: &Config) -> String {
+    let p = cfg.path();
+    match p.source_text() {
+        Some(text) => text.to_string(),
+        None => {
+            let span = p.period_s().unwrap_or_else(|| cfg.duration_s());
+            p.to_csv(span.min(PATH_SAMPLE_MAX_S), PATH_SAMPLE_HZ)
+        }
+    }
+}
+
 /// Name of the attachment holding the resolved configuration (`Config::to_toml`).
 pub const CONFIG_ATTACHMENT: &str = "config.toml";
 /// Key of the `drops` record counting messages the recorder itself had to drop.
@@ -364,7 +386,7 @@ impl McapLog {
                 env!("CARGO_PKG_VERSION").into(),
             ),
             ("created_unix_ns".into(), unix_now_ns().to_string()),
-            ("scenario".into(), cfg.scenario.name.name().into()),
+            ("scenario".into(), cfg.scenario.path.as_str().into()),
             ("controller".into(), cfg.controller.kind.name().into()),
             ("pose_topics_every_plant_ticks".into(), tf_every.to_string()),
             (
@@ -389,6 +411,14 @@ impl McapLog {
             name: CONFIG_ATTACHMENT.into(),
             media_type: "application/toml".into(),
             data: Cow::Owned(cfg.to_toml().into_bytes()),
+        })
+        .map_err(werr)?;
+        w.attach(&Attachment {
+            log_time: 0,
+            create_time: now,
+            name: PATH_ATTACHMENT.into(),
+            media_type: "text/csv".into(),
+            data: Cow::Owned(path_samples(cfg).into_bytes()),
         })
         .map_err(werr)?;
         Ok(McapLog {

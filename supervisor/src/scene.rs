@@ -76,8 +76,8 @@ pub struct Scene {
 impl Scene {
     /// The scene of `cfg`'s scenario and robot.
     pub fn new(cfg: &Config) -> Scene {
-        let traj = Trajectory::of(cfg.scenario.name);
-        let period = traj.period_s();
+        let traj = Trajectory::of(cfg);
+        let period = traj.period_s().unwrap_or_else(|| cfg.duration_s());
         let path = (0..PATH_POINTS)
             .map(|i| {
                 let p = traj.sample(period * i as f64 / PATH_POINTS as f64).p;

@@ -31,7 +31,7 @@ use msgs::config::{ClockMode, Config};
 use msgs::schedule::Schedule;
 use outer_loop::gate::{OuterDecision, OuterGate};
 use outer_loop::plan::PlanFollower;
-use outer_loop::{Measured, PositionController, PositionOutput, Trajectory};
+use outer_loop::{Measured, PositionLaw, PositionOutput, Trajectory};
 use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, Slip, State};
 
@@ -187,7 +187,7 @@ pub struct Simulator {
     schedule: Schedule,
     model: Model,
     trajectory: Trajectory,
-    outer: PositionController,
+    outer: Box<dyn PositionLaw>,
     inner: VelocityController,
     outer_gate: OuterGate,
     inner_gate: InnerGate,
@@ -207,13 +207,24 @@ pub struct Simulator {
 
 impl Simulator {
     /// A simulator at tick 0, robot at rest at the scenario's start pose.
+    ///
+    /// # Panics
+    /// When `controller.law` does not build: the loaders check it first
+    /// (`outer_loop::law::check`), so only a configuration made in code can get here.
     pub fn new(cfg: &Config) -> Simulator {
+        let law = outer_loop::law::build(cfg)
+            .unwrap_or_else(|e| panic!("a configuration the loader did not check: {e}"));
+        Simulator::with_law(cfg, law)
+    }
+
+    /// A simulator that steps `law` as its position law (one outside the registry, say).
+    pub fn with_law(cfg: &Config, law: Box<dyn PositionLaw>) -> Simulator {
         Simulator {
             cfg: cfg.clone(),
             schedule: Schedule::new(&cfg.rates),
             model: Model::from_config(cfg),
-            trajectory: Trajectory::of(cfg.scenario.name),
-            outer: PositionController::from_config(cfg),
+            trajectory: Trajectory::of(cfg),
+            outer: law,
             inner: VelocityController::from_config(cfg),
             outer_gate: OuterGate::from_config(cfg, ClockMode::Lockstep),
             inner_gate: InnerGate::from_config(cfg, ClockMode::Lockstep),
@@ -287,7 +298,8 @@ impl Simulator {
             pose: [s.x, s.y, s.theta],
             wheel_speed: [s.w_r, s.w_l],
         };
-        let mut o = self.outer.step(t, &m, step.dt);
+        let r = self.trajectory.sample(t);
+        let mut o = self.outer.step(t, &r, &m, step.dt);
         if let Some(v) = self.plans.as_ref().and_then(|p| p.v_d(t, m.pose)) {
             o.v_d = v;
         }

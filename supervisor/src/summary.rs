@@ -9,7 +9,7 @@ use std::fmt::Write;
 #[derive(Debug, Clone, Serialize)]
 pub struct SimSummary {
     /// `oval` | `heart`.
-    pub scenario: &'static str,
+    pub scenario: String,
     /// `dob` | `smc`.
     pub controller: &'static str,
     /// `lookahead` | `switch`.
@@ -35,7 +35,7 @@ impl SimSummary {
     pub fn new(cfg: &Config, ticks: u64, wall_s: f64, metrics: Metrics) -> Self {
         let duration_s = ticks as f64 * cfg.rates.plant_dt();
         SimSummary {
-            scenario: cfg.scenario.name.name(),
+            scenario: cfg.scenario.path.clone(),
             controller: cfg.controller.kind.name(),
             outer_mode: cfg.controller.outer_mode.name(),
             duration_s,

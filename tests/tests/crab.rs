@@ -194,7 +194,7 @@ fn crab_holds_the_oval_at_twenty_newton_metres_by_reversing() -> Result<()> {
     let run = |sets: &[(&str, &str)]| -> Result<Metrics> {
         let mut all = vec![
             ("controller.outer_mode", "crab"),
-            ("controller.torque_limit_nm", "20"),
+            ("robot.torque_limit_nm", "20"),
         ];
         all.extend_from_slice(sets);
         let c = config(&all);
@@ -229,7 +229,7 @@ fn crab_holds_the_oval_at_twenty_newton_metres_by_reversing() -> Result<()> {
 fn crab_finishes_the_heart_at_twenty_newton_metres() -> Result<()> {
     let base = [
         ("controller.outer_mode", "crab"),
-        ("controller.torque_limit_nm", "20"),
+        ("robot.torque_limit_nm", "20"),
         ("scenario.name", "heart"),
         // `crab` alone: the cusp planner (on by default) is `tests/cusp.rs`'s.
         ("controller.cusp.enabled", "false"),
@@ -361,7 +361,7 @@ fn crab_runs_in_lockstep_bit_for_bit_and_resims() {
     let o = supervisor()
         .args(["run", "--json"])
         .args(opts)
-        .args(["--set", "controller.torque_limit_nm=20"])
+        .args(["--set", "robot.torque_limit_nm=20"])
         .arg("--out")
         .arg(&rt_log)
         .output()

@@ -12,7 +12,7 @@ use supervisor::sim::simulate;
 const HEART_20: [(&str, &str); 3] = [
     ("scenario.name", "heart"),
     ("controller.outer_mode", "crab"),
-    ("controller.torque_limit_nm", "20"),
+    ("robot.torque_limit_nm", "20"),
 ];
 
 /// The heart under all of SPEC §2 at 20 N·m: with the planner the run finishes and the max
@@ -49,7 +49,7 @@ fn the_planner_changes_nothing_where_it_never_takes_over() -> Result<()> {
         ],
         vec![
             ("controller.outer_mode", "crab"),
-            ("controller.torque_limit_nm", "20"),
+            ("robot.torque_limit_nm", "20"),
         ],
     ] {
         let rows = |planner: &str| {
@@ -89,7 +89,7 @@ fn the_planner_runs_in_lockstep_bit_for_bit_and_resims() {
         "--set",
         "controller.outer_mode=crab",
         "--set",
-        "controller.torque_limit_nm=20",
+        "robot.torque_limit_nm=20",
         "--set",
         "controller.cusp.enabled=true",
         "--set",

@@ -484,7 +484,7 @@ fn the_emulated_campaign_judges_every_phase() {
             "--emulate",
             "--quick",
             "--set",
-            "controller.torque_limit_nm=20",
+            "robot.torque_limit_nm=20",
         ])
         .output()
         .expect("spawn supervisor faults --emulate");

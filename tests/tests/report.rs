@@ -144,9 +144,9 @@ fn example_configs_load() -> Result<()> {
         .load()
         .with_context(|| p.display().to_string())?;
         ensure!(
-            c.scenario.name == sc,
+            c.scenario.paper() == Some(sc),
             "{file}: scenario {:?}",
-            c.scenario.name
+            c.scenario.path
         );
         ensure!(
             c.controller.kind == ControllerKind::Dob,

@@ -94,7 +94,7 @@ fn lockstep_is_bit_identical_to_sim_at_other_rates_with_substeps_and_a_torque_li
         ("3 RK4 substeps", &["--set", "plant.substeps=3"], 4000),
         (
             "torque limit 20 N·m",
-            &["--set", "controller.torque_limit_nm=20"],
+            &["--set", "robot.torque_limit_nm=20"],
             4000,
         ),
     ];

@@ -111,7 +111,7 @@ fn sim(a: &BenchSimArgs) -> Result<(), Failure> {
         println!(
             "{}",
             serde_json::json!({
-                "scenario": cfg.scenario.name.name(),
+                "scenario": cfg.scenario.path.as_str(),
                 "controller": cfg.controller.kind.name(),
                 "ticks_per_run": ticks,
                 "simulated_s": sim_s,
@@ -127,7 +127,7 @@ fn sim(a: &BenchSimArgs) -> Result<(), Failure> {
     } else {
         println!(
             "in-process simulator: {} / {}, {ticks} ticks ({sim_s} s simulated) per run, {} runs after {} warm-up, 1 thread",
-            cfg.scenario.name.name(),
+            cfg.scenario.path.as_str(),
             cfg.controller.kind.name(),
             a.runs,
             a.warmup

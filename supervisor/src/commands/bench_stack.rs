@@ -180,7 +180,7 @@ pub fn stack(a: &BenchStackArgs) -> Result<(), Failure> {
     for l in &report.lockstep {
         println!(
             "lockstep {} ({}): real-time factor median {:.1}x  (runs: {})",
-            cfg.scenario.name.name(),
+            cfg.scenario.path.as_str(),
             l.variant,
             l.median,
             l.realtime_factor

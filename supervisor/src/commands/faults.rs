@@ -79,9 +79,11 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
     let mut duration = cfg
         .scenario
         .duration_s
-        .unwrap_or_else(|| plan::campaign_duration_s(cfg.scenario.name));
+        .unwrap_or_else(|| plan::campaign_duration_s(cfg.scenario.paper().unwrap_or_default()));
     if a.quick {
-        duration = duration.min(plan::quick_duration_s(cfg.scenario.name));
+        duration = duration.min(plan::quick_duration_s(
+            cfg.scenario.paper().unwrap_or_default(),
+        ));
     }
     cfg.scenario.duration_s = Some(duration);
     let mut cases = plan::plan(duration, a.quick);

@@ -4,10 +4,23 @@ pub mod bench;
 pub mod bench_stack;
 pub mod faults;
 pub mod latency;
+pub mod path;
 pub mod replay;
 pub mod report;
 pub mod run;
 pub mod sim;
+
+/// Prints SPEC §8's warning for a path that is not feasible at the configured limit (the run
+/// goes ahead). The paper's oval and heart are left out: they sit at the slip's edge by design
+/// (speed 1 m/s against |η̇| up to 1 m/s; the heart stops at its cusps), REPRODUCTION.md says so.
+pub fn warn_if_infeasible(cfg: &msgs::Config) {
+    if cfg.scenario.paper().is_some() {
+        return;
+    }
+    if let Some(w) = supervisor::feasibility::warning(cfg) {
+        eprintln!("supervisor: {w}");
+    }
+}
 
 /// How a command failed, and so which exit code.
 pub enum Failure {

@@ -47,6 +47,7 @@ impl RunArgs {
 /// Runs `supervisor run`.
 pub fn run(a: &RunArgs) -> Result<(), Failure> {
     let cfg = a.config.load()?;
+    super::warn_if_infeasible(&cfg);
     let live = super::live_addr(a.live.as_deref())?;
     let bin_dir = stack::default_bin_dir().map_err(|e| Failure::Run(e.to_string()))?;
     stack::install_stop_signals();

@@ -59,6 +59,7 @@ pub fn write_trace(path: &std::path::Path, rows: &[trace::TraceRow]) -> Result<(
 /// Runs `supervisor sim`.
 pub fn run(a: &SimArgs) -> Result<(), Failure> {
     let cfg = a.config.load()?;
+    super::warn_if_infeasible(&cfg);
     let live = super::live_addr(a.live.as_deref())?;
     // Watching live: real time unless asked otherwise.
     let pace = a.pace.or(live.map(|_| 1.0));
@@ -106,7 +107,7 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     let ticks = result.map_err(|e| {
         Failure::Run(format!(
             "{} / {}: {e}; no metrics reported",
-            cfg.scenario.name.name(),
+            cfg.scenario.path.as_str(),
             cfg.controller.kind.name()
         ))
     })?;

@@ -212,10 +212,10 @@ pub fn emulate(
         .collect();
     let runs_passed = runs.iter().filter(|p| p.pass).count();
     Ok(EmulatedCampaign {
-        scenario: cfg.scenario.name.name().to_string(),
+        scenario: cfg.scenario.path.as_str().to_string(),
         controller: cfg.controller.kind.name().to_string(),
         outer_mode: cfg.controller.outer_mode.name().to_string(),
-        torque_limit_nm: cfg.controller.torque_limit_nm,
+        torque_limit_nm: cfg.robot.torque_limit_nm,
         duration_s: end,
         reference_tracking_mean_m: clean,
         tolerance_m: tol,
@@ -421,7 +421,7 @@ mod tests {
     #[test]
     fn a_diverging_phase_fails_and_is_counted() {
         let mut c = cfg(OuterMode::Lookahead, 80.0);
-        c.scenario.name = msgs::config::ScenarioKind::Heart;
+        c.scenario.path = "heart".into();
         let cases = only(&plan(80.0, false), "stall-inner_loop-250ms");
         let mut coast = c.clone();
         coast.plant.brake_gain = 0.0;
@@ -445,8 +445,8 @@ mod tests {
     #[test]
     fn a_diverging_reference_is_reported() {
         let mut c = cfg(OuterMode::Lookahead, 10.0);
-        c.scenario.name = msgs::config::ScenarioKind::Heart;
-        c.controller.torque_limit_nm = Some(5.0);
+        c.scenario.path = "heart".into();
+        c.robot.torque_limit_nm = Some(5.0);
         let cases = only(&plan(10.0, true), "stall-inner_loop-250ms");
         let e = emulate(&c, &cases, 1, 13.0, || {}).unwrap_err();
         assert!(

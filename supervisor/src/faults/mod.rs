@@ -127,7 +127,7 @@ pub struct Campaign {
     pub controller: String,
     /// `controller.outer_mode` (`crab` by default).
     pub outer_mode: String,
-    /// `controller.torque_limit_nm`, if any.
+    /// `robot.torque_limit_nm`, if any.
     pub torque_limit_nm: Option<f64>,
     /// Run length of each case, s.
     pub duration_s: f64,
@@ -577,10 +577,10 @@ impl CampaignOptions {
         }
         let passed = results.iter().filter(|r| r.verdict.pass).count();
         Ok(Campaign {
-            scenario: self.cfg.scenario.name.name().into(),
+            scenario: self.cfg.scenario.path.as_str().into(),
             controller: self.cfg.controller.kind.name().into(),
             outer_mode: self.cfg.controller.outer_mode.name().into(),
-            torque_limit_nm: self.cfg.controller.torque_limit_nm,
+            torque_limit_nm: self.cfg.robot.torque_limit_nm,
             duration_s: self.cfg.duration_s(),
             load_tool: load_tool(),
             failed: results.len() - passed,

@@ -25,7 +25,7 @@ use inner_loop::VelocityController;
 use msgs::messages::{InnerStatus, OuterStatus, PlantState, VelocityRef, WheelTorque};
 use msgs::schedule::{Schedule, StepTracker};
 use msgs::topics;
-use outer_loop::{Measured, PositionController};
+use outer_loop::{Measured, Trajectory};
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::path::Path;
@@ -199,7 +199,9 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
 
     // Outer loop.
     let schedule = Schedule::new(&cfg.rates);
-    let mut pc = PositionController::from_config(&cfg);
+    let mut pc = outer_loop::law::build(&cfg)
+        .map_err(|e| ReplayError::Other(format!("the log's law: {e}")))?;
+    let path = Trajectory::of(&cfg);
     let mut tracker = StepTracker::new();
     let mut v_refs: BTreeMap<u64, [f64; 2]> = BTreeMap::new();
     for (seq, step) in &outer {
@@ -225,7 +227,8 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
             pose: [s.x, s.y, s.theta],
             wheel_speed: s.wheel_speed,
         };
-        let o = pc.step(s.header.sim_time_s, &m, dt);
+        let t = s.header.sim_time_s;
+        let o = pc.step(t, &path.sample(t), &m, dt);
         report.outer_steps += 1;
         let mut c = Cmp {
             report: &mut report,

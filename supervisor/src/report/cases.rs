@@ -251,14 +251,14 @@ pub(super) const EXTRAS: &[ExtraCase] = &[
         name: "tau50",
         label: "DOB, torque limit 50 N·m",
         controller: ControllerKind::Dob,
-        sets: &[("controller.torque_limit_nm", "50")],
+        sets: &[("robot.torque_limit_nm", "50")],
         only: None,
     },
     ExtraCase {
         name: "tau100",
         label: "DOB, torque limit 100 N·m",
         controller: ControllerKind::Dob,
-        sets: &[("controller.torque_limit_nm", "100")],
+        sets: &[("robot.torque_limit_nm", "100")],
         only: None,
     },
     ExtraCase {
@@ -294,7 +294,7 @@ pub(super) const EXTRAS: &[ExtraCase] = &[
         label: "DOB, torque limit 20 N·m, started on the reference at its cusp, (0, 5, π/2)",
         controller: ControllerKind::Dob,
         sets: &[
-            ("controller.torque_limit_nm", "20"),
+            ("robot.torque_limit_nm", "20"),
             ("scenario.start_pose", "[0.0, 5.0, 1.5707963267948966]"),
         ],
         only: Some(ScenarioKind::Heart),
@@ -304,7 +304,7 @@ pub(super) const EXTRAS: &[ExtraCase] = &[
         label: "DOB crab, torque limit 20 N·m, started on the reference at its cusp, (0, 5, π/2)",
         controller: ControllerKind::Dob,
         sets: &[
-            ("controller.torque_limit_nm", "20"),
+            ("robot.torque_limit_nm", "20"),
             ("scenario.start_pose", "[0.0, 5.0, 1.5707963267948966]"),
             ("controller.outer_mode", "crab"),
         ],
@@ -386,7 +386,7 @@ const LIMITED_ROWS: &[Measure] = &[
 /// Their panels.
 const LIMITED_PANELS: &[Measure] = &[Measure::TrackingMax, Measure::CuspMax, Measure::Saturated];
 /// What those sweeps fix: the target torque limit ([`TARGET_TORQUE_NM`], checked by a test).
-const AT_TARGET_LIMIT: &[(&str, &str)] = &[("controller.torque_limit_nm", "20")];
+const AT_TARGET_LIMIT: &[(&str, &str)] = &[("robot.torque_limit_nm", "20")];
 
 /// The sweep of the slip scale.
 pub(super) const SWEEP_SLIP: &str = "slip";
@@ -563,9 +563,9 @@ pub const SWEEPS: &[Sweep] = &[
     },
     Sweep {
         id: SWEEP_TORQUE_LIMIT,
-        title: "Wheel-torque limit (controller.torque_limit_nm)",
+        title: "Wheel-torque limit (robot.torque_limit_nm)",
         param: "torque limit (N·m)",
-        key: "controller.torque_limit_nm",
+        key: "robot.torque_limit_nm",
         values: &[5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 200.0, 500.0],
         quick_values: &[20.0, 50.0],
         fixed: &[],
@@ -925,7 +925,7 @@ mod tests {
         let [(key, value)] = AT_TARGET_LIMIT else {
             panic!("{AT_TARGET_LIMIT:?}")
         };
-        assert_eq!(*key, "controller.torque_limit_nm");
+        assert_eq!(*key, "robot.torque_limit_nm");
         assert_eq!(value.parse::<f64>().unwrap(), TARGET_TORQUE_NM);
         for id in [
             SWEEP_CRAB_HOLD,
@@ -1051,7 +1051,7 @@ mod tests {
         assert_eq!(cfg("paper/heart/crab").controller.kind, ControllerKind::Dob);
         let t = cfg("torque_limit/heart/crab/20");
         assert_eq!(t.controller.outer_mode, OuterMode::Crab);
-        assert_eq!(t.controller.torque_limit_nm, Some(TARGET_TORQUE_NM));
+        assert_eq!(t.robot.torque_limit_nm, Some(TARGET_TORQUE_NM));
         assert_eq!(
             cfg("lookahead_crab/oval/crab/0.05").controller.lookahead_m,
             0.05

@@ -98,7 +98,7 @@ fn lookahead_point(outcomes: &[Outcome], sc: ScenarioKind, l: f64) -> Option<&Ou
 /// The heart's cusps within its paper run and the largest |ẋ_D| at them, m/s.
 fn heart_cusps(outcomes: &[Outcome]) -> Option<(Vec<f64>, f64)> {
     let o = paper(outcomes, ScenarioKind::Heart, &V_DOB)?;
-    let traj = Trajectory::of(ScenarioKind::Heart);
+    let traj = &Trajectory::heart();
     let cusps = traj.cusps(o.job.cfg.duration_s());
     let v = cusps
         .iter()
@@ -470,7 +470,7 @@ fn smallest_torque_limit(w: &mut String, outcomes: &[Outcome], v: &Variant) {
     let smallest = xs.into_iter().find(|x| finishes_both(*x));
     let _ = writeln!(
         w,
-        "- {} with `controller.torque_limit_nm`: the smallest swept limit that finishes on \
+        "- {} with `robot.torque_limit_nm`: the smallest swept limit that finishes on \
          both scenarios is {}.",
         v.label,
         smallest
@@ -1586,7 +1586,7 @@ fn cusp_orbit_budget(
         return Ok(());
     };
     let model = plant::Model::from_config(&o.job.cfg);
-    let traj = Trajectory::of(ScenarioKind::Heart);
+    let traj = &Trajectory::heart();
     let end = o.job.cfg.duration_s();
     let share = |tau: f64| 100.0 * tau / TARGET_TORQUE_NM;
     let radius =
@@ -1684,7 +1684,7 @@ fn cusp_leaving(
     quick: bool,
 ) -> Result<(), ReportError> {
     use rayon::prelude::*;
-    let traj = Trajectory::of(ScenarioKind::Heart);
+    let traj = &Trajectory::heart();
     let end = o.job.cfg.duration_s();
     let cusps = &o.cusps.error_max_per_cusp_m;
     let found: Vec<CuspPlans> = cusps
@@ -2016,7 +2016,7 @@ fn cusp_plan_figure(
     found: &[CuspPlans],
     followed: Option<&super::followed::FollowedRun>,
 ) -> Option<Figure> {
-    let traj = Trajectory::of(ScenarioKind::Heart);
+    let traj = &Trajectory::heart();
     let mut job = o.job.clone();
     job.capture = true;
     let run = super::run::execute(&job);

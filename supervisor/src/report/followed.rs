@@ -83,7 +83,7 @@ fn drive_dir(rows: &[TraceRow], t: f64) -> Option<f64> {
 /// doc).
 pub(super) fn follow(cfg: &Config, max_radius: f64) -> FollowedRun {
     let model = Model::from_config(cfg);
-    let traj = Trajectory::of(cfg.scenario.name);
+    let traj = &Trajectory::of(cfg);
     let end = cfg.duration_s();
     let cusps: Vec<f64> = traj.cusps(end).into_iter().filter(|&c| c > 0.0).collect();
     let mut plans: Vec<Vec<PlanKnot>> = Vec::new();

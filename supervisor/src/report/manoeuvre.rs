@@ -48,7 +48,7 @@ pub(super) const CHECK_FACTOR: usize = 16;
 
 /// The state of the on-track motion at time t in drive direction `dir` (±1): heading θ and
 /// forward speed ϑ with `Ḋ = ϑ·h + η̇·n`; None where the reference is slower than the slip.
-pub(super) fn on_track(model: &Model, traj: Trajectory, t: f64, dir: f64) -> Option<(f64, f64)> {
+pub(super) fn on_track(model: &Model, traj: &Trajectory, t: f64, dir: f64) -> Option<(f64, f64)> {
     let v = traj.sample(t).v;
     let eta = model.signals.slip(t).eta_dot;
     let speed2 = v[0] * v[0] + v[1] * v[1];
@@ -78,7 +78,7 @@ fn unwrap_near(a: f64, near: f64) -> f64 {
 }
 
 /// θ and ϑ with their rates at time t on track, by central differences (h = 1 ms).
-fn on_track_rates(model: &Model, traj: Trajectory, t: f64, dir: f64) -> Option<[(f64, f64); 2]> {
+fn on_track_rates(model: &Model, traj: &Trajectory, t: f64, dir: f64) -> Option<[(f64, f64); 2]> {
     let h = 1e-3;
     let (th, v) = on_track(model, traj, t, dir)?;
     let (th_a, v_a) = on_track(model, traj, t - h, dir)?;
@@ -178,7 +178,7 @@ impl Manoeuvre {
     }
 
     /// Integrates M from D at t0 and the torque along the way.
-    pub fn follow(&self, model: &Model, traj: Trajectory) -> Outcome {
+    pub fn follow(&self, model: &Model, traj: &Trajectory) -> Outcome {
         follow(model, traj, (self.t0, self.t1), &self.knots())
     }
 }
@@ -210,14 +210,14 @@ fn step_torque(
 /// Integrates M from D at t0 along `knots` (n + 1 of them, evenly over [t0, t1]) by the
 /// midpoint rule, `Ṁ = ϑ·h + η̇·n` under the plant's slip (θ and ϑ at the step's middle), and the torque
 /// of (2) along the way ([`step_torque`]).
-fn follow(model: &Model, traj: Trajectory, span: (f64, f64), knots: &[Knot]) -> Outcome {
+fn follow(model: &Model, traj: &Trajectory, span: (f64, f64), knots: &[Knot]) -> Outcome {
     trace(model, traj, span, knots, |_| {})
 }
 
 /// [`follow`], handing M at every knot after the first to `visit`.
 fn trace(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     span: (f64, f64),
     knots: &[Knot],
     mut visit: impl FnMut([f64; 2]),
@@ -275,7 +275,7 @@ fn trace(
 /// (ϑ at the knots, τ̄ + PENALTY·σ), or None if the solver fails.
 pub(super) fn least_torque_speed(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     span: (f64, f64),
     heading: &[Knot],
     ends: (f64, f64),
@@ -420,7 +420,7 @@ pub(super) struct Refined {
 
 impl Refined {
     /// M along it, from D at the start, at the programme's knots.
-    pub fn path(&self, model: &Model, traj: Trajectory) -> Vec<[f64; 2]> {
+    pub fn path(&self, model: &Model, traj: &Trajectory) -> Vec<[f64; 2]> {
         let span = (self.heading.t0, self.heading.t1);
         let mut path = vec![traj.sample(span.0).p];
         trace(model, traj, span, &self.knots, |m| path.push(m));
@@ -433,7 +433,7 @@ impl Refined {
     pub fn plan_knots(
         &self,
         model: &Model,
-        traj: Trajectory,
+        traj: &Trajectory,
         factor: usize,
     ) -> Vec<outer_loop::plan::PlanKnot> {
         let span = (self.heading.t0, self.heading.t1);
@@ -533,7 +533,7 @@ impl argmin::core::CostFunction for HeadingCost<'_> {
 /// iterations at each of `steps`, rad). None if the programme fails on the result.
 pub(super) fn refine(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     m: &Manoeuvre,
     max_radius: f64,
     steps: &[f64],
@@ -567,7 +567,7 @@ pub(super) fn refine(
 /// turns added to the end heading (coefficients 0); None if either end is not on track.
 fn base(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     (t0, t1): (f64, f64),
     dirs: (f64, f64),
     turns: f64,
@@ -593,7 +593,7 @@ fn base(
 #[derive(Clone, Copy)]
 struct Cost<'a> {
     model: &'a Model,
-    traj: Trajectory,
+    traj: &'a Trajectory,
     base: Manoeuvre,
     max_radius: f64,
 }
@@ -631,7 +631,7 @@ fn pass(problem: &Cost, x: Vec<f64>, step: f64, iters: u64) -> Vec<f64> {
 /// within the bounds. Deterministic.
 pub(super) fn best(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     (from, to): (f64, f64),
     end: f64,
     max_radius: f64,
@@ -695,7 +695,7 @@ mod tests {
     #[test]
     fn on_track_follows_the_reference() {
         let model = Model::from_config(&Config::default());
-        let traj = Trajectory::Heart;
+        let traj = &Trajectory::heart();
         for t in [5.0, 13.0, 18.5, 22.0, 37.0] {
             let v = traj.sample(t).v;
             let eta = model.signals.slip(t).eta_dot;
@@ -744,7 +744,7 @@ mod tests {
     #[test]
     fn a_manoeuvre_through_the_cusp_of_sixty_seconds_fits_twenty_newton_metres() {
         let model = Model::from_config(&Config::default());
-        let traj = Trajectory::Heart;
+        let traj = &Trajectory::heart();
         let iv = super::super::orbit::slow_interval(&model, traj, 60.0, 80.0).expect("slow");
         let (pad, m, o) = best(&model, traj, iv, 80.0, 0.3, None).expect("a manoeuvre");
         assert!(o.radius <= 0.301 && o.end_miss <= 1e-3, "{o:?}");
@@ -768,7 +768,7 @@ mod tests {
     #[test]
     fn the_programme_keeps_its_bounds_and_its_optimum_is_the_torque_along_it() {
         let model = Model::from_config(&Config::default());
-        let traj = Trajectory::Heart;
+        let traj = &Trajectory::heart();
         let (from, to) =
             super::super::orbit::slow_interval(&model, traj, 60.0, 80.0).expect("slow");
         let m = base(&model, traj, (from - 1.0, to + 1.0), (1.0, 1.0), 0.0).expect("on track");
@@ -812,7 +812,7 @@ mod tests {
     #[test]
     fn a_manoeuvre_through_the_cusp_of_twenty_seconds_fits_twenty_newton_metres() {
         let model = Model::from_config(&Config::default());
-        let traj = Trajectory::Heart;
+        let traj = &Trajectory::heart();
         let (from, to) =
             super::super::orbit::slow_interval(&model, traj, 20.0, 80.0).expect("slow");
         let mut m = base(&model, traj, (from - 1.0, to + 1.0), (1.0, -1.0), 0.0).expect("on track");

@@ -461,7 +461,7 @@ fn extras(w: &mut String, outcomes: &[Outcome]) {
         let _ = writeln!(
             w,
             "| {} | {} | {} | {} | {} | {} | {} | {:.0} |",
-            o.job.cfg.scenario.name.name(),
+            o.job.cfg.scenario.path.as_str(),
             o.job.label,
             status(o),
             m4(m.error.steady_mean_m),
@@ -787,7 +787,7 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
     let slow: Vec<String> = SCENARIOS
         .iter()
         .filter_map(|sc| extra(outcomes, *sc, EXTRA_SMC_SLOW_INNER))
-        .map(|o| format!("{}: {}", o.job.cfg.scenario.name.name(), status(o)))
+        .map(|o| format!("{}: {}", o.job.cfg.scenario.path.as_str(), status(o)))
         .collect();
     let c = &base.controller;
     let _ = writeln!(
@@ -834,7 +834,7 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
          The drive direction chosen when the reference starts from a stop reverses only for \
          a reference more than {:.0}° from the direction in force \
          (`controller.crab.reverse_angle_rad`; the heart's start leaves at 90° to the heading).\n\
-         - **Torque limit** (beyond the paper; every mode, `controller.torque_limit_nm`): the \
+         - **Torque limit** (beyond the paper; every mode, `robot.torque_limit_nm`): the \
          velocity loop limits the yaw torque (τR − τL)/2 first and the common torque within \
          what is left, so a saturated wheel does not cost the yaw control; the position loop \
          (i) scales v_d down, both wheels alike, where the torque B v + C η̇ of (2) needed just \

@@ -75,7 +75,7 @@ pub(super) fn orbit_torque(model: &Model, t: f64, rho: f64, side: f64) -> (f64, 
 /// `None` where it is not slower at `c`.
 pub(super) fn slow_interval(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     c: f64,
     end: f64,
 ) -> Option<(f64, f64)> {
@@ -230,7 +230,7 @@ fn heading_of_normal(dir: [f64; 2]) -> f64 {
 
 /// The heading that follows D sideways at an end of a slow interval, where V = |η̇|: M's
 /// velocity η̇·n must be Ḋ, so n = Ḋ/η̇.
-fn sideways_heading(model: &Model, traj: Trajectory, t: f64) -> f64 {
+fn sideways_heading(model: &Model, traj: &Trajectory, t: f64) -> f64 {
     let v = traj.sample(t).v;
     let s = if model.signals.slip(t).eta_dot < 0.0 {
         -1.0
@@ -245,7 +245,7 @@ fn sideways_heading(model: &Model, traj: Trajectory, t: f64) -> f64 {
 /// slip's η̇, so `θ̇ = (Ḋ·n − η̇ − ḋ₂)/d₁` and `ϑ = Ḋ·h + θ̇·d₂ − ḋ₁`.
 fn plan_motion(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     plan: &Plan,
     (from, span): (f64, f64),
     t: f64,
@@ -265,14 +265,14 @@ fn plan_motion(
 /// reference (it would still have to turn, under the slip, while D leaves). The torque is (2)
 /// in full along the path: `plant::Model`'s M v̇ (v̇ by differences of the wheel speeds of (1)
 /// inverted) plus its holding torque.
-pub(super) fn follow(model: &Model, traj: Trajectory, from: f64, to: f64, plan: &Plan) -> Leaving {
+pub(super) fn follow(model: &Model, traj: &Trajectory, from: f64, to: f64, plan: &Plan) -> Leaving {
     follow_in(model, traj, from, to, plan, PLAN_STEPS, &mut |_, _| {})
 }
 
 /// M's path on `plan` over `[from, to]`, (t, x, y) at [`PLAN_STEPS`] + 1 instants: M = D − R(θ)·d.
 pub(super) fn plan_path(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     from: f64,
     to: f64,
     plan: &Plan,
@@ -296,7 +296,7 @@ pub(super) fn plan_path(
 /// `at` the time and heading at each step's start and at the end.
 fn follow_in(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     from: f64,
     to: f64,
     plan: &Plan,
@@ -363,7 +363,7 @@ fn follow_in(
 /// (not a wrap through ±π) is bisected; `None` if there is none down to 5 cm.
 pub(super) fn leaving_radius(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     from: f64,
     to: f64,
     side: f64,
@@ -401,7 +401,7 @@ pub(super) fn leaving_radius(
 /// that does.
 struct PlanCost<'a> {
     model: &'a Model,
-    traj: Trajectory,
+    traj: &'a Trajectory,
     from: f64,
     to: f64,
     max_radius: f64,
@@ -506,7 +506,7 @@ fn plan_pass(problem: &PlanCost, x: Vec<f64>, scale: f64, iters: u64) -> Vec<f64
 /// plan, bit for bit.
 pub(super) fn best_plan(
     model: &Model,
-    traj: Trajectory,
+    traj: &Trajectory,
     from: f64,
     to: f64,
     max_radius: f64,
@@ -604,11 +604,11 @@ mod tests {
     #[test]
     fn slow_intervals_hold_the_cusp_and_stop_at_the_run_end() {
         let model = Model::from_config(&Config::default());
-        let (a, b) = slow_interval(&model, Trajectory::Heart, 20.0, 80.0).expect("slow");
+        let (a, b) = slow_interval(&model, &Trajectory::heart(), 20.0, 80.0).expect("slow");
         assert!(a < 20.0 && b > 20.0 && b - a > 1.0, "{a} {b}");
-        let (a80, b80) = slow_interval(&model, Trajectory::Heart, 80.0, 80.0).expect("slow");
+        let (a80, b80) = slow_interval(&model, &Trajectory::heart(), 80.0, 80.0).expect("slow");
         assert!(a80 < 80.0 && b80 == 80.0, "{a80} {b80}");
-        assert_eq!(slow_interval(&model, Trajectory::Oval, 0.0, 20.0), None);
+        assert_eq!(slow_interval(&model, &Trajectory::oval(), 0.0, 20.0), None);
     }
 
     /// A plan is a motion the plant can make: with (ϑ, θ̇) from `plan_motion`, M = D − R(θ)·d
@@ -618,7 +618,7 @@ mod tests {
     #[test]
     fn a_plan_moves_the_robot_across_its_axis_at_the_slip() {
         let model = Model::from_config(&Config::default());
-        let traj = Trajectory::Heart;
+        let traj = &Trajectory::heart();
         let curved = Plan {
             rho: [0.22, 0.15, -0.1],
             beta: [2.9, -0.8, 0.3],
@@ -657,7 +657,7 @@ mod tests {
     #[test]
     fn the_leaving_radius_is_where_the_miss_changes_sign() {
         let model = Model::from_config(&Config::default());
-        let traj = Trajectory::Heart;
+        let traj = &Trajectory::heart();
         let (a, b) = slow_interval(&model, traj, 40.0, 80.0).expect("slow");
         let turns: Vec<f64> = [0.2, 0.3, 0.4]
             .iter()
@@ -704,7 +704,7 @@ mod tests {
     #[test]
     fn the_best_plan_leaves_in_step_and_beats_the_circle() {
         let model = Model::from_config(&Config::default());
-        let traj = Trajectory::Heart;
+        let traj = &Trajectory::heart();
         let (a, b) = slow_interval(&model, traj, 40.0, 80.0).expect("slow");
         let (_, circle) = leaving_radius(&model, traj, a, b, -1.0, 2.0).expect("leaves");
         let (plan, at) = best_plan(&model, traj, a, b, 0.3).expect("a plan");
@@ -720,7 +720,7 @@ mod tests {
     #[test]
     fn a_path_with_an_undefined_heading_takes_no_finite_torque() {
         let model = Model::from_config(&Config::default());
-        let traj = Trajectory::Heart;
+        let traj = &Trajectory::heart();
         let (a, b) = slow_interval(&model, traj, 40.0, 80.0).expect("slow");
         let on_m = Plan {
             rho: [0.0, 0.0, 0.0],

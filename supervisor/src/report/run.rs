@@ -229,7 +229,7 @@ pub fn execute(job: &Job) -> Outcome {
         0.0
     };
     let b = cfg.robot.b;
-    let traj = Trajectory::of(cfg.scenario.name);
+    let traj = &Trajectory::of(cfg);
     // (t, V = |ẋ_D|, |η̇|) per tick, when captured.
     let mut speeds: Vec<(f64, f64, f64)> = Vec::new();
     let result = sim.run(|r| {
@@ -299,7 +299,7 @@ fn misalignment_m(cfg: &Config, rows: &[TraceRow]) -> f64 {
         return 0.0;
     }
     let l = cfg.controller.lookahead_m;
-    let traj = Trajectory::of(cfg.scenario.name);
+    let traj = &Trajectory::of(cfg);
     let v0 = cfg.controller.advance_min_speed_mps;
     let (mut sum, mut n) = (0.0, 0usize);
     for r in &rows[rows.len() / 2..] {
@@ -400,7 +400,9 @@ pub(super) fn sweep_points<'a>(
                 sweep: s,
                 variant,
                 x,
-            } if s == sweep && variant == v.name && o.job.cfg.scenario.name == sc => Some((x, o)),
+            } if s == sweep && variant == v.name && o.job.cfg.scenario.paper() == Some(sc) => {
+                Some((x, o))
+            }
             _ => None,
         })
         .collect()

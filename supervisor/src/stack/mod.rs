@@ -276,7 +276,7 @@ impl Collector {
         Collector {
             n,
             schedule: msgs::schedule::Schedule::new(&cfg.rates),
-            trajectory: Trajectory::of(cfg.scenario.name),
+            trajectory: Trajectory::of(cfg),
             bound_m: cfg.metrics.divergence_bound_m,
             states: vec![None; n as usize],
             truths: vec![None; n as usize],

@@ -1,0 +1,323 @@
+//! Plug-in position laws: the trait every law implements, and the registry that names them.
+//!
+//! Theory of operation. A law is a value that owns its state and is stepped by whoever runs
+//! the position loop (the `outer_loop` process, `supervisor sim`, lockstep, `replay resim`,
+//! `suite`, `report`): [`PositionLaw::step`] gets the time of the sample, the reference at it
+//! (x_D, ẋ_D, ẍ_D), the measurement (pose and wheel speeds) and the interval Δt since the
+//! previous step (from the samples' tick numbers, never the nominal period), and returns the
+//! wheel-speed reference v_d for the velocity loop. [`PositionLaw::resume`] is called after a
+//! gap (the loop was held or restarted); [`PositionLaw::safe_output`] is what the loop sends
+//! when it must stop commanding motion. A law is pure: no clock, no I/O, no allocation in
+//! `step`.
+//!
+//! A law's keys live in its own section `[controller.<name>]`, which its constructor parses
+//! with [`Section`] (an unknown key, a wrong type, NaN or a value outside its range is an error
+//! naming `controller.<name>.<key>`). Adding a law is one file with a [`LawEntry`] and one line
+//! in [`LAWS`]; `controller.law = "<name>"` (or `--controller <name>`) selects it. The guide
+//! is docs/WRITE_A_CONTROLLER.md, the worked example [`crate::pid`].
+
+use crate::{Measured, PositionController, PositionOutput, RefSample};
+use msgs::config::Config;
+
+/// A position (outer-loop) law.
+pub trait PositionLaw: Send {
+    /// One step at the sample of time `t` (s): `r` the reference at `t`, `m` the measurement,
+    /// `dt` the interval since the previous step (s, > 0; the nominal period at the first).
+    fn step(&mut self, t: f64, r: &RefSample, m: &Measured, dt: f64) -> PositionOutput;
+    /// After a gap (the loop was held or restarted): take no difference across it.
+    fn resume(&mut self);
+    /// The wheel-speed reference the loop sends when it must stop commanding motion, rad/s.
+    fn safe_output(&self) -> [f64; 2] {
+        [0.0; 2]
+    }
+}
+
+/// Why a law could not be built from a configuration: one line, naming the key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LawError {
+    /// `controller.law` names no registered law.
+    #[error("controller.law: unknown law `{name}` (known: {known})")]
+    UnknownLaw {
+        /// The name given.
+        name: String,
+        /// The registered names, comma-separated.
+        known: String,
+    },
+    /// A `[controller.<name>]` section that is no registered law's.
+    #[error("controller.{name}: no law of that name takes a section (laws: {known})")]
+    UnknownSection {
+        /// The section's name.
+        name: String,
+        /// The registered names.
+        known: String,
+    },
+    /// A key the law does not have.
+    #[error("{key}: unknown key (allowed: {allowed})")]
+    UnknownKey {
+        /// `controller.<law>.<key>`.
+        key: String,
+        /// The law's keys, comma-separated, or "none".
+        allowed: String,
+    },
+    /// A value of the wrong type, NaN, infinite or out of range.
+    #[error("{key}: {message}")]
+    BadValue {
+        /// `controller.<law>.<key>`.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// What a law's constructor gets: the whole (validated) configuration, for the nominal robot
+/// (`cfg.robot`, its torque limit `cfg.robot.torque_limit_nm`) and the rates, and its section.
+pub struct LawContext<'a> {
+    /// The configuration.
+    pub cfg: &'a Config,
+    /// `[controller.<name>]`.
+    pub section: Section<'a>,
+}
+
+/// A law's section `[controller.<name>]`, read key by key; [`Section::finish`] rejects the
+/// keys no one read.
+pub struct Section<'a> {
+    law: &'static str,
+    table: Option<&'a toml::Table>,
+    read: Vec<&'static str>,
+}
+
+impl<'a> Section<'a> {
+    /// The section `table` of law `law` (None: absent, every key at its default).
+    pub fn new(law: &'static str, table: Option<&'a toml::Table>) -> Section<'a> {
+        Section {
+            law,
+            table,
+            read: Vec::new(),
+        }
+    }
+
+    fn key(&self, key: &str) -> String {
+        format!("controller.{}.{key}", self.law)
+    }
+
+    /// The number at `key` (an integer is taken as a float), `default` when absent; it must be
+    /// finite and pass `ok`, else the error says `must be {what}`.
+    pub fn f64(
+        &mut self,
+        key: &'static str,
+        default: f64,
+        ok: fn(f64) -> bool,
+        what: &str,
+    ) -> Result<f64, LawError> {
+        self.read.push(key);
+        let v = match self.table.and_then(|t| t.get(key)) {
+            None => return Ok(default),
+            Some(toml::Value::Float(x)) => *x,
+            Some(toml::Value::Integer(i)) => *i as f64,
+            Some(other) => {
+                return Err(LawError::BadValue {
+                    key: self.key(key),
+                    message: format!("expected a number, found {}", other.type_str()),
+                })
+            }
+        };
+        if v.is_finite() && ok(v) {
+            Ok(v)
+        } else {
+            Err(LawError::BadValue {
+                key: self.key(key),
+                message: format!("must be {what}, got {v}"),
+            })
+        }
+    }
+
+    /// Rejects every key of the section that was not read.
+    pub fn finish(self) -> Result<(), LawError> {
+        let Some(t) = self.table else {
+            return Ok(());
+        };
+        if let Some(k) = t.keys().find(|k| !self.read.contains(&k.as_str())) {
+            return Err(LawError::UnknownKey {
+                key: self.key(k),
+                allowed: if self.read.is_empty() {
+                    "none".into()
+                } else {
+                    self.read.join(", ")
+                },
+            });
+        }
+        Ok(())
+    }
+}
+
+/// One registered law.
+pub struct LawEntry {
+    /// Its name (`controller.law`, `--controller`, the suite's columns).
+    pub name: &'static str,
+    /// One line for `--help` and the docs.
+    pub summary: &'static str,
+    /// Builds it from a configuration (its section included).
+    pub build: fn(LawContext) -> Result<Box<dyn PositionLaw>, LawError>,
+}
+
+/// Every law, in the order the docs list them. Adding a law: one line here.
+pub const LAWS: &[LawEntry] = &[
+    crate::slip::ENTRY,
+    crate::pid::ENTRY,
+    paper("crab", "the paper's DOB law with the crab-angle advance, hold governor and cusp planner (beyond the paper)"),
+    paper("lookahead", "the paper's DOB position law (24)–(27), look-ahead point as corrected (§7.3)"),
+    paper("switch", "the paper's DOB position law with the switched singularity treatment (SPEC §4)"),
+    paper("smc", "the sliding-mode baseline of SPEC §5 (both loops)"),
+];
+
+const fn paper(name: &'static str, summary: &'static str) -> LawEntry {
+    LawEntry {
+        name,
+        summary,
+        build: build_paper,
+    }
+}
+
+/// The paper's family: `controller.kind`, `controller.outer_mode` and their typed sections
+/// (the configuration has set them to match the name, `msgs::config`).
+fn build_paper(ctx: LawContext) -> Result<Box<dyn PositionLaw>, LawError> {
+    ctx.section.finish()?;
+    Ok(Box::new(PositionController::from_config(ctx.cfg)))
+}
+
+impl PositionLaw for PositionController {
+    /// The paper's laws sample the trajectory themselves (the cusp planner looks ahead on it);
+    /// `r` is the same sample.
+    fn step(&mut self, t: f64, _r: &RefSample, m: &Measured, dt: f64) -> PositionOutput {
+        PositionController::step(self, t, m, dt)
+    }
+
+    fn resume(&mut self) {
+        PositionController::resume(self)
+    }
+}
+
+/// The registered names, comma-separated.
+pub fn known() -> String {
+    LAWS.iter().map(|l| l.name).collect::<Vec<_>>().join(", ")
+}
+
+/// The entry named `name`.
+pub fn find(name: &str) -> Option<&'static LawEntry> {
+    LAWS.iter().find(|l| l.name == name)
+}
+
+/// Builds `cfg`'s law (`controller.law`) from the registry.
+pub fn build(cfg: &Config) -> Result<Box<dyn PositionLaw>, LawError> {
+    build_from(LAWS, cfg)
+}
+
+/// Builds `cfg`'s law from `registry` (a test or a downstream crate can extend [`LAWS`] with
+/// its own entries). Every `[controller.<name>]` section must belong to a law of `registry`.
+pub fn build_from(registry: &[LawEntry], cfg: &Config) -> Result<Box<dyn PositionLaw>, LawError> {
+    let names = || {
+        registry
+            .iter()
+            .map(|l| l.name)
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if let Some(s) = cfg
+        .controller
+        .laws
+        .keys()
+        .find(|s| registry.iter().all(|l| l.name != s.as_str()))
+    {
+        return Err(LawError::UnknownSection {
+            name: s.clone(),
+            known: names(),
+        });
+    }
+    let entry = registry
+        .iter()
+        .find(|l| l.name == cfg.controller.law)
+        .ok_or_else(|| LawError::UnknownLaw {
+            name: cfg.controller.law.clone(),
+            known: names(),
+        })?;
+    (entry.build)(LawContext {
+        cfg,
+        section: Section::new(entry.name, cfg.controller.laws.get(entry.name)),
+    })
+}
+
+/// Checks that `cfg`'s law builds (the loaders call it, so a bad section is a configuration
+/// error before anything runs).
+pub fn check(cfg: &Config) -> Result<(), LawError> {
+    build(cfg).map(|_| ())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg(text: &str) -> Config {
+        Config::from_toml_str(text, "test", &[]).unwrap()
+    }
+
+    #[test]
+    fn every_law_builds_with_its_defaults_and_the_names_are_unique() {
+        for l in LAWS {
+            let c = cfg(&format!("[controller]\nlaw = \"{}\"", l.name));
+            assert!(build(&c).is_ok(), "{}", l.name);
+            assert_eq!(LAWS.iter().filter(|m| m.name == l.name).count(), 1);
+            assert!(find(l.name).is_some());
+        }
+        assert!(find("nope").is_none());
+        assert_eq!(Config::default().controller.law, "slip");
+    }
+
+    #[test]
+    fn errors_name_the_law_the_section_and_the_key() {
+        let e = |text: &str| build(&cfg(text)).err().unwrap().to_string();
+        assert!(e("[controller]\nlaw = \"nope\"")
+            .starts_with("controller.law: unknown law `nope` (known: slip, pid"));
+        assert!(e("[controller.nope]\nx = 1").starts_with("controller.nope: no law of that name"));
+        assert_eq!(
+            e("[controller]\nlaw = \"pid\"\n[controller.pid]\nkp_per_s = 2\nzz = 1"),
+            "controller.pid.zz: unknown key (allowed: lookahead_m, kp_per_s, ki_per_s2, integral_limit_m)"
+        );
+        assert_eq!(
+            e("[controller]\nlaw = \"pid\"\n[controller.pid]\nkp_per_s = -1"),
+            "controller.pid.kp_per_s: must be > 0, got -1"
+        );
+        assert_eq!(
+            e("[controller]\nlaw = \"pid\"\n[controller.pid]\nkp_per_s = \"x\""),
+            "controller.pid.kp_per_s: expected a number, found string"
+        );
+        assert_eq!(
+            e("[controller]\nlaw = \"lookahead\"\n[controller.lookahead]\nl = 1"),
+            "controller.lookahead.l: unknown key (allowed: none)"
+        );
+    }
+
+    #[test]
+    fn kind_and_outer_mode_select_the_paper_family() {
+        let set = |k: &str, v: &str| msgs::config::Override {
+            key: k.into(),
+            value: v.into(),
+        };
+        let c =
+            Config::from_toml_str("", "t", &[set("controller.outer_mode", "lookahead")]).unwrap();
+        assert_eq!(c.controller.law, "lookahead");
+        let c = Config::from_toml_str("", "t", &[set("controller.kind", "smc")]).unwrap();
+        assert_eq!(
+            (c.controller.law.as_str(), c.controller.kind),
+            ("smc", msgs::config::ControllerKind::Smc)
+        );
+        let c = Config::from_toml_str("", "t", &[set("controller.law", "lookahead")]).unwrap();
+        assert_eq!(c.controller.outer_mode, msgs::config::OuterMode::Lookahead);
+        let c = cfg("[controller]\nkind = \"dob\"\nouter_mode = \"switch\"");
+        assert_eq!(c.controller.law, "switch");
+        // A section round-trips through the resolved configuration children are handed.
+        let c = cfg("[controller]\nlaw = \"pid\"\n[controller.pid]\nkp_per_s = 3.0");
+        let back = Config::from_toml_str(&c.to_toml(), "t", &[]).unwrap();
+        assert_eq!(back, c);
+        assert!(build(&back).is_ok());
+    }
+}
