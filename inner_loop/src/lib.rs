@@ -94,7 +94,15 @@ pub struct DobVelocity {
     observer: DisturbanceObserver,
     /// (20)'s known drift of e_v over the step that started at the previous sample.
     drift: [f64; 2],
+    /// The previous step's reference, rad/s.
+    v_d_prev: [f64; 2],
+    /// Steps after a restart in which a jump of the reference is not taken as a disturbance.
+    settling: u8,
 }
+
+/// Steps after [`DobVelocity::resume`] whose reference jumps are rebased: the first step after
+/// a stall may run on the held (stale) reference and the next on the fresh one.
+const RESTART_STEPS: u8 = 2;
 
 impl DobVelocity {
     /// Gains C1, L1 (1/s), nominal parameters and an optional torque limit (N·m).
@@ -105,13 +113,21 @@ impl DobVelocity {
             torque_limit,
             observer: DisturbanceObserver::new(l1),
             drift: [0.0; 2],
+            v_d_prev: [0.0; 2],
+            settling: 0,
         }
     }
 
     /// After a gap (see [`gate`]): keeps d̂_v, restarts the observer's differences from the next
-    /// sample.
+    /// sample, and for [`RESTART_STEPS`] steps takes a jump of the reference as known, not as a
+    /// disturbance. Deviation from (20): there e_v = v − v_d, so a step of v_d is a step of e_v
+    /// and enters d̂_v as K·Δv_d; after a stall the reference jumps from the held one (or the
+    /// stale-reference stop) to the fresh one, and that impulse (measured: −490 and −660 N·m
+    /// one tick after a 100 ms stall on the oval, the robot thrown 0.6 m off) is not a
+    /// disturbance of the plant.
     pub fn resume(&mut self) {
         self.observer.resume();
+        self.settling = RESTART_STEPS;
     }
 
     /// One step: measured wheel speeds `v`, reference `v_d` (rad/s), and `dt` (s), the time
@@ -120,6 +136,13 @@ impl DobVelocity {
         let v = Vector2::from(v);
         let e = v - Vector2::from(v_d);
         let nd = &self.nominal;
+        if self.settling > 0 {
+            self.settling -= 1;
+            // The previous error as if measured against this reference (see `resume`).
+            let jump = [v_d[0] - self.v_d_prev[0], v_d[1] - self.v_d_prev[1]];
+            self.observer.shift_error([-jump[0], -jump[1]]);
+        }
+        self.v_d_prev = v_d;
         // d̂_v = z_v + K e_v, the discretisation of (20) (SPEC §3, msgs::observer); 0 at first.
         let d_hat = Vector2::from(self.observer.estimate(e.into(), dt, self.drift));
         let b = nd.b(&v);

@@ -137,6 +137,16 @@ impl DisturbanceObserver {
         }
     }
 
+    /// Moves the last sample of the error by `delta` (nothing without one), so that the next
+    /// difference does not see a change of the error that is known not to be a disturbance
+    /// (a reference that jumped at a restart).
+    pub fn shift_error(&mut self, delta: [f64; 2]) {
+        if let Memory::Sample(p) = &mut self.memory {
+            p.e[0] += delta[0];
+            p.e[1] += delta[1];
+        }
+    }
+
     /// Forgets everything: the next estimate is 0 again.
     pub fn reset(&mut self) {
         self.memory = Memory::Empty;
@@ -146,6 +156,22 @@ impl DisturbanceObserver {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `shift_error` moves the last sample: the next difference is taken from the moved one.
+    #[test]
+    fn shift_error_moves_the_difference_base() {
+        let mut o = DisturbanceObserver::new(100.0);
+        o.shift_error([1.0, 1.0]);
+        assert_eq!(o.estimate([1.0, 2.0], 0.01, [0.0; 2]), [0.0; 2]);
+        let mut p = o;
+        o.shift_error([0.5, -0.25]);
+        let a = o.estimate([1.5, 2.0], 0.01, [0.0; 2]);
+        let b = p.estimate([1.5 - 0.5, 2.0 + 0.25], 0.01, [0.0; 2]);
+        assert_eq!(a, b);
+        assert_eq!(a, [0.0, 0.0]);
+        let c = p.estimate([2.0, 2.25], 0.01, [0.0; 2]);
+        assert!(c[0] > 0.0 && c[1] == 0.0, "{c:?}");
+    }
 
     /// `shift` moves the estimate held or last given, and the recurrence goes on from there;
     /// before the first sample there is nothing to shift.

@@ -261,6 +261,8 @@ pub struct SlipLaw {
     theta_ref: Option<(f64, f64, [f64; 2])>,
     /// Drive direction s = ±1.
     s: f64,
+    /// After a gap: the old θ_r, next to which the next step restarts θ_r at the measurement.
+    rebase_heading: Option<f64>,
     /// The previous v_d (rate limit).
     v_prev: Option<[f64; 2]>,
 }
@@ -304,6 +306,7 @@ impl SlipLaw {
             lead_s: 0.0,
             theta_ref: None,
             s: 1.0,
+            rebase_heading: None,
             v_prev: None,
         }
     }
@@ -330,6 +333,13 @@ impl SlipLaw {
     /// After a gap: the next step takes no difference across it (the estimate keeps its value,
     /// its rate is dropped), and the rate limit restarts from the measured wheel speeds.
     pub fn resume(&mut self) {
+        // The heading reference restarts from the heading measured at the next step (unwrapped
+        // next to the old one, the drive direction kept): during a gap the slip turns the
+        // robot (measured: 0.6 rad in 250 ms on the oval), and a reference left where it was
+        // would make the law swing the robot back against its own motion.
+        if let Some((th, _, _)) = self.theta_ref {
+            self.rebase_heading = Some(th);
+        }
         self.prev = None;
         for e in &mut self.est {
             e.rate = 0.0;
@@ -431,6 +441,9 @@ impl SlipLaw {
         // rate of the previous step over Δt.
         // The drive starts forward (the branch rule below reverses it where the reference is
         // slow and the backward branch is the nearer).
+        if let Some(old) = self.rebase_heading.take() {
+            self.theta_ref = Some((old + wrap(theta - old), 0.0, [ct, st]));
+        }
         let (mut th_r, rate_prev, mut u_r) = self.theta_ref.unwrap_or_else(|| {
             self.s = 1.0;
             (theta, 0.0, [ct, st])

@@ -9,19 +9,22 @@ use supervisor::metrics::Metrics;
 use supervisor::sim::{simulate, Simulator};
 use supervisor::trace::TraceRow;
 
-/// `crab` is the default outer mode (issue 8), with the cusp planner on (built only under a
-/// torque limit); the shipped heart file says the same.
+/// `slip` is the default law; `crab` stays the paper family's default outer mode (issue 8),
+/// with the cusp planner on (built only under a torque limit); the shipped heart file says the
+/// same.
 #[test]
-fn crab_is_the_default() {
+fn crab_is_the_default_outer_mode_and_slip_the_default_law() {
     use msgs::config::OuterMode;
     for c in [config(&[]), Config::default()] {
         assert_eq!(c.controller.outer_mode, OuterMode::Crab);
+        assert_eq!(c.controller.law, "slip");
         assert!(c.controller.cusp.enabled);
     }
     let heart = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/heart.toml");
     let text = std::fs::read_to_string(&heart).expect("config/heart.toml");
     let c = Config::from_toml_str(&text, "heart.toml", &[]).expect("heart.toml loads");
     assert_eq!(c.controller.outer_mode, OuterMode::Crab);
+    assert_eq!(c.controller.law, "slip");
 }
 
 /// `supervisor sim`'s trace of the default configuration with these keys set.
