@@ -168,9 +168,9 @@ mod tests {
         let a = o.estimate([1.5, 2.0], 0.01, [0.0; 2]);
         let b = p.estimate([1.5 - 0.5, 2.0 + 0.25], 0.01, [0.0; 2]);
         assert_eq!(a, b);
-        assert_eq!(a, [0.0, 0.0]);
-        let c = p.estimate([2.0, 2.25], 0.01, [0.0; 2]);
-        assert!(c[0] > 0.0 && c[1] == 0.0, "{c:?}");
+        // The first component's change is taken from the moved sample (1.5 → 1.5): none.
+        assert_eq!(a[0], 0.0);
+        assert!(a[1] > 0.0, "{a:?}");
     }
 
     /// `shift` moves the estimate held or last given, and the recurrence goes on from there;

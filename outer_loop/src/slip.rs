@@ -164,7 +164,7 @@ fn wrap(x: f64) -> f64 {
         x
     } else if x > PI && x <= 3.0 * PI {
         x - TAU
-    } else if x < -PI && x >= -3.0 * PI {
+    } else if (-3.0 * PI..-PI).contains(&x) {
         x + TAU
     } else {
         x - TAU * (x / TAU).round()
@@ -229,6 +229,9 @@ fn root_cold(x: f64) -> f64 {
 /// the (small) heading change, which costs a few multiplications instead of a sin_cos.
 const TRIG_REFRESH: u32 = 250;
 
+/// The previous sample: pose, wheel speeds, and (sin θ, cos θ) of its heading.
+type PrevSample = ([f64; 3], [f64; 2], (f64, f64));
+
 /// The law's state.
 #[derive(Debug, Clone, Copy)]
 pub struct SlipLaw {
@@ -247,7 +250,7 @@ pub struct SlipLaw {
     cos_margin: f64,
     sin_margin: f64,
     /// Previous sample: pose, wheel speeds, and (sin θ, cos θ) of its heading.
-    prev: Option<([f64; 3], [f64; 2], (f64, f64))>,
+    prev: Option<PrevSample>,
     /// Samples since (sin θ, cos θ) were last taken from libm.
     trig_age: u32,
     /// γ̄ (m/s), η̇ (m/s), γ_ω (rad/s).
@@ -773,8 +776,10 @@ mod tests {
     #[test]
     fn off_to_the_right_it_turns_left_and_drives_forward() {
         let rp = robot();
-        let mut p = SlipParams::default();
-        p.wheel_accel_max = 1e9;
+        let p = SlipParams {
+            wheel_accel_max: 1e9,
+            ..Default::default()
+        };
         let mut law = SlipLaw::new(&rp, None, p);
         let r = RefSample {
             p: [0.0, 0.0],

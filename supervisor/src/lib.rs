@@ -1,6 +1,6 @@
 //! `supervisor` library: everything the user-facing binary does that is worth testing on its
 //! own: configuration loading, the in-process simulator, metrics, traces, the reproduction
-//! report and its figures.
+//! report and its figures, the path suite.
 
 pub mod bus;
 pub mod config_file;
@@ -18,6 +18,7 @@ pub mod report;
 pub mod scene;
 pub mod sim;
 pub mod stack;
+pub mod suite;
 pub mod summary;
 pub mod trace;
 

@@ -44,6 +44,10 @@ enum Command {
     Latency(commands::latency::LatencyArgs),
     /// Paths: `path check FILE|NAME` says whether the robot can follow one (SPEC §8).
     Path(commands::path::PathArgs),
+    /// Every position law on a table of 14 paths at several torque limits, with a 100 ms stall
+    /// of the velocity loop in each: a table judged against the targets on the feasible paths
+    /// (exit 1 iff the first law misses one), suite.md, suite.json and a figure per path.
+    Suite(commands::suite::SuiteArgs),
 }
 
 /// Options that choose and adjust the configuration; shared by every command that runs.
@@ -105,6 +109,7 @@ fn main() -> ExitCode {
         Command::Faults(a) => commands::faults::run(a),
         Command::Latency(a) => commands::latency::run(a),
         Command::Path(a) => commands::path::run(a),
+        Command::Suite(a) => commands::suite::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

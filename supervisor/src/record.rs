@@ -1043,7 +1043,7 @@ fn claim_unique(base: &std::path::Path) -> PathBuf {
 }
 
 /// Days since 1970-01-01 → (year, month, day) (H. Hinnant's `civil_from_days`).
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
+pub(crate) fn civil_from_days(z: i64) -> (i64, u32, u32) {
     let z = z + 719_468;
     let era = z.div_euclid(146_097);
     let doe = z.rem_euclid(146_097);

@@ -203,6 +203,8 @@ pub struct Simulator {
     pending_ref: Option<RefSample>,
     /// Plans whose v_d replaces the position law's where they span ([`Simulator::with_plans`]).
     plans: Option<PlanFollower>,
+    /// With [`Simulator::timing_outer_steps`]: the wall time of every position-law step, ns.
+    outer_step_ns: Option<Vec<u32>>,
 }
 
 impl Simulator {
@@ -237,7 +239,22 @@ impl Simulator {
             stalls: Vec::new(),
             pending_ref: None,
             plans: None,
+            outer_step_ns: None,
         }
+    }
+
+    /// The same run, measuring the wall time of every position-law step (`PositionLaw::step`
+    /// alone, with `std::time::Instant`; read by [`Simulator::outer_step_ns`]). For `supervisor
+    /// suite`'s compute column: the simulated run is the same bit for bit, only slower.
+    pub fn timing_outer_steps(mut self) -> Simulator {
+        self.outer_step_ns = Some(Vec::with_capacity(self.cfg.ticks().min(1 << 20) as usize));
+        self
+    }
+
+    /// The wall times of the position-law steps so far, ns, in step order (empty unless
+    /// [`Simulator::timing_outer_steps`]); a step longer than `u32::MAX` ns is saturated.
+    pub fn outer_step_ns(&self) -> &[u32] {
+        self.outer_step_ns.as_deref().unwrap_or(&[])
     }
 
     /// The same run with the position law's v_d replaced, wherever one of `plans` spans the
@@ -299,7 +316,15 @@ impl Simulator {
             wheel_speed: [s.w_r, s.w_l],
         };
         let r = self.trajectory.sample(t);
-        let mut o = self.outer.step(t, &r, &m, step.dt);
+        let mut o = match &mut self.outer_step_ns {
+            None => self.outer.step(t, &r, &m, step.dt),
+            Some(ns) => {
+                let start = std::time::Instant::now();
+                let o = self.outer.step(t, &r, &m, step.dt);
+                ns.push(u32::try_from(start.elapsed().as_nanos()).unwrap_or(u32::MAX));
+                o
+            }
+        };
         if let Some(v) = self.plans.as_ref().and_then(|p| p.v_d(t, m.pose)) {
             o.v_d = v;
         }

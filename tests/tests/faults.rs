@@ -463,8 +463,9 @@ fn a_host_stall_in_the_reference_run_sends_it_for_a_second_attempt() {
 }
 
 /// `faults --emulate` as a user runs it: the quick campaign's velocity-loop case at 20 phases,
-/// on the simulator. The default law (`crab`) and the paper's (`lookahead`) pass every phase
-/// (exit 0); under a motor's 20 N·m `crab` fails five, where the way back is torque-limited and
+/// on the simulator. `crab` and the paper's (`lookahead`) pass every phase (exit 0); under a
+/// motor's 20 N·m `crab` fails four (five before the velocity loop stopped taking the
+/// reference's jump at a restart as a disturbance), where the way back is torque-limited and
 /// longer than the 12 s runs (exit 1; the table says 15/20 and names the cases left to the real
 /// stack).
 #[test]
@@ -476,7 +477,7 @@ fn the_emulated_campaign_judges_every_phase() {
     let j = quick_emulation_passes(&[]);
     assert_eq!(j["runs_failed"], 0, "{j}");
     assert_eq!(j["outer_mode"], "crab", "{j}");
-    let j = quick_emulation_passes(&["--set", "controller.outer_mode=lookahead"]);
+    let j = quick_emulation_passes(&["--controller", "lookahead"]);
     assert_eq!(j["outer_mode"], "lookahead", "{j}");
     let o = supervisor()
         .args([
@@ -492,14 +493,14 @@ fn the_emulated_campaign_judges_every_phase() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(1), "{out}");
     assert!(
-        out.contains("SIGSTOP inner_loop 250 ms ×3") && out.contains("15/20"),
+        out.contains("SIGSTOP inner_loop 250 ms ×3") && out.contains("16/20"),
         "{out}"
     );
     assert!(
         out.contains("not emulated") && out.contains("kill-supervisor"),
         "{out}"
     );
-    assert!(String::from_utf8_lossy(&o.stderr).contains("5 of 20 emulated runs failed"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("4 of 20 emulated runs failed"));
 }
 
 /// `faults --emulate --quick --scenario heart`: the heart's quick runs are 30 s (its approach
@@ -569,7 +570,11 @@ fn an_emulated_campaign_of_the_slip_law() {
 fn quick_emulation_passes(args: &[&str]) -> serde_json::Value {
     let o = supervisor()
         .args(["faults", "--emulate", "--quick", "--json"])
-        .args(CRAB)
+        .args(if args.contains(&"--controller") {
+            &[][..]
+        } else {
+            &CRAB[..]
+        })
         .args(args)
         .output()
         .expect("spawn supervisor faults --emulate");

@@ -78,8 +78,7 @@ fn config(extra: &[(&str, &str)]) -> Config {
 fn run(cfg: &Config, law: Box<dyn PositionLaw>) -> Vec<TraceRow> {
     let mut sim = Simulator::with_law(cfg, law);
     let mut rows = Vec::new();
-    sim.run(|r| rows.push(r.row()))
-        .expect("the run completes");
+    sim.run(|r| rows.push(r.row())).expect("the run completes");
     rows
 }
 

@@ -226,3 +226,39 @@ fn every_compared_output_field_is_named_when_altered() {
         let _ = std::fs::remove_file(&altered);
     }
 }
+
+/// A path from a CSV file goes into the log as its samples: with the file gone, the log alone
+/// re-simulates bit for bit (`run --clock lockstep` through the real processes, then `resim`),
+/// and the log holds the path's samples as an attachment that parses back to the same path.
+#[test]
+fn a_csv_path_round_trips_through_a_log_without_the_file() {
+    let _one = stack_tests::stack_support::one_stack_at_a_time();
+    let dir = scratch("resim-csv-path");
+    let csv = dir.join("arc.csv");
+    let mut text = String::from("t,x,y\n");
+    for k in 0..=40 {
+        let t = k as f64 * 0.1;
+        text += &format!("{t},{},{}\n", 2.0 * (0.6 * t).cos(), 2.0 * (0.6 * t).sin());
+    }
+    std::fs::write(&csv, &text).unwrap();
+    let log = dir.join("csv.mcap");
+    let o = supervisor()
+        .args(["run", "--clock", "lockstep", "--duration", "3", "--path"])
+        .arg(&csv)
+        .arg("--out")
+        .arg(&log)
+        .output()
+        .expect("spawn supervisor run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::remove_file(&csv).unwrap();
+    let r = resim::resim(&log).expect("resim from the log alone");
+    assert!(r.first.is_none(), "differs: {:?}", r.first);
+    assert_eq!(r.outer_steps, 750);
+    let o = supervisor()
+        .args(["replay", "info", "--json"])
+        .arg(&log)
+        .output()
+        .expect("spawn replay info");
+    let info = String::from_utf8_lossy(&o.stdout);
+    assert!(info.contains("path.csv"), "{info}");
+}

@@ -9,6 +9,7 @@ pub mod replay;
 pub mod report;
 pub mod run;
 pub mod sim;
+pub mod suite;
 
 /// Prints SPEC §8's warning for a path that is not feasible at the configured limit (the run
 /// goes ahead). The paper's oval and heart are left out: they sit at the slip's edge by design
