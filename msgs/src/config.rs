@@ -1005,11 +1005,13 @@ fn select_law(table: &mut toml::Table, overrides: &[Override]) {
     }
     let text = |v: Option<&toml::Value>| v.and_then(|v| v.as_str()).map(str::to_string);
     if !ctl.contains_key("law") && (ctl.contains_key("kind") || ctl.contains_key("outer_mode")) {
+        // Derived from them: `kind` and `outer_mode` stay as given (and are validated as such).
         let law = match text(ctl.get("kind")).as_deref() {
             Some("smc") => "smc".to_string(),
             _ => text(ctl.get("outer_mode")).unwrap_or_else(|| "crab".into()),
         };
         ctl.insert("law".into(), toml::Value::String(law));
+        return;
     }
     match text(ctl.get("law")).as_deref() {
         Some("smc") => {

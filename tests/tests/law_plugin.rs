@@ -10,7 +10,8 @@ use supervisor::metrics::Metrics;
 use supervisor::sim::Simulator;
 use supervisor::trace::TraceRow;
 
-/// Feedforward plus a proportional pull on the point `l` ahead of M: textbook, no slip model.
+/// Feedforward plus a proportional pull of the point `l` ahead of M to the point `l` ahead of D
+/// along the reference (so that M itself is brought onto D): textbook, no slip model.
 struct AheadP {
     l: f64,
     k: f64,
@@ -22,8 +23,20 @@ impl PositionLaw for AheadP {
     fn step(&mut self, _t: f64, r: &RefSample, m: &Measured, _dt: f64) -> PositionOutput {
         let (s, c) = m.pose[2].sin_cos();
         let p = [m.pose[0] + self.l * c, m.pose[1] + self.l * s];
-        let e = [r.p[0] - p[0], r.p[1] - p[1]];
-        let pd = [r.v[0] + self.k * e[0], r.v[1] + self.k * e[1]];
+        let speed = r.v[0].hypot(r.v[1]).max(1e-9);
+        let u = [r.v[0] / speed, r.v[1] / speed];
+        let along = u[0] * r.a[0] + u[1] * r.a[1];
+        // D' = D + l·u and its rate D + l·(ẍ_D − (u·ẍ_D)u)/|ẋ_D|.
+        let target = [r.p[0] + self.l * u[0], r.p[1] + self.l * u[1]];
+        let du = [
+            (r.a[0] - along * u[0]) / speed,
+            (r.a[1] - along * u[1]) / speed,
+        ];
+        let e = [target[0] - p[0], target[1] - p[1]];
+        let pd = [
+            r.v[0] + self.l * du[0] + self.k * e[0],
+            r.v[1] + self.l * du[1] + self.k * e[1],
+        ];
         let fwd = c * pd[0] + s * pd[1];
         let yaw = (-s * pd[0] + c * pd[1]) / self.l;
         PositionOutput {
