@@ -29,34 +29,26 @@ pub struct DynamicsCoeffs {
 impl DynamicsCoeffs {
     /// Evaluates SPEC §1 for the given parameters.
     pub fn new(p: &RobotParams) -> Self {
-        let RobotParams {
-            m_g,
-            m_w,
-            i_g,
-            i_w,
-            i_d,
-            a,
-            b,
-            r,
-            ..
-        } = *p;
-        let r2 = r * r;
-        let b2 = b * b;
-        let a2 = a * a;
-        let rot = i_g + 2.0 * i_d;
+        // SPEC §1 is evaluated once, in `paths::check::Dynamics::of` (the feasibility check
+        // needs it too, and `paths` cannot see this crate).
+        let d = paths::check::Dynamics::of(&paths::check::Robot {
+            m_g: p.m_g,
+            m_w: p.m_w,
+            i_g: p.i_g,
+            i_w: p.i_w,
+            i_d: p.i_d,
+            a: p.a,
+            b: p.b,
+            r: p.r,
+        });
         DynamicsCoeffs {
-            // m11 = mG(r²/4 + a²r²/(4b²)) + r²/(4b²)(IG + 2ID) + 2 mw r² + Iw   (§7.1)
-            m11: m_g * (r2 / 4.0 + a2 * r2 / (4.0 * b2))
-                + r2 / (4.0 * b2) * rot
-                + 2.0 * m_w * r2
-                + i_w,
-            // m12 = mG(r²/4 − a²r²/(4b²)) − r²/(4b²)(IG + 2ID)
-            m12: m_g * (r2 / 4.0 - a2 * r2 / (4.0 * b2)) - r2 / (4.0 * b2) * rot,
-            b_coeff: m_g * r2 / (2.0 * b),
-            q1: m_g * r / 4.0 * (1.0 + a2 / b2) + r / (4.0 * b) * rot,
-            q2: m_g * r / 4.0 * (1.0 - a2 / b2) - r / (4.0 * b) * rot,
-            c_coeff: m_g * r / 2.0,
-            g_coeff: m_g * a * r / (2.0 * b),
+            m11: d.m11,
+            m12: d.m12,
+            b_coeff: d.b_coeff,
+            q1: d.q1,
+            q2: d.q2,
+            c_coeff: d.c_coeff,
+            g_coeff: d.g_coeff,
         }
     }
 

@@ -79,7 +79,8 @@ impl Robot {
 }
 
 impl Dynamics {
-    /// The coefficients of (2) for `robot` (SPEC §1, with m₁₁'s a² of correction §7.1).
+    /// The coefficients of (2) for `robot` (SPEC §1, with m₁₁'s a² of correction §7.1). The
+    /// one evaluation of SPEC §1 in the workspace: `msgs::robot::DynamicsCoeffs` is this.
     pub fn of(robot: &Robot) -> Dynamics {
         let Robot {
             m_g,
@@ -91,17 +92,21 @@ impl Dynamics {
             b,
             r,
         } = *robot;
-        let inertia = i_g + 2.0 * i_d;
-        let ab = a * a / (b * b);
+        let r2 = r * r;
+        let b2 = b * b;
+        let a2 = a * a;
+        let rot = i_g + 2.0 * i_d;
         Dynamics {
-            m11: m_g * (r * r / 4.0 + ab * r * r / 4.0)
-                + r * r / (4.0 * b * b) * inertia
-                + 2.0 * m_w * r * r
+            // m11 = mG(r²/4 + a²r²/(4b²)) + r²/(4b²)(IG + 2ID) + 2 mw r² + Iw   (§7.1)
+            m11: m_g * (r2 / 4.0 + a2 * r2 / (4.0 * b2))
+                + r2 / (4.0 * b2) * rot
+                + 2.0 * m_w * r2
                 + i_w,
-            m12: m_g * (r * r / 4.0 - ab * r * r / 4.0) - r * r / (4.0 * b * b) * inertia,
-            b_coeff: m_g * r * r / (2.0 * b),
-            q1: m_g * r / 4.0 * (1.0 + ab) + r / (4.0 * b) * inertia,
-            q2: m_g * r / 4.0 * (1.0 - ab) - r / (4.0 * b) * inertia,
+            // m12 = mG(r²/4 − a²r²/(4b²)) − r²/(4b²)(IG + 2ID)
+            m12: m_g * (r2 / 4.0 - a2 * r2 / (4.0 * b2)) - r2 / (4.0 * b2) * rot,
+            b_coeff: m_g * r2 / (2.0 * b),
+            q1: m_g * r / 4.0 * (1.0 + a2 / b2) + r / (4.0 * b) * rot,
+            q2: m_g * r / 4.0 * (1.0 - a2 / b2) - r / (4.0 * b) * rot,
             c_coeff: m_g * r / 2.0,
             g_coeff: m_g * a * r / (2.0 * b),
             r,

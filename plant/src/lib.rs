@@ -286,7 +286,7 @@ mod tests {
         assert!((lo - 0.3025).abs() < 1e-9 && (hi - 0.7525).abs() < 1e-9);
     }
 
-    /// Backward drive is unstable in yaw (README, `faults --emulate`: why the heart at 20 N·m
+    /// Backward drive is unstable in yaw (docs/CONTROLLERS.md, `faults --emulate`: why the heart at 20 N·m
     /// diverges after stalls). Linearised about equal wheel speeds V, unforced and without slip,
     /// the B·v term of (2) gives the differential mode (1, −1) the eigenvalue
     /// λ = −c·r·V / (b·(m11 − m12)), c = mG r²/(2b): with the plant's masses (×1.2) +10 s⁻¹ at

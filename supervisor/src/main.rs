@@ -74,7 +74,7 @@ pub struct ConfigArgs {
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
     /// Override one key, applied before validation (repeatable), e.g. `plant.slip_scale=0`.
-    /// Every key is listed in config/oval.toml and the README.
+    /// Every key is listed in config/oval.toml and docs/CLI.md.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
 }
