@@ -14,6 +14,8 @@ pub struct SimSummary {
     pub controller: &'static str,
     /// `lookahead` | `switch`.
     pub outer_mode: &'static str,
+    /// `controller.law`: the position law that ran.
+    pub law: String,
     /// Simulated duration, s.
     pub duration_s: f64,
     /// Plant ticks run.
@@ -38,6 +40,7 @@ impl SimSummary {
             scenario: cfg.scenario.path.clone(),
             controller: cfg.controller.kind.name(),
             outer_mode: cfg.controller.outer_mode.name(),
+            law: cfg.controller.law.clone(),
             duration_s,
             ticks,
             wall_s,
@@ -52,10 +55,10 @@ impl SimSummary {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{} / {} ({}): {:.1} s simulated in {} ticks, {:.3} s wall ({:.0}x real time)",
+            "{} / {} (velocity {}): {:.1} s simulated in {} ticks, {:.3} s wall ({:.0}x real time)",
             self.scenario,
+            self.law,
             self.controller,
-            self.outer_mode,
             self.duration_s,
             self.ticks,
             self.wall_s,

@@ -72,6 +72,8 @@ pub struct EmulatedCampaign {
     pub controller: String,
     /// Outer mode.
     pub outer_mode: String,
+    /// `controller.law`: the position law that ran.
+    pub law: String,
     /// Torque limit, N·m (None: unlimited).
     pub torque_limit_nm: Option<f64>,
     /// Run length, s.
@@ -215,6 +217,7 @@ pub fn emulate(
         scenario: cfg.scenario.path.as_str().to_string(),
         controller: cfg.controller.kind.name().to_string(),
         outer_mode: cfg.controller.outer_mode.name().to_string(),
+        law: cfg.controller.law.clone(),
         torque_limit_nm: cfg.robot.torque_limit_nm,
         duration_s: end,
         reference_tracking_mean_m: clean,
@@ -238,11 +241,11 @@ impl EmulatedCampaign {
     pub fn table(&self) -> String {
         let mm = |m: f64| m * 1000.0;
         let mut s = format!(
-            "emulated campaign (sim --stall): {} / {} / {}, {}, {} s runs, each case at {} phases {} ms apart\n\
+            "emulated campaign (sim --stall): {} / law {} / velocity {}, {}, {} s runs, each case at {} phases {} ms apart\n\
              reference tracking mean {:.2} mm (the steady window without ±2 s of the cusps); a run passes with no divergence and a tracking mean within {:.2} mm of it\n\n",
             self.scenario,
+            self.law,
             self.controller,
-            self.outer_mode,
             match self.torque_limit_nm {
                 Some(t) => format!("torque limit {t} N·m"),
                 None => "no torque limit".to_string(),

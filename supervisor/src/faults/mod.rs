@@ -127,6 +127,8 @@ pub struct Campaign {
     pub controller: String,
     /// `controller.outer_mode` (`crab` by default).
     pub outer_mode: String,
+    /// `controller.law`: the position law that ran.
+    pub law: String,
     /// `robot.torque_limit_nm`, if any.
     pub torque_limit_nm: Option<f64>,
     /// Run length of each case, s.
@@ -580,6 +582,7 @@ impl CampaignOptions {
             scenario: self.cfg.scenario.path.as_str().into(),
             controller: self.cfg.controller.kind.name().into(),
             outer_mode: self.cfg.controller.outer_mode.name().into(),
+            law: self.cfg.controller.law.clone(),
             torque_limit_nm: self.cfg.robot.torque_limit_nm,
             duration_s: self.cfg.duration_s(),
             load_tool: load_tool(),
@@ -597,10 +600,10 @@ impl Campaign {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "fault campaign: {} / {} / {}, {}, {} s per run, load by {}",
+            "fault campaign: {} / law {} / velocity {}, {}, {} s per run, load by {}",
             self.scenario,
+            self.law,
             self.controller,
-            self.outer_mode,
             match self.torque_limit_nm {
                 Some(t) => format!("torque limit {t} N·m"),
                 None => "no torque limit".into(),
