@@ -37,9 +37,12 @@ pub struct Pid {
 fn build(mut ctx: LawContext) -> Result<Box<dyn PositionLaw>, LawError> {
     let s = &mut ctx.section;
     let l = s.f64("lookahead_m", 0.1, |x| x > 0.0, "> 0")?;
-    let kp = s.f64("kp_per_s", 2.0, |x| x > 0.0, "> 0")?;
-    let ki = s.f64("ki_per_s2", 0.5, |x| x >= 0.0, ">= 0")?;
-    let i_max = s.f64("integral_limit_m", 0.5, |x| x >= 0.0, ">= 0")?;
+    // The slip is a 1 rad/s sinusoid of up to 1 m/s and a PI only attenuates it by its loop gain
+    // there: the gains are as high as keep every path of `supervisor suite` that is feasible
+    // at 20 N·m from diverging (10 and 25 lost two of them).
+    let kp = s.f64("kp_per_s", 6.0, |x| x > 0.0, "> 0")?;
+    let ki = s.f64("ki_per_s2", 10.0, |x| x >= 0.0, ">= 0")?;
+    let i_max = s.f64("integral_limit_m", 1.0, |x| x >= 0.0, ">= 0")?;
     ctx.section.finish()?;
     let robot = &ctx.cfg.robot;
     Ok(Box::new(Pid {
