@@ -8,6 +8,10 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
 use supervisor::report::{self, ReportError};
+use supervisor::suite;
+
+/// The laws of REPRODUCTION.md's suite section: the default, and the paper family's two.
+const SUITE_LAWS: [&str; 3] = ["slip", "crab", "lookahead"];
 
 #[derive(Args)]
 pub struct ReportArgs {
@@ -66,6 +70,38 @@ pub fn run(a: &ReportArgs) -> Result<(), Failure> {
     let written = report::write_report(&a.out, &outcomes, &command, wall_s, a.quick);
     spinner.finish_and_clear();
     let files = written.map_err(|e| Failure::Run(e.to_string()))?;
+    // The last section: the path suite (`supervisor suite`), the default law beside the
+    // paper family's on paths beyond the paper's two.
+    let suite_plan = if a.quick {
+        suite::Plan::quick(
+            SUITE_LAWS.map(String::from).to_vec(),
+            suite::QUICK_LIMITS.to_vec(),
+        )
+    } else {
+        suite::Plan::full(
+            SUITE_LAWS.map(String::from).to_vec(),
+            suite::DEFAULT_LIMITS.to_vec(),
+        )
+    };
+    let suite_base = suite::Base {
+        file: a.config.config.clone(),
+        sets: a.config.sets.clone(),
+    };
+    let suite_start = Instant::now();
+    let runs =
+        suite::run(&suite_plan, &suite_base, || {}).map_err(|e| Failure::Run(e.to_string()))?;
+    let summary = suite::Summary::new(
+        command.clone(),
+        suite_plan,
+        rayon::current_num_threads(),
+        suite_start.elapsed().as_secs_f64(),
+        runs.iter().map(|r| r.result.clone()).collect(),
+    );
+    let mut md = std::fs::read_to_string(&files.markdown)
+        .map_err(|e| Failure::Run(format!("{}: {e}", files.markdown.display())))?;
+    md.push_str(&report::suite_section(&summary));
+    std::fs::write(&files.markdown, md)
+        .map_err(|e| Failure::Run(format!("{}: {e}", files.markdown.display())))?;
     let diverged = outcomes.iter().filter(|o| !o.ok()).count();
     eprintln!(
         "supervisor: {} runs in {wall_s:.1} s ({diverged} diverged, reported as results); wrote {} and {} figures",

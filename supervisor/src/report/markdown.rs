@@ -122,6 +122,25 @@ pub fn write_report(
     })
 }
 
+/// The last section: the path suite of `supervisor suite` (`summary`), its table at every
+/// limit, as Markdown to append to REPRODUCTION.md.
+pub fn suite_section(summary: &crate::suite::Summary) -> String {
+    let body = summary.markdown();
+    let body = body
+        .strip_prefix("# Path suite\n")
+        .unwrap_or(&body)
+        .trim_start();
+    format!(
+        "\n## 8. Beyond the paper: the path suite\n\nThe default law `slip` beside the paper family's \
+         `crab` and `lookahead` on {} paths (SPEC §8 decides which count at each limit), run by \
+         `supervisor report` exactly as `supervisor suite --controller {}` runs them (the p99 \
+         compute column is measured, so it varies from run to run; everything else is \
+         deterministic).\n\n{body}",
+        crate::suite::PATHS.len(),
+        summary.plan.controllers.join(",")
+    )
+}
+
 /// Title, how the file was made, the source.
 fn header(w: &mut String, runs: usize, command: &str, wall_s: f64, quick: bool) {
     let _ = writeln!(w, "# Reproduction report\n");
@@ -147,11 +166,12 @@ fn header(w: &mut String, runs: usize, command: &str, wall_s: f64, quick: bool) 
          configuration given to the command (default: the embedded `config/oval.toml`), with \
          only the keys named in each table changed; every case starts from the paper's outer \
          mode, `controller.outer_mode = lookahead`, without the cusp planner (`PAPER_BASE` in \
-         `report/cases.rs`), although the stack's default is `crab` with the planner. Beside \
-         the paper's two controllers the report runs a third, not in the paper: the DOB with \
-         `controller.outer_mode = crab` (SPEC §4, \"beyond the paper\"; §5.7 measures it \
-         against its targets; the default outer mode since it meets them), under a torque \
-         limit also with the cusp planner (`controller.cusp.enabled = true`, §5.7).\n"
+         `report/cases.rs`). Beside the paper's two controllers the report runs a third, not in \
+         the paper: the DOB with `controller.outer_mode = crab` (SPEC §4, \"beyond the \
+         paper\"; §5.7 measures it against its targets), under a torque limit also with the \
+         cusp planner (`controller.cusp.enabled = true`, §5.7). The stack's default law is \
+         now `slip` (docs/CONTROLLERS.md); the last section puts it beside `crab` and \
+         `lookahead` on the path suite, on paths beyond the paper's two.\n"
     );
 }
 

@@ -51,7 +51,7 @@ mod run;
 
 pub use cases::{plan, Group, Job, Sweep, SWEEPS};
 pub use cases::{Measure, Variant, PAPER_BASE};
-pub use markdown::{write_report, ReportFiles};
+pub use markdown::{suite_section, write_report, ReportFiles};
 pub use run::{execute, run_all, CuspWindows, Outcome, SlowReference};
 
 use crate::plots::PlotError;
