@@ -388,6 +388,7 @@ impl McapLog {
             ("created_unix_ns".into(), unix_now_ns().to_string()),
             ("scenario".into(), cfg.scenario.path.as_str().into()),
             ("controller".into(), cfg.controller.kind.name().into()),
+            ("law".into(), cfg.controller.law.clone()),
             ("pose_topics_every_plant_ticks".into(), tf_every.to_string()),
             (
                 "reference_pose_every_outer_steps".into(),

@@ -175,10 +175,11 @@ impl LogInfo {
             let g = |k: &str| r.get(k).map(String::as_str).unwrap_or("?");
             let _ = writeln!(
                 s,
-                "recording: source {}, time base {}, scenario {}, controller {}",
+                "recording: source {}, time base {}, scenario {}, law {} (velocity {})",
                 g("source"),
                 g("time_base"),
                 g("scenario"),
+                g("law"),
                 g("controller")
             );
         }

@@ -106,11 +106,14 @@ pub fn plot(input: &Path, dir: &Path) -> Result<Vec<PathBuf>, ReplayError> {
         path: dir.to_path_buf(),
         detail: e.to_string(),
     })?;
-    let label = match (
-        log.recording.get("scenario"),
-        log.recording.get("controller"),
-    ) {
-        (Some(s), Some(c)) => format!("{s}, {}", c.to_uppercase()),
+    // Logs before the law registry name only the velocity law (`controller`).
+    let law = log
+        .recording
+        .get("law")
+        .cloned()
+        .or_else(|| log.recording.get("controller").map(|c| c.to_uppercase()));
+    let label = match (log.recording.get("scenario"), law) {
+        (Some(s), Some(c)) => format!("{s}, {c}"),
         _ => input
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
