@@ -117,12 +117,16 @@ impl Inner {
                 sim_time_s: s.header.sim_time_s,
                 publish_mono_ns: mono_ns(),
             };
-            // Fault injection (`supervisor faults`): one NaN torque per SIGUSR1.
+            // Fault injection (`supervisor faults`): one torque with NaN in every field per
+            // SIGUSR1.
             let nan = rt_shell::fault::take_nan_request();
-            self.tx_torque.send(WheelTorque {
-                header,
-                torque: rt_shell::fault::poison(out.tau, nan),
-            })?;
+            self.tx_torque.send(rt_shell::fault::poison_fields(
+                WheelTorque {
+                    header,
+                    torque: out.tau,
+                },
+                nan,
+            ))?;
             self.tx_status.send(InnerStatus {
                 header: Header {
                     publish_mono_ns: mono_ns(),

@@ -16,6 +16,13 @@ use std::fmt;
 /// in memory for the metrics (96 B each).
 pub const MAX_TICKS: u64 = 100_000_000;
 
+/// The longest any `*_ms` timeout or interval of the configuration may be (10 minutes): every
+/// one is a safety or liveness bound, and time arithmetic on them stays far from overflow.
+pub const MAX_TIMEOUT_MS: u32 = 600_000;
+
+/// The fastest rate `rates.plant_hz` may be, Hz (a 10 µs tick).
+pub const MAX_RATE_HZ: u32 = 100_000;
+
 /// The plant's torque timeout when `plant.torque_timeout_ms` is absent (and two inner periods
 /// are shorter), ms. Short on purpose: a SIGKILLed velocity loop leaves the plant on its last
 /// torque for at most this long (2 ticks at 1 kHz), whether or not the supervisor has noticed.
@@ -1560,6 +1567,12 @@ impl Config {
             if hz == 0 {
                 return err(key, "must be a positive rate in Hz".into());
             }
+            if hz > MAX_RATE_HZ {
+                return err(
+                    key,
+                    format!("{hz} Hz is above the maximum, {MAX_RATE_HZ} Hz"),
+                );
+            }
         }
         if !r.plant_hz.is_multiple_of(r.inner_hz) {
             return err(
@@ -1642,17 +1655,30 @@ impl Config {
                 );
             }
         }
-        if self.realtime.heartbeat_timeout_ms == 0 {
-            return err("realtime.heartbeat_timeout_ms", "must be positive".into());
-        }
-        if self.realtime.startup_timeout_ms == 0 {
-            return err("realtime.startup_timeout_ms", "must be positive".into());
-        }
-        if self.realtime.gap_event_ms == 0 {
-            return err("realtime.gap_event_ms", "must be positive".into());
-        }
-        if self.realtime.max_lag_ms == 0 {
-            return err("realtime.max_lag_ms", "must be positive".into());
+        for (key, ms) in [
+            (
+                "realtime.heartbeat_timeout_ms",
+                Some(self.realtime.heartbeat_timeout_ms),
+            ),
+            (
+                "realtime.startup_timeout_ms",
+                Some(self.realtime.startup_timeout_ms),
+            ),
+            ("realtime.gap_event_ms", Some(self.realtime.gap_event_ms)),
+            ("realtime.max_lag_ms", Some(self.realtime.max_lag_ms)),
+            ("plant.torque_timeout_ms", self.plant.torque_timeout_ms),
+            ("controller.stale_ref_ms", self.controller.stale_ref_ms),
+        ] {
+            match ms {
+                Some(0) => return err(key, "must be positive".into()),
+                Some(ms) if ms > MAX_TIMEOUT_MS => {
+                    return err(
+                        key,
+                        format!("{ms} ms is longer than the maximum, {MAX_TIMEOUT_MS} ms"),
+                    )
+                }
+                _ => {}
+            }
         }
         for (key, rt) in [
             ("realtime.plant", self.realtime.plant),
@@ -1990,6 +2016,49 @@ mod tests {
                 "realtime.heartbeat_timeout_ms",
                 |c| c.realtime.heartbeat_timeout_ms = 1,
                 |c| c.realtime.heartbeat_timeout_ms = 0,
+            ),
+            (
+                "realtime.heartbeat_timeout_ms",
+                |c| c.realtime.heartbeat_timeout_ms = MAX_TIMEOUT_MS,
+                |c| c.realtime.heartbeat_timeout_ms = MAX_TIMEOUT_MS + 1,
+            ),
+            (
+                "realtime.startup_timeout_ms",
+                |c| c.realtime.startup_timeout_ms = MAX_TIMEOUT_MS,
+                |c| c.realtime.startup_timeout_ms = MAX_TIMEOUT_MS + 1,
+            ),
+            (
+                "realtime.gap_event_ms",
+                |c| c.realtime.gap_event_ms = MAX_TIMEOUT_MS,
+                |c| c.realtime.gap_event_ms = MAX_TIMEOUT_MS + 1,
+            ),
+            (
+                "realtime.max_lag_ms",
+                |c| c.realtime.max_lag_ms = MAX_TIMEOUT_MS,
+                |c| c.realtime.max_lag_ms = MAX_TIMEOUT_MS + 1,
+            ),
+            (
+                "plant.torque_timeout_ms",
+                |c| c.plant.torque_timeout_ms = Some(MAX_TIMEOUT_MS),
+                |c| c.plant.torque_timeout_ms = Some(MAX_TIMEOUT_MS + 1),
+            ),
+            (
+                "plant.torque_timeout_ms",
+                |c| c.plant.torque_timeout_ms = Some(MAX_TIMEOUT_MS / 2),
+                |c| c.plant.torque_timeout_ms = Some(u32::MAX),
+            ),
+            (
+                "controller.stale_ref_ms",
+                |c| c.controller.stale_ref_ms = Some(MAX_TIMEOUT_MS),
+                |c| c.controller.stale_ref_ms = Some(u32::MAX),
+            ),
+            (
+                "rates.plant_hz",
+                |c| {
+                    c.rates.plant_hz = MAX_RATE_HZ;
+                    c.scenario.duration_s = Some(1.0);
+                },
+                |c| c.rates.plant_hz = MAX_RATE_HZ + 10,
             ),
             (
                 "realtime.startup_timeout_ms",

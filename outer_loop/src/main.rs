@@ -100,7 +100,8 @@ impl Outer {
         let r = self.path.sample(t);
         let o = self.ctrl.step(t, &r, &m, dt);
         let compute_ns = mono_ns().saturating_sub(t0);
-        // Fault injection (`supervisor faults`): one NaN reference per SIGUSR1.
+        // Fault injection (`supervisor faults`): one reference with NaN in every field per
+        // SIGUSR1.
         let nan = rt_shell::fault::take_nan_request();
         let header = Header {
             seq: self.cycles,
@@ -108,10 +109,13 @@ impl Outer {
             sim_time_s: t,
             publish_mono_ns: mono_ns(),
         };
-        self.tx_ref.send(VelocityRef {
-            header,
-            v_ref: rt_shell::fault::poison(o.v_d, nan),
-        })?;
+        self.tx_ref.send(rt_shell::fault::poison_fields(
+            VelocityRef {
+                header,
+                v_ref: o.v_d,
+            },
+            nan,
+        ))?;
         self.tx_status.send(OuterStatus {
             header: Header {
                 publish_mono_ns: mono_ns(),

@@ -100,9 +100,8 @@ impl Plant {
         let s = self.state;
         let now = mono_ns();
         self.published_ns[k as usize % RING] = (k, now);
-        // Fault injection (`supervisor faults`): one state with NaN per SIGUSR1.
+        // Fault injection (`supervisor faults`): one state with NaN in every field per SIGUSR1.
         let nan = rt_shell::fault::take_nan_request();
-        let pose = rt_shell::fault::poison([s.x, s.y, s.theta], nan);
         let m = PlantState {
             header: Header {
                 seq: k,
@@ -110,11 +109,12 @@ impl Plant {
                 sim_time_s: self.schedule.time_of(k),
                 publish_mono_ns: now,
             },
-            x: pose[0],
-            y: pose[1],
-            theta: pose[2],
+            x: s.x,
+            y: s.y,
+            theta: s.theta,
             wheel_speed: [s.w_r, s.w_l],
         };
+        let m = rt_shell::fault::poison_fields(m, nan);
         if wake {
             self.tx_state.send(m)?;
         } else {

@@ -33,13 +33,15 @@ pub fn take_nan_request() -> bool {
         .is_ok()
 }
 
-/// `v` with every element replaced by NaN when `poison` is true.
-pub fn poison<const N: usize>(v: [f64; N], poison: bool) -> [f64; N] {
+/// `m` with every float field ([`msgs::messages::FloatFields`], the header's time included)
+/// set to NaN when `poison` is true: what a loop publishes for one SIGUSR1.
+pub fn poison_fields<T: msgs::messages::FloatFields>(mut m: T, poison: bool) -> T {
     if poison {
-        [f64::NAN; N]
-    } else {
-        v
+        for (_, set) in T::FLOAT_FIELDS {
+            set(&mut m, f64::NAN);
+        }
     }
+    m
 }
 
 #[cfg(test)]
@@ -54,7 +56,36 @@ mod tests {
         unsafe { libc::raise(libc::SIGUSR1) };
         assert!(take_nan_request());
         assert!(!take_nan_request());
-        assert!(poison([1.0, 2.0], true).iter().all(|x| x.is_nan()));
-        assert_eq!(poison([1.0, 2.0], false), [1.0, 2.0]);
+    }
+
+    /// Every float field of every bus message is NaN after poisoning: with all the others put
+    /// back to 0, each one alone still makes the message non-finite. Before, the plant poisoned
+    /// only its pose (the wheel speeds went out finite).
+    #[test]
+    fn poisoning_sets_every_float_field() {
+        use msgs::messages::{
+            Finite, FloatFields, InnerStatus, OuterStatus, PlantState, PlantTruth, VelocityRef,
+            WheelTorque,
+        };
+        fn each<T: FloatFields + Finite + Default + Copy>() {
+            let p = poison_fields(T::default(), true);
+            assert!(!p.is_finite());
+            for (i, (name, _)) in T::FLOAT_FIELDS.iter().enumerate() {
+                let mut only = p;
+                for (j, (_, set)) in T::FLOAT_FIELDS.iter().enumerate() {
+                    if j != i {
+                        set(&mut only, 0.0);
+                    }
+                }
+                assert!(!only.is_finite(), "{name} was not poisoned");
+            }
+            assert!(poison_fields(T::default(), false).is_finite());
+        }
+        each::<PlantState>();
+        each::<PlantTruth>();
+        each::<WheelTorque>();
+        each::<InnerStatus>();
+        each::<VelocityRef>();
+        each::<OuterStatus>();
     }
 }

@@ -111,40 +111,6 @@ pub struct Metrics {
     pub torque_saturated_fraction: f64,
 }
 
-fn overshoot(e0: f64, rest: impl Iterator<Item = f64>) -> f64 {
-    if e0.abs() < 1e-12 {
-        return 0.0;
-    }
-    let worst = rest.map(|e| -e0.signum() * e).fold(0.0_f64, f64::max);
-    100.0 * worst / e0.abs()
-}
-
-/// Sign changes of a component `v` with hysteresis `h`, seen only at samples whose error
-/// magnitude exceeds `band` (pairs `(v, |e|)`).
-fn crossings(values: impl Iterator<Item = (f64, f64)>, h: f64, band: f64) -> u64 {
-    let mut side = 0i8;
-    let mut n = 0;
-    for (v, mag) in values {
-        if mag <= band {
-            continue;
-        }
-        let s = if v > h {
-            1
-        } else if v < -h {
-            -1
-        } else {
-            0
-        };
-        if s != 0 {
-            if side != 0 && s != side {
-                n += 1;
-            }
-            side = s;
-        }
-    }
-    n
-}
-
 impl Metrics {
     /// The metrics of a run of configuration `cfg` (its tick, the reference's cusps, its torque
     /// limit).
@@ -164,6 +130,257 @@ impl Metrics {
 
     /// Computes the metrics of a trace in its context. Empty trace: all zero.
     pub fn with_context(rows: &[TraceRow], ctx: &Context, cfg: &MetricsConfig) -> Metrics {
+        let mut acc = Accumulator::new(ctx.clone(), *cfg, rows.len() as u64);
+        for r in rows {
+            acc.push(r);
+        }
+        acc.finish()
+    }
+}
+
+/// Hysteresis state of [`crossings`], one sample at a time.
+#[derive(Debug, Clone, Copy, Default)]
+struct Crossings {
+    side: i8,
+    n: u64,
+}
+
+impl Crossings {
+    fn push(&mut self, v: f64, mag: f64, h: f64, band: f64) {
+        if mag <= band {
+            return;
+        }
+        let s = if v > h {
+            1
+        } else if v < -h {
+            -1
+        } else {
+            0
+        };
+        if s != 0 {
+            if self.side != 0 && s != self.side {
+                self.n += 1;
+            }
+            self.side = s;
+        }
+    }
+}
+
+/// The metrics of a trace computed one row at a time, in constant memory: what a run of any
+/// length feeds as its rows arrive. `expected` is the number of rows of the whole run; the
+/// steady window is the rows from index `expected / 2` on (for a trace given whole,
+/// `expected = rows.len()`, and [`Metrics::with_context`] is this accumulator, bit for bit).
+///
+/// Settling and the crossings window need no look-back: the settling time is the time of the
+/// row after the last one outside the band, and after settling every row is inside the band,
+/// where [`crossings`] counts nothing; so crossings are counted over the steady window and
+/// reported only when the run never settled.
+#[derive(Debug, Clone)]
+pub struct Accumulator {
+    ctx: Context,
+    cfg: MetricsConfig,
+    half: u64,
+    i: u64,
+    first: Option<TraceRow>,
+    prev: Option<TraceRow>,
+    last: Option<TraceRow>,
+    sum_e2: f64,
+    max_e: f64,
+    steady_sum: f64,
+    steady_n: u64,
+    steady_max: f64,
+    track_sum: f64,
+    track_n: u64,
+    track_max: f64,
+    cusp_max: Option<f64>,
+    worst: [f64; 2],
+    last_out: Option<u64>,
+    t_after_out: Option<f64>,
+    t_half: Option<f64>,
+    cross: [Crossings; 2],
+    tv: f64,
+    peak: f64,
+    effort: f64,
+    saturated: u64,
+}
+
+impl Accumulator {
+    /// An empty accumulator for a run of `expected` rows.
+    pub fn new(ctx: Context, cfg: MetricsConfig, expected: u64) -> Accumulator {
+        Accumulator {
+            ctx,
+            cfg,
+            half: expected / 2,
+            i: 0,
+            first: None,
+            prev: None,
+            last: None,
+            // `Sum` for f64 starts at −0.0; so do these, to stay bit for bit.
+            sum_e2: -0.0,
+            max_e: 0.0,
+            steady_sum: -0.0,
+            steady_n: 0,
+            steady_max: 0.0,
+            track_sum: -0.0,
+            track_n: 0,
+            track_max: 0.0,
+            cusp_max: None,
+            worst: [0.0; 2],
+            last_out: None,
+            t_after_out: None,
+            t_half: None,
+            cross: [Crossings::default(); 2],
+            tv: -0.0,
+            peak: 0.0,
+            effort: -0.0,
+            saturated: 0,
+        }
+    }
+
+    /// Rows taken so far.
+    pub fn rows(&self) -> u64 {
+        self.i
+    }
+
+    /// Takes the next row.
+    pub fn push(&mut self, r: &TraceRow) {
+        let i = self.i;
+        self.i += 1;
+        let e = r.error_m();
+        let ex = r.x_d - r.x;
+        let ey = r.y_d - r.y;
+        let first = *self.first.get_or_insert(*r);
+        self.max_e = self.max_e.max(e);
+        self.sum_e2 += e * e;
+        let near = |t: f64, c: f64| (t - c).abs() <= CUSP_MARGIN_S;
+        if i >= self.half {
+            self.steady_sum += e;
+            self.steady_n += 1;
+            self.steady_max = self.steady_max.max(e);
+            if !self.ctx.cusps.iter().any(|&c| near(r.t, c)) {
+                self.track_sum += e;
+                self.track_n += 1;
+                self.track_max = self.track_max.max(e);
+            }
+            let (h, band) = (self.cfg.crossing_hysteresis_m, self.cfg.settle_band_m);
+            self.cross[0].push(ex, e, h, band);
+            self.cross[1].push(ey, e, h, band);
+        }
+        if i == self.half {
+            self.t_half = Some(r.t);
+        }
+        if self.ctx.cusps.iter().any(|&c| c > 0.0 && near(r.t, c)) {
+            self.cusp_max = Some(self.cusp_max.map_or(e, |m| m.max(e)));
+        }
+        // The transient is the rows before the steady window (at least the first row).
+        if i < self.half.max(1) {
+            let (ex0, ey0) = (first.x_d - first.x, first.y_d - first.y);
+            self.worst[0] = self.worst[0].max(-ex0.signum() * ex);
+            self.worst[1] = self.worst[1].max(-ey0.signum() * ey);
+        }
+        if self.last_out.is_some_and(|o| o + 1 == i) {
+            self.t_after_out = Some(r.t);
+        }
+        if e > self.cfg.settle_band_m {
+            self.last_out = Some(i);
+            self.t_after_out = None;
+        }
+        if let Some(p) = self.prev {
+            self.tv += (r.tau_r - p.tau_r).abs() + (r.tau_l - p.tau_l).abs();
+        }
+        self.peak = self.peak.max(r.tau_r.abs().max(r.tau_l.abs()));
+        self.effort += r.tau_r * r.tau_r + r.tau_l * r.tau_l;
+        if let Some(l) = self.ctx.torque_limit_nm {
+            let at = |t: f64| t.abs() >= l * (1.0 - 1e-12);
+            self.saturated += (at(r.tau_r) || at(r.tau_l)) as u64;
+        }
+        self.prev = Some(*r);
+        self.last = Some(*r);
+    }
+
+    /// The metrics of the rows taken. No row: all zero.
+    pub fn finish(&self) -> Metrics {
+        let (Some(first), Some(last)) = (self.first, self.last) else {
+            return Metrics::default();
+        };
+        let n = self.i as f64;
+        let pct = |e0: f64, worst: f64| {
+            if e0.abs() < 1e-12 {
+                0.0
+            } else {
+                100.0 * worst / e0.abs()
+            }
+        };
+        // (settled at, crossings counted from): the row after the last one outside the band.
+        let settling_s = match self.last_out {
+            None => Some(first.t),
+            Some(_) => self.t_after_out,
+        };
+        let (window_start_s, zero_crossings) = match settling_s {
+            Some(t) => (t, 0),
+            None => (
+                self.t_half.unwrap_or(last.t),
+                self.cross[0].n + self.cross[1].n,
+            ),
+        };
+        Metrics {
+            error: ErrorStats {
+                max_m: self.max_e,
+                rms_m: (self.sum_e2 / n).sqrt(),
+                steady_mean_m: self.steady_sum / self.steady_n as f64,
+                steady_max_m: self.steady_max,
+                tracking_mean_m: if self.track_n == 0 {
+                    0.0
+                } else {
+                    self.track_sum / self.track_n as f64
+                },
+                tracking_max_m: self.track_max,
+                cusp_max_m: self.cusp_max,
+            },
+            overshoot_pct: Overshoot {
+                x: pct(first.x_d - first.x, self.worst[0]),
+                y: pct(first.y_d - first.y, self.worst[1]),
+            },
+            settling_s,
+            oscillation: Oscillation {
+                zero_crossings,
+                torque_total_variation: self.tv,
+                window_start_s,
+            },
+            torque_peak_nm: self.peak,
+            effort: self.effort * self.ctx.dt,
+            torque_saturated_fraction: match self.ctx.torque_limit_nm {
+                None => 0.0,
+                Some(_) => self.saturated as f64 / n,
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn overshoot(e0: f64, rest: impl Iterator<Item = f64>) -> f64 {
+        if e0.abs() < 1e-12 {
+            return 0.0;
+        }
+        let worst = rest.map(|e| -e0.signum() * e).fold(0.0_f64, f64::max);
+        100.0 * worst / e0.abs()
+    }
+
+    /// Sign changes of a component `v` with hysteresis `h`, seen only at samples whose error
+    /// magnitude exceeds `band` (pairs `(v, |e|)`).
+    fn crossings(values: impl Iterator<Item = (f64, f64)>, h: f64, band: f64) -> u64 {
+        let mut c = Crossings::default();
+        for (v, mag) in values {
+            c.push(v, mag, h, band);
+        }
+        c.n
+    }
+
+    /// The whole-trace definitions, kept as the oracle of [`Accumulator`].
+    fn batch(rows: &[TraceRow], ctx: &Context, cfg: &MetricsConfig) -> Metrics {
         let dt = ctx.dt;
         let n = rows.len();
         if n == 0 {
@@ -255,11 +472,6 @@ impl Metrics {
             torque_saturated_fraction,
         }
     }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
 
     fn row(t: f64, ex: f64, ey: f64, tau: f64) -> TraceRow {
         TraceRow {
@@ -382,5 +594,38 @@ mod tests {
         let m = Metrics::compute(&rows, 0.1, &cfg);
         assert_eq!(m.error.tracking_mean_m, m.error.steady_mean_m);
         assert_eq!(m.torque_saturated_fraction, 0.0);
+    }
+
+    fn bits(m: &Metrics) -> String {
+        // Debug of f64 is exact (shortest round trip); compare the text to compare the bits.
+        format!("{m:?}")
+    }
+
+    proptest::proptest! {
+        /// The streaming accumulator is the whole-trace definitions, bit for bit, on traces
+        /// that settle, that never settle, with cusps and with a torque limit.
+        #[test]
+        fn the_accumulator_is_the_batch_definitions_bit_for_bit(
+            errs in proptest::collection::vec((-0.5f64..0.5, -0.5f64..0.5, -30.0f64..30.0), 0..300),
+            decay in 0.0f64..1.0,
+            cusp in proptest::option::of(0.0f64..30.0),
+            limit in proptest::option::of(1.0f64..25.0),
+            band in 0.0f64..0.2,
+        ) {
+            let rows: Vec<TraceRow> = errs
+                .iter()
+                .enumerate()
+                .map(|(i, &(ex, ey, tau))| {
+                    let t = i as f64 * 0.1;
+                    let k = (-decay * t).exp();
+                    let mut r = row(t, ex * k, ey * k, tau.clamp(-25.0, 25.0));
+                    r.tau_l = if let Some(l) = limit { (tau * 2.0).clamp(-l, l) } else { -tau };
+                    r
+                })
+                .collect();
+            let ctx = Context { dt: 0.1, cusps: cusp.into_iter().chain([0.0]).collect(), torque_limit_nm: limit };
+            let cfg = MetricsConfig { settle_band_m: band, crossing_hysteresis_m: 0.01, divergence_bound_m: 10.0 };
+            proptest::prop_assert_eq!(bits(&Metrics::with_context(&rows, &ctx, &cfg)), bits(&batch(&rows, &ctx, &cfg)));
+        }
     }
 }

@@ -5,8 +5,10 @@
 //! never touches the disk: [`Recorder::message`] puts the message on a bounded crossbeam channel
 //! (capacity [`QUEUE_CAPACITY`]) and returns. A writer thread owns the [`mcap::Writer`], encodes
 //! each message as protobuf ([`crate::proto`]) and closes the current zstd chunk at least every
-//! [`FLUSH_PERIOD`], driven by `recv_timeout`, so after a SIGKILL the file is readable up to
-//! at most ~100 ms before the kill. A clean [`Recorder::finish`] writes the `drops` and
+//! [`FLUSH_PERIOD`] (500 ms), driven by `recv_timeout`, so after a SIGKILL the file is readable
+//! up to at most ~500 ms before the kill. The writer keeps one chunk index per chunk until the
+//! summary (about 130 bytes: no message indexes, which only seek inside a chunk), so a 25-hour
+//! run holds about 25 MB of them: the period trades durability against that growth. A clean [`Recorder::finish`] writes the `drops` and
 //! `timing` metadata, then the summary and index.
 //!
 //! - Realtime recorder (`lossless = false`): a full queue drops the message and counts it
@@ -26,7 +28,7 @@ use crate::bus::BusMessage;
 use crate::live::{ChannelSpec, LiveFeed, LiveForwarder};
 use crate::proto::{self, fg, wmr};
 use crate::scene::{Scene, SCENE_TOPIC};
-use crossbeam::channel::{self, RecvTimeoutError, Sender, TrySendError};
+use crossbeam::channel::{self, Sender, TrySendError};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
 use msgs::config::Config;
@@ -44,7 +46,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// The writer closes a chunk at least this often (when anything was written), ms.
-pub const FLUSH_PERIOD: Duration = Duration::from_millis(100);
+pub const FLUSH_PERIOD: Duration = Duration::from_millis(500);
 /// Messages the queue between the receive loop and the writer thread holds.
 pub const QUEUE_CAPACITY: usize = 1 << 16;
 /// The derived Foxglove pose topics are written at most at this rate, Hz.
@@ -96,6 +98,14 @@ pub fn path_samples(cfg: &Config) -> String {
 pub const CONFIG_ATTACHMENT: &str = "config.toml";
 /// Key of the `drops` record counting messages the recorder itself had to drop.
 pub const QUEUE_FULL_KEY: &str = "recorder_queue_full";
+
+/// `drops` key: supervisor events and metadata the realtime recorder's event lane had no room
+/// for (its own queue of [`EVENT_LANE_CAPACITY`], beside the bus queue; never blocks).
+pub const EVENTS_DROPPED_KEY: &str = "recorder_events_dropped";
+
+/// Capacity of the realtime recorder's event lane. Events come a few per second; this many
+/// queued means the writer has stopped.
+pub const EVENT_LANE_CAPACITY: usize = 4096;
 
 /// How log times are derived.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -241,6 +251,8 @@ pub struct RecordStats {
     pub messages: u64,
     /// Bus messages dropped because the queue was full.
     pub queue_full: u64,
+    /// Events and metadata the realtime event lane dropped because it was full.
+    pub events_dropped: u64,
     /// Sequence gaps per topic.
     pub missing: BTreeMap<String, u64>,
     /// Bytes in the file.
@@ -328,6 +340,9 @@ impl McapLog {
             .compression(Some(mcap::Compression::Zstd))
             .compression_threads(0)
             .chunk_size(Some(1 << 20))
+            // Message indexes only seek within a chunk (≤ FLUSH_PERIOD of data); the writer
+            // would keep ~500 bytes of them per chunk for the whole run.
+            .emit_message_indexes(false)
             .library(concat!("supervisor ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::with_capacity(1 << 16, file))
             .map_err(werr)?;
@@ -591,7 +606,11 @@ impl McapLog {
     }
 
     /// Writes the `drops` metadata, the summary and the index; returns what was recorded.
-    pub fn finish(mut self, queue_full: u64) -> Result<RecordStats, RecordError> {
+    pub fn finish(
+        mut self,
+        queue_full: u64,
+        events_dropped: u64,
+    ) -> Result<RecordStats, RecordError> {
         let mut drops: BTreeMap<String, String> = topics::ALL
             .iter()
             .map(|t| {
@@ -600,6 +619,7 @@ impl McapLog {
             })
             .collect();
         drops.insert(QUEUE_FULL_KEY.into(), queue_full.to_string());
+        drops.insert(EVENTS_DROPPED_KEY.into(), events_dropped.to_string());
         for (t, n) in &self.gaps.backwards {
             drops.insert(format!("{t} (seq went backwards)"), n.to_string());
         }
@@ -609,6 +629,7 @@ impl McapLog {
         Ok(RecordStats {
             messages: self.messages,
             queue_full,
+            events_dropped,
             missing: self
                 .gaps
                 .missing
@@ -627,11 +648,18 @@ enum Cmd {
     Bus(u64, BusMessage),
     Event(u64, String, String),
     Metadata(String, BTreeMap<String, String>),
+    /// Test hook: the writer says it has stopped, then waits until the gate's sender is
+    /// dropped.
+    Stall(Sender<()>, channel::Receiver<()>),
 }
 
 /// The threaded recorder: queue in front, [`McapLog`] in a writer thread behind.
 pub struct Recorder {
     tx: Option<Sender<Cmd>>,
+    /// Realtime only: events and metadata, apart from the bus messages, so that a full bus
+    /// queue never blocks the supervisor's event path.
+    ev_tx: Option<Sender<Cmd>>,
+    events_dropped: Arc<AtomicU64>,
     thread: Option<JoinHandle<Result<RecordStats, RecordError>>>,
     live: Option<LiveForwarder>,
     queue_full: Arc<AtomicU64>,
@@ -666,28 +694,54 @@ impl Recorder {
             None => None,
         };
         let (tx, rx) = channel::bounded::<Cmd>(opts.queue_capacity.max(1));
+        // A lossless recorder keeps one lane: the file's order is the producer's, so the same
+        // sim writes the same bytes.
+        let (ev_tx, ev_rx) = if opts.lossless {
+            (None, channel::never())
+        } else {
+            let (t, r) = channel::bounded::<Cmd>(EVENT_LANE_CAPACITY);
+            (Some(t), r)
+        };
         let queue_full = Arc::new(AtomicU64::new(0));
-        let qf = queue_full.clone();
+        let events_dropped = Arc::new(AtomicU64::new(0));
+        let (qf, ed) = (queue_full.clone(), events_dropped.clone());
         let started = Instant::now();
         let thread = std::thread::Builder::new()
             .name("mcap-writer".into())
             .spawn(move || {
+                let (mut rx, mut ev_rx) = (rx, ev_rx);
+                let mut open = if opts.lossless { 1 } else { 2 };
                 let mut deadline = Instant::now() + FLUSH_PERIOD;
-                loop {
+                while open > 0 {
                     let wait = deadline.saturating_duration_since(Instant::now());
-                    match rx.recv_timeout(wait) {
+                    let cmd = channel::select! {
+                        recv(ev_rx) -> m => m.map_err(|_| {
+                            ev_rx = channel::never();
+                            open -= 1;
+                        }),
+                        recv(rx) -> m => m.map_err(|_| {
+                            rx = channel::never();
+                            open -= 1;
+                        }),
+                        default(wait) => Err(()),
+                    };
+                    match cmd {
                         Ok(Cmd::Bus(t, m)) => log.bus(t, &m)?,
                         Ok(Cmd::Event(t, k, d)) => log.event(t, &k, &d)?,
                         Ok(Cmd::Metadata(n, map)) => log.metadata(&n, map)?,
-                        Err(RecvTimeoutError::Timeout) => {}
-                        Err(RecvTimeoutError::Disconnected) => break,
+                        Ok(Cmd::Stall(stopped, gate)) => {
+                            let _ = stopped.send(());
+                            let _ = gate.recv();
+                        }
+                        Err(()) => {}
                     }
                     if Instant::now() >= deadline {
                         log.flush_chunk()?;
                         deadline = Instant::now() + FLUSH_PERIOD;
                     }
                 }
-                let mut stats = log.finish(qf.load(Ordering::Relaxed))?;
+                let mut stats =
+                    log.finish(qf.load(Ordering::Relaxed), ed.load(Ordering::Relaxed))?;
                 stats.writer_cpu_s = thread_cpu_s();
                 stats.wall_s = started.elapsed().as_secs_f64();
                 Ok(stats)
@@ -698,6 +752,8 @@ impl Recorder {
             })?;
         Ok(Recorder {
             tx: Some(tx),
+            ev_tx,
+            events_dropped,
             thread: Some(thread),
             live,
             queue_full,
@@ -727,16 +783,40 @@ impl Recorder {
         self.queue_full.load(Ordering::Relaxed)
     }
 
+    /// Events and metadata dropped so far because the event lane was full.
+    pub fn events_dropped(&self) -> u64 {
+        self.events_dropped.load(Ordering::Relaxed)
+    }
+
     fn send(&self, cmd: Cmd, may_drop: bool) {
         let Some(tx) = &self.tx else { return };
         if may_drop && !self.lossless {
             if let Err(TrySendError::Full(_)) = tx.try_send(cmd) {
                 self.queue_full.fetch_add(1, Ordering::Relaxed);
             }
+        } else if let Some(ev) = &self.ev_tx {
+            // Realtime: the event lane, never waiting on a full bus queue or a stalled writer.
+            if let Err(TrySendError::Full(_)) = ev.try_send(cmd) {
+                self.events_dropped.fetch_add(1, Ordering::Relaxed);
+            }
         } else {
-            // Disconnected means the writer failed; `finish` reports why.
+            // Lossless: wait for room. Disconnected means the writer failed; `finish` says why.
             let _ = tx.send(cmd);
         }
+    }
+
+    /// Test hook: stops the writer until the returned sender is dropped, so that a test can
+    /// fill the queues.
+    #[doc(hidden)]
+    pub fn stall_writer(&self) -> Sender<()> {
+        let (gate, wait) = channel::bounded(0);
+        let (stopped, is_stopped) = channel::bounded(1);
+        if let Some(tx) = &self.tx {
+            if tx.send(Cmd::Stall(stopped, wait)).is_ok() {
+                let _ = is_stopped.recv();
+            }
+        }
+        gate
     }
 
     /// Queues a bus message received at `receive_mono_ns` (CLOCK_MONOTONIC; ignored by a
@@ -746,12 +826,13 @@ impl Recorder {
         self.send(Cmd::Bus(t, *m), true);
     }
 
-    /// Queues a supervisor event at log time `log_time_ns` (never dropped).
+    /// Queues a supervisor event at log time `log_time_ns`. Never blocks a realtime recorder:
+    /// events have their own lane, and a full one is counted ([`EVENTS_DROPPED_KEY`]).
     pub fn event_at(&mut self, log_time_ns: u64, kind: &str, detail: &str) {
         self.send(Cmd::Event(log_time_ns, kind.into(), detail.into()), false);
     }
 
-    /// Queues a metadata record (e.g. [`META_TIMING`]); never dropped.
+    /// Queues a metadata record (e.g. [`META_TIMING`]), on the event lane like an event.
     pub fn metadata(&mut self, name: &str, map: BTreeMap<String, String>) {
         self.send(Cmd::Metadata(name.into(), map), false);
     }
@@ -760,6 +841,7 @@ impl Recorder {
     /// live server (after the last message was offered to it).
     pub fn finish(mut self) -> Result<RecordStats, RecordError> {
         self.tx.take();
+        self.ev_tx.take();
         let result = match self.thread.take().map(|t| t.join()) {
             Some(Ok(r)) => r,
             _ => Err(RecordError::WriterDied),
@@ -772,6 +854,7 @@ impl Recorder {
 impl Drop for Recorder {
     fn drop(&mut self) {
         self.tx.take();
+        self.ev_tx.take();
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
@@ -1107,7 +1190,7 @@ mod tests {
             s.header.seq = seq;
             log.bus(seq * 1000, &BusMessage::PlantState(s)).unwrap();
         }
-        log.finish(0).unwrap();
+        log.finish(0, 0).unwrap();
         let info = crate::replay::info::info(&path).unwrap();
         let _ = std::fs::remove_file(&path);
         assert!(info.complete);
@@ -1171,5 +1254,57 @@ mod tests {
     fn civil_dates() {
         assert_eq!(civil_from_days(0), (1970, 1, 1));
         assert_eq!(civil_from_days(20_800), (2026, 12, 13));
+    }
+
+    /// The supervisor's event path never waits on the recorder: with the writer stopped and
+    /// the bus queue full, events and metadata still return at once, on their own lane; when
+    /// that lane is full too, each drop is counted and lands in the log's `drops`.
+    #[test]
+    fn events_never_block_on_a_full_queue_or_a_stopped_writer() {
+        let path = std::env::temp_dir().join(format!("wmr-evlane-{}.mcap", std::process::id()));
+        let opts = RecordOptions {
+            time_base: TimeBase::Sim,
+            lossless: false,
+            source: "test".into(),
+            extra: BTreeMap::new(),
+            queue_capacity: 4,
+            live: None,
+        };
+        let mut rec = Recorder::create(&path, &Config::default(), opts).unwrap();
+        let gate = rec.stall_writer();
+        let (done_tx, done_rx) = channel::bounded(1);
+        let sender = std::thread::spawn(move || {
+            for seq in 0..50u64 {
+                let mut s = msgs::messages::PlantState::default();
+                s.header.seq = seq;
+                rec.message(seq, &BusMessage::PlantState(s));
+            }
+            for i in 0..EVENT_LANE_CAPACITY as u64 + 10 {
+                rec.event_at(i, "test", "an event");
+            }
+            done_tx.send(()).unwrap();
+            rec
+        });
+        // Before the lane, the first event blocked here for as long as the writer was stopped.
+        let returned = done_rx.recv_timeout(Duration::from_secs(60));
+        drop(gate);
+        let rec = sender.join().unwrap();
+        assert!(returned.is_ok(), "event_at blocked on a stopped writer");
+        assert_eq!(rec.queue_full(), 46, "the bus queue held 4 of 50");
+        assert_eq!(
+            rec.events_dropped(),
+            10,
+            "the event lane held {EVENT_LANE_CAPACITY}"
+        );
+        let st = rec.finish().unwrap();
+        assert_eq!(st.events_dropped, 10);
+        let info = crate::replay::info::info(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        assert_eq!(info.metadata[META_DROPS][EVENTS_DROPPED_KEY], "10");
+        assert_eq!(
+            info.events.iter().filter(|e| e.kind == "test").count(),
+            EVENT_LANE_CAPACITY,
+            "every event the lane took is in the log"
+        );
     }
 }

@@ -57,14 +57,19 @@ impl TraceRow {
 pub fn write_csv(mut w: impl Write, rows: &[TraceRow]) -> io::Result<()> {
     writeln!(w, "{HEADER}")?;
     for r in rows {
-        let f = r.fields();
-        writeln!(
-            w,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
-            f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9], f[10], f[11]
-        )?;
+        write_row(&mut w, r)?;
     }
     w.flush()
+}
+
+/// Writes one row (after a [`HEADER`] line), as [`write_csv`] does.
+pub fn write_row(mut w: impl Write, r: &TraceRow) -> io::Result<()> {
+    let f = r.fields();
+    writeln!(
+        w,
+        "{},{},{},{},{},{},{},{},{},{},{},{}",
+        f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8], f[9], f[10], f[11]
+    )
 }
 
 /// Reads a trace written by [`write_csv`]. Errors name the line.

@@ -90,7 +90,6 @@ pub mod stack_support {
     use std::path::PathBuf;
     use std::process::{Command, Output};
     use std::sync::atomic::{AtomicU32, Ordering};
-    use std::sync::{Mutex, MutexGuard};
 
     /// A binary of `target/release`, with a clear message when it was not built.
     pub fn release_bin(name: &str) -> PathBuf {
@@ -126,13 +125,45 @@ pub mod stack_support {
         d
     }
 
-    static ONE_STACK: Mutex<()> = Mutex::new(());
+    /// Held while a test runs its stack: an exclusive `flock` on
+    /// `target/stack-tests/one-stack.lock`, released when dropped (or when the test process
+    /// dies, by the kernel).
+    pub struct OneStack {
+        _file: std::fs::File,
+    }
 
     /// Serialises the tests that start real-time stacks (2 vCPUs: concurrent stacks would
     /// distort each other's rates), and with them the tests that load every core (the
-    /// emulated fault campaigns), which would starve a stack's catch-up.
-    pub fn one_stack_at_a_time() -> MutexGuard<'static, ()> {
-        ONE_STACK.lock().unwrap_or_else(|e| e.into_inner())
+    /// emulated fault campaigns), which would starve a stack's catch-up. A lock file, not a
+    /// mutex: cargo runs the test binaries one after another, but a second `cargo test` (or
+    /// `cargo test -- --test-threads` across binaries under nextest) must wait too. Each call
+    /// opens the file anew, so two threads of one binary also exclude each other (a `flock`
+    /// belongs to the open file description).
+    pub fn one_stack_at_a_time() -> OneStack {
+        use std::os::fd::AsRawFd;
+        let dir = super::mcap_support::target_dir().join("stack-tests");
+        std::fs::create_dir_all(&dir).expect("create target/stack-tests");
+        let path = dir.join("one-stack.lock");
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .unwrap_or_else(|e| panic!("cannot open {}: {e}", path.display()));
+        loop {
+            // SAFETY: flock on a descriptor this function owns.
+            let r = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) };
+            if r == 0 {
+                break;
+            }
+            let e = std::io::Error::last_os_error();
+            assert!(
+                e.kind() == std::io::ErrorKind::Interrupted,
+                "flock {}: {e}",
+                path.display()
+            );
+        }
+        OneStack { _file: file }
     }
 
     /// Output as text, for assertion messages.

@@ -8,6 +8,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use supervisor::bus::BusMessage;
+use supervisor::record::FLUSH_PERIOD;
 use supervisor::replay::read::{scan, Flow, Item};
 
 fn supervisor(args: &[&str]) -> Output {
@@ -266,13 +267,14 @@ fn unix_ns() -> u64 {
 }
 
 #[test]
-fn sigkill_mid_recording_loses_at_most_the_last_200_ms() -> Result<()> {
+fn sigkill_mid_recording_loses_at_most_two_flush_periods() -> Result<()> {
     let dir = scratch("sigkill");
     let log = dir.join("killed.mcap");
     // A 60 s sim paced at real time, killed after ~2.5 s. Low rates (500 Hz plant and inner loop)
     // keep the data rate low (~70 kB/s compressed), so the writer's 64 KiB buffer and zstd's
-    // block buffering would hold seconds of data: only the timed 100 ms chunk flush puts it
-    // on disk in time (with the flush period set to 5 s this test fails, 0 messages readable).
+    // block buffering would hold seconds of data: only the timed chunk flush (FLUSH_PERIOD,
+    // 500 ms) puts it on disk in time (with the flush period set to 5 s this test fails, 0
+    // messages readable).
     let mut child = Command::new(supervisor_bin())
         .args(["sim", "--duration", "60", "--pace", "1"])
         .args(["--set", "rates.plant_hz=500", "--set", "rates.inner_hz=500"])
@@ -312,7 +314,7 @@ fn sigkill_mid_recording_loses_at_most_the_last_200_ms() -> Result<()> {
     );
 
     // Sim time runs at wall-clock pace from the file's creation; every plant/state older than
-    // 200 ms before the kill must be there, contiguous from seq 0.
+    // two flush periods before the kill must be there, contiguous from seq 0.
     let kill_sim_s = (kill_ns - created_ns) as f64 * 1e-9;
     let mut seqs = Vec::new();
     let mut last_t = 0.0f64;
@@ -336,9 +338,9 @@ fn sigkill_mid_recording_loses_at_most_the_last_200_ms() -> Result<()> {
         (kill_sim_s - last_t) * 1e3
     );
     assert!(
-        last_t >= kill_sim_s - 0.2,
+        last_t >= kill_sim_s - 2.0 * FLUSH_PERIOD.as_secs_f64(),
         "newest recovered plant/state is at {last_t:.3} s, the kill at {kill_sim_s:.3} s: \
-         more than 200 ms lost"
+         more than two flush periods lost"
     );
     assert!(kill_sim_s > 1.0, "the recording did not run: {kill_sim_s}");
     Ok(())
@@ -420,7 +422,7 @@ fn play_republishes_the_recorded_messages_onto_iceoryx2() -> Result<()> {
 }
 
 #[test]
-fn sigkill_of_supervisor_run_loses_at_most_the_last_200_ms() -> Result<()> {
+fn sigkill_of_supervisor_run_loses_at_most_two_flush_periods() -> Result<()> {
     use stack_tests::stack_support;
     let _one = stack_support::one_stack_at_a_time();
     let dir = scratch("sigkill-run");
@@ -461,7 +463,7 @@ fn sigkill_of_supervisor_run_loses_at_most_the_last_200_ms() -> Result<()> {
     );
 
     // Realtime logs are stamped with the receive instant on the Unix epoch: every plant/state
-    // received more than 200 ms before the kill must be in the recovered file.
+    // received more than two flush periods before the kill must be in the recovered file.
     let (mut n, mut newest) = (0u64, 0u64);
     scan(&fixed, "check", |item| {
         if let Item::Message {
@@ -479,7 +481,7 @@ fn sigkill_of_supervisor_run_loses_at_most_the_last_200_ms() -> Result<()> {
     let lost_ms = kill_ns.saturating_sub(newest) as f64 * 1e-6;
     eprintln!("run killed: newest recovered plant/state {lost_ms:.1} ms before the kill");
     assert!(
-        lost_ms <= 200.0,
+        lost_ms <= 2e3 * FLUSH_PERIOD.as_secs_f64(),
         "the newest recovered plant/state was received {lost_ms:.1} ms before the kill"
     );
     Ok(())

@@ -85,6 +85,7 @@ fn run_once(cfg: &Config, clock: ClockMode) -> Result<supervisor::summary::RunSu
         cfg: cfg.clone(),
         clock,
         bin_dir: stack::default_bin_dir().map_err(|e| Failure::Run(e.to_string()))?,
+        trace: None,
     };
     let out = stack::run_stack(&opts, None).map_err(|e| Failure::Run(e.to_string()))?;
     match &out.summary.failure {

@@ -55,6 +55,7 @@ pub fn run(a: &RunArgs) -> Result<(), Failure> {
         cfg,
         clock: a.clock_mode(),
         bin_dir,
+        trace: a.trace.clone(),
     };
     let log = a
         .out
@@ -83,9 +84,6 @@ pub fn run(a: &RunArgs) -> Result<(), Failure> {
         st.writer_cpu_s,
         100.0 * st.writer_cpu_s / st.wall_s.max(1e-9)
     );
-    if let Some(p) = &a.trace {
-        super::sim::write_trace(p, &out.rows)?;
-    }
     super::print_json_or_table(a.json, &out.summary, || out.summary.table());
     match out.summary.failure {
         Some(f) => Err(Failure::Run(f)),

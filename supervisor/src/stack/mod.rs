@@ -18,6 +18,7 @@
 //!    state. Publish STOP, reap every child (SIGKILL after a grace period), read their timing
 //!    reports, remove the run's shared memory and directory, and return the summary.
 
+mod collect;
 pub mod events;
 pub mod gaps;
 pub mod lag;
@@ -28,10 +29,7 @@ pub mod watchdog;
 pub use events::{EventKind, RunRecorder, SupervisorEvent};
 
 use crate::bus::BusMessage;
-use crate::metrics::Metrics;
-use crate::summary::{GapSummary, RunSummary, SafetySummary, SimSummary, TimingSummary};
-use crate::trace::TraceRow;
-use gaps::GapTracker;
+use crate::summary::{RunSummary, SimSummary, TimingSummary};
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{
     control_kind, process_id, Control, Header, InnerStatus, OuterStatus, PlantState, PlantTruth,
@@ -39,11 +37,9 @@ use msgs::messages::{
 };
 use msgs::topics;
 use namespace::RunDir;
-use outer_loop::Trajectory;
 use rt_shell::clock::mono_ns;
 use rt_shell::ipc::{self, IpcError, Rx, Tx, MAX_BUFFER, READY};
 use rt_shell::stats::ProcessReport;
-use std::collections::BTreeMap;
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -73,6 +69,8 @@ pub struct RunOptions {
     pub clock: ClockMode,
     /// Directory holding the `plant`, `inner_loop`, `outer_loop` binaries.
     pub bin_dir: PathBuf,
+    /// Where to write the per-tick trace CSV, streamed as the run goes (`--trace`).
+    pub trace: Option<PathBuf>,
 }
 
 /// A finished run.
@@ -80,8 +78,16 @@ pub struct RunOptions {
 pub struct RunOutcome {
     /// The summary (with `failure` set when the run failed).
     pub summary: RunSummary,
-    /// One trace row per plant tick received completely.
-    pub rows: Vec<TraceRow>,
+}
+
+/// How long a failed realtime run waits for the plant to show its safe state: two torque
+/// timeouts plus 300 ms, in u128 so that no configuration overflows it (the config bounds the
+/// timeout to [`msgs::config::MAX_TIMEOUT_MS`] anyway).
+fn safe_state_wait_ns(cfg: &Config) -> u64 {
+    let ns = cfg.torque_timeout_ticks() as u128 * 2 * 1_000_000_000
+        / cfg.rates.plant_hz.max(1) as u128
+        + 300_000_000;
+    u64::try_from(ns).unwrap_or(u64::MAX)
 }
 
 /// The directory of the running executable (where the loop binaries are built next to it).
@@ -241,205 +247,7 @@ impl Bus {
     }
 }
 
-/// What the supervisor has seen of the run.
-struct Collector {
-    n: u64,
-    schedule: msgs::schedule::Schedule,
-    trajectory: Trajectory,
-    bound_m: f64,
-    states: Vec<Option<PlantState>>,
-    truths: Vec<Option<PlantTruth>>,
-    inner_vref: Vec<Option<[f64; 2]>>,
-    vrefs: Vec<(u64, [f64; 2])>,
-    truths_seen: u64,
-    safety: SafetySummary,
-    diverged: Option<(u64, String)>,
-    received: BTreeMap<String, u64>,
-    lost: BTreeMap<String, u64>,
-    next_seq: BTreeMap<&'static str, u64>,
-    /// Newest message time per process (plant, inner_loop, outer_loop), ns.
-    last_seen: [u64; 3],
-    /// Realtime only: the overrun rule (from START on), and its first overrun.
-    lag: Option<lag::LagMonitor>,
-    overrun: Option<lag::Overrun>,
-    /// Realtime only: the gap rules, and the gaps found but not yet emitted as events.
-    gaps: Option<GapTracker>,
-    new_gaps: Vec<gaps::Gap>,
-    gap_summary: GapSummary,
-}
-
-impl Collector {
-    fn new(cfg: &Config, clock: ClockMode) -> Collector {
-        let n = cfg.ticks();
-        let period = |hz: u32| 1_000_000_000 / hz as u64;
-        let r = &cfg.rates;
-        Collector {
-            n,
-            schedule: msgs::schedule::Schedule::new(&cfg.rates),
-            trajectory: Trajectory::of(cfg),
-            bound_m: cfg.metrics.divergence_bound_m,
-            states: vec![None; n as usize],
-            truths: vec![None; n as usize],
-            inner_vref: vec![None; n as usize],
-            vrefs: Vec::with_capacity((n / cfg.rates.outer_every() + 2) as usize),
-            truths_seen: 0,
-            safety: SafetySummary::default(),
-            diverged: None,
-            received: BTreeMap::new(),
-            lost: BTreeMap::new(),
-            next_seq: BTreeMap::new(),
-            last_seen: [0; 3],
-            gaps: (clock == ClockMode::Realtime).then(|| {
-                GapTracker::new(
-                    PROCESSES,
-                    [period(r.plant_hz), period(r.inner_hz), period(r.outer_hz)],
-                    cfg.realtime.gap_event_ms as u64 * 1_000_000,
-                )
-            }),
-            lag: None,
-            overrun: None,
-            new_gaps: Vec::new(),
-            gap_summary: GapSummary {
-                threshold_ms: cfg.realtime.gap_event_ms,
-                ..GapSummary::default()
-            },
-        }
-    }
-
-    /// Feeds a loop's step (index into [`PROCESSES`]) to the gap rules.
-    fn step_of(&mut self, i: usize, h: &Header) {
-        let input = (i > 0)
-            .then(|| {
-                self.states
-                    .get(h.state_seq as usize)
-                    .copied()
-                    .flatten()
-                    .map(|s| s.header.publish_mono_ns)
-            })
-            .flatten();
-        if let Some(g) = self.gaps.as_mut() {
-            for gap in g
-                .step(i, h.publish_mono_ns, h.state_seq, input)
-                .into_iter()
-                .flatten()
-            {
-                self.gap_summary.add(&gap);
-                self.new_gaps.push(gap);
-            }
-        }
-    }
-
-    fn see(&mut self, now: u64, m: &BusMessage) {
-        let topic = m.topic();
-        let seq = m.header().seq;
-        *self.received.entry(topic.to_string()).or_default() += 1;
-        let next = self.next_seq.entry(topic).or_insert(0);
-        if seq > *next {
-            *self.lost.entry(topic.to_string()).or_default() += seq - *next;
-        }
-        *next = (*next).max(seq + 1);
-        let slot = |k: u64, n: u64| (k < n).then_some(k as usize);
-        match m {
-            BusMessage::PlantState(s) => {
-                self.last_seen[0] = now;
-                let k = s.header.state_seq;
-                if let Some(i) = slot(k, self.n) {
-                    self.states[i] = Some(*s);
-                }
-                self.step_of(0, &s.header);
-                if let Some(o) = self
-                    .lag
-                    .as_mut()
-                    .and_then(|l| l.state(k, s.header.publish_mono_ns))
-                {
-                    self.overrun.get_or_insert(o);
-                }
-                let d = self.trajectory.sample(self.schedule.time_of(k)).p;
-                let e = (d[0] - s.x).hypot(d[1] - s.y);
-                if e > self.bound_m && self.diverged.is_none() {
-                    self.diverged = Some((
-                        k,
-                        format!(
-                            "diverged at t = {:.3} s (tick {k}): |D - M| = {e:.3} m exceeds metrics.divergence_bound_m = {} m",
-                            self.schedule.time_of(k),
-                            self.bound_m
-                        ),
-                    ));
-                }
-            }
-            BusMessage::PlantTruth(t) => {
-                self.last_seen[0] = now;
-                self.truths_seen += 1;
-                self.safety.safe_state_ticks += t.safe_state as u64;
-                if let Some(i) = slot(t.header.state_seq, self.n) {
-                    self.truths[i] = Some(*t);
-                }
-            }
-            BusMessage::WheelTorque(t) => {
-                self.last_seen[1] = now;
-                self.step_of(1, &t.header);
-            }
-            BusMessage::InnerStatus(s) => {
-                self.safety.ref_stale_steps += s.ref_stale as u64;
-                if let Some(i) = slot(s.header.state_seq, self.n) {
-                    self.inner_vref[i] = Some(s.v_ref);
-                }
-            }
-            BusMessage::VelocityRef(r) => {
-                self.last_seen[2] = now;
-                self.vrefs.push((r.header.state_seq, r.v_ref));
-                self.step_of(2, &r.header);
-            }
-            BusMessage::OuterStatus(_) | BusMessage::Control(_) => {}
-        }
-    }
-
-    fn finished(&self) -> bool {
-        self.truths_seen >= self.n
-    }
-
-    /// The trace: one row per tick with both state and truth, skipping ticks without either, up
-    /// to the end (or the
-    /// diverged tick).
-    fn rows(&mut self) -> Vec<TraceRow> {
-        self.vrefs.sort_by_key(|v| v.0);
-        let end = self.diverged.as_ref().map(|d| d.0).unwrap_or(self.n);
-        let mut rows = Vec::with_capacity(end as usize);
-        let mut vi = 0usize;
-        let mut v_d = [0.0; 2];
-        for k in 0..end {
-            // A tick whose state or truth never arrived (rejected as non-finite, or lost) has
-            // no row; the metrics are computed over the rows there are.
-            let (Some(s), Some(t)) = (self.states[k as usize], self.truths[k as usize]) else {
-                continue;
-            };
-            while vi < self.vrefs.len() && self.vrefs[vi].0 <= k {
-                v_d = self.vrefs[vi].1;
-                vi += 1;
-            }
-            let vd = self.inner_vref[k as usize].unwrap_or(v_d);
-            let tk = self.schedule.time_of(k);
-            let d = self.trajectory.sample(tk).p;
-            rows.push(TraceRow {
-                t: tk,
-                x: s.x,
-                y: s.y,
-                theta: s.theta,
-                w_r: s.wheel_speed[0],
-                w_l: s.wheel_speed[1],
-                tau_r: t.applied_torque[0],
-                tau_l: t.applied_torque[1],
-                x_d: d[0],
-                y_d: d[1],
-                vd_r: vd[0],
-                vd_l: vd[1],
-            });
-        }
-        rows
-    }
-}
-
-fn drain_all(bus: &Bus, col: &mut Collector, em: &mut Emitter) -> Result<(), IpcError> {
+fn drain_all(bus: &Bus, col: &mut collect::Collector, em: &mut Emitter) -> Result<(), IpcError> {
     macro_rules! drain {
         ($rx:expr, $variant:ident) => {
             while let Some(m) = $rx.receive()? {
@@ -499,7 +307,7 @@ fn spawn(run: &RunDir, opts: &RunOptions, name: &'static str) -> Result<Child, L
 fn take_deaths(
     dog: Option<&watchdog::Watchdog>,
     first_death: &mut Option<u64>,
-    col: &mut Collector,
+    col: &mut collect::Collector,
     em: &mut Emitter,
 ) {
     let Some(d) = dog else { return };
@@ -661,7 +469,8 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
             }
         }
     }
-    let mut col = Collector::new(cfg, opts.clock);
+    let mut col = collect::Collector::new(cfg, opts.clock, opts.trace.as_deref())
+        .map_err(LaunchError::Setup)?;
     // The watchdog thread: SAFE to the plant the moment a loop dies.
     let dog = if failure.is_none() {
         let children: Vec<(&'static str, u32)> =
@@ -822,9 +631,7 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
                 .iter()
                 .any(|p| p.name == "plant" && p.status.is_none());
             if opts.clock == ClockMode::Realtime && plant_alive && col.diverged.is_none() {
-                let wait_ns = (cfg.torque_timeout_ticks() * 2 * 1_000_000_000
-                    / cfg.rates.plant_hz as u64)
-                    + 300_000_000;
+                let wait_ns = safe_state_wait_ns(cfg);
                 let until = mono_ns() + wait_ns;
                 let before = col.safety.safe_state_ticks;
                 while mono_ns() < until && !col.finished() {
@@ -901,27 +708,44 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
         r.timing(&timing);
     }
     drop(bus);
-    let rows = col.rows();
-    let metrics = Metrics::of(&rows, cfg);
-    let wall_s = end_ns.saturating_sub(start_ns) as f64 / 1e9;
     take_deaths(dog.as_ref(), &mut first_death, &mut col, em);
     drop(dog);
+    let safety = col.safety;
+    let gap_summary = col.gap_summary.clone();
+    let (metrics, rows, traced) = col.finish();
+    if let Err(e) = traced {
+        em.event(EventKind::Warning { message: e });
+    }
+    let wall_s = end_ns.saturating_sub(start_ns) as f64 / 1e9;
     let summary = RunSummary {
-        sim: SimSummary::new(cfg, rows.len() as u64, wall_s, metrics),
+        sim: SimSummary::new(cfg, rows, wall_s, metrics),
         clock: opts.clock.name(),
-        safety: col.safety,
-        gaps: col.gap_summary.clone(),
+        safety,
+        gaps: gap_summary,
         timing,
         failure,
         failure_mono_ns,
         start_mono_ns: start_ns,
     };
-    Ok(RunOutcome { summary, rows })
+    Ok(RunOutcome { summary })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Before: `ticks * 2 * 1e9` in u64 wrapped (silently, in release) for a long timeout at a
+    /// fast plant rate, and the supervisor gave up on the safe state at once.
+    #[test]
+    fn the_safe_state_wait_does_not_overflow() {
+        let mut cfg = Config::default();
+        cfg.plant.torque_timeout_ms = Some(20);
+        assert_eq!(safe_state_wait_ns(&cfg), 340_000_000);
+        cfg.rates.plant_hz = msgs::config::MAX_RATE_HZ;
+        cfg.plant.torque_timeout_ms = Some(u32::MAX);
+        let w = safe_state_wait_ns(&cfg);
+        assert!(w >= 2 * u32::MAX as u64 * 1_000_000, "{w}");
+    }
 
     #[test]
     fn lockstep_puts_unplaced_loops_on_the_last_cpu_at_one_priority_and_keeps_explicit_cpus() {

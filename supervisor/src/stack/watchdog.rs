@@ -21,6 +21,7 @@ use msgs::topics;
 use rt_shell::clock::mono_ns;
 use rt_shell::ipc::{wait_readable, Namespace, Tx};
 use rt_shell::rt::{self, RtInForce, RtRequest};
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -46,10 +47,12 @@ pub struct Watchdog {
     pub rt: RtInForce,
 }
 
-fn pidfd_open(pid: u32) -> Option<i32> {
+/// A pidfd, closed when dropped: on every path, including the errors of [`Watchdog::start`].
+fn pidfd_open(pid: u32) -> Option<OwnedFd> {
     // SAFETY: pidfd_open takes a pid and flags and returns a new fd or −1; no memory is passed.
     let fd = unsafe { libc::syscall(libc::SYS_pidfd_open, pid as libc::pid_t, 0) };
-    (fd >= 0).then_some(fd as i32)
+    // SAFETY: a non-negative return is a new descriptor that nothing else owns.
+    (fd >= 0).then(|| unsafe { OwnedFd::from_raw_fd(fd as i32) })
 }
 
 impl Watchdog {
@@ -99,21 +102,25 @@ impl Watchdog {
                         return;
                     }
                 };
-                let mut fds: Vec<i32> = watched.iter().map(|w| w.1).collect();
+                let (names, mut owned): (Vec<&'static str>, Vec<Option<OwnedFd>>) =
+                    watched.into_iter().map(|(n, fd)| (n, Some(fd))).unzip();
                 let mut sent = false;
                 while !q.load(Ordering::SeqCst) {
+                    // poll ignores fd −1: a fired pidfd is closed and no longer polled.
+                    let fds: Vec<i32> = owned
+                        .iter()
+                        .map(|f| f.as_ref().map_or(-1, |f| f.as_raw_fd()))
+                        .collect();
                     if !wait_readable(&fds, Some(20_000_000)) {
                         continue;
                     }
-                    for (i, fd) in fds.iter_mut().enumerate() {
-                        if *fd < 0 || !wait_readable(&[*fd], Some(0)) {
+                    for (i, &fd) in fds.iter().enumerate() {
+                        if fd < 0 || !wait_readable(&[fd], Some(0)) {
                             continue;
                         }
                         let now = mono_ns();
-                        // A fired pidfd stays readable: stop polling it (poll ignores fd −1).
-                        // SAFETY: the fd was opened above and is closed once, here.
-                        unsafe { libc::close(*fd) };
-                        *fd = -1;
+                        // A fired pidfd stays readable: close it.
+                        owned[i] = None;
                         let mut safe = None;
                         if a.load(Ordering::SeqCst) && !sent {
                             let c = Control {
@@ -132,15 +139,11 @@ impl Watchdog {
                             }
                         }
                         let _ = death_tx.send(Death {
-                            process: watched[i].0,
+                            process: names[i],
                             mono_ns: now,
                             safe,
                         });
                     }
-                }
-                for fd in fds.into_iter().filter(|fd| *fd >= 0) {
-                    // SAFETY: still open (never closed above).
-                    unsafe { libc::close(fd) };
                 }
             })
             .map_err(|e| LaunchError::Setup(format!("cannot start the watchdog thread: {e}")))?;
@@ -183,5 +186,42 @@ impl Drop for Watchdog {
         if let Some(h) = self.handle.take() {
             let _ = h.join();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pidfds this process holds now.
+    fn pidfds() -> usize {
+        std::fs::read_dir("/proc/self/fd")
+            .unwrap()
+            .flatten()
+            .filter(|e| {
+                std::fs::read_link(e.path()).is_ok_and(|l| l.to_string_lossy().contains("pidfd"))
+            })
+            .count()
+    }
+
+    /// Before: the pidfds opened before a failing `pidfd_open` were never closed.
+    #[test]
+    fn a_failed_start_closes_every_pidfd_it_opened() {
+        let ns = Namespace {
+            prefix: "wmr_watchdog_test_".into(),
+            root: std::env::temp_dir(),
+        };
+        let me = std::process::id();
+        let before = pidfds();
+        for _ in 0..3 {
+            // Three good pids, then one that cannot exist (above the kernel's pid_max).
+            let e = Watchdog::start(
+                &ns,
+                &[("a", me), ("b", me), ("c", me), ("gone", 1 << 30)],
+                LoopRt::default(),
+            );
+            assert!(matches!(e, Err(LaunchError::Setup(ref m)) if m.contains("gone")));
+        }
+        assert_eq!(pidfds(), before, "pidfds leaked");
     }
 }
