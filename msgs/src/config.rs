@@ -2013,6 +2013,36 @@ mod tests {
                 |c| c.realtime.supervisor.priority = 100,
             ),
             (
+                "realtime.plant.priority",
+                |c| c.realtime.plant.priority = 99,
+                |c| c.realtime.plant.priority = 100,
+            ),
+            (
+                "controller.cusp.iterations",
+                |c| c.controller.cusp.iterations = 1,
+                |c| c.controller.cusp.iterations = 0,
+            ),
+            (
+                "controller.cusp.off_speed_mps",
+                |c| c.controller.cusp.off_speed_mps = c.controller.cusp.on_speed_mps,
+                |c| c.controller.cusp.off_speed_mps = c.controller.cusp.on_speed_mps * 0.99,
+            ),
+            (
+                "controller.cusp.torque_share",
+                |c| c.controller.cusp.torque_share = 1.0,
+                |c| c.controller.cusp.torque_share = 1.0 + 1e-9,
+            ),
+            (
+                "scenario.start_offset",
+                |c| c.scenario.start_offset = [1.0, -0.5, 3.0],
+                |c| c.scenario.start_offset = [0.0, f64::INFINITY, 0.0],
+            ),
+            (
+                "scenario.path",
+                |c| c.scenario.path = "circle".into(),
+                |c| c.scenario.path = "no_such_path".into(),
+            ),
+            (
                 "realtime.heartbeat_timeout_ms",
                 |c| c.realtime.heartbeat_timeout_ms = 1,
                 |c| c.realtime.heartbeat_timeout_ms = 0,
@@ -2315,5 +2345,67 @@ mod tests {
         let text = c.to_toml();
         assert!(text.contains("heart") && text.contains("crab"), "{text}");
         assert_eq!(Config::from_toml_str(&text, EMBEDDED, &[]).unwrap(), c);
+    }
+
+    /// The quoted `section.key` names in `text`.
+    fn key_literals(text: &str) -> std::collections::BTreeSet<String> {
+        text.split('"')
+            .skip(1)
+            .step_by(2)
+            .filter(|l| {
+                l.contains('.')
+                    && !l.starts_with('.')
+                    && !l.ends_with('.')
+                    && l.chars()
+                        .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || "._".contains(c))
+            })
+            .map(str::to_string)
+            .collect()
+    }
+
+    /// Every rule of `Config::validate` has a fixture that trips it: each key the function names
+    /// is either range-checked (each such key is then tripped here by `-1`, which every range
+    /// rejects) or a key (or the prefix of the keys) of `validate_draws_each_line_where_it_says`.
+    /// A new rule without a fixture fails this test.
+    #[test]
+    fn every_validate_rule_has_a_fixture() {
+        let src = include_str!("config.rs");
+        let body = |start: &str, end: &str| {
+            let a = src.find(start).expect(start);
+            let b = a + src[a..].find(end).expect(end);
+            &src[a..b]
+        };
+        let validate = body(
+            "    pub fn validate(&self)",
+            "\n#[derive(Clone, Copy)]\nenum Range",
+        );
+        let (ranges, rules) =
+            validate.split_at(validate.find("for (key, value, range) in checks").unwrap());
+        let fixtures = key_literals(body(
+            "    fn validate_draws_each_line_where_it_says",
+            "\n    }\n",
+        ));
+        for key in key_literals(ranges) {
+            let o = Override {
+                key: key.clone(),
+                value: "-1".into(),
+            };
+            let e = Config::from_toml_str("", "x.toml", &[o]).expect_err(&key);
+            assert_eq!(e.key, key, "{e}");
+        }
+        let missing: Vec<String> = key_literals(rules)
+            .into_iter()
+            .filter(|k| {
+                !fixtures
+                    .iter()
+                    .any(|f| f == k || f.starts_with(&format!("{k}.")))
+            })
+            .collect();
+        assert!(
+            missing.is_empty(),
+            "validate rules without a fixture: {missing:?}"
+        );
+        let n = key_literals(rules).len();
+        assert!(n >= 25, "the scan found only {n} rule keys");
     }
 }

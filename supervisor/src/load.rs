@@ -69,14 +69,14 @@ pub enum Load {
     Idle,
     /// stress-ng.
     StressNg(Child),
-    /// CPU burner threads (when stress-ng is missing).
+    /// CPU burner or memory-touching threads (when stress-ng is missing).
     Burner(Arc<AtomicBool>, Vec<JoinHandle<()>>),
 }
 
 impl Load {
     /// Starts `kind` for at most `secs` seconds: stress-ng if installed (it stops by itself after
-    /// the timeout), else for `cpu` two burner threads at normal priority (the other kinds then
-    /// do nothing). Returns the load and what generates it.
+    /// the timeout), else for `cpu` two burner threads at normal priority, for `vm` two threads
+    /// touching 256 MiB each (`io` then does nothing). Returns the load and what generates it.
     pub fn start(kind: LoadKind, secs: u64) -> (Load, String) {
         if kind == LoadKind::None {
             return (Load::Idle, "none".into());
@@ -95,14 +95,42 @@ impl Load {
         {
             return (Load::StressNg(c), format!("stress-ng {}", args.join(" ")));
         }
-        if kind != LoadKind::Cpu {
+        if kind == LoadKind::Io {
             return (
                 Load::Idle,
                 format!(
-                    "none: stress-ng is not installed (apt-get install stress-ng), and only the \
-                     `cpu` load has a built-in fallback; `{}` ran without load",
+                    "none: stress-ng is not installed (apt-get install stress-ng), and the \
+                     `{}` load has no built-in fallback; it ran without load",
                     kind.name()
                 ),
+            );
+        }
+        if kind == LoadKind::Vm {
+            // Memory pressure without stress-ng: two threads that each map 256 MiB and write
+            // one byte per page, again and again (page faults, TLB and cache misses).
+            let stop = Arc::new(AtomicBool::new(false));
+            let threads = (0..2)
+                .map(|_| {
+                    let stop = stop.clone();
+                    std::thread::spawn(move || {
+                        while !stop.load(Ordering::Relaxed) {
+                            let mut v = vec![0u8; 256 << 20];
+                            for i in (0..v.len()).step_by(4096) {
+                                v[i] = i as u8;
+                                if stop.load(Ordering::Relaxed) {
+                                    break;
+                                }
+                            }
+                            std::hint::black_box(&v);
+                        }
+                    })
+                })
+                .collect();
+            return (
+                Load::Burner(stop, threads),
+                "2 in-process threads touching 256 MiB each (stress-ng is not installed: \
+                 apt-get install stress-ng)"
+                    .into(),
             );
         }
         let stop = Arc::new(AtomicBool::new(false));

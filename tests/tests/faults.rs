@@ -3,7 +3,9 @@
 //! the time they took (the latency limits are judged by `supervisor faults` on the target
 //! machine, which these tests run but whose timing verdicts they do not assert).
 
-use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, supervisor, Background};
+use stack_tests::stack_support::{
+    describe, json, one_stack_at_a_time, scratch, supervisor, Background,
+};
 use std::path::Path;
 use std::time::Duration;
 use supervisor::bus::BusMessage;
@@ -256,9 +258,9 @@ fn stalls_of_all_three_leave_a_trace_and_resim_bit_for_bit() {
     resim_identical(&log);
 }
 
-/// `supervisor faults --quick --json`: every case runs and reports; the outcomes (not the
-/// latencies, which are the campaign's own verdict on this machine) are as the safety rules
-/// make them.
+/// `supervisor faults --quick --json`: every case runs, passes, and the campaign exits 0; the
+/// outcomes are as the safety rules make them, and the host-noise case's stalls land early and
+/// in the steady window (the last half).
 #[test]
 fn the_quick_fault_campaign_runs_every_case() {
     let _one = one_stack_at_a_time();
@@ -272,7 +274,19 @@ fn the_quick_fault_campaign_runs_every_case() {
     assert_eq!(j["outer_mode"], "crab", "the default law: {j}");
     assert!(j["torque_limit_nm"].is_null(), "{j}");
     let cases = j["cases"].as_array().expect("cases");
-    assert_eq!(cases.len(), 6, "{j}");
+    assert_eq!(cases.len(), 7, "{j}");
+    for c in cases {
+        assert_eq!(
+            c["verdict"]["pass"], true,
+            "{}: {}",
+            c["case"]["name"], c["verdict"]
+        );
+    }
+    assert_eq!(o.status.code(), Some(0), "{}", describe(&o));
+    assert_eq!(
+        (j["passed"].as_u64(), j["failed"].as_u64()),
+        (Some(7), Some(0))
+    );
     let case = |name: &str| {
         cases
             .iter()
@@ -308,6 +322,15 @@ fn the_quick_fault_campaign_runs_every_case() {
     assert_eq!(s["next_run_cleaned"], true);
     assert_eq!(s["leftover_files"], 0);
     assert!(dir.join("kill-inner_loop.mcap").exists());
+    let noise = case("host-noise");
+    let stalls = noise["case"]["fault"]["stalls"].as_array().expect("stalls");
+    let at = |s: &serde_json::Value| s["at_s"].as_f64().unwrap();
+    assert!(
+        at(&stalls[0]) < 2.0 && at(stalls.last().unwrap()) > 6.0,
+        "{noise}"
+    );
+    assert_eq!(noise["case"]["fault"]["seed"], 2026);
+    assert_eq!(noise["verdict"]["outcome"], "finished");
 }
 
 /// The overrun policy by its effect: a plant stopped for 400 ms falls 0.4 s behind real time;
@@ -334,8 +357,14 @@ fn a_plant_behind_real_time_fails_the_run_unless_allowed() {
         // On a host that cannot hold 1 kHz (measured on a degraded VM: 100 ms behind within
         // 0.2 s) the run fails by itself before the stall; that overrun is then the one said,
         // and the checks below hold as well.
-        run.stall_if_alive(&["plant"], 400);
+        let stalled = run.stall_if_alive(&["plant"], 400);
         let (o, err) = run.finish();
+        // Only a run that fails by itself can be gone before the stall: an allowed lag never
+        // stops a run, so there the stall must have happened.
+        assert!(
+            stalled || !allow,
+            "the allowed-lag run ended before the stall:\n{err}"
+        );
         let said = err
             .lines()
             // The event as it happens: a failure, or a warning when allowed (a failure is then

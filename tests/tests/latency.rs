@@ -138,21 +138,17 @@ fn latency_json_has_every_field() {
     let j = run_latency("latency-json", None);
     check_stack_part(&j);
     let l = &j["loads"][0];
-    if l["cyclictest"].is_null() {
-        // rt-tests not installed here: the reason says how to install it.
-        assert!(
-            l["cyclictest_absent"]
-                .as_str()
-                .unwrap_or("")
-                .contains("rt-tests"),
-            "{l}"
-        );
-    } else {
-        has_all(&l["cyclictest"], SERIES_KEYS, "cyclictest");
-        check_wake(&l["cyclictest"]["wake"], "cyclictest");
-        for s in l["stack"].as_array().expect("stack") {
-            assert!(s["p99_ratio_to_cyclictest"].is_number(), "{s}");
-        }
+    // Never a silent pass: without cyclictest this test fails and says what to install (`.ci/run`
+    // installs it); the absent case has its own test below, with an empty PATH.
+    assert!(
+        !l["cyclictest"].is_null(),
+        "cyclictest is missing: install rt-tests (apt-get install rt-tests); {}",
+        l["cyclictest_absent"]
+    );
+    has_all(&l["cyclictest"], SERIES_KEYS, "cyclictest");
+    check_wake(&l["cyclictest"]["wake"], "cyclictest");
+    for s in l["stack"].as_array().expect("stack") {
+        assert!(s["p99_ratio_to_cyclictest"].is_number(), "{s}");
     }
 }
 

@@ -775,6 +775,17 @@ fn bad_live_addresses_are_usage_errors() -> Result<()> {
             vec!["replay", "play", out.to_str().unwrap(), "--live", "nowhere"],
             "no port",
         ),
+        // A run's namespace form: `run`'s stale-run cleaner would take it for a dead run.
+        (
+            vec![
+                "replay",
+                "play",
+                out.to_str().unwrap(),
+                "--namespace",
+                "wmr12x34",
+            ],
+            "has the form of a `supervisor run` namespace",
+        ),
     ] {
         let o = supervisor().args(&args).output()?;
         let err = String::from_utf8_lossy(&o.stderr);

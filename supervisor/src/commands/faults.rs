@@ -11,12 +11,16 @@ pub struct FaultsArgs {
     #[command(flatten)]
     pub config: ConfigArgs,
     /// A subset: the reference, SIGSTOP of all three for 100 ms, SIGSTOP of the velocity loop
-    /// for 250 ms, SIGKILL of the velocity loop, NaN from it, SIGKILL of the supervisor; each
-    /// run 12 s on the oval (under a minute), 30 s on the heart (its approach is longer; about
-    /// three minutes). Without it, 25 cases of 25 s runs on the oval (about 9.5 minutes) or
-    /// 80 s on the heart, unless --duration says otherwise.
+    /// for 250 ms, SIGKILL of the velocity loop, NaN from it, SIGKILL of the supervisor, and
+    /// host noise over the whole run; each run 12 s on the oval (about a minute), 30 s on the
+    /// heart (its approach is longer). Without it, 28 cases of 25 s runs on the oval (the
+    /// host noise 35 s) and a 10-minute soak (about 22 minutes), or 80 s runs on the heart,
+    /// unless --duration says otherwise.
     #[arg(long)]
     pub quick: bool,
+    /// The seed of the host-noise case's random stalls (in the report, to run it again).
+    #[arg(long, value_name = "N", default_value_t = plan::DEFAULT_NOISE_SEED)]
+    pub seed: u64,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -86,7 +90,7 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
         ));
     }
     cfg.scenario.duration_s = Some(duration);
-    let mut cases = plan::plan(duration, a.quick);
+    let mut cases = plan::plan_seeded(duration, a.quick, a.seed);
     if !a.only.is_empty() {
         cases.retain(|c| {
             c.fault == plan::Fault::Clean || a.only.iter().any(|o| c.name.contains(o.as_str()))

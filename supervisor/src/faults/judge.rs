@@ -92,6 +92,26 @@ pub struct SupervisorKillFacts {
     pub leftover_files: usize,
 }
 
+/// How a process's resident memory moved over a soak.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RssGrowth {
+    /// The process.
+    pub process: String,
+    /// At the start (after the first seconds), bytes.
+    pub start_bytes: u64,
+    /// At the end, bytes.
+    pub end_bytes: u64,
+}
+
+/// The most a process's resident memory may grow over the soak, bytes.
+pub const SOAK_RSS_GROWTH_BYTES: u64 = 5 << 20;
+
+/// Host-noise cases: the steady mean error may be this factor of the reference run's, plus
+/// [`HOST_ABS_TOL_M`].
+pub const HOST_REL_FACTOR: f64 = 2.0;
+/// See [`HOST_REL_FACTOR`], m.
+pub const HOST_ABS_TOL_M: f64 = 0.002;
+
 /// Everything observed of one case.
 #[derive(Debug, Clone, Default)]
 pub struct Observed {
@@ -107,6 +127,11 @@ pub struct Observed {
     pub truths: Vec<TruthFact>,
     /// For a SIGKILL of the supervisor.
     pub supervisor_kill: Option<SupervisorKillFacts>,
+    /// Records lost anywhere on the way to the log (the log's `drops`: messages the
+    /// supervisor never received, the recorder's queue and event lane); None: unreadable.
+    pub lost_records: Option<u64>,
+    /// Resident memory per process at the soak's start and end, bytes.
+    pub rss: Vec<RssGrowth>,
 }
 
 /// Constants of the configuration the judge needs.
@@ -114,6 +139,8 @@ pub struct Observed {
 pub struct Limits {
     /// Tracking mean error of the reference run (module doc), m (None: no reference).
     pub clean_tracking_m: Option<f64>,
+    /// Steady mean error of the reference run, m (None: no reference).
+    pub clean_steady_m: Option<f64>,
     /// Plant torque timeout, ticks.
     pub timeout_ticks: u64,
     /// The plant's safe-state brake.
@@ -141,6 +168,8 @@ pub struct Verdict {
     pub tracking_mean_m: Option<f64>,
     /// Minus the reference run's, m.
     pub tracking_delta_m: Option<f64>,
+    /// Steady mean error of the run, m.
+    pub steady_mean_m: Option<f64>,
     /// NaN/inf messages rejected by every receiver.
     pub rejected_non_finite: u64,
 }
@@ -338,10 +367,70 @@ pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
                 safe_after_ticks = safe_after(&obs.truths, start, window);
             }
         }
-        Fault::Load { .. } => {
+        Fault::Load { .. } | Fault::Memory { .. } | Fault::Noise { .. } | Fault::Soak => {
+            // Host noise: judged against the reference run with its own, looser rule.
             finished(&mut reasons);
-            tracking_ok(&mut reasons);
             consistent(&mut reasons);
+            let steady = s.and_then(|s| s["error"]["steady_mean_m"].as_f64());
+            if let (Some(e), Some(clean)) = (steady, lim.clean_steady_m) {
+                let bound = HOST_REL_FACTOR * clean + HOST_ABS_TOL_M;
+                if e > bound {
+                    reasons.push(format!(
+                        "steady mean error {:.2} mm above {HOST_REL_FACTOR} × the reference \
+                         run's {:.2} mm + {:.0} mm",
+                        e * 1e3,
+                        clean * 1e3,
+                        HOST_ABS_TOL_M * 1e3
+                    ));
+                }
+            } else if lim.clean_steady_m.is_some() {
+                reasons.push("no steady mean error in the summary".into());
+            }
+            match obs.lost_records {
+                Some(0) => {}
+                Some(n) => reasons.push(format!("{n} records lost on the way to the log")),
+                None => reasons.push("the log's drops could not be read".into()),
+            }
+            if let Fault::Noise { stalls, .. } = &case.fault {
+                let gaps = s
+                    .map(|s| s["gaps"]["list"].as_array().cloned().unwrap_or_default())
+                    .unwrap_or_default();
+                let mut missed = 0;
+                for (st, &(start, end)) in stalls.iter().zip(&obs.injections) {
+                    let period = match st.target {
+                        "supervisor" => 1.0,
+                        t => lim.periods_ms[process_index(t)],
+                    };
+                    if (st.ms as f64) <= period + lim.gap_threshold_ms + 1.0 {
+                        continue;
+                    }
+                    let seen = gaps.iter().any(|g| {
+                        g["process"] == st.target
+                            && g["kind"] == "period"
+                            && g["start_mono_ns"].as_u64().is_some_and(|g0| {
+                                g0 + 20_000_000 >= start && g0 <= end + 20_000_000
+                            })
+                    });
+                    missed += !seen as usize;
+                }
+                if missed > 0 {
+                    reasons.push(format!("{missed} stalls left no gap event in the log"));
+                }
+            }
+            for r in &obs.rss {
+                let grown = r.end_bytes.saturating_sub(r.start_bytes);
+                if grown > SOAK_RSS_GROWTH_BYTES {
+                    reasons.push(format!(
+                        "{} grew {:.1} MB over the soak (limit {} MB)",
+                        r.process,
+                        grown as f64 / 1048576.0,
+                        SOAK_RSS_GROWTH_BYTES >> 20
+                    ));
+                }
+            }
+            if matches!(case.fault, Fault::Soak) && obs.rss.is_empty() {
+                reasons.push("no memory samples of the soak".into());
+            }
         }
         Fault::Kill { target } => {
             if obs.exit_code != Some(1) {
@@ -433,6 +522,7 @@ pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
         safe_after_ticks,
         tracking_mean_m: tracking,
         tracking_delta_m: tracking_delta,
+        steady_mean_m: s.and_then(|s| s["error"]["steady_mean_m"].as_f64()),
         rejected_non_finite: rejected,
     }
 }
@@ -448,6 +538,7 @@ mod tests {
     fn limits() -> Limits {
         Limits {
             clean_tracking_m: Some(0.08),
+            clean_steady_m: Some(0.08),
             timeout_ticks: 2,
             brake: Brake::from_config(&msgs::config::Config::default()),
             gap_threshold_ms: 5.0,

@@ -28,8 +28,8 @@ pub mod plan;
 use crate::bus::BusMessage;
 use crate::replay;
 use judge::{
-    host_stalls, judge, HostStall, Limits, Observed, SupervisorKillFacts, TruthFact, Verdict,
-    HOST_STALL_MS, INJECTION_MARGIN_MS,
+    host_stalls, judge, HostStall, Limits, Observed, RssGrowth, SupervisorKillFacts, TruthFact,
+    Verdict, HOST_STALL_MS, INJECTION_MARGIN_MS,
 };
 use msgs::config::Config;
 use msgs::topics;
@@ -176,6 +176,26 @@ fn gone(pid: i32) -> bool {
             .and_then(|(_, rest)| rest.split_whitespace().next())
             .is_some_and(|st| st == "Z" || st == "X"),
     }
+}
+
+/// What the reference run measured, m.
+#[derive(Debug, Clone, Copy, Default)]
+struct Reference {
+    tracking_m: Option<f64>,
+    steady_m: Option<f64>,
+}
+
+/// Resident memory of `pid` (`VmRSS`), bytes.
+fn rss_bytes(pid: i32) -> Option<u64> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let kb: u64 = s
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()?;
+    Some(kb * 1024)
 }
 
 fn sleep_until(t_ns: u64) {
@@ -341,10 +361,11 @@ impl CampaignOptions {
         a
     }
 
-    fn limits(&self, clean_tracking_m: Option<f64>) -> Limits {
+    fn limits(&self, clean: Reference) -> Limits {
         let r = &self.cfg.rates;
         Limits {
-            clean_tracking_m,
+            clean_tracking_m: clean.tracking_m,
+            clean_steady_m: clean.steady_m,
             timeout_ticks: self.cfg.torque_timeout_ticks(),
             brake: plant::watchdog::Brake::from_config(&self.cfg),
             gap_threshold_ms: self.cfg.realtime.gap_event_ms as f64,
@@ -357,19 +378,14 @@ impl CampaignOptions {
     }
 
     /// Runs one case.
-    fn run_case(
-        &self,
-        case: &Case,
-        clean_tracking_m: Option<f64>,
-    ) -> Result<CaseResult, CampaignError> {
+    fn run_case(&self, case: &Case, clean: Reference) -> Result<CaseResult, CampaignError> {
         let t_case = mono_ns();
         let log = self.out_dir.join(format!("{}.mcap", case.name));
-        let mut run = RunChild::spawn(
-            &self.supervisor,
-            &self.run_args(&log, self.cfg.duration_s(), &[]),
-        )?;
+        let duration_s = case.duration_s.unwrap_or(self.cfg.duration_s());
+        let mut run = RunChild::spawn(&self.supervisor, &self.run_args(&log, duration_s, &[]))?;
         let mut injections = Vec::new();
         let mut sup_kill = None;
+        let mut rss = Vec::new();
         let ready = run.wait_for("): plant, inner_loop, outer_loop ready");
         if let Some(t_ready) = ready {
             // START is published 20 ms after this line; simulated time 0 is then.
@@ -413,14 +429,55 @@ impl CampaignOptions {
                         injections.push((start, start));
                     }
                 }
-                Fault::Load { ms } => {
+                Fault::Load { ms } | Fault::Memory { ms } => {
+                    let kind = if matches!(case.fault, Fault::Load { .. }) {
+                        crate::load::LoadKind::Cpu
+                    } else {
+                        crate::load::LoadKind::Vm
+                    };
                     sleep_until(at(case.at_s));
                     let start = mono_ns();
-                    let (l, _) =
-                        crate::load::Load::start(crate::load::LoadKind::Cpu, ms.div_ceil(1000));
+                    let (l, _) = crate::load::Load::start(kind, ms.div_ceil(1000));
                     sleep_until(start + ms * 1_000_000);
                     drop(l);
                     injections.push((start, mono_ns()));
+                }
+                Fault::Noise { stalls, .. } => {
+                    let sup = run.child.id() as i32;
+                    for st in stalls {
+                        sleep_until(at(st.at_s));
+                        let pid = match st.target {
+                            "supervisor" => Some(sup),
+                            t => run.pid_of(t),
+                        };
+                        let start = mono_ns();
+                        if let Some(pid) = pid {
+                            signal(pid, libc::SIGSTOP);
+                            std::thread::sleep(Duration::from_millis(st.ms));
+                            signal(pid, libc::SIGCONT);
+                        }
+                        injections.push((start, mono_ns()));
+                    }
+                }
+                Fault::Soak => {
+                    let mut pids: Vec<(String, i32)> = plan::LOOPS
+                        .iter()
+                        .filter_map(|n| run.pid_of(n).map(|p| (n.to_string(), p)))
+                        .collect();
+                    pids.push(("supervisor".into(), run.child.id() as i32));
+                    // After the first seconds (allocations of the start), and near the end.
+                    sleep_until(at(10.0_f64.min(duration_s / 4.0)));
+                    let first: Vec<Option<u64>> = pids.iter().map(|p| rss_bytes(p.1)).collect();
+                    sleep_until(at(duration_s - 2.0));
+                    for ((name, pid), a) in pids.iter().zip(first) {
+                        if let (Some(a), Some(b)) = (a, rss_bytes(*pid)) {
+                            rss.push(RssGrowth {
+                                process: name.clone(),
+                                start_bytes: a,
+                                end_bytes: b,
+                            });
+                        }
+                    }
                 }
                 Fault::KillSupervisor => {
                     sleep_until(at(case.at_s));
@@ -493,6 +550,13 @@ impl CampaignOptions {
                 Vec::new()
             },
             supervisor_kill: sup_kill.clone(),
+            lost_records: replay::info::info(&log).ok().map(|i| {
+                i.metadata
+                    .get(crate::record::META_DROPS)
+                    .map(|d| d.values().filter_map(|v| v.parse::<u64>().ok()).sum())
+                    .unwrap_or(0)
+            }),
+            rss,
         };
         let stalls = host_stalls(
             &obs.truths,
@@ -500,7 +564,7 @@ impl CampaignOptions {
             HOST_STALL_MS,
             INJECTION_MARGIN_MS,
         );
-        let mut verdict = judge(case, &obs, &self.limits(clean_tracking_m));
+        let mut verdict = judge(case, &obs, &self.limits(clean));
         if ready.is_none() {
             verdict.pass = false;
             verdict.reasons.insert(
@@ -558,7 +622,7 @@ impl CampaignOptions {
             CampaignError::Setup(format!("cannot create {}: {e}", self.out_dir.display()))
         })?;
         let mut results = Vec::new();
-        let mut clean = None;
+        let mut clean = Reference::default();
         for (i, case) in self.cases.iter().enumerate() {
             let mut r = self.run_case(case, clean)?;
             if r.spoilt_by_host() {
@@ -572,7 +636,10 @@ impl CampaignOptions {
                 r.first_attempt = Some(first);
             }
             if case.fault == Fault::Clean {
-                clean = r.verdict.tracking_mean_m;
+                clean = Reference {
+                    tracking_m: r.verdict.tracking_mean_m,
+                    steady_m: r.verdict.steady_mean_m,
+                };
             }
             progress(i + 1, self.cases.len(), &r);
             results.push(r);
@@ -631,16 +698,24 @@ impl Campaign {
                 .safe_after_ticks
                 .map(|n| format!("{n} ticks"))
                 .unwrap_or_else(|| "—".into());
-            let judged = matches!(
+            let judged = matches!(r.case.fault, Fault::Stall { .. } | Fault::Nan { .. });
+            let host = matches!(
                 r.case.fault,
-                Fault::Stall { .. } | Fault::Load { .. } | Fault::Nan { .. }
+                Fault::Load { .. } | Fault::Memory { .. } | Fault::Noise { .. } | Fault::Soak
             );
             let steady = match (
                 r.case.fault == Fault::Clean,
                 v.tracking_mean_m,
                 v.tracking_delta_m,
             ) {
-                (true, Some(m), _) => format!("{:.2} (ref)", m * 1000.0),
+                (true, Some(m), _) => format!(
+                    "{:.2} (ref; steady {:.2})",
+                    m * 1000.0,
+                    v.steady_mean_m.unwrap_or(f64::NAN) * 1000.0
+                ),
+                (false, _, _) if host => {
+                    format!("steady {:.2}", v.steady_mean_m.unwrap_or(f64::NAN) * 1000.0)
+                }
                 (false, _, Some(d)) if judged => format!("{:+.2}", d * 1000.0),
                 _ => "—".into(),
             };
@@ -713,6 +788,7 @@ mod tests {
                 safe_after_ticks: None,
                 tracking_mean_m: None,
                 tracking_delta_m: None,
+                steady_mean_m: None,
                 rejected_non_finite: 0,
             },
             exit_code: Some(0),

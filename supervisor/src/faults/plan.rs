@@ -6,6 +6,68 @@ use serde::Serialize;
 /// The processes a fault can target.
 pub const LOOPS: [&str; 3] = ["plant", "inner_loop", "outer_loop"];
 
+/// The processes host noise stalls: the loops and their supervisor.
+pub const NOISE_TARGETS: [&str; 4] = ["plant", "inner_loop", "outer_loop", "supervisor"];
+
+/// Host noise: stalls of 5–30 ms at 2–5 Hz (BENCHMARKS.md: what this VM does to a loop by
+/// itself, up to 30 ms).
+pub const NOISE_MS: (u64, u64) = (5, 30);
+/// Rate of the noise's stalls, Hz (each interval drawn from it).
+pub const NOISE_HZ: (f64, f64) = (2.0, 5.0);
+/// How long the noise lasts in the full campaign, s.
+pub const NOISE_S: f64 = 30.0;
+/// The default seed of the noise (`faults --seed`).
+pub const DEFAULT_NOISE_SEED: u64 = 2026;
+/// The soak's length, s (`faults` full campaign).
+pub const SOAK_S: f64 = 600.0;
+
+/// One stall of host noise.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NoiseStall {
+    /// When, s of simulated time after START.
+    pub at_s: f64,
+    /// Which process.
+    pub target: &'static str,
+    /// How long, ms.
+    pub ms: u64,
+}
+
+/// SplitMix64: a tiny, well-known seeded generator (the schedule must be reproducible from the
+/// seed in the report, on any machine).
+fn splitmix(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn unit(state: &mut u64) -> f64 {
+    (splitmix(state) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// The noise from `from_s` to `to_s`: stalls of [`NOISE_MS`] at intervals drawn from
+/// [`NOISE_HZ`], each on a target drawn from [`NOISE_TARGETS`]; a pure function of the seed.
+pub fn noise_schedule(seed: u64, from_s: f64, to_s: f64) -> Vec<NoiseStall> {
+    let mut st = seed;
+    let mut v = Vec::new();
+    let mut t = from_s;
+    loop {
+        let hz = NOISE_HZ.0 + (NOISE_HZ.1 - NOISE_HZ.0) * unit(&mut st);
+        t += 1.0 / hz;
+        if t >= to_s {
+            return v;
+        }
+        let target = NOISE_TARGETS[(splitmix(&mut st) % NOISE_TARGETS.len() as u64) as usize];
+        let ms = NOISE_MS.0 + splitmix(&mut st) % (NOISE_MS.1 - NOISE_MS.0 + 1);
+        v.push(NoiseStall {
+            at_s: t,
+            target,
+            ms,
+        });
+    }
+}
+
 /// What is done to the running stack.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -40,6 +102,20 @@ pub enum Fault {
         /// How long, ms.
         ms: u64,
     },
+    /// Host noise: SIGSTOPs of random length on random processes ([`noise_schedule`]).
+    Noise {
+        /// The seed of the schedule.
+        seed: u64,
+        /// The stalls, in order.
+        stalls: Vec<NoiseStall>,
+    },
+    /// Memory pressure (stress-ng --vm 2 --vm-bytes 256M, else two page-touching threads).
+    Memory {
+        /// How long, ms.
+        ms: u64,
+    },
+    /// A long clean run whose processes' resident memory is sampled at its start and end.
+    Soak,
 }
 
 /// One case of the campaign.
@@ -53,6 +129,9 @@ pub struct Case {
     pub at_s: f64,
     /// Interval between repeated injections, s.
     pub every_s: f64,
+    /// This case's run length, s, when not the campaign's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub duration_s: Option<f64>,
 }
 
 impl Case {
@@ -81,6 +160,14 @@ impl Case {
             Fault::KillSupervisor => "SIGKILL supervisor".into(),
             Fault::Nan { target, times } => format!("NaN from {target} ×{times}"),
             Fault::Load { ms } => format!("CPU load {:.1} s", *ms as f64 / 1000.0),
+            Fault::Noise { seed, stalls } => format!(
+                "noise {}×{}–{} ms, seed {seed}",
+                stalls.len(),
+                NOISE_MS.0,
+                NOISE_MS.1,
+            ),
+            Fault::Memory { ms } => format!("memory pressure {:.1} s", *ms as f64 / 1000.0),
+            Fault::Soak => format!("soak {:.0} s", self.duration_s.unwrap_or_default()),
         }
     }
 }
@@ -143,6 +230,17 @@ pub fn quick_duration_s(scenario: ScenarioKind) -> f64 {
 /// made up, which a stall at 35 % of a 12 s run would not leave before the steady window, and a
 /// kill ends its run, so an early one shortens the campaign.
 pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
+    plan_seeded(duration_s, quick, DEFAULT_NOISE_SEED)
+}
+
+/// [`plan`] with the host noise drawn from `seed`.
+///
+/// Host noise (both forms): seeded random stalls from 1 s on; in the quick form over the whole
+/// run (so they land early and in the steady window, the last half), in the full one for
+/// [`NOISE_S`] in a run that long plus 5 s. CPU load on both cores and memory pressure run
+/// from 25 % of the run for its next 50 % (through the start of the steady window); the full
+/// campaign ends with a [`SOAK_S`] soak.
+pub fn plan_seeded(duration_s: f64, quick: bool, seed: u64) -> Vec<Case> {
     let d = duration_s;
     let stall_at = if quick { 0.125 } else { 0.25 };
     let kill_at = if quick { 0.125 } else { 0.3 };
@@ -151,6 +249,7 @@ pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
         fault: Fault::Clean,
         at_s: 0.0,
         every_s: 0.0,
+        duration_s: None,
     }];
     let stall = |targets: Vec<&'static str>, ms: u64| {
         let who = if targets.len() == 3 {
@@ -167,6 +266,7 @@ pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
             },
             at_s: stall_at * d,
             every_s: 0.05 * d,
+            duration_s: None,
         }
     };
     let kill = |target: &'static str| Case {
@@ -174,18 +274,49 @@ pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
         fault: Fault::Kill { target },
         at_s: kill_at * d,
         every_s: 0.0,
+        duration_s: None,
     };
     let nan = |target: &'static str| Case {
         name: format!("nan-{target}"),
         fault: Fault::Nan { target, times: 3 },
         at_s: 0.3 * d,
         every_s: 0.1,
+        duration_s: None,
     };
     let kill_sup = Case {
         name: "kill-supervisor".into(),
         fault: Fault::KillSupervisor,
         at_s: kill_at * d,
         every_s: 0.0,
+        duration_s: None,
+    };
+    let noise = |len_s: f64, run_s: Option<f64>| Case {
+        name: "host-noise".into(),
+        fault: Fault::Noise {
+            seed,
+            stalls: noise_schedule(seed, 1.0, 1.0 + len_s),
+        },
+        at_s: 1.0,
+        every_s: 0.0,
+        duration_s: run_s,
+    };
+    let memory = Case {
+        name: "memory-pressure".into(),
+        fault: Fault::Memory {
+            ms: (0.5 * d * 1000.0) as u64,
+        },
+        at_s: 0.25 * d,
+        every_s: 0.0,
+        duration_s: None,
+    };
+    let load = Case {
+        name: "load-cpu".into(),
+        fault: Fault::Load {
+            ms: (0.5 * d * 1000.0) as u64,
+        },
+        at_s: 0.25 * d,
+        every_s: 0.0,
+        duration_s: None,
     };
     if quick {
         cases.push(stall(LOOPS.to_vec(), 100));
@@ -193,6 +324,7 @@ pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
         cases.push(kill("inner_loop"));
         cases.push(nan("inner_loop"));
         cases.push(kill_sup);
+        cases.push(noise(d - 2.0, None));
         return cases;
     }
     for ms in [5, 20, 100, 250] {
@@ -208,13 +340,15 @@ pub fn plan(duration_s: f64, quick: bool) -> Vec<Case> {
     for t in LOOPS {
         cases.push(nan(t));
     }
+    cases.push(load);
+    cases.push(memory);
+    cases.push(noise(NOISE_S, Some(d.max(NOISE_S + 5.0))));
     cases.push(Case {
-        name: "load-cpu".into(),
-        fault: Fault::Load {
-            ms: (0.4 * d * 1000.0) as u64,
-        },
-        at_s: 0.25 * d,
+        name: "soak".into(),
+        fault: Fault::Soak,
+        at_s: 0.0,
         every_s: 0.0,
+        duration_s: Some(SOAK_S),
     });
     cases
 }
@@ -253,13 +387,46 @@ mod tests {
     #[test]
     fn quick_is_a_small_subset_and_labels_read_well() {
         let q = plan(QUICK_DURATION_S, true);
-        assert_eq!(q.len(), 6);
+        assert_eq!(q.len(), 7);
         assert_eq!(q[1].label(), "SIGSTOP all three 100 ms ×3");
         assert_eq!(q[1].at_s, 1.5);
         assert_eq!(q[3].at_s, 1.5, "quick kills at 12.5 % too");
         assert_eq!(plan(20.0, false)[1].at_s, 5.0);
         assert_eq!(q[3].label(), "SIGKILL inner_loop");
         assert_eq!(q[3].targets(), vec!["inner_loop"]);
+    }
+
+    /// The noise is a pure function of its seed, within its bounds, on every target, and lands
+    /// early and in the steady window of a quick run too.
+    #[test]
+    fn host_noise_is_seeded_bounded_and_spread() {
+        let a = noise_schedule(7, 1.0, 31.0);
+        assert_eq!(a, noise_schedule(7, 1.0, 31.0));
+        assert_ne!(a, noise_schedule(8, 1.0, 31.0));
+        assert!(
+            (60..=150).contains(&a.len()),
+            "{} stalls in 30 s at 2–5 Hz",
+            a.len()
+        );
+        for w in a.windows(2) {
+            let dt = w[1].at_s - w[0].at_s;
+            assert!((0.2 - 1e-9..=0.5 + 1e-9).contains(&dt), "{dt}");
+        }
+        assert!(a.iter().all(|s| (5..=30).contains(&s.ms)));
+        for t in NOISE_TARGETS {
+            assert!(a.iter().any(|s| s.target == t), "{t} never stalled");
+        }
+        let q = plan(QUICK_DURATION_S, true);
+        let Fault::Noise { stalls, .. } = &q.last().unwrap().fault else {
+            panic!("the quick form has host noise");
+        };
+        assert!(stalls.first().unwrap().at_s < 2.0);
+        assert!(stalls.last().unwrap().at_s > QUICK_DURATION_S / 2.0);
+        let full = plan(20.0, false);
+        let n = full.iter().find(|c| c.name == "host-noise").unwrap();
+        assert_eq!(n.duration_s, Some(35.0));
+        assert!(full.iter().any(|c| c.name == "memory-pressure"));
+        assert_eq!(full.last().unwrap().duration_s, Some(SOAK_S));
     }
 
     /// The heart's quick runs are longer than the oval's, and neither is longer than its

@@ -187,6 +187,13 @@ pub fn validate(o: &PlayOptions) -> Result<(), String> {
             o.namespace
         ));
     }
+    if crate::stack::namespace::pid_of(&format!("{}_", o.namespace)).is_some() {
+        return Err(format!(
+            "--namespace {:?} has the form of a `supervisor run` namespace (wmr<pid>x<n>); \
+             choose another",
+            o.namespace
+        ));
+    }
     for t in &o.topics {
         let derived = o.live.is_some() && crate::record::DERIVED_TOPICS.contains(&t.as_str());
         if !topics::ALL.contains(&t.as_str()) && !derived {
@@ -215,68 +222,43 @@ pub fn validate(o: &PlayOptions) -> Result<(), String> {
 
 /// The exclusive right to one namespace (see the module doc); released on drop or death.
 pub struct NamespaceLock {
-    file: std::fs::File,
-    path: PathBuf,
+    lock: Option<crate::stack::namespace::OwnerLock>,
+    base: PathBuf,
 }
 
 impl NamespaceLock {
     /// Takes the lock of namespace `name`, or says who holds it.
     pub fn acquire(name: &str) -> Result<NamespaceLock, ReplayError> {
-        use std::io::{Read, Seek, Write};
-        use std::os::unix::fs::MetadataExt;
-        use std::os::unix::io::AsRawFd;
+        use crate::stack::namespace::{LockError, OwnerLock};
         let base = std::env::temp_dir().join("wmr-replay");
         std::fs::create_dir_all(&base).map_err(|e| ReplayError::Output {
             path: base.clone(),
             detail: e.to_string(),
         })?;
         let path = base.join(format!("{name}.lock"));
-        loop {
-            let mut file = std::fs::OpenOptions::new()
-                .read(true)
-                .write(true)
-                .create(true)
-                .truncate(false)
-                .open(&path)
-                .map_err(|e| ReplayError::Output {
-                    path: path.clone(),
-                    detail: e.to_string(),
-                })?;
-            // SAFETY: flock on an fd this function owns.
-            if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
-                let mut holder = String::new();
-                let _ = file.read_to_string(&mut holder);
-                return Err(ReplayError::Other(format!(
-                    "namespace {name:?} is in use by another `supervisor replay play` (pid {});                      wait for it to end or choose another with --namespace",
-                    holder.trim()
-                )));
-            }
-            // The file may have been removed (and a new one locked) by a player that just ended:
-            // then this lock is on a dead inode; start again.
-            let same = match (file.metadata(), std::fs::metadata(&path)) {
-                (Ok(a), Ok(b)) => a.ino() == b.ino() && a.dev() == b.dev(),
-                _ => false,
-            };
-            if !same {
-                continue;
-            }
-            let _ = file.set_len(0);
-            let _ = file.rewind();
-            let _ = write!(file, "{}", std::process::id());
-            return Ok(NamespaceLock { file, path });
+        match OwnerLock::try_take(&path) {
+            Ok(l) => Ok(NamespaceLock {
+                lock: Some(l),
+                base,
+            }),
+            Err(LockError::Held(holder)) => Err(ReplayError::Other(format!(
+                "namespace {name:?} is in use by another `supervisor replay play` (pid {holder}); \
+                 wait for it to end or choose another with --namespace"
+            ))),
+            Err(LockError::Io(e)) => Err(ReplayError::Output {
+                path,
+                detail: e.to_string(),
+            }),
         }
     }
 }
 
 impl Drop for NamespaceLock {
     fn drop(&mut self) {
-        // Unlink while still holding the lock (then release it by closing), and
-        // `$TMPDIR/wmr-replay` itself when no other namespace is in it.
-        let _ = std::fs::remove_file(&self.path);
-        if let Some(base) = self.path.parent() {
-            let _ = std::fs::remove_dir(base);
-        }
-        let _ = &self.file;
+        // The lock file first (unlinked while held), then `$TMPDIR/wmr-replay` itself when no
+        // other namespace is in it.
+        drop(self.lock.take());
+        let _ = std::fs::remove_dir(&self.base);
     }
 }
 

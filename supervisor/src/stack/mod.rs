@@ -552,8 +552,30 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
         let mut reason = String::from("the plant ran its last tick");
         let mut acked = 0;
         let mut prev_iter = mono_ns();
+        // The supervisor's own loop turns every millisecond: a longer turn (it was stopped or
+        // starved) is a gap of its own, an event like the loops' ones.
+        let self_gap_ns = (cfg.realtime.gap_event_ms as u64 + 1) * 1_000_000;
         loop {
             let iter_start = mono_ns();
+            let turn = iter_start.saturating_sub(prev_iter);
+            if opts.clock == ClockMode::Realtime && turn > self_gap_ns {
+                let g = gaps::Gap {
+                    process: "supervisor",
+                    kind: gaps::GapKind::Period,
+                    start_mono_ns: prev_iter,
+                    duration_ms: turn as f64 / 1e6,
+                    state_seq: col.truths_seen,
+                    detected_mono_ns: Some(iter_start),
+                };
+                col.gap_summary.add(&g);
+                em.event(EventKind::Gap {
+                    process: g.process,
+                    gap: g.kind.name(),
+                    duration_ms: g.duration_ms,
+                    start_mono_ns: g.start_mono_ns,
+                    state_seq: g.state_seq,
+                });
+            }
             take_deaths(dog.as_ref(), &mut first_death, &mut col, em);
             drain_all(&bus, &mut col, em)?;
             if let Some(g) = col.gaps.as_mut() {
