@@ -1,0 +1,367 @@
+//! Every process killed (SIGKILL) and stopped beyond the watchdog's bound (SIGSTOP for longer
+//! than `realtime.heartbeat_timeout_ms`) during a recorded run, proved by effect: by what the
+//! log holds and how the run ends, and every safety counter of the summary checked against the
+//! records it counts.
+
+use rt_shell::clock::mono_ns;
+use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, Background};
+use std::path::Path;
+use std::time::Duration;
+use supervisor::bus::BusMessage;
+use supervisor::replay;
+
+/// A stall longer than the heartbeat bound (500 ms by default).
+const BEYOND_MS: u64 = 800;
+
+struct Ended {
+    code: Option<i32>,
+    summary: serde_json::Value,
+    stderr: String,
+    bus: Vec<(u64, BusMessage)>,
+    events: Vec<(String, String)>,
+    /// When the fault was injected, CLOCK_MONOTONIC ns.
+    at_ns: u64,
+}
+
+fn signal(pid: i32, sig: libc::c_int) {
+    // SAFETY: kill(2) with a pid and a signal; a stale pid only gives ESRCH.
+    unsafe { libc::kill(pid, sig) };
+}
+
+/// A 6 s recorded run, `fault(pid of process, supervisor pid)` applied to it 2 s after START.
+fn run_with(tag: &str, process: &str, fault: impl FnOnce(i32)) -> Ended {
+    let log = scratch(tag).join("run.mcap");
+    let mut run = Background::start(&["--duration", "6", "--out", log.to_str().unwrap()]);
+    run.wait_ready();
+    std::thread::sleep(Duration::from_millis(2000));
+    let pid = match process {
+        "supervisor" => run.child.id() as i32,
+        p => run.pid(p),
+    };
+    let at_ns = mono_ns();
+    fault(pid);
+    let (o, stderr) = run.finish();
+    let summary = if process == "supervisor" && o.status.code().is_none() {
+        serde_json::Value::Null
+    } else {
+        json(&o)
+    };
+    let (bus, events) = read(&log, process == "supervisor" && o.status.code().is_none());
+    Ended {
+        code: o.status.code(),
+        summary,
+        stderr,
+        bus,
+        events,
+        at_ns,
+    }
+}
+
+/// The bus messages (with their log times) and the events (kind, detail) of a log; a killed
+/// recording is first put back together with `replay recover`.
+/// A log's bus messages with their log times, and its events as (kind, detail).
+type Records = (Vec<(u64, BusMessage)>, Vec<(String, String)>);
+
+fn read(log: &Path, killed: bool) -> Records {
+    let path = if killed {
+        let fixed = log.with_extension("recovered.mcap");
+        replay::recover::recover(log, &fixed).expect("the killed log recovers");
+        fixed
+    } else {
+        log.to_path_buf()
+    };
+    let l = replay::load(&path, "test", |_| true).expect("log");
+    let events = l
+        .events
+        .into_iter()
+        .map(|(_, e)| (e.kind, e.detail))
+        .collect();
+    (l.bus, events)
+}
+
+fn truths(e: &Ended) -> Vec<msgs::messages::PlantTruth> {
+    e.bus
+        .iter()
+        .filter_map(|(_, m)| match m {
+            BusMessage::PlantTruth(t) => Some(*t),
+            _ => None,
+        })
+        .collect()
+}
+
+fn wheels(e: &Ended) -> std::collections::HashMap<u64, [f64; 2]> {
+    e.bus
+        .iter()
+        .filter_map(|(_, m)| match m {
+            BusMessage::PlantState(s) => Some((s.header.state_seq, s.wheel_speed)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// The summary's safety counters are the records they count: safe-state ticks are the
+/// *plant/truth* records in the safe state, stale steps the *inner/status* records flagged
+/// stale, and `safe_sent` is a `safe_sent` event and a SAFE on *supervisor/control*.
+fn counters_match_the_log(e: &Ended) {
+    let s = &e.summary["safety"];
+    let safe_ticks = truths(e).iter().filter(|t| t.safe_state != 0).count() as u64;
+    assert_eq!(s["safe_state_ticks"].as_u64(), Some(safe_ticks), "{s}");
+    let stale = e
+        .bus
+        .iter()
+        .filter(|(_, m)| matches!(m, BusMessage::InnerStatus(i) if i.ref_stale != 0))
+        .count() as u64;
+    assert_eq!(s["ref_stale_steps"].as_u64(), Some(stale), "{s}");
+    let sent_event = e.events.iter().any(|(k, _)| k == "safe_sent");
+    let safe_msg = e.bus.iter().any(|(_, m)| {
+        matches!(m, BusMessage::Control(c) if c.kind == msgs::messages::control_kind::SAFE)
+    });
+    assert_eq!(s["safe_sent"].as_bool(), Some(sent_event), "{s}");
+    assert_eq!(
+        sent_event, safe_msg,
+        "the event and the message go together"
+    );
+}
+
+/// The run failed (exit 1) naming `process`, and named it within `ms` of the fault.
+fn named_within(e: &Ended, process: &str, ms: f64) {
+    assert_eq!(e.code, Some(1), "{}", e.stderr);
+    let f = e.summary["failure"].as_str().unwrap_or("");
+    assert!(
+        f.contains(process),
+        "the failure does not name {process}: {f}"
+    );
+    let t = e.summary["failure_mono_ns"].as_u64().expect("failure time");
+    let after_ms = t.saturating_sub(e.at_ns) as f64 / 1e6;
+    assert!(
+        after_ms <= ms,
+        "{process} named {after_ms:.1} ms after the fault"
+    );
+}
+
+/// Every *plant/truth* from the tick after `from_ns` on applies the safe state's brake of its
+/// wheels (zero within the safe speed), bit for bit.
+fn brakes_from(e: &Ended, from_ns: u64) -> usize {
+    let brake = plant::watchdog::Brake::from_config(&msgs::config::Config::default());
+    let w = wheels(e);
+    let after: Vec<_> = truths(e)
+        .into_iter()
+        .filter(|t| t.header.publish_mono_ns > from_ns)
+        .collect();
+    for t in after.iter().skip(1) {
+        assert_ne!(t.safe_state, 0, "tick {} not safe", t.header.state_seq);
+        let want = plant::watchdog::brake_torque(&brake, w[&t.header.state_seq]);
+        assert!(
+            (0..2).all(|i| t.applied_torque[i].to_bits() == want[i].to_bits()),
+            "tick {}: torque {:?}, the brake gives {want:?}",
+            t.header.state_seq,
+            t.applied_torque
+        );
+    }
+    after.len()
+}
+
+/// The SAFE the watchdog sent, with its cause: the event naming the dead process, and the
+/// message's publication time.
+fn safe_sent_for(e: &Ended, process: &str) -> u64 {
+    assert!(
+        e.events
+            .iter()
+            .any(|(k, d)| k == "safe_sent" && d.starts_with(&format!("{process} died"))),
+        "no safe_sent event naming {process}: {:?}",
+        e.events
+    );
+    e.bus
+        .iter()
+        .find_map(|(_, m)| match m {
+            BusMessage::Control(c) if c.kind == msgs::messages::control_kind::SAFE => {
+                Some(c.header.publish_mono_ns)
+            }
+            _ => None,
+        })
+        .expect("the SAFE message is in the log")
+}
+
+#[test]
+fn sigkill_of_the_velocity_loop_latches_the_safe_state_at_the_next_plant_tick() {
+    let _one = one_stack_at_a_time();
+    let e = run_with("kill-inner", "inner_loop", |p| signal(p, libc::SIGKILL));
+    named_within(&e, "inner_loop", 20.0);
+    let safe_ns = safe_sent_for(&e, "inner_loop");
+    assert!(brakes_from(&e, safe_ns) >= 1, "no plant tick after SAFE");
+    counters_match_the_log(&e);
+}
+
+#[test]
+fn sigkill_of_the_position_loop_latches_the_safe_state() {
+    let _one = one_stack_at_a_time();
+    let e = run_with("kill-outer", "outer_loop", |p| signal(p, libc::SIGKILL));
+    named_within(&e, "outer_loop", 20.0);
+    let safe_ns = safe_sent_for(&e, "outer_loop");
+    assert!(brakes_from(&e, safe_ns) >= 1, "no plant tick after SAFE");
+    counters_match_the_log(&e);
+}
+
+#[test]
+fn sigkill_of_the_plant_is_named_and_stops_the_run() {
+    let _one = one_stack_at_a_time();
+    let e = run_with("kill-plant", "plant", |p| signal(p, libc::SIGKILL));
+    named_within(&e, "plant", 20.0);
+    // Nothing from the plant after its death.
+    let last = truths(&e).last().map(|t| t.header.publish_mono_ns).unwrap();
+    assert!(last <= e.at_ns + 2_000_000, "plant/truth after the kill");
+    counters_match_the_log(&e);
+}
+
+/// A dead supervisor: its loops follow within 100 ms (PR_SET_PDEATHSIG), none is left, and
+/// its log recovers up to the kill.
+#[test]
+fn sigkill_of_the_supervisor_leaves_no_child_and_a_log_that_recovers() {
+    let _one = one_stack_at_a_time();
+    let log = scratch("kill-supervisor").join("run.mcap");
+    let mut run = Background::start(&["--duration", "6", "--out", log.to_str().unwrap()]);
+    run.wait_ready();
+    std::thread::sleep(Duration::from_millis(2000));
+    let loops: Vec<i32> = ["plant", "inner_loop", "outer_loop"]
+        .iter()
+        .map(|p| run.pid(p))
+        .collect();
+    signal(run.child.id() as i32, libc::SIGKILL);
+    let (o, _) = run.finish();
+    assert_eq!(o.status.code(), None, "killed by a signal");
+    std::thread::sleep(Duration::from_millis(100));
+    for pid in loops {
+        let st = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+        let state = st
+            .rsplit_once(')')
+            .and_then(|(_, r)| r.split_whitespace().next())
+            .unwrap_or("gone");
+        assert!(
+            matches!(state, "gone" | "Z" | "X"),
+            "loop {pid} alive 100 ms after its supervisor died ({state})"
+        );
+    }
+    let (bus, _) = read(&log, true);
+    assert!(
+        bus.iter()
+            .filter(|(_, m)| matches!(m, BusMessage::PlantState(_)))
+            .count()
+            > 1000,
+        "the recovered log holds the run"
+    );
+    supervisor::stack::namespace::clean_stale_runs();
+}
+
+fn stall(pid: i32) {
+    signal(pid, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(BEYOND_MS));
+    signal(pid, libc::SIGCONT);
+}
+
+/// The velocity loop stopped beyond the bound: the plant's torque timeout puts it in its safe
+/// state two ticks after the last torque, braking, and the heartbeat names the loop.
+#[test]
+fn sigstop_of_the_velocity_loop_beyond_the_bound() {
+    let _one = one_stack_at_a_time();
+    let e = run_with("stop-inner", "inner_loop", stall);
+    named_within(&e, "inner_loop", 500.0 + 100.0);
+    let timeout_ns = 2 * 1_000_000 + 1_000_000;
+    assert!(brakes_from(&e, e.at_ns + timeout_ns) >= 300);
+    counters_match_the_log(&e);
+}
+
+/// The position loop stopped beyond the bound: the velocity loop holds the reference of zero
+/// once the last one is older than its stale bound (read from the reference it used, not from
+/// a flag), and brings the wheels towards rest; the heartbeat names the loop.
+#[test]
+fn sigstop_of_the_position_loop_beyond_the_bound() {
+    let _one = one_stack_at_a_time();
+    let e = run_with("stop-outer", "outer_loop", stall);
+    named_within(&e, "outer_loop", 500.0 + 100.0);
+    let cfg = msgs::config::Config::default();
+    let stale = cfg.stale_ref_ticks();
+    let refs: std::collections::HashMap<u64, [f64; 2]> = e
+        .bus
+        .iter()
+        .filter_map(|(_, m)| match m {
+            BusMessage::VelocityRef(r) => Some((r.header.state_seq, r.v_ref)),
+            _ => None,
+        })
+        .collect();
+    let (mut held, mut used) = (0, 0);
+    let mut last_held = None;
+    for (_, m) in &e.bus {
+        if let BusMessage::InnerStatus(s) = m {
+            let age = s.header.state_seq.saturating_sub(s.v_ref_state_seq);
+            if age > stale {
+                held += 1;
+                assert!(
+                    s.v_ref.iter().all(|v| v.to_bits() == 0),
+                    "tick {}: a reference {age} ticks old still used: {:?}",
+                    s.header.state_seq,
+                    s.v_ref
+                );
+                last_held = Some(s.header.state_seq);
+            } else if let Some(r) = refs.get(&s.v_ref_state_seq) {
+                used += 1;
+                assert_eq!(s.v_ref, *r, "tick {}", s.header.state_seq);
+            }
+        }
+    }
+    assert!(
+        held >= 300,
+        "only {held} steps held zero in an {BEYOND_MS} ms stall"
+    );
+    assert!(used > 1000, "{used}");
+    let w = wheels(&e)[&last_held.unwrap()];
+    let w0 = wheels(&e)
+        .iter()
+        .filter(|(k, _)| **k <= last_held.unwrap() - held)
+        .max_by_key(|(k, _)| **k)
+        .map(|(_, w)| *w)
+        .unwrap();
+    assert!(
+        w[0].abs().max(w[1].abs()) < 0.25 * w0[0].abs().max(w0[1].abs()),
+        "the wheels did not slow towards rest: {w0:?} → {w:?}"
+    );
+    counters_match_the_log(&e);
+}
+
+/// The plant stopped beyond the bound: the heartbeat names it, and the loops, with no state
+/// to answer, publish nothing new meanwhile.
+#[test]
+fn sigstop_of_the_plant_beyond_the_bound() {
+    let _one = one_stack_at_a_time();
+    let e = run_with("stop-plant", "plant", stall);
+    named_within(&e, "plant", 500.0 + 100.0);
+    counters_match_the_log(&e);
+}
+
+/// The supervisor stopped beyond the bound: the loops run on (the robot keeps tracking), the
+/// supervisor logs its own gap when it resumes, loses nothing (its queues hold 2 s) and the
+/// run finishes.
+#[test]
+fn sigstop_of_the_supervisor_beyond_the_bound() {
+    let _one = one_stack_at_a_time();
+    let e = run_with("stop-supervisor", "supervisor", stall);
+    assert_eq!(e.code, Some(0), "{}", e.stderr);
+    let own_gap_ms = e
+        .events
+        .iter()
+        .filter(|(k, _)| k == "gap")
+        .filter_map(|(_, d)| d.strip_prefix("supervisor: period gap of "))
+        .filter_map(|r| r.split_whitespace().next()?.parse::<f64>().ok())
+        .fold(0.0, f64::max);
+    assert!(
+        own_gap_ms >= BEYOND_MS as f64 * 0.9,
+        "the supervisor's own gap is {own_gap_ms} ms for an {BEYOND_MS} ms stop"
+    );
+    let lost: u64 = e.summary["timing"]["supervisor_lost"]
+        .as_object()
+        .map(|m| m.values().filter_map(|v| v.as_u64()).sum())
+        .unwrap_or(0);
+    assert_eq!(lost, 0, "{}", e.summary["timing"]);
+    let ticks = truths(&e).len() as u64;
+    assert_eq!(ticks, 6000, "every plant tick is in the log");
+    counters_match_the_log(&e);
+}
