@@ -406,50 +406,8 @@ impl Default for PlantConfig {
     }
 }
 
-/// `[rates]`: loop rates in Hz. The plant rate is the tick of the simulation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Rates {
-    /// `rates.plant_hz`: plant tick rate (integration and state publication), Hz.
-    pub plant_hz: u32,
-    /// `rates.inner_hz`: velocity-loop rate, Hz; must divide `plant_hz`.
-    pub inner_hz: u32,
-    /// `rates.outer_hz`: position-loop rate, Hz; must divide `plant_hz` and be ≤ `inner_hz`.
-    pub outer_hz: u32,
-}
-
-impl Default for Rates {
-    fn default() -> Self {
-        Rates {
-            plant_hz: 1000,
-            inner_hz: 1000,
-            outer_hz: 250,
-        }
-    }
-}
-
-impl Rates {
-    /// Plant tick, s.
-    pub fn plant_dt(&self) -> f64 {
-        1.0 / self.plant_hz as f64
-    }
-    /// Inner-loop period, s.
-    pub fn inner_dt(&self) -> f64 {
-        1.0 / self.inner_hz as f64
-    }
-    /// Outer-loop period, s.
-    pub fn outer_dt(&self) -> f64 {
-        1.0 / self.outer_hz as f64
-    }
-    /// The inner loop runs on plant ticks k with `k % inner_every() == 0`.
-    pub fn inner_every(&self) -> u64 {
-        (self.plant_hz / self.inner_hz) as u64
-    }
-    /// The outer loop runs on plant ticks k with `k % outer_every() == 0`.
-    pub fn outer_every(&self) -> u64 {
-        (self.plant_hz / self.outer_hz) as u64
-    }
-}
+/// `[rates]` (defined with the tick schedule it sets).
+pub use crate::schedule::Rates;
 
 /// `[controller.dob]`: gains of the observer-based controllers (SPEC §3–§4).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -671,6 +629,10 @@ pub struct ControllerConfig {
     pub laws: std::collections::BTreeMap<String, toml::Table>,
     /// `controller.kind`: the velocity law, `dob` | `smc`.
     pub kind: ControllerKind,
+    /// `controller.velocity_law`: a velocity law of `inner_loop::law::VELOCITY_LAWS` by name,
+    /// in place of `kind`'s (absent: `kind`'s, `dob` or `smc`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity_law: Option<String>,
     /// `controller.outer_mode`: `crab` (default, beyond the paper) | `lookahead` (the paper's,
     /// as corrected) | `switch` (SPEC §4).
     pub outer_mode: OuterMode,
@@ -718,6 +680,7 @@ impl Default for ControllerConfig {
     fn default() -> Self {
         ControllerConfig {
             law: DEFAULT_LAW.into(),
+            velocity_law: None,
             laws: std::collections::BTreeMap::new(),
             kind: ControllerKind::Dob,
             outer_mode: OuterMode::Crab,

@@ -11,7 +11,52 @@
 //! shells, so that `sim` and lockstep stay bit-identical: Δt is always `ticks / plant_hz`.
 //! Pure: no clock, no I/O, no allocation.
 
-use crate::config::Rates;
+use serde::{Deserialize, Serialize};
+
+/// `[rates]`: loop rates in Hz. The plant rate is the tick of the simulation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rates {
+    /// `rates.plant_hz`: plant tick rate (integration and state publication), Hz.
+    pub plant_hz: u32,
+    /// `rates.inner_hz`: velocity-loop rate, Hz; must divide `plant_hz`.
+    pub inner_hz: u32,
+    /// `rates.outer_hz`: position-loop rate, Hz; must divide `plant_hz` and be ≤ `inner_hz`.
+    pub outer_hz: u32,
+}
+
+impl Default for Rates {
+    fn default() -> Self {
+        Rates {
+            plant_hz: 1000,
+            inner_hz: 1000,
+            outer_hz: 250,
+        }
+    }
+}
+
+impl Rates {
+    /// Plant tick, s.
+    pub fn plant_dt(&self) -> f64 {
+        1.0 / self.plant_hz as f64
+    }
+    /// Inner-loop period, s.
+    pub fn inner_dt(&self) -> f64 {
+        1.0 / self.inner_hz as f64
+    }
+    /// Outer-loop period, s.
+    pub fn outer_dt(&self) -> f64 {
+        1.0 / self.outer_hz as f64
+    }
+    /// The inner loop runs on plant ticks k with `k % inner_every() == 0`.
+    pub fn inner_every(&self) -> u64 {
+        (self.plant_hz / self.inner_hz) as u64
+    }
+    /// The outer loop runs on plant ticks k with `k % outer_every() == 0`.
+    pub fn outer_every(&self) -> u64 {
+        (self.plant_hz / self.outer_hz) as u64
+    }
+}
 
 /// Which plant ticks are inner or outer ticks, and how long a number of ticks lasts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

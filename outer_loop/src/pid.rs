@@ -11,7 +11,7 @@
 //! slip: the integral takes up what is constant of it, the rest is error (the suite shows how
 //! much). The integral is clamped to `integral_limit_m` (anti-windup) and dropped on `resume`.
 
-use crate::law::{LawContext, LawEntry, LawError, PositionLaw};
+use crate::law::api::{LawContext, LawEntry, LawError, PositionLaw};
 use crate::{Measured, PositionOutput, RefSample};
 
 /// The registry's entry (one line in [`crate::law::LAWS`]).

@@ -56,7 +56,7 @@
 //! branch beyond 45°, the pull's stopping bound) are out of line, so the compiler does not
 //! compute them speculatively on every step.
 
-use crate::law::{LawContext, LawEntry, LawError, PositionLaw};
+use crate::law::api::{LawContext, LawEntry, LawError, PositionLaw};
 pub use crate::Measured;
 use crate::PositionOutput;
 use msgs::config::RobotParams;

@@ -99,7 +99,7 @@ impl PeriodicTimer {
             *slot = fd;
         }
         loop {
-            crate::ipc::wait_readable(&all[..1 + fds.len().min(3)], None);
+            wait_readable(&all[..1 + fds.len().min(3)], None);
             let woke_ns = mono_ns();
             if woke_ns >= deadline_ns {
                 timer.clear();
@@ -112,10 +112,7 @@ impl PeriodicTimer {
                 self.index += 1;
                 return Some(w);
             }
-            if fds
-                .iter()
-                .any(|&fd| crate::ipc::wait_readable(&[fd], Some(0)))
-            {
+            if fds.iter().any(|&fd| wait_readable(&[fd], Some(0))) {
                 return None;
             }
         }
@@ -197,6 +194,50 @@ impl Drop for DeadlineFd {
     }
 }
 
+/// Waits until one of `fds` is readable or `timeout_ns` passed (`None` = no timeout), with
+/// nanosecond resolution (`ppoll`). Returns true when something is readable; EINTR counts as
+/// a timeout (the caller re-checks its flags).
+pub fn wait_readable(fds: &[i32], timeout_ns: Option<u64>) -> bool {
+    wait_readable_mask(fds, timeout_ns) != 0
+}
+
+/// Like [`wait_readable`], but says which: bit i is set when `fds[i]` is readable (0 on a
+/// timeout or EINTR). Lets a caller drain only the listeners that were notified.
+pub fn wait_readable_mask(fds: &[i32], timeout_ns: Option<u64>) -> u32 {
+    let mut pfds = [libc::pollfd {
+        fd: -1,
+        events: 0,
+        revents: 0,
+    }; 4];
+    let n = fds.len().min(pfds.len());
+    for (p, &fd) in pfds.iter_mut().zip(fds) {
+        p.fd = fd;
+        p.events = libc::POLLIN;
+    }
+    let ts = timeout_ns.map(timespec);
+    let ts_ptr = ts
+        .as_ref()
+        .map(|t| t as *const libc::timespec)
+        .unwrap_or(std::ptr::null());
+    // SAFETY: `pfds` holds `n` valid pollfd entries; `ts_ptr` is null or points to `ts`.
+    let rc = unsafe {
+        libc::ppoll(
+            pfds.as_mut_ptr(),
+            n as libc::nfds_t,
+            ts_ptr,
+            std::ptr::null(),
+        )
+    };
+    if rc <= 0 {
+        return 0;
+    }
+    pfds[..n]
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.revents != 0)
+        .fold(0, |m, (i, _)| m | (1 << i))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -206,11 +247,11 @@ mod tests {
         let t = DeadlineFd::new().expect("timerfd");
         let deadline = mono_ns() + 2_000_000;
         t.arm(deadline);
-        assert!(!crate::ipc::wait_readable(&[t.fd()], Some(0)), "not yet");
-        assert!(crate::ipc::wait_readable(&[t.fd()], Some(1_000_000_000)));
+        assert!(!wait_readable(&[t.fd()], Some(0)), "not yet");
+        assert!(wait_readable(&[t.fd()], Some(1_000_000_000)));
         assert!(mono_ns() >= deadline);
         t.clear();
-        assert!(!crate::ipc::wait_readable(&[t.fd()], Some(0)), "cleared");
+        assert!(!wait_readable(&[t.fd()], Some(0)), "cleared");
     }
 
     #[test]

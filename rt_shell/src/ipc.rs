@@ -364,49 +364,8 @@ impl Waker {
     }
 }
 
-/// Waits until one of `fds` is readable or `timeout_ns` passed (`None` = no timeout), with
-/// nanosecond resolution (`ppoll`). Returns true when something is readable; EINTR counts as
-/// a timeout (the caller re-checks its flags).
-pub fn wait_readable(fds: &[i32], timeout_ns: Option<u64>) -> bool {
-    wait_readable_mask(fds, timeout_ns) != 0
-}
-
-/// Like [`wait_readable`], but says which: bit i is set when `fds[i]` is readable (0 on a
-/// timeout or EINTR). Lets a caller drain only the listeners that were notified.
-pub fn wait_readable_mask(fds: &[i32], timeout_ns: Option<u64>) -> u32 {
-    let mut pfds = [libc::pollfd {
-        fd: -1,
-        events: 0,
-        revents: 0,
-    }; 4];
-    let n = fds.len().min(pfds.len());
-    for (p, &fd) in pfds.iter_mut().zip(fds) {
-        p.fd = fd;
-        p.events = libc::POLLIN;
-    }
-    let ts = timeout_ns.map(crate::clock::timespec);
-    let ts_ptr = ts
-        .as_ref()
-        .map(|t| t as *const libc::timespec)
-        .unwrap_or(std::ptr::null());
-    // SAFETY: `pfds` holds `n` valid pollfd entries; `ts_ptr` is null or points to `ts`.
-    let rc = unsafe {
-        libc::ppoll(
-            pfds.as_mut_ptr(),
-            n as libc::nfds_t,
-            ts_ptr,
-            std::ptr::null(),
-        )
-    };
-    if rc <= 0 {
-        return 0;
-    }
-    pfds[..n]
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| p.revents != 0)
-        .fold(0, |m, (i, _)| m | (1 << i))
-}
+/// The waits on file descriptors live with the clock's (they take its deadlines).
+pub use crate::clock::{wait_readable, wait_readable_mask};
 
 #[cfg(test)]
 mod tests {

@@ -78,6 +78,11 @@ impl ConfigSource<'_> {
             key: String::new(),
             message: e.to_string(),
         })?;
+        inner_loop::law::check(&cfg).map_err(|e| ConfigError {
+            origin: origin.clone(),
+            key: String::new(),
+            message: e.to_string(),
+        })?;
         Ok(cfg)
     }
 }

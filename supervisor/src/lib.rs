@@ -6,6 +6,7 @@ pub mod bus;
 pub mod config_file;
 pub mod faults;
 pub mod feasibility;
+pub mod gaps;
 pub mod latency;
 pub mod live;
 pub mod load;

@@ -221,13 +221,24 @@ impl Simulator {
 
     /// A simulator that steps `law` as its position law (one outside the registry, say).
     pub fn with_law(cfg: &Config, law: Box<dyn PositionLaw>) -> Simulator {
+        Simulator::with_laws(cfg, law, VelocityController::from_config(cfg))
+    }
+
+    /// A simulator that steps `outer` as its position law and `inner` as its velocity law (a
+    /// pair outside the registries, say).
+    pub fn with_laws(
+        cfg: &Config,
+        outer: Box<dyn PositionLaw>,
+        inner: VelocityController,
+    ) -> Simulator {
+        let law = outer;
         Simulator {
             cfg: cfg.clone(),
             schedule: Schedule::new(&cfg.rates),
             model: Model::from_config(cfg),
             trajectory: Trajectory::of(cfg),
             outer: law,
-            inner: VelocityController::from_config(cfg),
+            inner,
             outer_gate: OuterGate::from_config(cfg, ClockMode::Lockstep),
             inner_gate: InnerGate::from_config(cfg, ClockMode::Lockstep),
             watchdog: TorqueWatchdog::from_config(cfg),

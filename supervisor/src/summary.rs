@@ -173,7 +173,7 @@ pub struct SafetySummary {
     pub safe_sent: bool,
 }
 
-/// The gaps the loops lived through (realtime; see `stack::gaps`).
+/// The gaps the loops lived through (realtime; see `crate::gaps`).
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct GapSummary {
     /// `realtime.gap_event_ms`.
@@ -183,7 +183,7 @@ pub struct GapSummary {
     /// Longest gap per process, ms.
     pub longest_ms: std::collections::BTreeMap<String, f64>,
     /// The first [`MAX_LISTED_GAPS`] gaps.
-    pub list: Vec<crate::stack::gaps::Gap>,
+    pub list: Vec<crate::gaps::Gap>,
 }
 
 /// How many gaps [`GapSummary::list`] keeps (all are counted, and all are events in the log).
@@ -191,7 +191,7 @@ pub const MAX_LISTED_GAPS: usize = 1000;
 
 impl GapSummary {
     /// Counts one gap (and lists it while there is room).
-    pub fn add(&mut self, g: &crate::stack::gaps::Gap) {
+    pub fn add(&mut self, g: &crate::gaps::Gap) {
         *self.count.entry(g.process.to_string()).or_default() += 1;
         let l = self.longest_ms.entry(g.process.to_string()).or_default();
         *l = l.max(g.duration_ms);

@@ -72,6 +72,48 @@ pub fn write_row(mut w: impl Write, r: &TraceRow) -> io::Result<()> {
     )
 }
 
+/// A trace CSV written row by row as a run goes (`--trace`): memory independent of the run's
+/// length. The first write error is kept and returned by [`CsvWriter::finish`].
+pub struct CsvWriter {
+    path: std::path::PathBuf,
+    w: io::BufWriter<std::fs::File>,
+    error: Option<String>,
+}
+
+impl CsvWriter {
+    /// Creates the file and writes the header; the error names the file.
+    pub fn create(path: &std::path::Path) -> Result<CsvWriter, String> {
+        let f = std::fs::File::create(path)
+            .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let mut w = io::BufWriter::new(f);
+        writeln!(w, "{HEADER}").map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        Ok(CsvWriter {
+            path: path.to_path_buf(),
+            w,
+            error: None,
+        })
+    }
+
+    /// Appends a row (after an error, nothing more is written).
+    pub fn row(&mut self, r: &TraceRow) {
+        if self.error.is_none() {
+            if let Err(e) = write_row(&mut self.w, r) {
+                self.error = Some(format!("cannot write {}: {e}", self.path.display()));
+            }
+        }
+    }
+
+    /// Flushes; the first error, naming the file.
+    pub fn finish(mut self) -> Result<(), String> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        self.w
+            .flush()
+            .map_err(|e| format!("cannot write {}: {e}", self.path.display()))
+    }
+}
+
 /// Reads a trace written by [`write_csv`]. Errors name the line.
 pub fn read_csv(r: impl BufRead) -> Result<Vec<TraceRow>, String> {
     let mut lines = r.lines();

@@ -1,7 +1,10 @@
 //! A position law defined outside the registry's crate, written only against
 //! `outer_loop::law::PositionLaw`, runs through the in-process lockstep simulator
 //! (`Simulator::with_law`) and through a registry extended with its entry (`law::build_from`),
-//! its own section parsed and checked like a built-in law's.
+//! its own section parsed and checked like a built-in law's. A velocity law defined here too,
+//! written only against `inner_loop::law::VelocityLaw`, runs with it in the simulator
+//! (`Simulator::with_laws`) and through an extended velocity registry
+//! (`inner_loop::law::build_from`, selected by `controller.velocity_law`).
 
 use msgs::config::{Config, Override};
 use outer_loop::law::{self, LawContext, LawEntry, LawError, PositionLaw, LAWS};
@@ -135,6 +138,82 @@ fn an_extended_registry_parses_the_outside_laws_section() {
     assert!(law::build(&c).is_err());
     c.controller.laws.get_mut("ahead_p").unwrap().remove("zz");
     assert!(law::build_from(&registry, &c).is_ok());
+}
+
+/// A textbook velocity law: the nominal model's inertia times a proportional pull of each
+/// wheel's speed to its reference, no observer.
+struct WheelP {
+    k: f64,
+    inertia: f64,
+}
+
+impl inner_loop::law::VelocityLaw for WheelP {
+    fn step(&mut self, v: [f64; 2], v_d: [f64; 2], _dt: f64) -> inner_loop::VelocityOutput {
+        let e = [v[0] - v_d[0], v[1] - v_d[1]];
+        inner_loop::VelocityOutput {
+            tau: [-self.inertia * self.k * e[0], -self.inertia * self.k * e[1]],
+            e_v: e,
+            d_hat: [0.0; 2],
+        }
+    }
+    fn resume(&mut self) {}
+}
+
+fn wheel_p(cfg: &Config) -> Box<dyn inner_loop::law::VelocityLaw> {
+    // m11 of SPEC §1's M with the nominal parameters: a wheel's own share of the inertia.
+    Box::new(WheelP {
+        k: 40.0,
+        inertia: msgs::robot::DynamicsCoeffs::new(&cfg.robot).m11,
+    })
+}
+
+const WHEEL_P: inner_loop::law::VelocityLawEntry = inner_loop::law::VelocityLawEntry {
+    name: "wheel_p",
+    summary: "a proportional wheel-speed law (test)",
+    build: wheel_p,
+};
+
+/// Both loops' laws from outside their crates, in lockstep: deterministic, tracking, and the
+/// velocity law is the one stepped (its torque differs from the built-in `dob`'s).
+#[test]
+fn outside_laws_for_both_loops_run_in_the_simulator() {
+    let mut cfg = config(&[]);
+    cfg.controller.law = "ahead_p".into();
+    cfg.controller.velocity_law = Some("wheel_p".into());
+    let registry: Vec<inner_loop::law::VelocityLawEntry> = inner_loop::law::VELOCITY_LAWS
+        .iter()
+        .map(|e| inner_loop::law::VelocityLawEntry {
+            name: e.name,
+            summary: e.summary,
+            build: e.build,
+        })
+        .chain([WHEEL_P])
+        .collect();
+    assert!(inner_loop::law::build(&cfg).is_err(), "not a built-in");
+    let go = || {
+        let outer = law::build_from(&[ENTRY], &cfg).expect("builds");
+        let inner = inner_loop::law::build_from(&registry, &cfg).expect("builds");
+        let mut sim =
+            Simulator::with_laws(&cfg, outer, inner_loop::VelocityController::with_law(inner));
+        let mut rows = Vec::new();
+        sim.run(|r| rows.push(r.row())).expect("the run completes");
+        rows
+    };
+    let (a, b) = (go(), go());
+    assert_eq!(a, b, "two lockstep runs differ");
+    let m = Metrics::of(&a, &cfg);
+    assert!(
+        m.error.steady_mean_m < 0.05,
+        "steady mean {} m",
+        m.error.steady_mean_m
+    );
+    let mut dob_cfg = cfg.clone();
+    dob_cfg.controller.velocity_law = None;
+    let dob = run(&dob_cfg, law::build_from(&[ENTRY], &dob_cfg).unwrap());
+    assert!(
+        a.iter().zip(&dob).any(|(x, y)| x.tau_r != y.tau_r),
+        "the law was not stepped"
+    );
 }
 
 fn copy(e: &LawEntry) -> LawEntry {

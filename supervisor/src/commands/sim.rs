@@ -5,7 +5,7 @@ use crate::ConfigArgs;
 use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
-use supervisor::metrics::Metrics;
+use supervisor::metrics::Accumulator;
 use supervisor::sim::Simulator;
 use supervisor::summary::SimSummary;
 use supervisor::trace;
@@ -48,14 +48,6 @@ fn parse_pace(s: &str) -> Result<f64, String> {
     }
 }
 
-/// Writes a trace CSV; failures are run failures (exit 1).
-pub fn write_trace(path: &std::path::Path, rows: &[trace::TraceRow]) -> Result<(), Failure> {
-    let f = std::fs::File::create(path)
-        .map_err(|e| Failure::Run(format!("cannot create {}: {e}", path.display())))?;
-    trace::write_csv(std::io::BufWriter::new(f), rows)
-        .map_err(|e| Failure::Run(format!("cannot write {}: {e}", path.display())))
-}
-
 /// Runs `supervisor sim`.
 pub fn run(a: &SimArgs) -> Result<(), Failure> {
     let cfg = a.config.load()?;
@@ -63,7 +55,17 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     let live = super::live_addr(a.live.as_deref())?;
     // Watching live: real time unless asked otherwise.
     let pace = a.pace.or(live.map(|_| 1.0));
-    let mut rows = Vec::with_capacity(cfg.ticks().min(1 << 20) as usize);
+    // Streamed: the metrics and the trace take each row as it comes, so a run's memory does
+    // not grow with its length.
+    let mut metrics = Accumulator::new(
+        supervisor::metrics::Context::of(&cfg),
+        cfg.metrics,
+        cfg.ticks(),
+    );
+    let mut trace = match &a.trace {
+        Some(p) => Some(trace::CsvWriter::create(p).map_err(Failure::Run)?),
+        None => None,
+    };
     let stalls: Vec<_> = a.stall.iter().flatten().copied().collect();
     let end = cfg.duration_s();
     if let Some(s) = stalls.iter().find(|s| s.at_s >= end) {
@@ -86,7 +88,11 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     };
     let start = Instant::now();
     let result = sim.run(|r| {
-        rows.push(r.row());
+        let row = r.row();
+        metrics.push(&row);
+        if let Some(t) = &mut trace {
+            t.row(&row);
+        }
         if let Some(rec) = &mut rec {
             rec.tick(r);
         }
@@ -101,8 +107,8 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
             super::print_live_stats(l);
         }
     }
-    if let Some(p) = &a.trace {
-        write_trace(p, &rows)?;
+    if let Some(t) = trace {
+        t.finish().map_err(Failure::Run)?;
     }
     let ticks = result.map_err(|e| {
         Failure::Run(format!(
@@ -111,8 +117,7 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
             cfg.controller.kind.name()
         ))
     })?;
-    let metrics = Metrics::of(&rows, &cfg);
-    let mut summary = SimSummary::new(&cfg, ticks, wall_s, metrics);
+    let mut summary = SimSummary::new(&cfg, ticks, wall_s, metrics.finish());
     summary.emulated_stalls = stalls;
     super::print_json_or_table(a.json, &summary, || summary.table());
     Ok(())

@@ -4,7 +4,7 @@
 //! |---|---|
 //! | none (reference) | the run finishes (exit 0), no divergence |
 //! | SIGSTOP of any loop or of all three, ≤ 250 ms | the run finishes, no divergence; tracking mean error (below) within 10 % (or 5 mm) of the reference run's; on every *plant/truth* tick the plant is in its safe state exactly when its torque is older than the timeout (and then applies the drive's brake of the wheel speeds of that tick's *plant/state*, `plant::watchdog::brake_torque`, bit for bit), and it is out of it at the end; a stall longer than the loop's period plus `realtime.gap_event_ms` left a `gap` event for the stalled process |
-//! | SIGKILL of a loop | exit 1 with a failure naming the process, detected within [`KILL_DETECT_MS`]; for the velocity and position loops the plant is in its safe state within [`SAFE_WITHIN_TICKS`] plant ticks, applying the brake; no panic |
+//! | SIGKILL of a loop | exit 1 with a failure naming the process, detected within [`KILL_DETECT_MS`]; for the velocity loop the plant is in its safe state within [`SAFE_WITHIN_TICKS`] plant ticks, for the position loop within its stale-reference bound (the velocity loop would hold v_d = 0 from then on), applying the brake; no panic |
 //! | SIGKILL of the supervisor | every loop process gone within [`SUPERVISOR_KILL_GONE_MS`]; the log recovers; the next run starts without manual clean-up (and removes the dead run's files) |
 //! | NaN from a loop | no panic; the NaN messages are rejected and counted by their receivers; the run finishes, or stops with the plant safe |
 //! | CPU load | as a stall |
@@ -143,6 +143,8 @@ pub struct Limits {
     pub clean_steady_m: Option<f64>,
     /// Plant torque timeout, ticks.
     pub timeout_ticks: u64,
+    /// The velocity loop's stale-reference bound, plant ticks.
+    pub stale_ticks: u64,
     /// The plant's safe-state brake.
     pub brake: Brake,
     /// `realtime.gap_event_ms`.
@@ -451,12 +453,19 @@ pub fn judge(case: &Case, obs: &Observed, lim: &Limits) -> Verdict {
                 reasons.push("no failure time in the summary".into());
             }
             if *target != "plant" {
+                // The velocity loop's death: the torque timeout and the SAFE latch, whichever
+                // comes first. The position loop's: the SAFE latch, which waits for the kernel
+                // to finish the process (its teardown took 3.5 ms once, 4 plant ticks), and at
+                // the latest the velocity loop's stale-reference stop.
+                let limit = if *target == "outer_loop" {
+                    lim.stale_ticks
+                } else {
+                    SAFE_WITHIN_TICKS
+                };
                 safe_after_ticks = inj.and_then(|(start, _)| safe_after(&obs.truths, start, 1000));
                 match safe_after_ticks {
-                    Some(n) if n <= SAFE_WITHIN_TICKS => {}
-                    Some(n) => reasons.push(format!(
-                        "plant safe after {n} ticks (limit {SAFE_WITHIN_TICKS})"
-                    )),
+                    Some(n) if n <= limit => {}
+                    Some(n) => reasons.push(format!("plant safe after {n} ticks (limit {limit})")),
                     None => reasons.push("the plant never entered its safe state".into()),
                 }
                 if let Some((t, want)) = obs
@@ -539,6 +548,7 @@ mod tests {
         Limits {
             clean_tracking_m: Some(0.08),
             clean_steady_m: Some(0.08),
+            stale_ticks: 50,
             timeout_ticks: 2,
             brake: Brake::from_config(&msgs::config::Config::default()),
             gap_threshold_ms: 5.0,

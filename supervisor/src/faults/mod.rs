@@ -367,6 +367,7 @@ impl CampaignOptions {
             clean_tracking_m: clean.tracking_m,
             clean_steady_m: clean.steady_m,
             timeout_ticks: self.cfg.torque_timeout_ticks(),
+            stale_ticks: self.cfg.stale_ref_ticks(),
             brake: plant::watchdog::Brake::from_config(&self.cfg),
             gap_threshold_ms: self.cfg.realtime.gap_event_ms as f64,
             periods_ms: [

@@ -15,9 +15,8 @@ use super::cases::{
     SWEEP_PLAN_SLIP, SWEEP_PLAN_UNCERTAINTY, SWEEP_SLIP, SWEEP_TORQUE_LIMIT, TARGET_TORQUE_NM,
     V_CRAB, V_CRAB_PLAN, V_DOB, V_SMC,
 };
+use super::format::{m4, nm, status, Figures};
 use super::manoeuvre;
-use super::markdown::Figures;
-use super::markdown::{m4, nm, status};
 use super::orbit;
 use super::run::{extra, paper, sweep_point, sweep_points, Curve, Outcome};
 use super::ReportError;

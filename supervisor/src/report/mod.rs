@@ -44,6 +44,7 @@
 mod cases;
 mod findings;
 mod followed;
+mod format;
 mod manoeuvre;
 mod markdown;
 mod orbit;

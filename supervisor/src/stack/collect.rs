@@ -17,8 +17,7 @@ use msgs::config::{ClockMode, Config};
 use msgs::messages::{Header, PlantState, PlantTruth};
 use outer_loop::Trajectory;
 use std::collections::{BTreeMap, VecDeque};
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// How far behind the newest plant state an incomplete tick waits for its other messages, s.
 pub const WINDOW_S: f64 = 2.0;
@@ -41,44 +40,6 @@ impl Slot {
     };
 }
 
-/// The trace file of `--trace`, written as rows leave the window.
-struct TraceFile {
-    path: PathBuf,
-    w: BufWriter<std::fs::File>,
-    error: Option<String>,
-}
-
-impl TraceFile {
-    fn create(path: &Path) -> Result<TraceFile, String> {
-        let f = std::fs::File::create(path)
-            .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
-        let mut w = BufWriter::new(f);
-        writeln!(w, "{}", trace::HEADER).map_err(|e| format!("{}: {e}", path.display()))?;
-        Ok(TraceFile {
-            path: path.to_path_buf(),
-            w,
-            error: None,
-        })
-    }
-
-    fn row(&mut self, r: &TraceRow) {
-        if self.error.is_none() {
-            if let Err(e) = trace::write_row(&mut self.w, r) {
-                self.error = Some(format!("cannot write {}: {e}", self.path.display()));
-            }
-        }
-    }
-
-    fn finish(mut self) -> Result<(), String> {
-        if let Some(e) = self.error.take() {
-            return Err(e);
-        }
-        self.w
-            .flush()
-            .map_err(|e| format!("cannot write {}: {e}", self.path.display()))
-    }
-}
-
 /// What the supervisor has seen of the run.
 pub(super) struct Collector {
     n: u64,
@@ -96,7 +57,7 @@ pub(super) struct Collector {
     vrefs: VecDeque<(u64, [f64; 2])>,
     v_d: [f64; 2],
     metrics: Accumulator,
-    trace: Option<TraceFile>,
+    trace: Option<trace::CsvWriter>,
     pub truths_seen: u64,
     pub safety: SafetySummary,
     pub diverged: Option<(u64, String)>,
@@ -133,7 +94,7 @@ impl Collector {
             vrefs: VecDeque::new(),
             v_d: [0.0; 2],
             metrics: Accumulator::new(metrics::Context::of(cfg), cfg.metrics, n),
-            trace: trace.map(TraceFile::create).transpose()?,
+            trace: trace.map(trace::CsvWriter::create).transpose()?,
             truths_seen: 0,
             safety: SafetySummary::default(),
             diverged: None,
@@ -351,7 +312,7 @@ impl Collector {
     /// file's first error.
     pub fn finish(mut self) -> (Metrics, u64, Result<(), String>) {
         self.advance(u64::MAX);
-        let traced = self.trace.take().map_or(Ok(()), TraceFile::finish);
+        let traced = self.trace.take().map_or(Ok(()), trace::CsvWriter::finish);
         (self.metrics.finish(), self.metrics.rows(), traced)
     }
 

@@ -20,7 +20,7 @@
 
 mod collect;
 pub mod events;
-pub mod gaps;
+pub use crate::gaps;
 pub mod lag;
 pub mod namespace;
 pub mod pingpong;
