@@ -753,7 +753,7 @@ fn own_choices(w: &mut String, outcomes: &[Outcome], base: &Config) {
     let c = &base.controller;
     let _ = writeln!(
         w,
-        "- **SMC law** (`inner_loop/src/lib.rs`, `outer_loop/src/lib.rs`): the conventional \
+        "- **SMC law** (`inner_loop/src/velocity.rs`, `outer_loop/src/lib.rs`): the conventional \
          two-loop law with Gao & Hung's exponential reaching term, \
          `v = −h⁻¹(T ẋ_D' + c_p e_P + k_p sw(e_P))` and `τ = B e_v − M(c_v e_v + k_v sw(e_v))`, \
          with the same look-ahead geometry as the DOB law, sw = sign (default, chattering like \
