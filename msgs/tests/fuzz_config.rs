@@ -3,7 +3,8 @@
 //! names its document. CI runs the default case count; for a longer campaign:
 //! `PROPTEST_CASES=200000 cargo test --release -p msgs --test fuzz_config` (BENCHMARKS.md,
 //! "Fuzzing"). A crash found becomes a fixture in `tests/fuzz/`, replayed by
-//! `crashes_found_stay_fixed`.
+//! `crashes_found_stay_fixed`; none has been found so far, and the one there is a seed worth
+//! keeping (rates at `u32::MAX`, the overflow edge of the tick arithmetic).
 
 use msgs::config::{Config, Override};
 use proptest::prelude::*;
@@ -66,8 +67,8 @@ proptest! {
     }
 }
 
-/// Every fixture in `tests/fuzz/` (inputs a fuzzer once crashed on) still loads or fails
-/// cleanly.
+/// Every fixture in `tests/fuzz/` (inputs a fuzzer crashed on, and seeds at the edges) loads
+/// or fails cleanly.
 #[test]
 fn crashes_found_stay_fixed() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz");

@@ -43,7 +43,11 @@ fn read(bytes: &[u8], n: u64) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+    // 128 cases in the suite (each writes a file); PROPTEST_CASES for a longer campaign.
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(128),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn truncated_logs_never_panic(frac in 0.0f64..1.0) {
