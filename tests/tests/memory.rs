@@ -10,16 +10,9 @@ use std::time::Duration;
 use supervisor::bus::BusMessage;
 use supervisor::record::{McapLog, RecordOptions, TimeBase, FLUSH_PERIOD, QUEUE_CAPACITY};
 
-/// Resident set of a process, bytes (`VmRSS` in /proc/PID/status).
+/// Resident set of a process, bytes.
 fn rss_bytes(pid: u32) -> u64 {
-    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).expect("read status");
-    let kb: u64 = s
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.split_whitespace().next())
-        .and_then(|v| v.parse().ok())
-        .expect("VmRSS");
-    kb * 1024
+    supervisor::faults::rss_bytes(pid as i32).expect("VmRSS of a live process")
 }
 
 const MB: u64 = 1 << 20;

@@ -783,4 +783,100 @@ mod tests {
         let v = judge(&case("kill-supervisor"), &obs, &limits());
         assert_eq!(v.reasons.len(), 4, "{:?}", v.reasons);
     }
+
+    /// The host-noise rule: a steady mean within 2 × the reference's + 2 mm, nothing lost, a
+    /// gap event for each stall long enough to leave one, and for the soak at most 5 MB of
+    /// growth; each breach is its own reason.
+    #[test]
+    fn host_noise_is_judged_by_steady_mean_losses_gaps_and_memory() {
+        use crate::faults::plan::{Fault, NoiseStall};
+        let noise = Case {
+            name: "host-noise".into(),
+            fault: Fault::Noise {
+                seed: 1,
+                stalls: vec![
+                    NoiseStall {
+                        at_s: 1.0,
+                        target: "inner_loop",
+                        ms: 20,
+                    },
+                    NoiseStall {
+                        at_s: 1.3,
+                        target: "outer_loop",
+                        ms: 6,
+                    },
+                ],
+            },
+            at_s: 1.0,
+            every_s: 0.0,
+            duration_s: None,
+        };
+        let summary = |steady: f64, gap: bool| {
+            json!({
+                "failure": null,
+                "error": {"tracking_mean_m": steady, "steady_mean_m": steady},
+                "gaps": {"list": if gap { json!([{"process": "inner_loop", "kind": "period",
+                    "start_mono_ns": 100 * MS, "duration_ms": 21.0}]) } else { json!([]) }},
+                "timing": {}
+            })
+        };
+        let obs = |steady: f64, gap: bool, lost: u64| Observed {
+            exit_code: Some(0),
+            summary: Some(summary(steady, gap)),
+            // The second stall (6 ms on a 4 ms loop) is too short for a gap event.
+            injections: vec![(100 * MS, 120 * MS), (400 * MS, 406 * MS)],
+            truths: truths(None, 1000),
+            lost_records: Some(lost),
+            ..Observed::default()
+        };
+        let lim = limits(); // reference 80 mm: the bound is 162 mm
+        assert!(judge(&noise, &obs(0.161, true, 0), &lim).pass);
+        let v = judge(&noise, &obs(0.163, true, 0), &lim);
+        assert!(
+            !v.pass && v.reasons[0].contains("steady mean error 163.00 mm"),
+            "{:?}",
+            v.reasons
+        );
+        let v = judge(&noise, &obs(0.1, false, 0), &lim);
+        assert_eq!(
+            v.reasons,
+            vec!["1 stalls left no gap event in the log".to_string()]
+        );
+        let v = judge(&noise, &obs(0.1, true, 3), &lim);
+        assert_eq!(
+            v.reasons,
+            vec!["3 records lost on the way to the log".to_string()]
+        );
+        let soak = Case {
+            name: "soak".into(),
+            fault: Fault::Soak,
+            at_s: 0.0,
+            every_s: 0.0,
+            duration_s: Some(600.0),
+        };
+        let grow = |by: u64| Observed {
+            rss: vec![RssGrowth {
+                process: "supervisor".into(),
+                start_bytes: 30 << 20,
+                end_bytes: (30 << 20) + by,
+            }],
+            ..obs(0.1, true, 0)
+        };
+        assert!(judge(&soak, &grow(SOAK_RSS_GROWTH_BYTES), &lim).pass);
+        let v = judge(&soak, &grow(SOAK_RSS_GROWTH_BYTES + 1), &lim);
+        assert!(
+            v.reasons[0].starts_with("supervisor grew 5.0 MB"),
+            "{:?}",
+            v.reasons
+        );
+        let v = judge(
+            &soak,
+            &Observed {
+                rss: vec![],
+                ..grow(0)
+            },
+            &lim,
+        );
+        assert_eq!(v.reasons, vec!["no memory samples of the soak".to_string()]);
+    }
 }

@@ -81,6 +81,9 @@ pub struct CaseResult {
     pub plant_hz: u32,
     /// When this is a re-run: the first attempt, which a host stall spoilt.
     pub first_attempt: Option<FirstAttempt>,
+    /// The soak's resident memory per process at its start and end.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub rss: Vec<RssGrowth>,
 }
 
 /// A case's first attempt, kept when a stall of the host made the campaign run it again.
@@ -185,8 +188,8 @@ struct Reference {
     steady_m: Option<f64>,
 }
 
-/// Resident memory of `pid` (`VmRSS`), bytes.
-fn rss_bytes(pid: i32) -> Option<u64> {
+/// Resident memory of `pid` (`VmRSS` in /proc/PID/status), bytes; None when it is gone.
+pub fn rss_bytes(pid: i32) -> Option<u64> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
     let kb: u64 = s
         .lines()
@@ -557,7 +560,7 @@ impl CampaignOptions {
                     .map(|d| d.values().filter_map(|v| v.parse::<u64>().ok()).sum())
                     .unwrap_or(0)
             }),
-            rss,
+            rss: rss.clone(),
         };
         let stalls = host_stalls(
             &obs.truths,
@@ -587,6 +590,7 @@ impl CampaignOptions {
             host_stalls: stalls,
             plant_hz: self.cfg.rates.plant_hz,
             first_attempt: None,
+            rss,
         })
     }
 
@@ -735,6 +739,16 @@ impl Campaign {
                 steady,
                 if v.pass { "pass" } else { "FAIL" }
             );
+            for m in &r.rss {
+                let _ = writeln!(
+                    s,
+                    "    - {}: {:.1} MB → {:.1} MB resident ({:+.2} MB)",
+                    m.process,
+                    m.start_bytes as f64 / 1048576.0,
+                    m.end_bytes as f64 / 1048576.0,
+                    (m.end_bytes as f64 - m.start_bytes as f64) / 1048576.0
+                );
+            }
             for why in &v.reasons {
                 let _ = writeln!(s, "    - {why}");
             }
@@ -802,6 +816,7 @@ mod tests {
                 .collect(),
             plant_hz: 1000,
             first_attempt: None,
+            rss: Vec::new(),
         }
     }
 

@@ -300,24 +300,16 @@ pub fn plan_seeded(duration_s: f64, quick: bool, seed: u64) -> Vec<Case> {
         every_s: 0.0,
         duration_s: run_s,
     };
-    let memory = Case {
-        name: "memory-pressure".into(),
-        fault: Fault::Memory {
-            ms: (0.5 * d * 1000.0) as u64,
-        },
+    // CPU load and memory pressure: from 25 % of the run for its next 50 %.
+    let host = |name: &str, fault: fn(u64) -> Fault| Case {
+        name: name.into(),
+        fault: fault((0.5 * d * 1000.0) as u64),
         at_s: 0.25 * d,
         every_s: 0.0,
         duration_s: None,
     };
-    let load = Case {
-        name: "load-cpu".into(),
-        fault: Fault::Load {
-            ms: (0.5 * d * 1000.0) as u64,
-        },
-        at_s: 0.25 * d,
-        every_s: 0.0,
-        duration_s: None,
-    };
+    let load = host("load-cpu", |ms| Fault::Load { ms });
+    let memory = host("memory-pressure", |ms| Fault::Memory { ms });
     if quick {
         cases.push(stall(LOOPS.to_vec(), 100));
         cases.push(stall(vec!["inner_loop"], 250));

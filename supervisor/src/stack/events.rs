@@ -99,6 +99,19 @@ pub enum EventKind {
     },
 }
 
+impl EventKind {
+    /// The event of a gap.
+    pub fn of_gap(g: &crate::gaps::Gap) -> EventKind {
+        EventKind::Gap {
+            process: g.process,
+            gap: g.kind.name(),
+            duration_ms: g.duration_ms,
+            start_mono_ns: g.start_mono_ns,
+            state_seq: g.state_seq,
+        }
+    }
+}
+
 impl SupervisorEvent {
     /// Short stable name of the kind, e.g. `child_exit`.
     pub fn name(&self) -> &'static str {

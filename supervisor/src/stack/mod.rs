@@ -256,13 +256,7 @@ fn drain_all(bus: &Bus, col: &mut collect::Collector, em: &mut Emitter) -> Resul
                 col.see(now, &b);
                 em.message(now, &b);
                 for g in col.new_gaps.drain(..) {
-                    em.event(EventKind::Gap {
-                        process: g.process,
-                        gap: g.kind.name(),
-                        duration_ms: g.duration_ms,
-                        start_mono_ns: g.start_mono_ns,
-                        state_seq: g.state_seq,
-                    });
+                    em.event(EventKind::of_gap(&g));
                 }
             }
         };
@@ -568,13 +562,7 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
                     detected_mono_ns: Some(iter_start),
                 };
                 col.gap_summary.add(&g);
-                em.event(EventKind::Gap {
-                    process: g.process,
-                    gap: g.kind.name(),
-                    duration_ms: g.duration_ms,
-                    start_mono_ns: g.start_mono_ns,
-                    state_seq: g.state_seq,
-                });
+                em.event(EventKind::of_gap(&g));
             }
             take_deaths(dog.as_ref(), &mut first_death, &mut col, em);
             drain_all(&bus, &mut col, em)?;
