@@ -607,13 +607,19 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
             } else if now > start_ns && now.saturating_sub(prev_iter) < timeout_ns / 4 {
                 // (An iteration that comes late means the supervisor itself was starved of CPU;
                 // ages measured across it say nothing about the children.)
+                let age = |i: usize| now.saturating_sub(col.last_seen[i].max(start_ns));
                 let oldest = (0..3).min_by_key(|&i| col.last_seen[i]).unwrap_or(0);
-                let age = now.saturating_sub(col.last_seen[oldest].max(start_ns));
-                (age > timeout_ns).then(|| {
+                // The silence is blamed on the first process of the chain plant → velocity
+                // loop → position loop that has been silent for half the bound: a loop waits
+                // for the one before it (the position loop holds while the velocity loop is
+                // silent, both wait for the plant), so a stopped velocity loop silences the
+                // position loop a few ms before its own last message is that old.
+                (age(oldest) > timeout_ns).then(|| {
+                    let culprit = (0..3).find(|&i| age(i) > timeout_ns / 2).unwrap_or(oldest);
                     format!(
                         "{} stopped sending: no message for {} ms (realtime.heartbeat_timeout_ms = {})",
-                        PROCESSES[oldest],
-                        age / 1_000_000,
+                        PROCESSES[culprit],
+                        age(culprit) / 1_000_000,
                         cfg.realtime.heartbeat_timeout_ms
                     )
                 })
