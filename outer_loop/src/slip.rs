@@ -35,6 +35,11 @@
 //!    faster against the forward slip; B·v of (2) makes the yaw mode unstable backwards), so a
 //!    transient on a slip-feasible path never reverses the drive. Deviation from the existing
 //!    `crab` mode: no wrap of any angle enters a difference, so no ±π step is ever taken.
+//!    Where |η̂|/|V| comes within SPEC §8's margin of 1 the constraint e2(θ)·V = η̂ stops
+//!    fixing θ (its sensitivity e1·V → 0): there the feedforward rate and the pull fade
+//!    (smoothstep in |1 − q|) to the rate held from the last well-conditioned step, the lesser
+//!    of the two branches' where the drive may reverse, so θ_r passes a meeting point of the
+//!    branches on the continuation that turns less (on the oval, the constant heading).
 //! 3. Point P = M + s·l·e1(θ) tracks D' = D + s·l·e1(θ_r) (SPEC §4's look-ahead, the advance
 //!    rotated by the crab angle; not faded with the speed: θ_r is continuous even at a cusp);
 //!    Ḋ' = ẋ_D + s·l·θ̇_r·e2(θ_r). Ṗ_des = Ḋ' + sat(C·e, v_app), e = D' − P, in the world frame.
@@ -42,13 +47,16 @@
 //! 4. Body commands, from Ṗ = ϑ e1 + (η̇ + s·l·ω) e2: ϑ = e1·Ṗ_des, ω_P = s(e2·Ṗ_des − η̂)/l.
 //!    Where the slip outruns V (|η̂|/|V| from 1/1.05 to 1) P's lateral error cannot be removed
 //!    and ω_P would spin the robot (ω = −η̇/l): ω blends (smoothstep) to the heading loop
-//!    ω_H = θ̇_r + k_h(θ_r − θ). |ω| ≤ ω_lim; the wheel part is ϑ_w = ϑ − γ̄̂, ω_w = ω − γ̂_ω, and
+//!    ω_H = θ̇_r + k_h(θ_r − θ); so does it where |ω_P| exceeds ω_max (up to 2ω_max: far off
+//!    the path P's geometry no longer holds). |ω| ≤ ω_lim; the wheel part is ϑ_w = ϑ − γ̄̂, ω_w = ω − γ̂_ω, and
 //!    v_d = ((ϑ_w + bω_w)/r, (ϑ_w − bω_w)/r) inverts (1). ω_lim is ω_max, and under a torque
 //!    limit L also hold_share·L / (b_coeff·max|φ̇| + c_coeff·|η̂|): the part of (2)'s holding
 //!    torque that grows with the (true) yaw rate, B v and C η̇, stays within a share of L, so
 //!    the law never asks for a yaw rate the motors cannot hold (the spin-up mechanism of B·v).
 //! 5. v_d changes by at most a_max·Δt per step (the change scaled as a whole): a physical wheel
 //!    acceleration, which bounds the start-up torque (v_d would otherwise step from rest).
+//! 6. Under a torque limit, the stop planner ([`crate::cusp`]) takes over where the reference
+//!    ahead is slower than the slip lets M follow (the `Planned` wrapper below).
 //!
 //! Cost. One libm sin_cos every 250 samples (in between (sin θ, cos θ) are rotated on by the
 //! heading change with a Taylor series exact to the last bit), one exp when Δt changes, two
@@ -56,15 +64,17 @@
 //! branch beyond 45°, the pull's stopping bound) are out of line, so the compiler does not
 //! compute them speculatively on every step.
 
+use crate::cusp::CuspPlanner;
 use crate::law::api::{LawContext, LawEntry, LawError, PositionLaw};
+use crate::trajectory::Trajectory;
 pub use crate::Measured;
 use crate::PositionOutput;
-use msgs::config::RobotParams;
+use msgs::config::{CuspParams, RobotParams};
 use msgs::robot::DynamicsCoeffs;
 pub use paths::RefSample;
 use std::f64::consts::PI;
 
-/// Every key of the law (9), SI units.
+/// Every numeric key of the law (9), SI units; `stop_planner` (a switch) is the tenth.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SlipParams {
     /// l, m: P's distance ahead of M. Smallest value that keeps P's lever for the yaw command
@@ -86,9 +96,12 @@ pub struct SlipParams {
     /// ω_max, rad/s: bound on the yaw rate (commanded and of θ_r); above what the feasible
     /// paths' crab heading needs (a few rad/s), below a spin.
     pub yaw_rate_max_rad_s: f64,
-    /// a_max, rad/s²: bound on v_d's rate; a physical wheel acceleration (about 90 N·m on the
+    /// a_max, rad/s²: bound on v_d's rate; a physical wheel acceleration (about 180 N·m on the
     /// differential inertia m11 − m12 ≈ 0.9 kg·m² of the real robot), well above what tracking
-    /// needs (tens of rad/s²). Also sets θ_r's yaw-acceleration bound r·a_max/b.
+    /// needs (tens of rad/s²). Also sets θ_r's yaw-acceleration bound r·a_max/b. Measured: at
+    /// 100 rad/s² the wheels, coasting fast after a 250 ms stall of the velocity loop, took
+    /// 0.4 s to stop and the robot went the long way round (1.7 m) at 5 of 100 stall phases of
+    /// the quick fault campaign; at 200, at none, with a peak torque of 230–270 N·m.
     pub wheel_accel_max: f64,
     /// Share of the torque limit for the yaw-rate dependent holding torque and for θ_r's yaw
     /// acceleration, (0, 1]: SPEC §8 leaves L/2 for corrections; the rest of (2)'s loads
@@ -107,7 +120,7 @@ impl SlipParams {
     pub const APPROACH_MPS: f64 = 0.6;
     pub const HEADING_GAIN_PER_S: f64 = 30.0;
     pub const YAW_RATE_MAX_RAD_S: f64 = 6.0;
-    pub const WHEEL_ACCEL_MAX: f64 = 100.0;
+    pub const WHEEL_ACCEL_MAX: f64 = 200.0;
     pub const HOLD_SHARE: f64 = 0.6;
     pub const FLIP_MARGIN_RAD: f64 = 0.2;
 }
@@ -268,6 +281,9 @@ pub struct SlipLaw {
     rebase_heading: Option<f64>,
     /// The previous v_d (rate limit).
     v_prev: Option<[f64; 2]>,
+    /// The branch's feedforward rate θ̇* at the last step where the crab constraint was well
+    /// conditioned (|η̂|/|V| ≤ 1/1.05), rad/s: held across the zone where it is not.
+    held_rate: f64,
 }
 
 /// SPEC §8's speed margin: a path is slip-feasible where |ẋ_D| ≥ 1.05 |η̇|. Below
@@ -311,6 +327,7 @@ impl SlipLaw {
             s: 1.0,
             rebase_heading: None,
             v_prev: None,
+            held_rate: 0.0,
         }
     }
 
@@ -516,7 +533,19 @@ impl SlipLaw {
                     chord_far(c, s)
                 }
             };
-            if self.s > 0.0 && !ref_slow {
+            // The rate to hold across the ill-conditioned zone (below): the branch's own, or,
+            // where the reference is slow and the drive may reverse, the lesser of the two. At
+            // a meeting point each branch continues smoothly as the other (sin β = q rises to
+            // 1 and falls back, so β̇ changes sign): θ_r carrying the lesser rate through it
+            // lands on the continuation that turns less (on the oval the constant heading, not
+            // the spin at −2 rad/s that is also a smooth solution).
+            let hold = if ref_slow && r_b.abs() < r_f.abs() {
+                r_b
+            } else {
+                r_f
+            };
+            let hold = if self.s > 0.0 || ref_slow { hold } else { r_b };
+            let (delta, rate) = if self.s > 0.0 && !ref_slow {
                 (chord(cf, sf), r_f)
             } else {
                 let u_b = [-(cb * c[0] - q * c[1]), -(q * c[0] + cb * c[1])];
@@ -542,6 +571,26 @@ impl SlipLaw {
                 } else {
                     (chord(cb_, sb), r_b)
                 }
+            };
+            // Where the slip comes within SPEC §8's margin of V the crab constraint
+            // e2(θ)·V = η̂ loses its hold on θ (its sensitivity is e1·V = |V| cos β → 0): β̇ =
+            // q̇/cos β is the ratio of two vanishing, noisy numbers, and the branch angle swings
+            // with the estimate's last digits (measured on the oval: q peaks at 0.9992, not 1,
+            // so the branches do not cross, the one in force turns away by 0.06 rad before the
+            // other is taken; θ_r turned 0.1 rad off at every meeting point, 20 N·m of yaw
+            // torque saturated, 67 mm lost). There both the rate and the pull fade (the same
+            // smoothstep as the yaw command below, in |1 − q|, so that beyond q = 1, where the
+            // heading that turns the slip along V is well defined again, they come back) to the
+            // rate held from the last well-conditioned step: a first-order extrapolation of the
+            // heading, which on a smooth solution passes the meeting point with a continuous
+            // rate, on the continuation that turns less.
+            if q_abs <= FEASIBLE_Q {
+                self.held_rate = hold;
+                (delta, rate)
+            } else {
+                let x = ((1.0 - q_abs).abs() / (1.0 - FEASIBLE_Q)).min(1.0);
+                let g = x * x * (3.0 - 2.0 * x);
+                (g * delta, g * rate + (1.0 - g) * self.held_rate)
             }
         } else {
             (0.0, 0.0)
@@ -584,11 +633,24 @@ impl SlipLaw {
         // to the heading loop θ̇_r + k_h(θ_r − θ).
         let fwd = e1[0] * pd[0] + e1[1] * pd[1];
         let w_p = s * (e2[0] * pd[0] + e2[1] * pd[1] - eta) * self.inv_l;
-        let omega = if q_abs <= FEASIBLE_Q {
+        // Likewise where the point-P law asks for more than ω_max (far off the path, after a
+        // stall: P's lateral error over l), its geometry no longer holds (P cannot be swung
+        // onto D' within the bound, and the saturated command spins the robot about M, as
+        // measured after three 250 ms stalls of the velocity loop on the oval: 6 rad/s held
+        // for a second, 1.7 m off): from ω_max to 2ω_max it blends to the heading loop, whose
+        // θ_r turns M's velocity along V, towards D, within ω_max and ω̇_max.
+        let w_max = self.p.yaw_rate_max_rad_s;
+        let x_sat = (2.0 - w_p.abs() / w_max).clamp(0.0, 1.0);
+        let x_q = if q_abs <= FEASIBLE_Q {
+            1.0
+        } else {
+            ((1.0 - q_abs) / (1.0 - FEASIBLE_Q)).clamp(0.0, 1.0)
+        };
+        let x = x_sat.min(x_q);
+        let omega = if x >= 1.0 {
             w_p
         } else {
             let w_h = th_r_rate + k_h * wrap(th_r - theta);
-            let x = ((1.0 - q_abs) / (1.0 - FEASIBLE_Q)).clamp(0.0, 1.0);
             let lam = x * x * (3.0 - 2.0 * x);
             lam * w_p + (1.0 - lam) * w_h
         }
@@ -658,13 +720,61 @@ fn build(mut ctx: LawContext) -> Result<Box<dyn PositionLaw>, LawError> {
             "in [0, 1.5)",
         )?,
     };
+    let stop_planner = s.bool("stop_planner", true)?;
     ctx.section.finish()?;
     let cfg = ctx.cfg;
-    Ok(Box::new(SlipLaw::new(
-        &cfg.robot,
-        cfg.robot.torque_limit_nm,
-        p,
-    )))
+    let law = SlipLaw::new(&cfg.robot, cfg.robot.torque_limit_nm, p);
+    // The stop planner at its own constants (`CuspParams::default()`, documented in
+    // `cusp.rs`): `[controller.cusp]` tunes the `crab` law's copy, and the default law keeps
+    // to its own keys.
+    let planner = (stop_planner && cfg.robot.torque_limit_nm.is_some()).then(|| {
+        CuspPlanner::new(
+            CuspParams::default(),
+            Trajectory::of(cfg),
+            cfg.robot,
+            cfg.robot.torque_limit_nm,
+        )
+    });
+    Ok(Box::new(Planned { law, planner }))
+}
+
+/// The law with, under a torque limit, the stop planner ([`crate::cusp`]): where the reference
+/// ahead slows below what the slip lets M follow (a stop, a cusp, a turn on the spot), no
+/// law that regulates a point near M can keep it on D within a motor's torque (the yaw rate it
+/// asks is |η̇|/l); the planner plans M's motion over the next seconds instead, from the slip
+/// measured so far, and hands back once the reference is fast again. Measured on the heart at
+/// 20 N·m: 0.29 m max within ±2 s of the cusps and 35 mm after them, against 1.34 m and 2.09 m
+/// without it (`--set controller.slip.stop_planner=false`).
+struct Planned {
+    law: SlipLaw,
+    planner: Option<CuspPlanner>,
+}
+
+impl PositionLaw for Planned {
+    fn step(&mut self, t: f64, r: &RefSample, m: &Measured, dt: f64) -> PositionOutput {
+        let mut o = PositionLaw::step(&mut self.law, t, r, m, dt);
+        if let Some(p) = &mut self.planner {
+            let was = p.active();
+            if let Some(v) = p.step(t, m.pose, m.wheel_speed, dt, o.v_d) {
+                // The law steps all along (its slip estimate stays current); its rate limit
+                // continues from the planner's command.
+                o.v_d = v;
+                self.law.v_prev = Some(v);
+            } else if was {
+                // Handed back: the heading reference restarts at the measured heading, as
+                // after a gap (the planner has turned the robot its own way).
+                self.law.resume();
+            }
+        }
+        o
+    }
+
+    fn resume(&mut self) {
+        self.law.resume();
+        if let Some(p) = &mut self.planner {
+            p.resume();
+        }
+    }
 }
 
 impl PositionLaw for SlipLaw {

@@ -275,11 +275,14 @@ fn the_quick_fault_campaign_runs_every_case() {
     assert!(j["torque_limit_nm"].is_null(), "{j}");
     let cases = j["cases"].as_array().expect("cases");
     assert_eq!(cases.len(), 7, "{j}");
-    // Every verdict is asserted. One is known to depend on the stall's phase: the default law
-    // recovers from three 250 ms stalls of the velocity loop during its start-up approach (at
-    // 1.5 s) within the tolerance at 85 of 100 phases 1 ms apart (`faults --emulate --quick
-    // --phases 100 --phase-step-ms 1`; at 3 s, as in the full campaign, at 100 of 100). There
-    // it must still finish with the safety rules kept; a miss may only be the tracking error.
+    // Every verdict is asserted. One still depends on the stall's phase: the default law
+    // recovers from three 250 ms stalls of the velocity loop during its start-up approach
+    // within the tolerance at each of the 100 phases 1 ms apart from 1.5 s (slip.rs tests it),
+    // but at 165 of 200 (`faults --emulate --quick --phases 200 --phase-step-ms 1`): stalls
+    // 107–185 ms later catch the robot as the wheels coast up under the slip, and the forward
+    // slip carries it 1.4 m off before they stop. The real stack's start jitter can land
+    // there; then the case must still finish with the safety rules kept, and a miss may only be
+    // the tracking error.
     let mut failed = 0;
     for c in cases {
         let v = &c["verdict"];

@@ -116,6 +116,19 @@ impl<'a> Section<'a> {
         }
     }
 
+    /// The boolean at `key`, `default` when absent.
+    pub fn bool(&mut self, key: &'static str, default: bool) -> Result<bool, LawError> {
+        self.read.push(key);
+        match self.table.and_then(|t| t.get(key)) {
+            None => Ok(default),
+            Some(toml::Value::Boolean(b)) => Ok(*b),
+            Some(other) => Err(LawError::BadValue {
+                key: self.key(key),
+                message: format!("expected true or false, found {}", other.type_str()),
+            }),
+        }
+    }
+
     /// Rejects every key of the section that was not read.
     pub fn finish(self) -> Result<(), LawError> {
         let Some(t) = self.table else {
