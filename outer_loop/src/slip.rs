@@ -96,12 +96,15 @@ pub struct SlipParams {
     /// ω_max, rad/s: bound on the yaw rate (commanded and of θ_r); above what the feasible
     /// paths' crab heading needs (a few rad/s), below a spin.
     pub yaw_rate_max_rad_s: f64,
-    /// a_max, rad/s²: bound on v_d's rate; a physical wheel acceleration (about 180 N·m on the
+    /// a_max, rad/s²: bound on v_d's rate; a physical wheel acceleration (about 225 N·m on the
     /// differential inertia m11 − m12 ≈ 0.9 kg·m² of the real robot), well above what tracking
-    /// needs (tens of rad/s²). Also sets θ_r's yaw-acceleration bound r·a_max/b. Measured: at
-    /// 100 rad/s² the wheels, coasting fast after a 250 ms stall of the velocity loop, took
-    /// 0.4 s to stop and the robot went the long way round (1.7 m) at 5 of 100 stall phases of
-    /// the quick fault campaign; at 200, at none, with a peak torque of 230–270 N·m.
+    /// needs (tens of rad/s²). Also sets θ_r's yaw-acceleration bound r·a_max/b. Measured on
+    /// the quick fault campaign's three 250 ms start-up stalls of the velocity loop at 250
+    /// phases 1 ms apart: the wheels, coasting fast after a stall, must stop before the forward
+    /// slip carries the robot off; 100 / 150 / 200 / 250 / 300 rad/s² pass 229 / 217 / 212 /
+    /// 224 / 237 and the worst tracking delta is 61 / 87 / 74 / 51 / 41 mm (the landscape is
+    /// chaotic). 300 costs the heart's tracking max its 20 mm target (21.6 mm); 250 keeps it
+    /// (17.5 mm), with a peak torque of 320 N·m.
     pub wheel_accel_max: f64,
     /// Share of the torque limit for the yaw-rate dependent holding torque and for θ_r's yaw
     /// acceleration, (0, 1]: SPEC §8 leaves L/2 for corrections; the rest of (2)'s loads
@@ -120,7 +123,7 @@ impl SlipParams {
     pub const APPROACH_MPS: f64 = 0.6;
     pub const HEADING_GAIN_PER_S: f64 = 30.0;
     pub const YAW_RATE_MAX_RAD_S: f64 = 6.0;
-    pub const WHEEL_ACCEL_MAX: f64 = 200.0;
+    pub const WHEEL_ACCEL_MAX: f64 = 250.0;
     pub const HOLD_SHARE: f64 = 0.6;
     pub const FLIP_MARGIN_RAD: f64 = 0.2;
 }
@@ -743,7 +746,7 @@ fn build(mut ctx: LawContext) -> Result<Box<dyn PositionLaw>, LawError> {
 /// law that regulates a point near M can keep it on D within a motor's torque (the yaw rate it
 /// asks is |η̇|/l); the planner plans M's motion over the next seconds instead, from the slip
 /// measured so far, and hands back once the reference is fast again. Measured on the heart at
-/// 20 N·m: 0.29 m max within ±2 s of the cusps and 35 mm after them, against 1.34 m and 2.09 m
+/// 20 N·m: 0.29 m max within ±2 s of the cusps and 35 mm after them, against 1.35 m and 2.11 m
 /// without it (`--set controller.slip.stop_planner=false`).
 struct Planned {
     law: SlipLaw,

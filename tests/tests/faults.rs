@@ -277,10 +277,10 @@ fn the_quick_fault_campaign_runs_every_case() {
     assert_eq!(cases.len(), 7, "{j}");
     // Every verdict is asserted. One still depends on the stall's phase: the default law
     // recovers from three 250 ms stalls of the velocity loop during its start-up approach
-    // within the tolerance at each of the 100 phases 1 ms apart from 1.5 s (slip.rs tests it),
-    // but at 165 of 200 (`faults --emulate --quick --phases 200 --phase-step-ms 1`): stalls
-    // 107–185 ms later catch the robot as the wheels coast up under the slip, and the forward
-    // slip carries it 1.4 m off before they stop. The real stack's start jitter can land
+    // within the tolerance at each of the 100 phases 1 ms apart from 1.5 s (tests/tests/slip.rs),
+    // but at 224 of 250 (`faults --emulate --quick --phases 250 --phase-step-ms 1`): stalls
+    // 100–190 ms later catch the robot as the wheels coast up under the slip, and the forward
+    // slip carries it up to 1.5 m off before they stop. The real stack's start jitter can land
     // there; then the case must still finish with the safety rules kept, and a miss may only be
     // the tracking error.
     let mut failed = 0;
@@ -592,10 +592,10 @@ fn the_hearts_full_emulated_campaign_passes_with_the_default_law() {
 const CRAB: [&str; 2] = ["--controller", "crab"];
 
 /// The default law, `slip`, on the quick emulated campaign: the velocity loop's 250 ms stall
-/// three times during the oval's start-up. Measured: 19 of 20 phases pass; at the phase 13 ms
-/// the robot spins during the gaps (the slip turns it at up to 3 rad/s with no torque) and is
-/// carried 2.5 m off, from where the law's approach-speed bound (0.6 m/s) brings it back only
-/// at 8.5 s, inside the 6–12 s window judged. On the heart all 20 pass.
+/// three times during the oval's start-up. Measured: 19 of 20 phases pass; at the phase 143 ms
+/// the wheels coast up under the slip during the gaps and the forward slip carries the robot
+/// 1.5 m off before they stop, from where the law's approach-speed bound (0.6 m/s) brings it
+/// back inside the 6–12 s window judged. On the heart all 20 pass.
 #[test]
 fn an_emulated_campaign_of_the_slip_law() {
     let _one = one_stack_at_a_time();

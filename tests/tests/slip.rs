@@ -43,7 +43,7 @@ fn the_oval_meets_its_targets_with_and_without_a_limit() -> Result<()> {
 
 /// The heart: tracking mean / max (without ±2 s of the cusps) ≤ 5 / 20 mm without a limit;
 /// at 20 N·m it finishes its 80 s with the max within ±2 s of the cusps ≤ 0.3 m (the aim), and
-/// without the stop planner it does not (measured 1.34 m, and 2.09 m after the cusps).
+/// without the stop planner it does not (measured 1.35 m, and 2.11 m after the cusps).
 #[test]
 fn the_heart_meets_its_targets_and_the_stop_planner_is_what_holds_the_cusps() -> Result<()> {
     let (m, end) = run(&config(&[("scenario.name", "heart")]))?;
@@ -135,9 +135,10 @@ fn the_stop_planner_serves_a_path_that_slows_below_the_slip() -> Result<()> {
 /// The quick fault campaign's hardest case, emulated (`sim --stall`): three 250 ms stalls of
 /// the velocity loop during the start-up approach, at 100 phases 1 ms apart from 1.5 s. At
 /// `wheel_accel_max_rad_s2 = 100` (the previous default) the wheels, coasting fast after the
-/// stall, took 0.4 s to stop and the robot went the long way round at 5 of 100 phases.
+/// stall, took 0.4 s to stop and the robot went the long way round at 11 of 100 phases. (Over
+/// 250 phases it still misses at 26: CONTROLLERS.md.)
 #[test]
-fn three_start_up_stalls_of_the_velocity_loop_recover_at_every_phase() -> Result<()> {
+fn three_start_up_stalls_of_the_velocity_loop_recover_at_100_phases_1_ms_apart() -> Result<()> {
     let o = supervisor()
         .args([
             "faults",
