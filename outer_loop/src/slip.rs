@@ -542,12 +542,17 @@ impl SlipLaw {
             // 1 and falls back, so β̇ changes sign): θ_r carrying the lesser rate through it
             // lands on the continuation that turns less (on the oval the constant heading, not
             // the spin at −2 rad/s that is also a smooth solution).
-            let hold = if ref_slow && r_b.abs() < r_f.abs() {
-                r_b
-            } else {
+            let hold = if ref_slow {
+                if r_b.abs() < r_f.abs() {
+                    r_b
+                } else {
+                    r_f
+                }
+            } else if self.s > 0.0 {
                 r_f
+            } else {
+                r_b
             };
-            let hold = if self.s > 0.0 || ref_slow { hold } else { r_b };
             let (delta, rate) = if self.s > 0.0 && !ref_slow {
                 (chord(cf, sf), r_f)
             } else {
