@@ -87,7 +87,10 @@ pub struct SlipParams {
     /// and the estimate's (1/τ_f) by more than 10×.
     pub gain_per_s: f64,
     /// v_app, m/s: bound on |C·e|, the approach speed far off track (a fraction of the paths'
-    /// speeds, so the start does not ask for violent motion).
+    /// speeds, so the start does not ask for violent motion). Measured on the quick fault
+    /// campaign's three 250 ms start-up stalls of the velocity loop at 250 phases 1 ms apart,
+    /// which can leave the robot 1.5 m off with 3 s to come back: 0.6 / 0.7 / 0.8 m/s pass 224 /
+    /// 249 / 250; 0.8 cost the oval at 20 N·m its 30 mm max (36 mm), 0.7 keeps it (12 mm).
     pub approach_mps: f64,
     /// k_h, 1/s: the heading reference's pull to θ* beyond the feedforward rate, and the gain
     /// of the heading loop where the slip outruns V; fast against the path (so θ_r ≈ θ*), slow
@@ -120,7 +123,7 @@ impl SlipParams {
     pub const LOOKAHEAD_M: f64 = 0.1;
     pub const FILTER_S: f64 = 0.01;
     pub const GAIN_PER_S: f64 = 4.0;
-    pub const APPROACH_MPS: f64 = 0.6;
+    pub const APPROACH_MPS: f64 = 0.7;
     pub const HEADING_GAIN_PER_S: f64 = 30.0;
     pub const YAW_RATE_MAX_RAD_S: f64 = 6.0;
     pub const WHEEL_ACCEL_MAX: f64 = 250.0;
@@ -567,8 +570,15 @@ impl SlipLaw {
                 };
                 let meeting = u_f[0] * u_b[0] + u_f[1] * u_b[1] > self.cos_margin && ref_slow;
                 if meeting {
-                    // Where the branches meet, the one that turns less.
-                    self.s = if r_f.abs() <= r_b.abs() { 1.0 } else { -1.0 };
+                    // Where the branches meet, the one nearer θ_r. Their rates there are the
+                    // ill-conditioned ones (below) and cannot choose; θ_r has carried the held
+                    // rate through the zone, so the nearer branch is the smooth continuation of
+                    // the heading the robot has. Measured on the oval at 20 N·m: choosing by
+                    // the rates there (the one that turns less) switched families at every
+                    // meeting point of the start-up, 0.7 m off and 10 s to settle (steady
+                    // 1.9 / 26 mm); by θ_r the robot changes family once, where the held rate
+                    // takes it (steady 1.2 / 12 mm).
+                    self.s = if cf >= cb_ { 1.0 } else { -1.0 };
                 } else if self.s > 0.0 && nearer(cb_, sb, cf) {
                     self.s = -1.0;
                 } else if self.s < 0.0 && nearer(cf, sf, cb_) {
@@ -751,7 +761,7 @@ fn build(mut ctx: LawContext) -> Result<Box<dyn PositionLaw>, LawError> {
 /// law that regulates a point near M can keep it on D within a motor's torque (the yaw rate it
 /// asks is |η̇|/l); the planner plans M's motion over the next seconds instead, from the slip
 /// measured so far, and hands back once the reference is fast again. Measured on the heart at
-/// 20 N·m: 0.29 m max within ±2 s of the cusps and 35 mm after them, against 1.35 m and 2.11 m
+/// 20 N·m: 0.29 m max within ±2 s of the cusps and 35 mm after them, against 1.45 m and 2.54 m
 /// without it (`--set controller.slip.stop_planner=false`).
 struct Planned {
     law: SlipLaw,
@@ -960,6 +970,61 @@ mod tests {
         let (th_r, _) = law.heading_ref();
         assert!((th_r - crab).abs() < 0.01, "θ_r = {th_r}");
         assert_eq!(law.direction(), 1.0);
+    }
+
+    /// The paper's oval under its slip, kinematically (the wheels do what v_d says): exact
+    /// tracking holds the heading constant at π while the drive reverses twice a lap, at the
+    /// points where the lateral slip is as fast as the path (|η̇| = |ẋ_D| = 1 m/s, sin β → 1).
+    /// Started on that solution just before such a point (where the reference is slower than
+    /// the slip's margin, so the law may take the backward branch it is on), the law keeps it
+    /// through the next three: θ within 30 mrad of π (measured 15 mrad; with β̇ = q̇/cos β
+    /// clipped there and the branch chosen by those rates, 74 mrad) and M within 2 mm of D.
+    #[test]
+    fn the_oval_passes_its_drive_reversals_on_the_constant_heading() {
+        let rp = robot();
+        let mut law = SlipLaw::new(&rp, None, SlipParams::default());
+        let dt = 0.004;
+        let t0 = 1.4;
+        let reference = |t: f64| RefSample {
+            p: [1.0 + t.sin(), t.cos()],
+            v: [t.cos(), -t.sin()],
+            a: [-t.sin(), -t.cos()],
+        };
+        let slip = |t: f64| {
+            let (s, c) = t.sin_cos();
+            (1.0 + 0.5 * (s + c), s, (s - c) / (2.0 * rp.b))
+        };
+        // On the solution: θ = π, M = D, the wheels at ϑ = −cos t, ω = 0 by (1) inverted.
+        let (g, _, gw) = slip(t0);
+        let fwd = -t0.cos() - g;
+        let yaw = -gw;
+        let mut wheels = [(fwd + rp.b * yaw) / rp.r, (fwd - rp.b * yaw) / rp.r];
+        let mut pose = [1.0 + t0.sin(), t0.cos(), PI];
+        let (mut worst_th, mut worst_e) = (0.0_f64, 0.0_f64);
+        let steps = (4.0 * PI / dt) as usize;
+        for k in 0..steps {
+            let t = t0 + k as f64 * dt;
+            let r = reference(t);
+            if t > t0 + 1.0 {
+                worst_e = worst_e.max((r.p[0] - pose[0]).hypot(r.p[1] - pose[1]));
+                worst_th = worst_th.max((pose[2] - PI).abs());
+            }
+            let w = law.step(
+                &r,
+                &Measured {
+                    pose,
+                    wheel_speed: wheels,
+                },
+                dt,
+            );
+            wheels = w;
+            let (g, eta, gw) = slip(t + 0.5 * dt);
+            let fwd = rp.r * (w[0] + w[1]) / 2.0 + g;
+            let yaw = rp.r * (w[0] - w[1]) / (2.0 * rp.b) + gw;
+            pose = advance(pose, fwd, eta, yaw, dt);
+        }
+        assert!(worst_th < 0.03, "θ left π by {worst_th} rad");
+        assert!(worst_e < 2e-3, "|D − M| reached {worst_e} m");
     }
 
     /// The rate limit bounds the change of v_d per step, from the measured wheel speeds.

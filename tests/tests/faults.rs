@@ -275,37 +275,19 @@ fn the_quick_fault_campaign_runs_every_case() {
     assert!(j["torque_limit_nm"].is_null(), "{j}");
     let cases = j["cases"].as_array().expect("cases");
     assert_eq!(cases.len(), 7, "{j}");
-    // Every verdict is asserted. One still depends on the stall's phase: the default law
-    // recovers from three 250 ms stalls of the velocity loop during its start-up approach
-    // within the tolerance at each of the 100 phases 1 ms apart from 1.5 s (tests/tests/slip.rs),
-    // but at 224 of 250 (`faults --emulate --quick --phases 250 --phase-step-ms 1`): stalls
-    // 100–190 ms later catch the robot as the wheels coast up under the slip, and the forward
-    // slip carries it up to 1.5 m off before they stop. The real stack's start jitter can land
-    // there; then the case must still finish with the safety rules kept, and a miss may only be
-    // the tracking error.
-    let mut failed = 0;
+    // Every verdict is asserted, the velocity loop's 250 ms start-up stall's too: emulated, it
+    // recovers within the tolerance at 249 of 250 phases 1 ms apart (tests/tests/slip.rs).
     for c in cases {
-        let v = &c["verdict"];
-        if c["case"]["name"] == "stall-inner_loop-250ms" && v["pass"] == false {
-            failed += 1;
-            assert_eq!(v["outcome"], "finished", "{v}");
-            let reasons = v["reasons"].as_array().expect("reasons");
-            assert!(
-                reasons.len() == 1
-                    && reasons[0]
-                        .as_str()
-                        .is_some_and(|r| r.starts_with("tracking mean error")),
-                "{v}"
-            );
-            continue;
-        }
-        assert_eq!(v["pass"], true, "{}: {v}", c["case"]["name"]);
+        assert_eq!(
+            c["verdict"]["pass"], true,
+            "{}: {}",
+            c["case"]["name"], c["verdict"]
+        );
     }
-    let code = if failed == 0 { 0 } else { 1 };
-    assert_eq!(o.status.code(), Some(code), "{}", describe(&o));
+    assert_eq!(o.status.code(), Some(0), "{}", describe(&o));
     assert_eq!(
         (j["passed"].as_u64(), j["failed"].as_u64()),
-        (Some(7 - failed), Some(failed))
+        (Some(7), Some(0))
     );
     let case = |name: &str| {
         cases
@@ -592,10 +574,8 @@ fn the_hearts_full_emulated_campaign_passes_with_the_default_law() {
 const CRAB: [&str; 2] = ["--controller", "crab"];
 
 /// The default law, `slip`, on the quick emulated campaign: the velocity loop's 250 ms stall
-/// three times during the oval's start-up. Measured: 19 of 20 phases pass; at the phase 143 ms
-/// the wheels coast up under the slip during the gaps and the forward slip carries the robot
-/// 1.5 m off before they stop, from where the law's approach-speed bound (0.6 m/s) brings it
-/// back inside the 6–12 s window judged. On the heart all 20 pass.
+/// three times during the oval's start-up: all 20 phases pass, on the oval and on the heart
+/// (over 250 phases 1 ms apart, 249: tests/tests/slip.rs).
 #[test]
 fn an_emulated_campaign_of_the_slip_law() {
     let _one = one_stack_at_a_time();
@@ -609,7 +589,7 @@ fn an_emulated_campaign_of_the_slip_law() {
     };
     let j = run(&[]);
     assert_eq!(j["cases"][0]["name"], "stall-inner_loop-250ms", "{j}");
-    assert!(j["cases"][0]["passed"].as_u64().unwrap() >= 19, "{j}");
+    assert_eq!(j["cases"][0]["passed"], 20, "{j}");
     let j = run(&["--scenario", "heart"]);
     assert_eq!(j["cases"][0]["passed"], 20, "{j}");
 }

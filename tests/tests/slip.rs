@@ -23,8 +23,8 @@ fn mm(x: f64) -> f64 {
 /// The oval, the previous targets: steady mean / max ≤ 5 / 10 mm without a limit and ≤ 8 /
 /// 30 mm at 20 N·m. At 20 N·m the drive reverses at every point where the slip is as fast as
 /// the path (sin β = |η̂|/|V| → 1); before the heading reference held its rate across the
-/// ill-conditioned zone there, each reversal cost a 0.1 rad heading dip, saturated the yaw
-/// torque and left 20 / 69 mm.
+/// ill-conditioned zone there (and chose the branch there by θ_r, not by those rates), each
+/// reversal cost a 0.1 rad heading dip, saturated the yaw torque and left 20 / 69 mm.
 #[test]
 fn the_oval_meets_its_targets_with_and_without_a_limit() -> Result<()> {
     for (limit, mean, max) in [(None, 5.0, 10.0), (Some("20"), 8.0, 30.0)] {
@@ -43,7 +43,7 @@ fn the_oval_meets_its_targets_with_and_without_a_limit() -> Result<()> {
 
 /// The heart: tracking mean / max (without ±2 s of the cusps) ≤ 5 / 20 mm without a limit;
 /// at 20 N·m it finishes its 80 s with the max within ±2 s of the cusps ≤ 0.3 m (the aim), and
-/// without the stop planner it does not (measured 1.35 m, and 2.11 m after the cusps).
+/// without the stop planner it does not (measured 1.45 m, and 2.54 m after the cusps).
 #[test]
 fn the_heart_meets_its_targets_and_the_stop_planner_is_what_holds_the_cusps() -> Result<()> {
     let (m, end) = run(&config(&[("scenario.name", "heart")]))?;
@@ -81,8 +81,8 @@ fn the_heart_meets_its_targets_and_the_stop_planner_is_what_holds_the_cusps() ->
 
 /// A circle of 3 m whose speed swings between 2.1 and 0.3 m/s (below the slip's 1 m/s for 8 s
 /// of 30): not the heart, and no cusp, but a reference the slip outruns. Under 50 and 20 N·m
-/// the stop planner takes over there and cuts the largest error (measured 0.49 → 0.31 m at
-/// 50 N·m, 1.63 → 0.95 m at 20 N·m); without a limit it is not built, so the runs agree to
+/// the stop planner takes over there and cuts the largest error (measured 0.71 → 0.32 m at
+/// 50 N·m, 1.65 → 0.41 m at 20 N·m); without a limit it is not built, so the runs agree to
 /// the bit.
 #[test]
 fn the_stop_planner_serves_a_path_that_slows_below_the_slip() -> Result<()> {
@@ -124,7 +124,7 @@ fn the_stop_planner_serves_a_path_that_slows_below_the_slip() -> Result<()> {
     for limit in ["50", "20"] {
         let (on, off) = (max(Some(limit), "true")?, max(Some(limit), "false")?);
         ensure!(
-            on < 0.75 * off,
+            on < 0.6 * off,
             "at {limit} N·m: max {on:.3} m with the planner, {off:.3} m without"
         );
     }
@@ -133,28 +133,42 @@ fn the_stop_planner_serves_a_path_that_slows_below_the_slip() -> Result<()> {
 }
 
 /// The quick fault campaign's hardest case, emulated (`sim --stall`): three 250 ms stalls of
-/// the velocity loop during the start-up approach, at 100 phases 1 ms apart from 1.5 s. At
-/// `wheel_accel_max_rad_s2 = 100` (the previous default) the wheels, coasting fast after the
-/// stall, took 0.4 s to stop and the robot went the long way round at 11 of 100 phases. (Over
-/// 250 phases it still misses at 26: CONTROLLERS.md.)
+/// the velocity loop during the start-up approach, at 250 phases 1 ms apart from 1.5 s. The
+/// wheels coast up under the slip during the gaps and the forward slip can carry the robot
+/// 1.5 m off, with 3 s to come back before the judged window. Measured: 249 of 250 pass (the
+/// miss +9.8 mm against 5 mm); the law before the held heading rate and the approach bound of
+/// 0.7 m/s passed 235, with `approach_mps = 0.6` 224.
 #[test]
-fn three_start_up_stalls_of_the_velocity_loop_recover_at_100_phases_1_ms_apart() -> Result<()> {
+fn three_start_up_stalls_of_the_velocity_loop_recover_at_almost_every_phase() -> Result<()> {
     let o = supervisor()
         .args([
             "faults",
             "--emulate",
             "--quick",
+            "--json",
             "--phases",
-            "100",
+            "250",
             "--phase-step-ms",
             "1",
         ])
         .output()?;
-    let out = String::from_utf8_lossy(&o.stdout);
+    let j = stack_tests::stack_support::json(&o);
+    let case = &j["cases"][0];
+    ensure!(case["name"] == "stall-inner_loop-250ms", "{j}");
+    let passed = case["passed"].as_u64().unwrap_or(0);
     ensure!(
-        o.status.success() && out.contains("100 of 100 runs passed"),
-        "{}",
+        passed >= 245,
+        "{passed} of 250 phases passed: {}",
         describe(&o)
     );
+    let worst = case["phases"]
+        .as_array()
+        .map(|p| {
+            p.iter()
+                .filter_map(|x| x["tracking_delta_m"].as_f64())
+                .fold(0.0, f64::max)
+        })
+        .unwrap_or(f64::INFINITY);
+    ensure!(worst < 0.02, "worst tracking delta {worst} m");
     Ok(())
 }
