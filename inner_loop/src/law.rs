@@ -194,6 +194,27 @@ mod tests {
     use super::*;
     use msgs::config::ControllerKind;
 
+    /// A law of its own with a safe output that is not zero (a holding brake).
+    struct Braking;
+
+    impl VelocityLaw for Braking {
+        fn step(&mut self, _v: [f64; 2], _v_d: [f64; 2], _dt: f64) -> VelocityOutput {
+            VelocityOutput::default()
+        }
+        fn resume(&mut self) {}
+        fn safe_output(&self) -> [f64; 2] {
+            [-2.5, 3.5]
+        }
+    }
+
+    /// The controller hands on its law's safe output, and says what it is when printed.
+    #[test]
+    fn the_controller_sends_its_laws_safe_output() {
+        let c = VelocityController::with_law(Box::new(Braking));
+        assert_eq!(c.safe_output(), [-2.5, 3.5]);
+        assert_eq!(format!("{c:?}"), "VelocityController");
+    }
+
     /// The registry builds `controller.kind`'s law when no name is given, the named one
     /// otherwise, bit for bit the controller built directly; an unknown name is one line that
     /// lists the known ones.

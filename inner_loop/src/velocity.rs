@@ -491,6 +491,51 @@ mod tests {
         assert_eq!(smc.step([2.0, 1.0], [1.0, 1.5], 1e-3), before);
     }
 
+    /// For [`RESTART_STEPS`] steps after `resume` a jump of the reference is known, not a
+    /// disturbance: the estimate is the one of a reference that had not jumped (to rounding),
+    /// and after those steps a jump is read as the observer reads any change of e_v.
+    #[test]
+    fn dob_after_resume_takes_a_reference_jump_as_known_for_its_restart_steps() {
+        let mut ctl = DobVelocity::new(RobotParams::default(), 2.0, 200.0, None);
+        for k in 0..20 {
+            let v = [3.0 + 0.01 * k as f64, 1.0 - 0.02 * k as f64];
+            ctl.step(v, [3.0, 1.0], 1e-3);
+        }
+        ctl.resume();
+        ctl.step([3.1, 0.7], [3.0, 1.0], 0.05);
+        let (mut jumped, mut steady, mut plain) = (ctl, ctl, ctl);
+        // An unchanged reference shifts nothing: the step is the one without the restart rule.
+        plain.settling = 0;
+        assert_eq!(
+            steady.clone().step([3.2, 0.6], [3.0, 1.0], 1e-3),
+            plain.step([3.2, 0.6], [3.0, 1.0], 1e-3)
+        );
+        let dv = [0.8, -1.3];
+        // Within the restart steps: the jumped reference's estimate is the steady one's.
+        let a = jumped
+            .step([3.2, 0.6], [3.0 + dv[0], 1.0 + dv[1]], 1e-3)
+            .d_hat;
+        let b = steady.step([3.2, 0.6], [3.0, 1.0], 1e-3).d_hat;
+        for i in 0..2 {
+            assert!((a[i] - b[i]).abs() < 1e-9, "{a:?} against {b:?}");
+        }
+        // After them: a further jump moves the estimate as a change of e_v does.
+        for _ in 0..RESTART_STEPS {
+            jumped.step([3.2, 0.6], [3.0 + dv[0], 1.0 + dv[1]], 1e-3);
+        }
+        let mut later = jumped;
+        let c = jumped
+            .step([3.2, 0.6], [3.0 + 2.0 * dv[0], 1.0 + 2.0 * dv[1]], 1e-3)
+            .d_hat;
+        let d = later
+            .step([3.2, 0.6], [3.0 + dv[0], 1.0 + dv[1]], 1e-3)
+            .d_hat;
+        assert!(
+            (c[0] - d[0]).abs() > 1.0 && (c[1] - d[1]).abs() > 1.0,
+            "{c:?} against {d:?}"
+        );
+    }
+
     /// SPEC §5's SMC law `τ = B e_v − M (C_v e_v + K_v sw(e_v))` with B ≠ 0, C_v ≠ 0, the
     /// boundary layer (one wheel inside it, one outside) and a reference that is not zero, so
     /// that e_v = v − v_d, not v + v_d.
