@@ -159,7 +159,8 @@ impl OuterGeometry {
                 }
                 (faded(a), dir.sign(), reversed)
             }
-            _ => (CrabAngle::default(), 1.0, false),
+            // Named, not `_`: a new mode must say here whether it crabs.
+            OuterMode::Lookahead | OuterMode::Switch => (CrabAngle::default(), 1.0, false),
         }
     }
 
