@@ -163,4 +163,123 @@ mod tests {
         let again = p.step(0.0, &r, &m, 0.004).v_d;
         assert!((again[0] - first[0]).abs() < 1e-12, "{again:?} {first:?}");
     }
+
+    /// Without slip, started on a circle facing its tangent, with wheels that do what v_d says:
+    /// the point ahead stays on the advanced reference, so M stays on D (to the integration's
+    /// rounding) and the integral stays 0. Every term of the feedforward counts here: the
+    /// advance's rate l·(ẍ_D − (u·ẍ_D)u)/|ẋ_D| turns the point with the tangent, and (1)
+    /// inverted turns it into the wheel speeds.
+    #[test]
+    fn on_a_circle_without_slip_it_stays_on_the_reference() {
+        let mut p = law();
+        let (rad, w) = (2.0_f64, 0.6_f64); // m, rad/s: 1.2 m/s
+        let reference = |t: f64| {
+            let (s, c) = (w * t).sin_cos();
+            RefSample {
+                p: [rad * c, rad * s],
+                v: [-rad * w * s, rad * w * c],
+                a: [-rad * w * w * c, -rad * w * w * s],
+            }
+        };
+        let robot = msgs::config::RobotParams::default();
+        let dt = 0.004;
+        let mut pose = [rad, 0.0, std::f64::consts::FRAC_PI_2];
+        let mut wheels = [0.0; 2];
+        let mut worst = 0.0_f64;
+        for k in 0..2500 {
+            let t = k as f64 * dt;
+            let r = reference(t);
+            worst = worst.max((r.p[0] - pose[0]).hypot(r.p[1] - pose[1]));
+            let o = p.step(
+                t,
+                &r,
+                &Measured {
+                    pose,
+                    wheel_speed: wheels,
+                },
+                dt,
+            );
+            wheels = o.v_d;
+            // (1) without slip, integrated exactly over the step (an arc).
+            let fwd = robot.r * (wheels[0] + wheels[1]) / 2.0;
+            let yaw = robot.r * (wheels[0] - wheels[1]) / (2.0 * robot.b);
+            let n = 200;
+            let h = dt / n as f64;
+            for _ in 0..n {
+                let th = pose[2] + 0.5 * yaw * h;
+                pose[0] += fwd * th.cos() * h;
+                pose[1] += fwd * th.sin() * h;
+                pose[2] += yaw * h;
+            }
+        }
+        assert!(worst < 1e-4, "|D − M| reached {worst} m");
+        let expected = [
+            (rad * w + robot.b * w) / robot.r,
+            (rad * w - robot.b * w) / robot.r,
+        ];
+        assert!(
+            (wheels[0] - expected[0]).abs() < 1e-2 && (wheels[1] - expected[1]).abs() < 1e-2,
+            "{wheels:?} against {expected:?}"
+        );
+    }
+
+    /// Every gain's range is checked, and every gain is used: with M off the point, turned,
+    /// the output is the law written out (P and I on e in the world frame, e_p in the body
+    /// frame, (1) inverted), the integral after n steps n·e·Δt, clamped at its limit.
+    #[test]
+    fn the_gains_are_checked_and_each_enters_the_command() {
+        let bad = |k: &str, v: &str| {
+            let t = format!("[controller]\nlaw = \"pid\"\n[controller.pid]\n{k} = {v}");
+            crate::law::build(&Config::from_toml_str(&t, "t", &[]).unwrap()).is_err()
+        };
+        assert!(bad("lookahead_m", "0") && bad("kp_per_s", "0"));
+        assert!(bad("ki_per_s2", "-1") && bad("integral_limit_m", "-1"));
+        assert!(!bad("ki_per_s2", "0") && !bad("integral_limit_m", "0"));
+
+        let t = "[controller]\nlaw = \"pid\"\n[controller.pid]\nlookahead_m = 0.2\nkp_per_s = 3\nki_per_s2 = 5\nintegral_limit_m = 0.05";
+        let mut p = crate::law::build(&Config::from_toml_str(t, "t", &[]).unwrap()).unwrap();
+        let robot = msgs::config::RobotParams::default();
+        let r = RefSample {
+            p: [1.0, 2.0],
+            v: [0.0, 1.0],
+            a: [0.5, 0.4],
+        };
+        let th = 0.3_f64;
+        let (st, ct) = th.sin_cos();
+        let m = Measured {
+            pose: [0.8, 1.7, th],
+            wheel_speed: [0.0; 2],
+        };
+        let (l, kp, ki, dt) = (0.2, 3.0, 5.0, 0.01);
+        // D' = D + l·u, u = (0, 1); u̇ = (ẍ − (u·ẍ)u)/|ẋ| = (0.5, 0): the speed-up 0.4 drops out.
+        let target = [1.0, 2.0 + l];
+        let pt = [0.8 + l * ct, 1.7 + l * st];
+        let e = [target[0] - pt[0], target[1] - pt[1]];
+        for n in 1..=20 {
+            let o = p.step(0.0, &r, &m, dt);
+            let i = [
+                (e[0] * dt * n as f64).clamp(-0.05, 0.05),
+                (e[1] * dt * n as f64).clamp(-0.05, 0.05),
+            ];
+            let pd = [
+                0.0 + l * 0.5 + kp * e[0] + ki * i[0],
+                1.0 + kp * e[1] + ki * i[1],
+            ];
+            let fwd = ct * pd[0] + st * pd[1];
+            let yaw = (-st * pd[0] + ct * pd[1]) / l;
+            let want = [
+                (fwd + robot.b * yaw) / robot.r,
+                (fwd - robot.b * yaw) / robot.r,
+            ];
+            for k in 0..2 {
+                assert!(
+                    (o.v_d[k] - want[k]).abs() < 1e-9,
+                    "step {n}: {o:?} against {want:?}"
+                );
+            }
+            assert_eq!(o.target, target);
+            let ep = [ct * e[0] + st * e[1], -st * e[0] + ct * e[1]];
+            assert!((o.e_p[0] - ep[0]).abs() < 1e-12 && (o.e_p[1] - ep[1]).abs() < 1e-12);
+        }
+    }
 }

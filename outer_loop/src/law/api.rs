@@ -157,3 +157,25 @@ pub struct LawEntry {
     /// Builds it from a configuration (its section included).
     pub build: fn(LawContext) -> Result<Box<dyn PositionLaw>, LawError>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A switch reads its value or its default, a non-boolean is an error naming the key, and
+    /// the key counts as read.
+    #[test]
+    fn a_boolean_key_reads_its_value_or_default() {
+        let t: toml::Table = toml::from_str("on = false\nbad = 1").unwrap();
+        let mut s = Section::new("x", Some(&t));
+        assert!(!s.bool("on", true).unwrap());
+        assert!(s.bool("absent", true).unwrap());
+        assert!(!s.bool("absent_too", false).unwrap());
+        let e = s.bool("bad", true).unwrap_err().to_string();
+        assert!(
+            e.starts_with("controller.x.bad: expected true or false"),
+            "{e}"
+        );
+        assert!(s.finish().is_ok());
+    }
+}

@@ -183,4 +183,54 @@ mod tests {
         assert_eq!(back, c);
         assert!(build(&back).is_ok());
     }
+
+    /// The registry's names for `--help`, `check` as the loaders call it, and the paper family
+    /// through the trait: the same commands as `PositionController` stepped directly, and a
+    /// `resume` that reaches it (a pose that jumps across the gap is no motion).
+    #[test]
+    fn the_registry_lists_checks_and_steps_the_paper_family() {
+        assert_eq!(known(), "slip, pid, crab, lookahead, switch, smc");
+        assert!(check(&cfg(
+            "[controller]\nlaw = \"pid\"\n[controller.pid]\nkp_per_s = 0"
+        ))
+        .is_err());
+        assert!(check(&cfg("[controller]\nlaw = \"pid\"")).is_ok());
+
+        let c = cfg("[controller]\nlaw = \"crab\"");
+        let mut boxed = build(&c).unwrap();
+        let mut direct = PositionController::from_config(&c);
+        let traj = crate::trajectory::Trajectory::of(&c);
+        let m = |k: usize| Measured {
+            pose: [
+                0.7 + 0.01 * k as f64,
+                1.2 - 0.005 * k as f64,
+                -0.02 * k as f64,
+            ],
+            wheel_speed: [2.0, 1.5],
+        };
+        for k in 0..5 {
+            let t = 0.004 * k as f64;
+            let a = boxed.step(t, &traj.sample(t), &m(k), 0.004);
+            let b = direct.step(t, &m(k), 0.004);
+            assert_eq!(a.v_d, b.v_d);
+            assert_eq!(a.target, b.target);
+        }
+        let mut cold = PositionController::from_config(&c);
+        for k in 0..5 {
+            let t = 0.004 * k as f64;
+            cold.step(t, &m(k), 0.004);
+        }
+        boxed.resume();
+        direct.resume();
+        let jumped = Measured {
+            pose: [1.5, 0.4, 0.8],
+            wheel_speed: [2.0, 1.5],
+        };
+        let t = 0.3;
+        let a = boxed.step(t, &traj.sample(t), &jumped, 0.28);
+        let b = direct.step(t, &jumped, 0.28);
+        let not_resumed = cold.step(t, &jumped, 0.28);
+        assert_eq!(a.v_d, b.v_d);
+        assert_ne!(a.v_d, not_resumed.v_d);
+    }
 }
