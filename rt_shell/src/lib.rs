@@ -1,5 +1,5 @@
-//! `rt_shell`: what the loop processes (`plant`, `inner_loop`, `outer_loop`) share as a shell
-//! around their pure libraries. Nothing here knows a control law.
+//! `rt_shell`: the loop processes (`plant`, `inner_loop`, `outer_loop`), the shell around their
+//! pure libraries. No control law is written here: the loops build theirs from a registry.
 //!
 //! - [`rt`]: real-time set-up of the calling thread (SCHED_FIFO, mlockall, CPU affinity, 1 ns
 //!   timer slack, death with the parent) and a record of what was actually in force.
@@ -11,6 +11,8 @@
 //! - [`process`]: readiness, the common start, the stop, the per-topic counters.
 //! - [`args`]: the command line every loop process accepts.
 //! - [`fault`]: the SIGUSR1 hook with which `supervisor faults` makes a loop publish NaN.
+//! - [`task`]: the three loop processes around their pure libraries (`plant`, `inner_loop`,
+//!   `outer_loop`); the binaries `plant`, `inner_loop` and `outer_loop` (src/bin/) call them.
 
 pub mod args;
 pub mod clock;
@@ -19,3 +21,4 @@ pub mod ipc;
 pub mod process;
 pub mod rt;
 pub mod stats;
+pub mod task;

@@ -1,5 +1,7 @@
 //! Helpers shared by the workspace-level integration tests (in `tests/tests/`).
 
+pub mod outside_laws;
+
 /// Helpers of the MCAP tests (`tests/tests/mcap.rs`): the release binary, a Python venv with
 /// the official `mcap` reader, and a scratch directory under `target/`.
 pub mod mcap_support {

@@ -1,76 +1,21 @@
-//! A position law defined outside the registry's crate, written only against
-//! `outer_loop::law::PositionLaw`, runs through the in-process lockstep simulator
-//! (`Simulator::with_law`) and through a registry extended with its entry (`law::build_from`),
-//! its own section parsed and checked like a built-in law's. A velocity law defined here too,
-//! written only against `inner_loop::law::VelocityLaw`, runs with it in the simulator
-//! (`Simulator::with_laws`) and through an extended velocity registry
-//! (`inner_loop::law::build_from`, selected by `controller.velocity_law`).
+//! A position law and a velocity law defined outside the registries' crates
+//! (`stack_tests::outside_laws`), written only against `outer_loop::law::PositionLaw` and
+//! `inner_loop::law::VelocityLaw`:
+//! - in the in-process simulator (`Simulator::with_law`, `Simulator::with_laws`) and through
+//!   registries extended with their entries (`law::build_from`, `inner_loop::law::build_from`),
+//!   the position law's own section parsed and checked like a built-in law's;
+//! - in the three-process stack's lockstep (`run_stack` with a directory whose `outer_loop` and
+//!   `inner_loop` are the binaries `outer_loop_ahead` and `inner_loop_wheel_p`, each a `main` of
+//!   three lines around `rt_shell::task`), bit for bit the simulator's run of the same laws.
 
-use msgs::config::{Config, Override};
-use outer_loop::law::{self, LawContext, LawEntry, LawError, PositionLaw, LAWS};
-use outer_loop::{Measured, PositionOutput, RefSample};
+use msgs::config::{ClockMode, Config, Override};
+use outer_loop::law::{self, LawEntry, PositionLaw};
+use stack_tests::outside_laws::{position_registry, velocity_registry, ENTRY};
+use stack_tests::stack_support::{one_stack_at_a_time, release_bin, scratch};
 use supervisor::metrics::Metrics;
 use supervisor::sim::Simulator;
+use supervisor::stack::{run_stack, RunOptions};
 use supervisor::trace::TraceRow;
-
-/// Feedforward plus a proportional pull of the point `l` ahead of M to the point `l` ahead of D
-/// along the reference (so that M itself is brought onto D): textbook, no slip model.
-struct AheadP {
-    l: f64,
-    k: f64,
-    r: f64,
-    b: f64,
-}
-
-impl PositionLaw for AheadP {
-    fn step(&mut self, _t: f64, r: &RefSample, m: &Measured, _dt: f64) -> PositionOutput {
-        let (s, c) = m.pose[2].sin_cos();
-        let p = [m.pose[0] + self.l * c, m.pose[1] + self.l * s];
-        let speed = r.v[0].hypot(r.v[1]).max(1e-9);
-        let u = [r.v[0] / speed, r.v[1] / speed];
-        let along = u[0] * r.a[0] + u[1] * r.a[1];
-        // D' = D + l·u and its rate D + l·(ẍ_D − (u·ẍ_D)u)/|ẋ_D|.
-        let target = [r.p[0] + self.l * u[0], r.p[1] + self.l * u[1]];
-        let du = [
-            (r.a[0] - along * u[0]) / speed,
-            (r.a[1] - along * u[1]) / speed,
-        ];
-        let e = [target[0] - p[0], target[1] - p[1]];
-        let pd = [
-            r.v[0] + self.l * du[0] + self.k * e[0],
-            r.v[1] + self.l * du[1] + self.k * e[1],
-        ];
-        let fwd = c * pd[0] + s * pd[1];
-        let yaw = (-s * pd[0] + c * pd[1]) / self.l;
-        PositionOutput {
-            v_d: [(fwd + self.b * yaw) / self.r, (fwd - self.b * yaw) / self.r],
-            desired: r.p,
-            target: r.p,
-            e_p: e,
-            d_hat: [0.0; 2],
-        }
-    }
-
-    fn resume(&mut self) {}
-}
-
-fn build(mut ctx: LawContext) -> Result<Box<dyn PositionLaw>, LawError> {
-    let l = ctx.section.f64("lookahead_m", 0.1, |x| x > 0.0, "> 0")?;
-    let k = ctx.section.f64("gain_per_s", 3.0, |x| x > 0.0, "> 0")?;
-    ctx.section.finish()?;
-    Ok(Box::new(AheadP {
-        l,
-        k,
-        r: ctx.cfg.robot.r,
-        b: ctx.cfg.robot.b,
-    }))
-}
-
-const ENTRY: LawEntry = LawEntry {
-    name: "ahead_p",
-    summary: "test: feedforward + P on the look-ahead point",
-    build,
-};
 
 /// A 2 m circle at 1.5 m/s without slip, starting on it.
 fn config(extra: &[(&str, &str)]) -> Config {
@@ -124,7 +69,7 @@ fn an_outside_law_runs_in_the_simulator_deterministically_and_tracks() {
 
 #[test]
 fn an_extended_registry_parses_the_outside_laws_section() {
-    let registry: Vec<LawEntry> = LAWS.iter().map(copy).chain([ENTRY]).collect();
+    let registry: Vec<LawEntry> = position_registry();
     let mut c = config(&[]);
     c.controller.law = "ahead_p".into();
     let table: toml::Table = toml::from_str("gain_per_s = 5.0\nzz = 1").unwrap();
@@ -140,39 +85,6 @@ fn an_extended_registry_parses_the_outside_laws_section() {
     assert!(law::build_from(&registry, &c).is_ok());
 }
 
-/// A textbook velocity law: the nominal model's inertia times a proportional pull of each
-/// wheel's speed to its reference, no observer.
-struct WheelP {
-    k: f64,
-    inertia: f64,
-}
-
-impl inner_loop::law::VelocityLaw for WheelP {
-    fn step(&mut self, v: [f64; 2], v_d: [f64; 2], _dt: f64) -> inner_loop::VelocityOutput {
-        let e = [v[0] - v_d[0], v[1] - v_d[1]];
-        inner_loop::VelocityOutput {
-            tau: [-self.inertia * self.k * e[0], -self.inertia * self.k * e[1]],
-            e_v: e,
-            d_hat: [0.0; 2],
-        }
-    }
-    fn resume(&mut self) {}
-}
-
-fn wheel_p(cfg: &Config) -> Box<dyn inner_loop::law::VelocityLaw> {
-    // m11 of SPEC §1's M with the nominal parameters: a wheel's own share of the inertia.
-    Box::new(WheelP {
-        k: 40.0,
-        inertia: msgs::robot::DynamicsCoeffs::new(&cfg.robot).m11,
-    })
-}
-
-const WHEEL_P: inner_loop::law::VelocityLawEntry = inner_loop::law::VelocityLawEntry {
-    name: "wheel_p",
-    summary: "a proportional wheel-speed law (test)",
-    build: wheel_p,
-};
-
 /// Both loops' laws from outside their crates, in lockstep: deterministic, tracking, and the
 /// velocity law is the one stepped (its torque differs from the built-in `dob`'s).
 #[test]
@@ -180,15 +92,7 @@ fn outside_laws_for_both_loops_run_in_the_simulator() {
     let mut cfg = config(&[]);
     cfg.controller.law = "ahead_p".into();
     cfg.controller.velocity_law = Some("wheel_p".into());
-    let registry: Vec<inner_loop::law::VelocityLawEntry> = inner_loop::law::VELOCITY_LAWS
-        .iter()
-        .map(|e| inner_loop::law::VelocityLawEntry {
-            name: e.name,
-            summary: e.summary,
-            build: e.build,
-        })
-        .chain([WHEEL_P])
-        .collect();
+    let registry = velocity_registry();
     assert!(inner_loop::law::build(&cfg).is_err(), "not a built-in");
     let go = || {
         let outer = law::build_from(&[ENTRY], &cfg).expect("builds");
@@ -216,10 +120,69 @@ fn outside_laws_for_both_loops_run_in_the_simulator() {
     );
 }
 
-fn copy(e: &LawEntry) -> LawEntry {
-    LawEntry {
-        name: e.name,
-        summary: e.summary,
-        build: e.build,
+/// The simulator's rows of both outside laws on `cfg`.
+fn sim_rows(cfg: &Config) -> Vec<TraceRow> {
+    let outer = law::build_from(&position_registry(), cfg).expect("builds");
+    let inner = inner_loop::law::build_from(&velocity_registry(), cfg).expect("builds");
+    let mut sim = Simulator::with_laws(cfg, outer, inner_loop::VelocityController::with_law(inner));
+    let mut rows = Vec::new();
+    sim.run(|r| rows.push(r.row())).expect("the run completes");
+    rows
+}
+
+/// The stack in lockstep with the caller's own loop binaries: a directory where `plant` is the
+/// stack's and `outer_loop`, `inner_loop` are binaries whose registries hold the outside laws.
+/// Its trace is the simulator's, bit for bit.
+#[test]
+fn outside_laws_run_in_the_stacks_lockstep_bit_for_bit_the_simulator() {
+    let _one = one_stack_at_a_time();
+    let dir = scratch("law-plugin-stack");
+    let bins = dir.join("bin");
+    std::fs::create_dir_all(&bins).unwrap();
+    for (name, from) in [
+        ("plant", "plant"),
+        ("inner_loop", "inner_loop_wheel_p"),
+        ("outer_loop", "outer_loop_ahead"),
+    ] {
+        let link = bins.join(name);
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink(release_bin(from), &link).unwrap();
     }
+    let mut cfg = config(&[("scenario.duration_s", "4")]);
+    cfg.controller.law = "ahead_p".into();
+    cfg.controller.velocity_law = Some("wheel_p".into());
+    let table: toml::Table = toml::from_str("gain_per_s = 4.0").unwrap();
+    cfg.controller.laws.insert("ahead_p".into(), table);
+    let trace = dir.join("run.csv");
+    let out = run_stack(
+        &RunOptions {
+            cfg: cfg.clone(),
+            clock: ClockMode::Lockstep,
+            bin_dir: bins,
+            trace: Some(trace.clone()),
+        },
+        None,
+    )
+    .expect("the stack starts");
+    assert!(
+        out.summary.failure.is_none(),
+        "the run failed: {:?}",
+        out.summary.failure
+    );
+    let run = std::fs::read_to_string(&trace).expect("the run's trace");
+    let mut sim = Vec::new();
+    supervisor::trace::write_csv(&mut sim, &sim_rows(&cfg)).unwrap();
+    let sim = String::from_utf8(sim).unwrap();
+    assert_eq!(sim.lines().count(), 4_001, "4 s at 1 kHz plus the header");
+    if let Some((i, (a, b))) = sim
+        .lines()
+        .zip(run.lines())
+        .enumerate()
+        .find(|(_, (a, b))| a != b)
+    {
+        panic!("line {i} differs:\n  sim:      {a}\n  lockstep: {b}");
+    }
+    assert_eq!(sim.lines().count(), run.lines().count(), "lengths differ");
+    // The built-in `outer_loop` does not know the law: the stack's own binaries refuse it.
+    assert!(law::build(&cfg).is_err());
 }

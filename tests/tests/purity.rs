@@ -1,5 +1,5 @@
 //! The model and the control laws are pure (DESIGN "Pure core, thin shell"): their library
-//! sources read no clock, do no I/O and spawn nothing. Process shells (`main.rs`) may.
+//! sources read no clock, do no I/O and spawn nothing. Their process shells live in `rt_shell`.
 
 use std::path::{Path, PathBuf};
 
@@ -23,14 +23,10 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(dir).unwrap().flatten() {
         let p = e.path();
         if p.is_dir() {
-            // src/bin/ holds process shells.
-            if p.file_name().is_some_and(|n| n != "bin") {
-                rust_files(&p, out);
-            }
+            rust_files(&p, out);
         } else if p.extension().is_some_and(|x| x == "rs")
-            // main.rs is a process shell; tests.rs a `#[cfg(test)]` module, which may read its
-            // fixtures from disk.
-            && p.file_name().is_some_and(|n| n != "main.rs" && n != "tests.rs")
+            // tests.rs is a `#[cfg(test)]` module, which may read its fixtures from disk.
+            && p.file_name().is_some_and(|n| n != "tests.rs")
         {
             out.push(p);
         }

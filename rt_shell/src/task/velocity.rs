@@ -1,4 +1,4 @@
-//! `inner_loop`: the velocity-loop process.
+//! The velocity loop (`inner_loop`): its process shell.
 //!
 //! Shell around the pure velocity controllers of `inner_loop` (lib), equations (19)–(20) for DOB.
 //! Woken by every new `plant/state` through its paired iceoryx2 event (one `ppoll` on the
@@ -16,31 +16,23 @@
 //!   last outer tick, exactly the v_d in force in `supervisor sim` (on outer ticks the plant does
 //!   not notify the state: that reference's event wakes the loop).
 
+use crate::args::{run_process, LoopArgs, Started};
+use crate::clock::mono_ns;
+use crate::ipc::{wait_readable_mask, Rx, Tx, READY};
+use crate::process::{self, fill_counts, Go};
+use crate::rt::{self, RtRequest};
+use crate::stats::{LoopStats, ProcessReport};
 use anyhow::Context;
-use clap::Parser;
 use inner_loop::gate::{InnerDecision, InnerGate, RefSample};
+use inner_loop::law::VelocityLawEntry;
 use inner_loop::VelocityController;
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{
     process_id, Control, Header, InnerStatus, PlantState, VelocityRef, WheelTorque,
 };
 use msgs::topics;
-use rt_shell::args::{run_process, LoopArgs, Started};
-use rt_shell::clock::mono_ns;
-use rt_shell::ipc::{wait_readable_mask, Rx, Tx, READY};
-use rt_shell::process::{self, fill_counts, Go};
-use rt_shell::rt::{self, RtRequest};
-use rt_shell::stats::{LoopStats, ProcessReport};
 use std::collections::VecDeque;
 use std::process::ExitCode;
-
-/// The velocity loop of the stack (started by `supervisor run`).
-#[derive(Parser)]
-#[command(name = "inner_loop", version, about)]
-struct Cli {
-    #[command(flatten)]
-    args: LoopArgs,
-}
 
 struct Inner {
     cfg: Config,
@@ -119,8 +111,8 @@ impl Inner {
             };
             // Fault injection (`supervisor faults`): one torque with NaN in every field per
             // SIGUSR1.
-            let nan = rt_shell::fault::take_nan_request();
-            self.tx_torque.send(rt_shell::fault::poison_fields(
+            let nan = crate::fault::take_nan_request();
+            self.tx_torque.send(crate::fault::poison_fields(
                 WheelTorque {
                     header,
                     torque: out.tau,
@@ -159,17 +151,17 @@ impl Inner {
     }
 }
 
-fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
+fn run(a: &LoopArgs, started: Started, laws: &[VelocityLawEntry]) -> anyhow::Result<ExitCode> {
     let Started { cfg, clock, node } = started;
     let rx_state = Rx::<PlantState>::new(&node, topics::PLANT_STATE, 64, true)?;
     let rx_ref = Rx::<VelocityRef>::new(&node, topics::OUTER_VELOCITY_REF, 64, true)?;
     let rx_control = Rx::<Control>::new(&node, topics::SUPERVISOR_CONTROL, 8, true)?;
     let mut tx_ready = Tx::new(&node, READY)?;
-    rt_shell::fault::install();
+    crate::fault::install();
     let budget_ns = cfg.budgets_ns()[1];
     let mut inner = Inner {
         gate: InnerGate::from_config(&cfg, clock),
-        ctrl: VelocityController::from_config(&cfg),
+        ctrl: VelocityController::with_law(inner_loop::law::build_from(laws, &cfg)?),
         tx_torque: Tx::new(&node, topics::INNER_TORQUE)?,
         tx_status: Tx::new(&node, topics::INNER_STATUS)?,
         cfg,
@@ -244,7 +236,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
-    run_process("inner_loop", &cli.args, |started| run(&cli.args, started))
+/// The process: [`run_process`] around this loop, with `args` as the supervisor passed them; the velocity law is built from `laws` (a registry: [`inner_loop::law::VELOCITY_LAWS`], or one extended with a law of the caller's).
+pub fn main(args: &LoopArgs, laws: &[VelocityLawEntry]) -> ExitCode {
+    run_process("inner_loop", args, |started| run(args, started, laws))
 }

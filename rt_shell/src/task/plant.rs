@@ -1,4 +1,4 @@
-//! `plant`: the plant emulator process.
+//! The plant emulator (`plant`): its process shell.
 //!
 //! Shell around the pure model of `plant` (lib): publishes `plant/state` (what the sensors give)
 //! and `plant/truth` (slip, disturbance, applied torque, torque age, safe-state flag), applies
@@ -33,29 +33,20 @@
 //! Exit codes: 0 after STOP, 1 on an IPC failure, 2 on a bad configuration, 3 when the state
 //! became NaN or infinite.
 
+use crate::args::{run_process, LoopArgs, Started};
+use crate::clock::{mono_ns, PeriodicTimer};
+use crate::ipc::{wait_readable, wait_readable_mask, Rx, Tx, Waker, READY};
+use crate::process::{self, fill_counts, Go};
+use crate::rt::{self, RtRequest};
+use crate::stats::{DurationHistogram, LoopStats, ProcessReport};
 use anyhow::Context;
-use clap::Parser;
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{process_id, Header, PlantState, PlantTruth, VelocityRef, WheelTorque};
 use msgs::schedule::Schedule;
 use msgs::topics;
 use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, State};
-use rt_shell::args::{run_process, LoopArgs, Started};
-use rt_shell::clock::{mono_ns, PeriodicTimer};
-use rt_shell::ipc::{wait_readable, wait_readable_mask, Rx, Tx, Waker, READY};
-use rt_shell::process::{self, fill_counts, Go};
-use rt_shell::rt::{self, RtRequest};
-use rt_shell::stats::{DurationHistogram, LoopStats, ProcessReport};
 use std::process::ExitCode;
-
-/// The plant emulator of the stack (started by `supervisor run`).
-#[derive(Parser)]
-#[command(name = "plant", version, about)]
-struct Cli {
-    #[command(flatten)]
-    args: LoopArgs,
-}
 
 /// Length of the ring of state publication times used for end-to-end latency, ticks.
 const RING: usize = 4096;
@@ -101,7 +92,7 @@ impl Plant {
         let now = mono_ns();
         self.published_ns[k as usize % RING] = (k, now);
         // Fault injection (`supervisor faults`): one state with NaN in every field per SIGUSR1.
-        let nan = rt_shell::fault::take_nan_request();
+        let nan = crate::fault::take_nan_request();
         let m = PlantState {
             header: Header {
                 seq: k,
@@ -114,7 +105,7 @@ impl Plant {
             theta: s.theta,
             wheel_speed: [s.w_r, s.w_l],
         };
-        let m = rt_shell::fault::poison_fields(m, nan);
+        let m = crate::fault::poison_fields(m, nan);
         if wake {
             self.tx_state.send(m)?;
         } else {
@@ -370,7 +361,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
             mlockall: cfg.realtime.mlockall,
         },
     );
-    rt_shell::fault::install();
+    crate::fault::install();
     let budget_ns = cfg.budgets_ns()[0];
     let mut p = Plant {
         schedule: Schedule::new(&cfg.rates),
@@ -438,7 +429,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
-    run_process("plant", &cli.args, |started| run(&cli.args, started))
+/// The process: [`run_process`] around this loop, with `args` as the supervisor passed them.
+pub fn main(args: &LoopArgs) -> ExitCode {
+    run_process("plant", args, |started| run(args, started))
 }

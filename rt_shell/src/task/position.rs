@@ -1,4 +1,4 @@
-//! `outer_loop`: the position-loop process.
+//! The position loop (`outer_loop`): its process shell.
 //!
 //! Shell around the pure kinematic controllers of `outer_loop` (lib), equations (21)–(27) for
 //! DOB. On a step it uses a plant state k and steps on (t_k = k·dt, pose_k, outer_dt), then
@@ -19,8 +19,13 @@
 //!   every outer tick); takes states in order and steps on outer ticks, as `supervisor sim`
 //!   does.
 
+use crate::args::{run_process, LoopArgs, Started};
+use crate::clock::{mono_ns, DeadlineFd, PeriodicTimer};
+use crate::ipc::{wait_readable, Rx, Tx, READY};
+use crate::process::{self, fill_counts, Go};
+use crate::rt::{self, RtRequest};
+use crate::stats::{LoopStats, ProcessReport};
 use anyhow::Context;
-use clap::Parser;
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{
     process_id, Control, Header, OuterStatus, PlantState, VelocityRef, WheelTorque,
@@ -28,25 +33,12 @@ use msgs::messages::{
 use msgs::schedule::Schedule;
 use msgs::topics;
 use outer_loop::gate::{OuterDecision, OuterGate};
+use outer_loop::law::LawEntry;
 use outer_loop::{Measured, PositionLaw, Trajectory};
-use rt_shell::args::{run_process, LoopArgs, Started};
-use rt_shell::clock::{mono_ns, DeadlineFd, PeriodicTimer};
-use rt_shell::ipc::{wait_readable, Rx, Tx, READY};
-use rt_shell::process::{self, fill_counts, Go};
-use rt_shell::rt::{self, RtRequest};
-use rt_shell::stats::{LoopStats, ProcessReport};
 use std::process::ExitCode;
 
 /// Offset of the realtime outer schedule from the plant's, in plant ticks.
 pub const PHASE_PLANT_TICKS: f64 = 0.5;
-
-/// The position loop of the stack (started by `supervisor run`).
-#[derive(Parser)]
-#[command(name = "outer_loop", version, about)]
-struct Cli {
-    #[command(flatten)]
-    args: LoopArgs,
-}
 
 struct Outer {
     cfg: Config,
@@ -102,14 +94,14 @@ impl Outer {
         let compute_ns = mono_ns().saturating_sub(t0);
         // Fault injection (`supervisor faults`): one reference with NaN in every field per
         // SIGUSR1.
-        let nan = rt_shell::fault::take_nan_request();
+        let nan = crate::fault::take_nan_request();
         let header = Header {
             seq: self.cycles,
             state_seq: k,
             sim_time_s: t,
             publish_mono_ns: mono_ns(),
         };
-        self.tx_ref.send(rt_shell::fault::poison_fields(
+        self.tx_ref.send(crate::fault::poison_fields(
             VelocityRef {
                 header,
                 v_ref: o.v_d,
@@ -215,7 +207,7 @@ impl Outer {
     }
 }
 
-fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
+fn run(a: &LoopArgs, started: Started, laws: &[LawEntry]) -> anyhow::Result<ExitCode> {
     let Started { cfg, clock, node } = started;
     // Woken on outer ticks only (lockstep: every one; realtime: while the plant catches up);
     // the states of the ticks between wait in the queue.
@@ -229,12 +221,12 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     // Realtime: is the velocity loop answering? (anti-windup, see `run_realtime`)
     let rx_torque = Rx::<WheelTorque>::new(&node, topics::INNER_TORQUE, 64, false)?;
     let mut tx_ready = Tx::new(&node, READY)?;
-    rt_shell::fault::install();
+    crate::fault::install();
     let budget_ns = cfg.budgets_ns()[2];
     let mut outer = Outer {
         schedule: Schedule::new(&cfg.rates),
         gate: OuterGate::from_config(&cfg, clock),
-        ctrl: outer_loop::law::build(&cfg)?,
+        ctrl: outer_loop::law::build_from(laws, &cfg)?,
         path: Trajectory::of(&cfg),
         tx_ref: Tx::new(&node, topics::OUTER_VELOCITY_REF)?,
         tx_status: Tx::new(&node, topics::OUTER_STATUS)?,
@@ -287,7 +279,7 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn main() -> ExitCode {
-    let cli = Cli::parse();
-    run_process("outer_loop", &cli.args, |started| run(&cli.args, started))
+/// The process: [`run_process`] around this loop, with `args` as the supervisor passed them; the position law is built from `laws` (a registry: [`outer_loop::law::LAWS`], or one extended with a law of the caller's).
+pub fn main(args: &LoopArgs, laws: &[LawEntry]) -> ExitCode {
+    run_process("outer_loop", args, |started| run(args, started, laws))
 }
