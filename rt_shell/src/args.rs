@@ -1,7 +1,7 @@
 //! The command line every loop process accepts (the supervisor fills it in).
 
 use crate::ipc::Namespace;
-use clap::Args;
+use clap::{Args, FromArgMatches};
 use msgs::config::{ClockMode, Config, EMBEDDED};
 use std::path::PathBuf;
 
@@ -30,6 +30,16 @@ pub struct LoopArgs {
 }
 
 impl LoopArgs {
+    /// The command line of the loop binary `name` (`about`: its one-line description), parsed
+    /// by clap: `--help`, `--version` and usage errors (exit code 2) as every command has them.
+    pub fn parse_for(name: &'static str, about: &'static str) -> LoopArgs {
+        let cmd = clap::Command::new(name)
+            .about(about)
+            .version(env!("CARGO_PKG_VERSION"));
+        let m = LoopArgs::augment_args(cmd).get_matches();
+        LoopArgs::from_arg_matches(&m).unwrap_or_else(|e| e.exit())
+    }
+
     /// The configuration: the file, or the embedded default when none is given.
     pub fn load_config(&self) -> Result<Config, String> {
         match &self.config {

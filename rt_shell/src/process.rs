@@ -4,9 +4,11 @@
 use crate::clock::mono_ns;
 use crate::ipc::{wait_readable, IpcError, Rx, Tx};
 use crate::rt::RtInForce;
-use crate::stats::ProcessReport;
+use crate::stats::{LoopReport, ProcessReport};
+use anyhow::Context;
+use msgs::config::ClockMode;
 use msgs::messages::{control_kind, Control, Header, Ready};
-use std::collections::BTreeMap;
+use std::path::Path;
 
 /// What the supervisor said after readiness.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -137,23 +139,44 @@ impl<
     }
 }
 
-/// Fills the per-topic counters of a report.
-pub fn fill_counts(
-    report: &mut ProcessReport,
-    received: &[&dyn PortCounts],
-    published: &[&dyn PortCounts],
-) {
-    let mut r = BTreeMap::new();
-    let mut x = BTreeMap::new();
-    for p in received {
-        r.insert(p.name().to_string(), p.count());
-        x.insert(p.name().to_string(), p.rejected_count());
+impl ProcessReport {
+    /// The end-of-run report of `process`: its clock, the real-time set-up in force and its loop
+    /// timing; the caller sets its counters (`cycles`, `safety_events`, …) and its ports
+    /// ([`ProcessReport::with_ports`]).
+    pub fn new(process: &str, clock: ClockMode, rt: RtInForce, timing: LoopReport) -> Self {
+        ProcessReport {
+            process: process.into(),
+            clock: clock.name().into(),
+            rt,
+            timing,
+            ..ProcessReport::default()
+        }
     }
-    let mut s = BTreeMap::new();
-    for p in published {
-        s.insert(p.name().to_string(), p.count());
+
+    /// The per-topic counters of the ports the loop received on and published to.
+    pub fn with_ports(
+        mut self,
+        received: &[&dyn PortCounts],
+        published: &[&dyn PortCounts],
+    ) -> Self {
+        for p in received {
+            self.received.insert(p.name().to_string(), p.count());
+            self.rejected_non_finite
+                .insert(p.name().to_string(), p.rejected_count());
+        }
+        for p in published {
+            self.published.insert(p.name().to_string(), p.count());
+        }
+        self
     }
-    report.received = r;
-    report.rejected_non_finite = x;
-    report.published = s;
+
+    /// Writes the report where `--report` asked for it (nothing when it did not).
+    pub fn write_if_asked(&self, path: Option<&Path>) -> anyhow::Result<()> {
+        match path {
+            None => Ok(()),
+            Some(path) => self
+                .write(path)
+                .with_context(|| format!("cannot write {}", path.display())),
+        }
+    }
 }

@@ -1,26 +1,11 @@
-//! `supervisor` library: everything the user-facing binary does that is worth testing on its
-//! own: configuration loading, the in-process simulator, metrics, traces, the reproduction
-//! report and its figures, the path suite.
+//! `supervisor` library: what the user-facing binary does with processes: the multi-process
+//! stack ([`stack`]: launch, watch, stop), the fault campaign ([`faults`]), the latency suite
+//! ([`latency`]) with its load generators ([`load`]), and `replay play` ([`play`], paced by
+//! [`playhead`]). The simulation is in `sim`, the log in `runlog`, the report in `report`.
 
-pub mod bus;
-pub mod config_file;
 pub mod faults;
-pub mod feasibility;
-pub mod gaps;
 pub mod latency;
-pub mod live;
 pub mod load;
-pub mod metrics;
-pub mod plots;
-pub mod proto;
-pub mod record;
-pub mod replay;
-pub mod report;
-pub mod scene;
-pub mod sim;
+pub mod play;
+pub mod playhead;
 pub mod stack;
-pub mod suite;
-pub mod summary;
-pub mod trace;
-
-pub use config_file::ConfigSource;

@@ -5,11 +5,11 @@
 
 mod commands;
 
+use ::sim::ConfigSource;
 use clap::{Args, Parser, Subcommand};
 use commands::Failure;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use supervisor::ConfigSource;
 
 #[derive(Parser)]
 #[command(

@@ -3,11 +3,11 @@
 
 use anyhow::{ensure, Result};
 use msgs::config::Config;
+use sim::metrics::Metrics;
+use sim::trace::TraceRow;
+use sim::{simulate, Simulator};
 use stack_tests::config;
 use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, supervisor};
-use supervisor::metrics::Metrics;
-use supervisor::sim::{simulate, Simulator};
-use supervisor::trace::TraceRow;
 
 /// `slip` is the default law; `crab` stays the paper family's default outer mode (issue 8),
 /// with the cusp planner on (built only under a torque limit); the shipped heart file says the

@@ -4,10 +4,10 @@
 //! `sim`, and its logs re-simulate.
 
 use anyhow::{anyhow, ensure, Result};
+use sim::metrics::Metrics;
+use sim::simulate;
 use stack_tests::config;
 use stack_tests::stack_support::{one_stack_at_a_time, scratch, supervisor};
-use supervisor::metrics::Metrics;
-use supervisor::sim::simulate;
 
 const HEART_20: [(&str, &str); 3] = [
     ("scenario.name", "heart"),

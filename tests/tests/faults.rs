@@ -3,13 +3,13 @@
 //! the time they took (the latency limits are judged by `supervisor faults` on the target
 //! machine, which these tests run but whose timing verdicts they do not assert).
 
+use runlog::replay;
+use sim::bus::BusMessage;
 use stack_tests::stack_support::{
     describe, json, one_stack_at_a_time, scratch, supervisor, Background,
 };
 use std::path::Path;
 use std::time::Duration;
-use supervisor::bus::BusMessage;
-use supervisor::replay;
 
 /// Every bus message of a log.
 fn bus(log: &Path) -> Vec<BusMessage> {

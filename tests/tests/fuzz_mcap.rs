@@ -34,11 +34,11 @@ fn read(bytes: &[u8], n: u64) {
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join(format!("case-{n}.mcap"));
     std::fs::write(&p, bytes).unwrap();
-    if let Err(e) = supervisor::replay::info::info(&p) {
+    if let Err(e) = runlog::replay::info::info(&p) {
         let line = e.to_string();
         assert!(!line.contains('\n'), "one line: {line:?}");
     }
-    let _ = supervisor::replay::load(&p, "fuzz", |_| true);
+    let _ = runlog::replay::load(&p, "fuzz", |_| true);
     let _ = std::fs::remove_file(&p);
 }
 

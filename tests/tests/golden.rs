@@ -13,11 +13,11 @@
 //!
 //! at the repository root (it rewrites REPRODUCTION.md and figures/ in about 20 s).
 
+use report::PAPER_BASE;
+use sim::metrics::Metrics;
+use sim::simulate;
 use stack_tests::config;
 use std::path::Path;
-use supervisor::metrics::Metrics;
-use supervisor::report::PAPER_BASE;
-use supervisor::sim::simulate;
 
 const TOL_M: f64 = 1e-4;
 
@@ -33,7 +33,7 @@ fn reproduction() -> String {
 }
 
 /// The metrics of a report case: the paper's outer mode and no planner
-/// (`supervisor::report::PAPER_BASE`, as every case of the report starts), then `sets`.
+/// (`report::PAPER_BASE`, as every case of the report starts), then `sets`.
 fn metrics(sets: &[(&str, &str)]) -> Metrics {
     let mut all = PAPER_BASE.to_vec();
     all.extend_from_slice(sets);

@@ -4,11 +4,11 @@
 //! records it counts.
 
 use rt_shell::clock::mono_ns;
+use runlog::replay;
+use sim::bus::BusMessage;
 use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, Background};
 use std::path::Path;
 use std::time::Duration;
-use supervisor::bus::BusMessage;
-use supervisor::replay;
 
 /// A stall longer than the heartbeat bound (500 ms by default).
 const BEYOND_MS: u64 = 800;

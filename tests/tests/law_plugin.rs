@@ -10,12 +10,12 @@
 
 use msgs::config::{ClockMode, Config, Override};
 use outer_loop::law::{self, LawEntry, PositionLaw};
+use sim::metrics::Metrics;
+use sim::trace::TraceRow;
+use sim::Simulator;
 use stack_tests::outside_laws::{position_registry, velocity_registry, ENTRY};
 use stack_tests::stack_support::{one_stack_at_a_time, release_bin, scratch};
-use supervisor::metrics::Metrics;
-use supervisor::sim::Simulator;
 use supervisor::stack::{run_stack, RunOptions};
-use supervisor::trace::TraceRow;
 
 /// A 2 m circle at 1.5 m/s without slip, starting on it.
 fn config(extra: &[(&str, &str)]) -> Config {
@@ -171,7 +171,7 @@ fn outside_laws_run_in_the_stacks_lockstep_bit_for_bit_the_simulator() {
     );
     let run = std::fs::read_to_string(&trace).expect("the run's trace");
     let mut sim = Vec::new();
-    supervisor::trace::write_csv(&mut sim, &sim_rows(&cfg)).unwrap();
+    sim::trace::write_csv(&mut sim, &sim_rows(&cfg)).unwrap();
     let sim = String::from_utf8(sim).unwrap();
     assert_eq!(sim.lines().count(), 4_001, "4 s at 1 kHz plus the header");
     if let Some((i, (a, b))) = sim

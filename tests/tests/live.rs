@@ -10,11 +10,11 @@ use anyhow::{anyhow, bail, ensure, Context, Result};
 use base64::Engine as _;
 use futures_util::{SinkExt, StreamExt};
 use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor, ReflectMessage, Value};
+use runlog::replay::read::{scan, Flow, Item};
 use stack_tests::stack_support::{describe, one_stack_at_a_time, scratch, supervisor, Background};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 use std::time::Duration;
-use supervisor::replay::read::{scan, Flow, Item};
 use tokio::net::TcpStream;
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 use tokio_tungstenite::tungstenite::http::HeaderValue;
@@ -335,10 +335,10 @@ fn topic_counts(path: &Path) -> Result<BTreeMap<String, u64>> {
 }
 
 fn drops(path: &Path) -> Result<BTreeMap<String, String>> {
-    let info = supervisor::replay::info::info(path)?;
+    let info = runlog::replay::info::info(path)?;
     Ok(info
         .metadata
-        .get(supervisor::record::META_DROPS)
+        .get(runlog::record::META_DROPS)
         .cloned()
         .unwrap_or_default())
 }
@@ -512,7 +512,7 @@ fn run_live_serves_what_it_records() -> Result<()> {
     );
     check_decoded(&got)?;
     same_as_log(&viewer, &got, &log)?;
-    ensure!(drops(&log)?[supervisor::record::QUEUE_FULL_KEY] == "0");
+    ensure!(drops(&log)?[runlog::record::QUEUE_FULL_KEY] == "0");
     ensure!(
         stderr.contains("live: ") && stderr.contains("messages forwarded to viewers"),
         "{stderr}"
@@ -556,7 +556,7 @@ fn a_viewer_that_never_reads_costs_the_log_nothing() -> Result<()> {
     for (k, v) in &d {
         ensure!(v == "0", "{k} = {v}: the recorder lost messages\n{d:?}");
     }
-    ensure!(d.contains_key(supervisor::record::QUEUE_FULL_KEY), "{d:?}");
+    ensure!(d.contains_key(runlog::record::QUEUE_FULL_KEY), "{d:?}");
     ensure!(counts["plant/state"] == 20_000, "{counts:?}");
     ensure!(
         counts["/tf"] == 2000 && counts["/robot/pose"] == 2000,

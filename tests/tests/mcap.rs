@@ -2,14 +2,14 @@
 //! errors on damaged files, crash safety under SIGKILL.
 
 use anyhow::{ensure, Context, Result};
+use runlog::record::FLUSH_PERIOD;
+use runlog::replay::read::{scan, Flow, Item};
+use sim::bus::BusMessage;
 use stack_tests::mcap_support::{python_venv, scratch, supervisor_bin};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
-use supervisor::bus::BusMessage;
-use supervisor::record::FLUSH_PERIOD;
-use supervisor::replay::read::{scan, Flow, Item};
 
 fn supervisor(args: &[&str]) -> Output {
     Command::new(supervisor_bin())
@@ -138,15 +138,15 @@ fn python_mcap_reads_every_message_of_a_sim_log() -> Result<()> {
 /// Copies `src` to `dst`, changing the right torque of `inner/torque` message `seq` by one ulp.
 fn alter_one_torque(src: &Path, dst: &Path, seq: u64) -> Result<()> {
     let mut altered = false;
-    let (_, outcome) = supervisor::replay::recover::rewrite(src, dst, &mut |channel, data| {
+    let (_, outcome) = runlog::replay::recover::rewrite(src, dst, &mut |channel, data| {
         if channel.topic != "inner/torque" {
             return None;
         }
-        match supervisor::proto::decode_bus(&channel.schema_name, data) {
+        match runlog::proto::decode_bus(&channel.schema_name, data) {
             Ok(BusMessage::WheelTorque(mut t)) if t.header.seq == seq => {
                 t.torque[0] = f64::from_bits(t.torque[0].to_bits() + 1);
                 let mut buf = Vec::new();
-                supervisor::proto::encode_bus(&BusMessage::WheelTorque(t), &mut buf);
+                runlog::proto::encode_bus(&BusMessage::WheelTorque(t), &mut buf);
                 altered = true;
                 Some(buf)
             }
@@ -321,7 +321,7 @@ fn sigkill_mid_recording_loses_at_most_two_flush_periods() -> Result<()> {
     scan(&fixed, "check", |item| {
         if let Item::Message { channel, data, .. } = item {
             if let Ok(BusMessage::PlantState(s)) =
-                supervisor::proto::decode_bus(&channel.schema_name, data)
+                runlog::proto::decode_bus(&channel.schema_name, data)
             {
                 seqs.push(s.header.seq);
                 last_t = last_t.max(s.header.sim_time_s);
@@ -357,7 +357,7 @@ fn play_republishes_the_recorded_messages_onto_iceoryx2() -> Result<()> {
     scan(&log, "read", |item| {
         if let Item::Message { channel, data, .. } = item {
             if let Ok(BusMessage::PlantState(s)) =
-                supervisor::proto::decode_bus(&channel.schema_name, data)
+                runlog::proto::decode_bus(&channel.schema_name, data)
             {
                 recorded.push(s);
             }
@@ -365,7 +365,7 @@ fn play_republishes_the_recorded_messages_onto_iceoryx2() -> Result<()> {
         Flow::Continue
     })?;
     let name = format!("mcaptest{}", std::process::id());
-    let ns = supervisor::replay::play::namespace(&name);
+    let ns = supervisor::play::namespace(&name);
     std::fs::create_dir_all(&ns.root)?;
     let mut received: Vec<PlantState> = Vec::new();
     let played = {
@@ -409,7 +409,7 @@ fn play_republishes_the_recorded_messages_onto_iceoryx2() -> Result<()> {
         ensure!(status.success(), "play failed: {out}");
         out
     };
-    supervisor::replay::play::cleanup(&ns);
+    supervisor::play::cleanup(&ns);
     let left: Vec<_> = std::fs::read_dir("/dev/shm")?
         .flatten()
         .filter(|e| e.file_name().to_string_lossy().starts_with(&ns.prefix))
@@ -601,7 +601,7 @@ fn a_second_player_on_the_same_namespace_refuses_and_removes_nothing() -> Result
     let log = dir.join("sim.mcap");
     record_sim(&log, &["--duration", "2"])?;
     let name = format!("twice{}", std::process::id());
-    let ns = supervisor::replay::play::namespace(&name);
+    let ns = supervisor::play::namespace(&name);
     let files = || -> Vec<String> {
         let mut v: Vec<String> = std::fs::read_dir("/dev/shm")
             .map(|d| {

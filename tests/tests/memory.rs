@@ -5,10 +5,10 @@
 //! a log `replay info` could not read); the MCAP writer kept ~700 bytes of chunk and message
 //! indexes per 100 ms chunk (630 MB over 25 hours).
 
+use runlog::record::{McapLog, RecordOptions, TimeBase, FLUSH_PERIOD, QUEUE_CAPACITY};
+use sim::bus::BusMessage;
 use stack_tests::stack_support::{self, Background};
 use std::time::Duration;
-use supervisor::bus::BusMessage;
-use supervisor::record::{McapLog, RecordOptions, TimeBase, FLUSH_PERIOD, QUEUE_CAPACITY};
 
 /// Resident set of a process, bytes.
 fn rss_bytes(pid: u32) -> u64 {
@@ -47,7 +47,7 @@ fn a_25_hour_run_holds_bounded_memory_and_ctrl_c_leaves_a_readable_log() {
     );
     assert_eq!(o.status.code(), Some(1), "interrupted: {stderr}");
     assert!(stderr.contains("interrupted by a signal"), "{stderr}");
-    let info = supervisor::replay::info::info(&log).expect("replay info of the interrupted run");
+    let info = runlog::replay::info::info(&log).expect("replay info of the interrupted run");
     assert!(info.complete, "the log is closed cleanly on Ctrl-C");
     assert!(info.messages > 10_000, "{} messages", info.messages);
 }

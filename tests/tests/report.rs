@@ -3,14 +3,13 @@
 
 use anyhow::{ensure, Context, Result};
 use msgs::config::{Config, ControllerKind, ScenarioKind};
+use sim::metrics::Metrics;
+use sim::simulate;
+use sim::ConfigSource;
 use stack_tests::config;
 use stack_tests::mcap_support::{supervisor_bin, target_dir};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use supervisor::metrics::Metrics;
-use supervisor::report;
-use supervisor::sim::simulate;
-use supervisor::ConfigSource;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")

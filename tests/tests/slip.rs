@@ -4,10 +4,10 @@
 
 use anyhow::{anyhow, ensure, Result};
 use msgs::config::Config;
+use sim::metrics::Metrics;
+use sim::simulate;
 use stack_tests::config;
 use stack_tests::stack_support::{describe, supervisor};
-use supervisor::metrics::Metrics;
-use supervisor::sim::simulate;
 
 /// The metrics of `supervisor sim` with these keys set, and the simulated length, s.
 fn run(cfg: &Config) -> Result<(Metrics, f64)> {
@@ -110,7 +110,7 @@ fn the_stop_planner_serves_a_path_that_slows_below_the_slip() -> Result<()> {
         if let Some(l) = limit {
             sets.push(format!("robot.torque_limit_nm={l}"));
         }
-        let cfg = supervisor::config_file::ConfigSource {
+        let cfg = sim::config_file::ConfigSource {
             scenario: Some(path),
             sets: &sets,
             ..Default::default()

@@ -2,12 +2,12 @@
 //! a realtime run, two stacks at once, recovery after SIGKILL, and the loss of the inner loop.
 //! No test asserts a maximum time.
 
+use runlog::replay;
+use sim::bus::BusMessage;
 use stack_tests::stack_support::{
     describe, json, kill, one_stack_at_a_time, scratch, shm_with_prefix, supervisor, Background,
 };
 use std::time::Duration;
-use supervisor::bus::BusMessage;
-use supervisor::replay;
 
 /// `supervisor sim --trace` and `supervisor run --clock lockstep --trace` with the same
 /// options; returns both CSV texts.
@@ -413,10 +413,10 @@ fn a_realtime_recording_with_a_tiny_queue_drops_and_counts() {
 
 /// The recorder's queue-full count in a log's `drops` metadata (None: not recorded).
 fn queue_full(log: &std::path::Path) -> Option<u64> {
-    let info = supervisor::replay::info::info(log).expect("replay info");
+    let info = runlog::replay::info::info(log).expect("replay info");
     info.metadata
-        .get(supervisor::record::META_DROPS)?
-        .get(supervisor::record::QUEUE_FULL_KEY)?
+        .get(runlog::record::META_DROPS)?
+        .get(runlog::record::QUEUE_FULL_KEY)?
         .parse()
         .ok()
 }

@@ -3,10 +3,10 @@
 //! usage). Outcomes only, never times (STYLE §7).
 
 use anyhow::{ensure, Context, Result};
+use sim::suite::{limit_name, QUICK_LIMITS, QUICK_PATHS};
 use stack_tests::mcap_support::{supervisor_bin, target_dir};
 use std::path::PathBuf;
 use std::process::Command;
-use supervisor::suite::{limit_name, QUICK_LIMITS, QUICK_PATHS};
 
 fn scratch(name: &str) -> PathBuf {
     let d = target_dir().join("suite-tests").join(name);

@@ -36,7 +36,7 @@
 use crate::args::{run_process, LoopArgs, Started};
 use crate::clock::{mono_ns, PeriodicTimer};
 use crate::ipc::{wait_readable, wait_readable_mask, Rx, Tx, Waker, READY};
-use crate::process::{self, fill_counts, Go};
+use crate::process::{self, Go};
 use crate::rt::{self, RtRequest};
 use crate::stats::{DurationHistogram, LoopStats, ProcessReport};
 use anyhow::Context;
@@ -400,26 +400,22 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
         }
         End::Stopped | End::Done => false,
     };
-    if let Some(path) = &a.report {
-        let mut report = ProcessReport {
-            process: "plant".into(),
-            clock: clock.name().into(),
-            rt: in_force,
-            timing: p.stats.report(p.cfg.rates.plant_hz as f64),
-            cycles: p.cycles,
-            end_to_end: Some(p.e2e.percentiles()),
-            safety_events: p.safe_ticks,
-            ..ProcessReport::default()
-        };
-        fill_counts(
-            &mut report,
-            &[&p.rx_torque, &p.rx_ref, &p.rx_control],
-            &[&p.tx_state, &p.tx_truth],
-        );
-        report
-            .write(path)
-            .with_context(|| format!("cannot write {}", path.display()))?;
+    ProcessReport {
+        cycles: p.cycles,
+        end_to_end: Some(p.e2e.percentiles()),
+        safety_events: p.safe_ticks,
+        ..ProcessReport::new(
+            "plant",
+            clock,
+            in_force,
+            p.stats.report(p.cfg.rates.plant_hz as f64),
+        )
     }
+    .with_ports(
+        &[&p.rx_torque, &p.rx_ref, &p.rx_control],
+        &[&p.tx_state, &p.tx_truth],
+    )
+    .write_if_asked(a.report.as_deref())?;
     if diverged {
         return Ok(ExitCode::from(3));
     }

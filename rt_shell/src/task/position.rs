@@ -22,7 +22,7 @@
 use crate::args::{run_process, LoopArgs, Started};
 use crate::clock::{mono_ns, DeadlineFd, PeriodicTimer};
 use crate::ipc::{wait_readable, Rx, Tx, READY};
-use crate::process::{self, fill_counts, Go};
+use crate::process::{self, Go};
 use crate::rt::{self, RtRequest};
 use crate::stats::{LoopStats, ProcessReport};
 use anyhow::Context;
@@ -255,31 +255,25 @@ fn run(a: &LoopArgs, started: Started, laws: &[LawEntry]) -> anyhow::Result<Exit
             ClockMode::Lockstep => outer.run_lockstep(&rx_state, &rx_control)?,
         },
     }
-    if let Some(path) = &a.report {
-        let mut report = ProcessReport {
-            process: "outer_loop".into(),
-            clock: clock.name().into(),
-            rt: in_force,
-            timing: outer.stats.report(outer.cfg.rates.outer_hz as f64),
-            cycles: outer.cycles,
-            safety_events: outer.held,
-            restarts: outer.restarts,
-            catch_up_steps: outer.catch_up_steps,
-            ..ProcessReport::default()
-        };
-        fill_counts(
-            &mut report,
-            &[&rx_state, &rx_torque, &rx_control],
-            &[&outer.tx_ref, &outer.tx_status],
-        );
-        report
-            .write(path)
-            .with_context(|| format!("cannot write {}", path.display()))?;
+    let timing = outer.stats.report(outer.cfg.rates.outer_hz as f64);
+    ProcessReport {
+        cycles: outer.cycles,
+        safety_events: outer.held,
+        restarts: outer.restarts,
+        catch_up_steps: outer.catch_up_steps,
+        ..ProcessReport::new("outer_loop", clock, in_force, timing)
     }
+    .with_ports(
+        &[&rx_state, &rx_torque, &rx_control],
+        &[&outer.tx_ref, &outer.tx_status],
+    )
+    .write_if_asked(a.report.as_deref())?;
     Ok(ExitCode::SUCCESS)
 }
 
-/// The process: [`run_process`] around this loop, with `args` as the supervisor passed them; the position law is built from `laws` (a registry: [`outer_loop::law::LAWS`], or one extended with a law of the caller's).
+/// The process: [`run_process`] around this loop, with `args` as the supervisor passed them;
+/// the position law is built from `laws` (a registry: [`outer_loop::law::LAWS`], or one
+/// extended with a law of the caller's).
 pub fn main(args: &LoopArgs, laws: &[LawEntry]) -> ExitCode {
     run_process("outer_loop", args, |started| run(args, started, laws))
 }

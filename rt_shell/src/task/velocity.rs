@@ -19,7 +19,7 @@
 use crate::args::{run_process, LoopArgs, Started};
 use crate::clock::mono_ns;
 use crate::ipc::{wait_readable_mask, Rx, Tx, READY};
-use crate::process::{self, fill_counts, Go};
+use crate::process::{self, Go};
 use crate::rt::{self, RtRequest};
 use crate::stats::{LoopStats, ProcessReport};
 use anyhow::Context;
@@ -213,30 +213,24 @@ fn run(a: &LoopArgs, started: Started, laws: &[VelocityLawEntry]) -> anyhow::Res
             }
         }
     }
-    if let Some(path) = &a.report {
-        let mut report = ProcessReport {
-            process: "inner_loop".into(),
-            clock: clock.name().into(),
-            rt: in_force,
-            timing: inner.stats.report(inner.cfg.rates.inner_hz as f64),
-            cycles: inner.cycles,
-            safety_events: inner.stale_steps,
-            restarts: inner.restarts,
-            ..ProcessReport::default()
-        };
-        fill_counts(
-            &mut report,
-            &[&rx_state, &rx_ref, &rx_control],
-            &[&inner.tx_torque, &inner.tx_status],
-        );
-        report
-            .write(path)
-            .with_context(|| format!("cannot write {}", path.display()))?;
+    let timing = inner.stats.report(inner.cfg.rates.inner_hz as f64);
+    ProcessReport {
+        cycles: inner.cycles,
+        safety_events: inner.stale_steps,
+        restarts: inner.restarts,
+        ..ProcessReport::new("inner_loop", clock, in_force, timing)
     }
+    .with_ports(
+        &[&rx_state, &rx_ref, &rx_control],
+        &[&inner.tx_torque, &inner.tx_status],
+    )
+    .write_if_asked(a.report.as_deref())?;
     Ok(ExitCode::SUCCESS)
 }
 
-/// The process: [`run_process`] around this loop, with `args` as the supervisor passed them; the velocity law is built from `laws` (a registry: [`inner_loop::law::VELOCITY_LAWS`], or one extended with a law of the caller's).
+/// The process: [`run_process`] around this loop, with `args` as the supervisor passed them;
+/// the velocity law is built from `laws` (a registry: [`inner_loop::law::VELOCITY_LAWS`], or
+/// one extended with a law of the caller's).
 pub fn main(args: &LoopArgs, laws: &[VelocityLawEntry]) -> ExitCode {
     run_process("inner_loop", args, |started| run(args, started, laws))
 }

@@ -4,8 +4,8 @@
 use super::Failure;
 use crate::ConfigArgs;
 use clap::{Args, Subcommand};
+use sim::Simulator;
 use std::time::Instant;
-use supervisor::sim::Simulator;
 
 #[derive(Args)]
 pub struct BenchArgs {

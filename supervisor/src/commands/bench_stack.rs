@@ -80,7 +80,7 @@ fn machine() -> String {
     format!("{n} CPUs, {cpu}, Linux {kernel}")
 }
 
-fn run_once(cfg: &Config, clock: ClockMode) -> Result<supervisor::summary::RunSummary, Failure> {
+fn run_once(cfg: &Config, clock: ClockMode) -> Result<sim::summary::RunSummary, Failure> {
     let opts = RunOptions {
         cfg: cfg.clone(),
         clock,

@@ -111,7 +111,7 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
         return emulate(a, &cfg, &cases);
     }
     let out_dir = a.out.clone().unwrap_or_else(|| {
-        let p = supervisor::record::default_out_path();
+        let p = runlog::record::default_out_path();
         let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
         PathBuf::from("runs").join(format!("faults-{}", stem.unwrap_or_default()))
     });

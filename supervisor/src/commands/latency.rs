@@ -82,7 +82,7 @@ pub fn run(a: &LatencyArgs) -> Result<(), Failure> {
         )));
     }
     let out_dir = a.out.clone().unwrap_or_else(|| {
-        let p = supervisor::record::default_out_path();
+        let p = runlog::record::default_out_path();
         let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
         PathBuf::from("runs").join(format!("latency-{}", stem.unwrap_or_default()))
     });

@@ -18,7 +18,7 @@ pub fn warn_if_infeasible(cfg: &msgs::Config) {
     if cfg.scenario.paper().is_some() {
         return;
     }
-    if let Some(w) = supervisor::feasibility::warning(cfg) {
+    if let Some(w) = ::sim::feasibility::warning(cfg) {
         eprintln!("supervisor: {w}");
     }
 }
@@ -49,16 +49,16 @@ pub fn print_json_or_table(
 
 /// The `--live [ADDR]` of a command, checked (a bad address is a usage error, exit 2).
 pub fn live_addr(arg: Option<&str>) -> Result<Option<std::net::SocketAddr>, Failure> {
-    arg.map(supervisor::live::parse_addr)
+    arg.map(runlog::live::parse_addr)
         .transpose()
         .map_err(Failure::Usage)
 }
 
 /// A recorder that did not start: an address the live server cannot listen on is a usage
 /// error (exit 2), anything else a run failure.
-pub fn record_failure(e: supervisor::record::RecordError) -> Failure {
+pub fn record_failure(e: runlog::record::RecordError) -> Failure {
     match e {
-        supervisor::record::RecordError::Live(l) => Failure::Usage(l.to_string()),
+        runlog::record::RecordError::Live(l) => Failure::Usage(l.to_string()),
         other => Failure::Run(other.to_string()),
     }
 }
@@ -72,7 +72,7 @@ pub fn print_live(addr: std::net::SocketAddr) {
 }
 
 /// What the live side did, one line at the end.
-pub fn print_live_stats(l: &supervisor::live::LiveStats) {
+pub fn print_live_stats(l: &runlog::live::LiveStats) {
     eprintln!(
         "live: {} messages forwarded to viewers ({} at most at once), {} dropped by the live \
          queue (the log is not affected)",

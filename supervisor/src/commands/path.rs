@@ -3,7 +3,7 @@
 use super::Failure;
 use crate::ConfigArgs;
 use clap::{Args, Subcommand};
-use supervisor::feasibility;
+use sim::feasibility;
 
 #[derive(Args)]
 pub struct PathArgs {

@@ -1,11 +1,11 @@
 //! `supervisor replay <verb> FILE`: tools on recorded MCAP logs. The logic lives in
-//! `supervisor::replay`; this is arguments, printing and exit codes (1 = the file is bad or
+//! `runlog::replay`; this is arguments, printing and exit codes (1 = the file is bad or
 //! the check failed, 2 = bad usage).
 
 use super::Failure;
 use clap::{Args, Subcommand};
+use runlog::replay::{self, ReplayError};
 use std::path::PathBuf;
-use supervisor::replay::{self, ReplayError};
 
 #[derive(Args)]
 pub struct ReplayArgs {
@@ -69,7 +69,7 @@ pub enum Verb {
         /// ADDR (default 127.0.0.1:8765; port 0 picks a free one); the address is printed. The
         /// app's play/pause, speed and seek control the player; at the end it waits (the app can
         /// seek back) until Ctrl-C, unless --loop.
-        #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = supervisor::live::DEFAULT_ADDR)]
+        #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = runlog::live::DEFAULT_ADDR)]
         live: Option<String>,
     },
     /// Recorded controller inputs through the current controllers; exit 0 only if every output
@@ -137,7 +137,7 @@ pub fn run(a: &ReplayArgs) -> Result<(), Failure> {
             live,
         } => {
             let live = super::live_addr(live.as_deref())?;
-            let o = replay::play::PlayOptions {
+            let o = supervisor::play::PlayOptions {
                 rate: *rate,
                 looped: *looped,
                 topics: topics.clone(),
@@ -146,8 +146,8 @@ pub fn run(a: &ReplayArgs) -> Result<(), Failure> {
                 namespace: namespace.clone(),
                 live,
             };
-            replay::play::validate(&o).map_err(Failure::Usage)?;
-            let p = replay::play::play(file, &o, super::print_live).map_err(|e| match e {
+            supervisor::play::validate(&o).map_err(Failure::Usage)?;
+            let p = supervisor::play::play(file, &o, super::print_live).map_err(|e| match e {
                 ReplayError::Live(l) => Failure::Usage(l.to_string()),
                 other => fail(other),
             })?;

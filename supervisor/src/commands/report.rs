@@ -4,11 +4,11 @@ use super::Failure;
 use crate::ConfigArgs;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use report::{self, ReportError};
+use sim::suite;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
-use supervisor::report::{self, ReportError};
-use supervisor::suite;
 
 /// The laws of REPRODUCTION.md's suite section: the default, and the paper family's two.
 const SUITE_LAWS: [&str; 3] = ["slip", "crab", "lookahead"];

@@ -29,7 +29,7 @@ pub struct RunArgs {
     /// (default 127.0.0.1:8765; port 0 picks a free one); the address is printed. Open it in
     /// Foxglove with "Open connection" → "Foxglove WebSocket". A slow viewer never costs the
     /// log a message.
-    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = supervisor::live::DEFAULT_ADDR)]
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = runlog::live::DEFAULT_ADDR)]
     pub live: Option<String>,
 }
 
@@ -60,8 +60,8 @@ pub fn run(a: &RunArgs) -> Result<(), Failure> {
     let log = a
         .out
         .clone()
-        .unwrap_or_else(supervisor::record::claim_default_out_path);
-    let mut rec = supervisor::record::RunRecording::start(&log, &opts.cfg, opts.clock, live)
+        .unwrap_or_else(runlog::record::claim_default_out_path);
+    let mut rec = runlog::record::RunRecording::start(&log, &opts.cfg, opts.clock, live)
         .map_err(super::record_failure)?;
     if let Some(addr) = rec.live_addr() {
         super::print_live(addr);

@@ -3,12 +3,12 @@
 use super::Failure;
 use crate::ConfigArgs;
 use clap::Args;
+use sim::metrics::Accumulator;
+use sim::summary::SimSummary;
+use sim::trace;
+use sim::Simulator;
 use std::path::PathBuf;
 use std::time::Instant;
-use supervisor::metrics::Accumulator;
-use supervisor::sim::Simulator;
-use supervisor::summary::SimSummary;
-use supervisor::trace;
 
 #[derive(Args)]
 pub struct SimArgs {
@@ -29,15 +29,15 @@ pub struct SimArgs {
     /// With --out: also serve every recorded channel live over the Foxglove WebSocket protocol
     /// on ADDR (default 127.0.0.1:8765; port 0 picks a free one); the address is printed.
     /// Without --pace the simulation is then paced at 1 (real time).
-    #[arg(long, value_name = "ADDR", num_args = 0..=1, requires = "out", default_missing_value = supervisor::live::DEFAULT_ADDR)]
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, requires = "out", default_missing_value = runlog::live::DEFAULT_ADDR)]
     pub live: Option<String>,
     /// Emulate a stall of a loop process (repeatable): LOOP (inner_loop or outer_loop) does not
     /// step for MS ms from each time T (s), as after a SIGSTOP of the real stack; the gates then
     /// run their realtime rules. E.g. `--stall inner_loop:250@1.5,2.1,2.7 --duration 12`
     /// is the velocity-loop case of `faults --quick`. Deterministic, no jitter (ARCHITECTURE.md,
     /// "Emulated stalls").
-    #[arg(long, value_name = "LOOP:MS@T[,T...]", value_parser = supervisor::sim::parse_stalls)]
-    pub stall: Vec<Vec<supervisor::sim::EmulatedStall>>,
+    #[arg(long, value_name = "LOOP:MS@T[,T...]", value_parser = sim::parse_stalls)]
+    pub stall: Vec<Vec<sim::EmulatedStall>>,
 }
 
 /// `--pace`: a finite factor > 0.
@@ -57,11 +57,7 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     let pace = a.pace.or(live.map(|_| 1.0));
     // Streamed: the metrics and the trace take each row as it comes, so a run's memory does
     // not grow with its length.
-    let mut metrics = Accumulator::new(
-        supervisor::metrics::Context::of(&cfg),
-        cfg.metrics,
-        cfg.ticks(),
-    );
+    let mut metrics = Accumulator::new(sim::metrics::Context::of(&cfg), cfg.metrics, cfg.ticks());
     let mut trace = match &a.trace {
         Some(p) => Some(trace::CsvWriter::create(p).map_err(Failure::Run)?),
         None => None,
@@ -77,7 +73,7 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     let mut sim = Simulator::with_stalls(&cfg, &stalls);
     let mut rec = match &a.out {
         Some(p) => {
-            let rec = supervisor::record::SimRecording::start(p, &cfg, pace, live)
+            let rec = runlog::record::SimRecording::start(p, &cfg, pace, live)
                 .map_err(super::record_failure)?;
             if let Some(addr) = rec.live_addr() {
                 super::print_live(addr);

@@ -1,13 +1,13 @@
 //! `supervisor suite`: the position laws on the path table at several torque limits, judged on
-//! the feasible paths (`supervisor::suite`). Exit 1 iff a feasible path misses a target for
+//! the feasible paths (`sim::suite`). Exit 1 iff a feasible path misses a target for
 //! the first controller listed.
 
 use super::Failure;
 use clap::Args;
+use sim::suite::{self, Base, Plan, Summary};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
-use supervisor::suite::{self, Base, Plan, Summary};
 
 #[derive(Args)]
 pub struct SuiteArgs {
@@ -123,7 +123,7 @@ pub fn run(a: &SuiteArgs) -> Result<(), Failure> {
 /// `--controller`, checked against the registry; default: the configured law.
 fn controllers(a: &SuiteArgs, base: &Base) -> Result<Vec<String>, Failure> {
     if a.controller.is_empty() {
-        let cfg = supervisor::ConfigSource {
+        let cfg = sim::ConfigSource {
             file: base.file.as_deref(),
             sets: &base.sets,
             ..Default::default()

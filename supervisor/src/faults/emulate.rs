@@ -19,11 +19,11 @@
 
 use super::judge::tracking_tolerance_m;
 use super::plan::{Case, Fault};
-use crate::metrics::Metrics;
-use crate::sim::{simulate_with_stalls, EmulatedStall, SimError, StalledLoop};
 use msgs::config::Config;
 use rayon::prelude::*;
 use serde::Serialize;
+use sim::metrics::Metrics;
+use sim::{simulate_with_stalls, EmulatedStall, SimError, StalledLoop};
 
 /// How many phases and how far apart, by default: 20 phases 13 ms apart (13 ms is no multiple
 /// of any loop's period, so the stall meets every loop at a different point of its cycle).
@@ -382,7 +382,7 @@ mod tests {
         assert_eq!(failing, vec![0, 4, 5, 6], "{}", short.table());
         assert!(!short.pass());
         // Phase 5 is `sim --duration 10 --stall inner_loop:250@1.255,1.755,2.255`.
-        let stalls = crate::sim::parse_stalls("inner_loop:250@1.255,1.755,2.255").unwrap();
+        let stalls = sim::parse_stalls("inner_loop:250@1.255,1.755,2.255").unwrap();
         let m = run(&c10, &stalls).unwrap();
         assert_eq!(
             short.cases[0].phases[5].tracking_mean_m,

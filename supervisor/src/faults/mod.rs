@@ -25,8 +25,6 @@ pub mod emulate;
 pub mod judge;
 pub mod plan;
 
-use crate::bus::BusMessage;
-use crate::replay;
 use judge::{
     host_stalls, judge, HostStall, Limits, Observed, RssGrowth, SupervisorKillFacts, TruthFact,
     Verdict, HOST_STALL_MS, INJECTION_MARGIN_MS,
@@ -35,7 +33,9 @@ use msgs::config::Config;
 use msgs::topics;
 use plan::{Case, Fault};
 use rt_shell::clock::mono_ns;
+use runlog::replay;
 use serde::Serialize;
+use sim::bus::BusMessage;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -556,7 +556,7 @@ impl CampaignOptions {
             supervisor_kill: sup_kill.clone(),
             lost_records: replay::info::info(&log).ok().map(|i| {
                 i.metadata
-                    .get(crate::record::META_DROPS)
+                    .get(runlog::record::META_DROPS)
                     .map(|d| d.values().filter_map(|v| v.parse::<u64>().ok()).sum())
                     .unwrap_or(0)
             }),

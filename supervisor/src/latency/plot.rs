@@ -27,7 +27,7 @@ pub fn histogram_png(path: &Path, title: &str, series: &[&Series]) -> Result<(),
         .max()
         .unwrap_or(10)
         .max(10);
-    crate::plots::register_font().map_err(|e| e.to_string())?;
+    sim::plots::register_font().map_err(|e| e.to_string())?;
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let mut chart = ChartBuilder::on(&root)

@@ -9,13 +9,13 @@
 
 use super::gaps::{self, GapTracker};
 use super::{lag, PROCESSES};
-use crate::bus::BusMessage;
-use crate::metrics::{self, Accumulator, Metrics};
-use crate::summary::{GapSummary, SafetySummary};
-use crate::trace::{self, TraceRow};
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{Header, PlantState, PlantTruth};
 use outer_loop::Trajectory;
+use sim::bus::BusMessage;
+use sim::metrics::{self, Accumulator, Metrics};
+use sim::summary::{GapSummary, SafetySummary};
+use sim::trace::{self, TraceRow};
 use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
 

@@ -19,17 +19,14 @@
 //!    reports, remove the run's shared memory and directory, and return the summary.
 
 mod collect;
-pub mod events;
-pub use crate::gaps;
+pub use sim::gaps;
 pub mod lag;
 pub mod namespace;
 pub mod pingpong;
 pub mod watchdog;
 
-pub use events::{EventKind, RunRecorder, SupervisorEvent};
+pub use runlog::events::{self, EventKind, RunRecorder, SupervisorEvent};
 
-use crate::bus::BusMessage;
-use crate::summary::{RunSummary, SimSummary, TimingSummary};
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{
     control_kind, process_id, Control, Header, InnerStatus, OuterStatus, PlantState, PlantTruth,
@@ -40,6 +37,8 @@ use namespace::RunDir;
 use rt_shell::clock::mono_ns;
 use rt_shell::ipc::{self, IpcError, Rx, Tx, MAX_BUFFER, READY};
 use rt_shell::stats::ProcessReport;
+use sim::bus::BusMessage;
+use sim::summary::{RunSummary, SimSummary, TimingSummary};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};

@@ -20,11 +20,11 @@ use super::manoeuvre;
 use super::orbit;
 use super::run::{extra, paper, sweep_point, sweep_points, Curve, Outcome};
 use super::ReportError;
-use crate::metrics::CUSP_MARGIN_S;
-use crate::plots::{self, Figure, Panel, Series};
-use crate::trace::TraceRow;
 use msgs::config::ScenarioKind;
 use outer_loop::Trajectory;
+use sim::metrics::CUSP_MARGIN_S;
+use sim::plots::{self, Figure, Panel, Series};
+use sim::trace::TraceRow;
 use std::fmt::Write as _;
 
 /// Generated one-line conclusions under a sweep's table: per curve, which points diverged and
@@ -1642,7 +1642,7 @@ fn cusp_orbit_budget(
     let _ = writeln!(
         w,
         "What {TARGET_TORQUE_NM} N·m can hold at a cusp. While V < |η̇| (the intervals in the table, clipped to the run), \
-         the closest M can keep to D is a circle about it (`supervisor/src/report/orbit.rs`): \
+         the closest M can keep to D is a circle about it (`report/src/orbit.rs`): \
          M's velocity in its own frame is (ϑ, η̇), ϑ free and η̇ the slip's, so on a circle of \
          radius ρ the heading turns at |(ϑ, η̇)|/ρ, and the side of M that D is on, ahead \
          (e_p1 > 0) or behind, fixes the sense of that turn for a given η̇. The wheel speeds of \

@@ -3,7 +3,7 @@
 
 use super::run::Outcome;
 use super::ReportError;
-use crate::plots::{self, Figure};
+use sim::plots::{self, Figure};
 use std::path::{Path, PathBuf};
 
 pub(super) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> ReportError + '_ {

@@ -29,7 +29,7 @@ pub struct SimSummary {
     pub metrics: Metrics,
     /// The loop stalls emulated (`--stall`); absent when none.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub emulated_stalls: Vec<crate::sim::EmulatedStall>,
+    pub emulated_stalls: Vec<crate::EmulatedStall>,
 }
 
 impl SimSummary {

@@ -13,12 +13,12 @@
 
 use super::run::CuspWindows;
 use super::{manoeuvre, orbit};
-use crate::sim::Simulator;
-use crate::trace::TraceRow;
 use msgs::config::Config;
 use outer_loop::plan::{PlanFollower, PlanKnot, TRACKING_GAINS as GAINS};
 use outer_loop::Trajectory;
 use plant::Model;
+use sim::trace::TraceRow;
+use sim::Simulator;
 
 /// The plan's knots, at this many times the manoeuvre's ([`manoeuvre::Refined::resampled`]).
 const FACTOR: usize = 4;

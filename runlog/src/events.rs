@@ -1,8 +1,8 @@
 //! What the supervisor tells a recorder: every bus message, its own events, the timing.
 
-use crate::bus::BusMessage;
-use crate::summary::TimingSummary;
 use serde::Serialize;
+use sim::bus::BusMessage;
+use sim::summary::TimingSummary;
 use std::fmt;
 
 /// One event of the supervisor, with the CLOCK_MONOTONIC time it happened at.
@@ -101,7 +101,7 @@ pub enum EventKind {
 
 impl EventKind {
     /// The event of a gap.
-    pub fn of_gap(g: &crate::gaps::Gap) -> EventKind {
+    pub fn of_gap(g: &sim::gaps::Gap) -> EventKind {
         EventKind::Gap {
             process: g.process,
             gap: g.kind.name(),

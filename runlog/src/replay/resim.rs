@@ -10,7 +10,7 @@
 //! - inner step n (`inner/torque` / `inner/status`): the wheel speeds of `plant/state`
 //!   `state_seq`, and the reference the loop used: `InnerStatus.v_ref` (its origin is
 //!   `v_ref_state_seq`); when the status is missing, the lockstep schedule of
-//!   [`crate::sim`] (the latest `outer/velocity_ref` with `state_seq ≤` the torque's), with Δt
+//!   [`sim`] (the latest `outer/velocity_ref` with `state_seq ≤` the torque's), with Δt
 //!   from the tick numbers as for the outer loop.
 //!
 //! On a lockstep (`sim`) log this is the simulator's own tick schedule, so the comparison is
@@ -20,12 +20,12 @@
 //! built from the recorded configuration. Every output field is compared with `f64::to_bits`.
 
 use super::{load, ReplayError};
-use crate::bus::BusMessage;
 use inner_loop::VelocityController;
 use msgs::messages::{InnerStatus, OuterStatus, PlantState, VelocityRef, WheelTorque};
 use msgs::schedule::{Schedule, StepTracker};
 use msgs::topics;
 use outer_loop::{Measured, Trajectory};
+use sim::bus::BusMessage;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::path::Path;

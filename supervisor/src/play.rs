@@ -1,9 +1,9 @@
 //! `replay play`: republishes the recorded bus messages onto live iceoryx2 topics, paced by
 //! their log times, and with `--live` streams every recorded channel to the Foxglove app.
 //!
-//! The pacing is [`super::playhead::Playhead`] (pure): messages go out in log-time order, each
+//! The pacing is [`crate::playhead::Playhead`] (pure): messages go out in log-time order, each
 //! when the playhead reaches it, at `--rate`. With `--live ADDR` a Foxglove WebSocket server
-//! ([`crate::live::LiveServer`]) advertises the log's channels as recorded (topic, schema,
+//! ([`runlog::live::LiveServer`]) advertises the log's channels as recorded (topic, schema,
 //! encoding; all of them, or those of `--topics`) and gets each message as it is played, with its
 //! log time; the server offers the app the SDK's playback control over the window's time
 //! range, so play, pause, speed and seek in the app move the playhead, and it broadcasts the
@@ -23,13 +23,7 @@
 //! killed) go, the iceoryx2 way; at the end (or on SIGINT / SIGTERM) its own ports and node are
 //! dropped, and the namespace's remaining files only when no live node (a subscriber) is left.
 
-use super::playhead::{Playhead, Request, Status};
-use super::read::{self, Flow, Item, ScanOutcome};
-use super::ReplayError;
-use crate::bus::BusMessage;
-use crate::live::{ChannelSpec, LiveServer, Playback};
-use crate::proto;
-use crate::record::mono_now_ns;
+use crate::playhead::{Playhead, Request, Status};
 use foxglove::websocket::{
     PlaybackCommand, PlaybackControlRequest, PlaybackState, PlaybackStatus, ServerListener,
 };
@@ -38,6 +32,12 @@ use msgs::messages::{
 };
 use msgs::topics;
 use rt_shell::ipc::{Namespace, Tx};
+use runlog::live::{ChannelSpec, LiveServer, Playback};
+use runlog::proto;
+use runlog::record::mono_now_ns;
+use runlog::replay::read::{self, Flow, Item, ScanOutcome};
+use runlog::replay::ReplayError;
+use sim::bus::BusMessage;
 use std::io::IsTerminal;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -195,13 +195,13 @@ pub fn validate(o: &PlayOptions) -> Result<(), String> {
         ));
     }
     for t in &o.topics {
-        let derived = o.live.is_some() && crate::record::DERIVED_TOPICS.contains(&t.as_str());
+        let derived = o.live.is_some() && runlog::record::DERIVED_TOPICS.contains(&t.as_str());
         if !topics::ALL.contains(&t.as_str()) && !derived {
             return Err(if o.live.is_some() {
                 format!(
                     "--topics: `{t}` is not a recorded topic (one of {}, {})",
                     topics::ALL.join(", "),
-                    crate::record::DERIVED_TOPICS.join(", ")
+                    runlog::record::DERIVED_TOPICS.join(", ")
                 )
             } else {
                 format!(

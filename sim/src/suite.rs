@@ -43,9 +43,9 @@
 use crate::feasibility;
 use crate::metrics::Metrics;
 use crate::plots;
-use crate::sim::{EmulatedStall, SimError, Simulator, StalledLoop};
 use crate::trace::TraceRow;
 use crate::ConfigSource;
+use crate::{EmulatedStall, SimError, Simulator, StalledLoop};
 use msgs::config::Config;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -891,9 +891,9 @@ fn cells(r: &CaseResult) -> [String; 12] {
 
 /// UTC now as `2026-12-13T11:02:03Z`.
 fn utc_now() -> String {
-    let secs = crate::record::unix_now_ns() / 1_000_000_000;
+    let secs = crate::wall::unix_now_ns() / 1_000_000_000;
     let (days, rem) = (secs / 86_400, secs % 86_400);
-    let (y, mo, d) = crate::record::civil_from_days(days as i64);
+    let (y, mo, d) = crate::wall::civil_from_days(days as i64);
     format!(
         "{y:04}-{mo:02}-{d:02}T{:02}:{:02}:{:02}Z",
         rem / 3600,

@@ -10,15 +10,15 @@
 //! this file only reads the trace.
 
 use super::cases::{extra_id, paper_id, Group, Job, Variant};
-use crate::metrics::{Metrics, CUSP_MARGIN_S};
-use crate::sim::{Simulator, TickRecord};
-use crate::trace::TraceRow;
 use inner_loop::impulse::torque_step_nm;
 use msgs::config::{Config, ControllerKind, OuterMode, ScenarioKind};
 use msgs::robot::DynamicsCoeffs;
 use outer_loop::disturbance::slip_disturbance;
 use outer_loop::Trajectory;
 use rayon::prelude::*;
+use sim::metrics::{Metrics, CUSP_MARGIN_S};
+use sim::trace::TraceRow;
+use sim::{Simulator, TickRecord};
 
 /// The result of one job.
 #[derive(Debug, Clone)]

@@ -24,7 +24,6 @@
 //! is the start of the simulation); `realtime` logs use the receive instant on CLOCK_MONOTONIC
 //! shifted to the Unix epoch by an offset measured once when the recorder starts.
 
-use crate::bus::BusMessage;
 use crate::live::{ChannelSpec, LiveFeed, LiveForwarder};
 use crate::proto::{self, fg, wmr};
 use crate::scene::{Scene, SCENE_TOPIC};
@@ -34,6 +33,9 @@ use mcap::{Attachment, WriteOptions, Writer};
 use msgs::config::Config;
 use msgs::topics;
 use prost::{Message as _, Name as _};
+use sim::bus::BusMessage;
+use sim::wall::civil_from_days;
+pub use sim::wall::unix_now_ns;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -178,14 +180,6 @@ pub fn mono_now_ns() -> u64 {
     // SAFETY: `ts` is a valid, writable timespec.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
-/// Unix time now, ns.
-pub fn unix_now_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos() as u64)
-        .unwrap_or(0)
 }
 
 /// Why recording failed.
@@ -862,11 +856,11 @@ impl Drop for Recorder {
 }
 
 /// `supervisor sim --out`: the simulator's ticks, as the bus messages the multi-process stack
-/// would publish ([`crate::bus::SimPublishers`]), into a lossless [`Recorder`] on the sim time
+/// would publish ([`sim::bus::SimPublishers`]), into a lossless [`Recorder`] on the sim time
 /// base, optionally paced to a multiple of real time.
 pub struct SimRecording {
     rec: Recorder,
-    pubs: crate::bus::SimPublishers,
+    pubs: sim::bus::SimPublishers,
     pace: Option<f64>,
     started: Instant,
     last_ns: u64,
@@ -900,7 +894,7 @@ impl SimRecording {
         rec.event_at(0, "start", "supervisor sim: in-process lockstep simulation");
         Ok(SimRecording {
             rec,
-            pubs: crate::bus::SimPublishers::default(),
+            pubs: sim::bus::SimPublishers::default(),
             pace: pace.filter(|p| *p > 0.0 && p.is_finite()),
             started: Instant::now(),
             last_ns: 0,
@@ -913,7 +907,7 @@ impl SimRecording {
     }
 
     /// Records one tick (and waits, when paced, until its time has come).
-    pub fn tick(&mut self, r: &crate::sim::TickRecord) {
+    pub fn tick(&mut self, r: &sim::TickRecord) {
         if let Some(p) = self.pace {
             let due = Duration::from_secs_f64(r.t / p);
             let now = self.started.elapsed();
@@ -952,7 +946,7 @@ impl SimRecording {
     }
 }
 
-/// `supervisor run`: the [`crate::stack::RunRecorder`] that records a multi-process run.
+/// `supervisor run`: the [`crate::events::RunRecorder`] that records a multi-process run.
 ///
 /// Realtime runs use the [`TimeBase::Realtime`] base (receive instant); lockstep runs the
 /// [`TimeBase::Sim`] base, like `supervisor sim`, and their events take the log time of the
@@ -1052,13 +1046,13 @@ fn flatten_json(prefix: &str, v: &serde_json::Value, out: &mut BTreeMap<String, 
     }
 }
 
-impl crate::stack::RunRecorder for RunRecording {
+impl crate::events::RunRecorder for RunRecording {
     fn message(&mut self, receive_mono_ns: u64, m: &BusMessage) {
         self.last_log_time = self.rec.time_base.log_time(receive_mono_ns, m);
         self.rec.send(Cmd::Bus(self.last_log_time, *m), true);
     }
 
-    fn event(&mut self, e: &crate::stack::SupervisorEvent) {
+    fn event(&mut self, e: &crate::events::SupervisorEvent) {
         let t = match self.rec.time_base {
             TimeBase::Sim => self.last_log_time,
             tb => tb.shift(e.mono_ns),
@@ -1066,7 +1060,7 @@ impl crate::stack::RunRecorder for RunRecording {
         self.rec.event_at(t, e.name(), &e.to_string());
     }
 
-    fn timing(&mut self, t: &crate::summary::TimingSummary) {
+    fn timing(&mut self, t: &sim::summary::TimingSummary) {
         let mut map = BTreeMap::new();
         if let Ok(v) = serde_json::to_value(t) {
             flatten_json("", &v, &mut map);
@@ -1124,20 +1118,6 @@ fn claim_unique(base: &std::path::Path) -> PathBuf {
         }
     }
     base.to_path_buf()
-}
-
-/// Days since 1970-01-01 → (year, month, day) (H. Hinnant's `civil_from_days`).
-pub(crate) fn civil_from_days(z: i64) -> (i64, u32, u32) {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let y = yoe + era * 400;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    (if m <= 2 { y + 1 } else { y }, m, d)
 }
 
 #[cfg(test)]

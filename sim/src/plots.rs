@@ -420,7 +420,7 @@ pub fn sweep_figure(
 
 /// Registers the embedded DejaVu Sans as plotters' `sans-serif` (once per process); every
 /// figure that draws text needs it first.
-pub(crate) fn register_font() -> Result<(), PlotError> {
+pub fn register_font() -> Result<(), PlotError> {
     static FONT: OnceLock<Result<(), String>> = OnceLock::new();
     FONT.get_or_init(|| {
         static BYTES: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");

@@ -6,27 +6,23 @@
 //! | [`info`] | `info`: duration, topics, rates, schemas, drops, config, events |
 //! | [`export`] | `export --csv DIR`: one CSV per topic, columns named after the protobuf fields |
 //! | [`plot`] | `plot --out DIR`: the paper-style figures |
-//! | [`play`] | `play`: republish onto live iceoryx2 topics, paced by log time; `--live`: stream to Foxglove |
-//! | [`playhead`] | the pacing of `play`, pause, speed and seek, as a pure function of the wall clock |
 //! | [`resim`] | `resim`: recorded inputs through the current controllers, bit-for-bit diff |
 //! | [`recover`] | `recover OUT`: rewrite a crashed file into a valid one |
 
 pub mod export;
 pub mod info;
-pub mod play;
-pub mod playhead;
 pub mod plot;
 pub mod read;
 pub mod recover;
 pub mod resim;
 
-use crate::bus::BusMessage;
 use crate::proto::{self, wmr};
 use crate::record::{CONFIG_ATTACHMENT, META_RECORDING};
 use mcap::records::Metadata;
 use msgs::config::{Config, ConfigError};
 use prost::Message as _;
 use read::{Flow, Item, ReadError, ScanOutcome};
+use sim::bus::BusMessage;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

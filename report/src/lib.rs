@@ -8,7 +8,7 @@
 //! figures without the cusps and the torque-saturated fraction need the job's configuration;
 //! a diverged run is
 //! an [`Outcome`] with `diverged = Some(..)`, not an error); [`run_all`] spreads the jobs over
-//! the cores with rayon. [`write_report`] (`markdown.rs`) draws the figures ([`crate::plots`])
+//! the cores with rayon. [`write_report`] (`markdown.rs`) draws the figures ([`sim::plots`])
 //! and writes the markdown, one function per section; the discussion of §5 and the one-line
 //! findings under each sweep are `findings.rs`. Every number in the markdown is computed from
 //! those runs; the prose around the numbers states conditions ("diverged", "below", "above")
@@ -18,7 +18,7 @@
 //! speeds of a motion ((1) inverted), the torque that holds them ((2) with v̇ = 0) and the mass
 //! matrix of (2) from `plant::Model`, for the orbits at a cusp (`orbit.rs`).
 //!
-//! Measures beyond [`Metrics`](crate::metrics::Metrics) (defined in the report too):
+//! Measures beyond [`Metrics`](sim::metrics::Metrics) (defined in the report too):
 //! - `initial_peak_m`: peak initial oscillation. With t_c the first time |e| ≤ 0.1·|e(0)|, the
 //!   max of |e| over [t_c, t_c + 20 s] (the paper's "peak initial oscillation" read off its
 //!   error plots; 20 s keeps the heart's first cusp at t = 40 s out).
@@ -38,8 +38,8 @@
 //!   cusp the interval over which V < |η̇| holds without a break.
 //!
 //! [`Config`]: msgs::config::Config
-//! [`Simulator`]: crate::sim::Simulator
-//! [`Metrics::of`]: crate::metrics::Metrics::of
+//! [`Simulator`]: sim::Simulator
+//! [`Metrics::of`]: sim::metrics::Metrics::of
 
 mod cases;
 mod findings;
@@ -55,8 +55,8 @@ pub use cases::{Measure, Variant, PAPER_BASE};
 pub use markdown::{suite_section, write_report, ReportFiles};
 pub use run::{execute, run_all, CuspWindows, Outcome, SlowReference};
 
-use crate::plots::PlotError;
 use msgs::config::ConfigError;
+use sim::plots::PlotError;
 
 /// Why the report could not be produced. A diverged run is not an error.
 #[derive(Debug, thiserror::Error)]

@@ -1,4 +1,4 @@
-//! `replay plot --out DIR`: the paper-style figures from any log, drawn with [`crate::plots`].
+//! `replay plot --out DIR`: the paper-style figures from any log, drawn with [`sim::plots`].
 //!
 //! The log is turned back into plain data: one [`TraceRow`] per `plant/state` (torque from the
 //! `plant/truth` of the same tick, D(t) and v_d held from the latest `outer/status` /
@@ -6,10 +6,10 @@
 //! as `(t, [·; 2])` series from `inner/status` and `outer/status`.
 
 use super::{load, ReplayError};
-use crate::bus::BusMessage;
-use crate::plots::{self, Run};
-use crate::trace::TraceRow;
 use msgs::topics;
+use sim::bus::BusMessage;
+use sim::plots::{self, Run};
+use sim::trace::TraceRow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

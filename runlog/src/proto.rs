@@ -11,11 +11,11 @@
 //! The conversions [`encode_bus`] / [`decode_bus`] are exact: doubles travel as binary64, so
 //! `decode_bus(encode_bus(m)) == m` bit for bit.
 
-use crate::bus::BusMessage;
 use msgs::messages as m;
 use msgs::topics;
 use prost::Message as _;
 use prost_types::{FileDescriptorProto, FileDescriptorSet};
+use sim::bus::BusMessage;
 use std::collections::{HashMap, HashSet};
 
 /// Generated from `proto/wmr/*.proto`.

@@ -4,7 +4,7 @@
 //! its [`TickRecord`]s (with `publish_mono_ns = 0`), so the recorder, the metrics and every
 //! replay tool see one stream type and one set of topics.
 
-use crate::sim::TickRecord;
+use crate::TickRecord;
 use msgs::messages::{
     Control, Finite, Header, InnerStatus, OuterStatus, PlantState, PlantTruth, VelocityRef,
     WheelTorque,
