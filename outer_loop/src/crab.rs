@@ -69,7 +69,7 @@
 //! travel, atan2(s·v_lat, s·v_fwd).
 //!
 //! Bumpless change of direction (`controller.crab.flip_blend_s`, in the position laws of the
-//! crate root). When s changes, P moves from l ahead of M to l behind it: e_P jumps by 2l, and
+//! `paper` module). When s changes, P moves from l ahead of M to l behind it: e_P jumps by 2l, and
 //! M, which stood l behind D', now stands on it, e_p1 = 0, the singular point of h (measured on
 //! the heart: 10–300 kN·m for a few ticks at each cusp, and a tracking error after the cusp
 //! that varied from 15 to 400 mm with l). Instead D' starts where P now is, offset by
