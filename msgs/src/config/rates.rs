@@ -1,0 +1,188 @@
+//! `[rates]`: the loop rates (the struct is defined with the tick schedule it sets, in
+//! [`crate::schedule`]; its rules are here).
+
+use super::{invalid, ValidationError};
+
+/// `[rates]` (defined with the tick schedule it sets).
+pub use crate::schedule::Rates;
+
+/// The fastest rate `rates.plant_hz` may be, Hz (a 10 µs tick).
+pub const MAX_RATE_HZ: u32 = 100_000;
+
+/// The period of a loop at `hz`, ms, as the rules and their messages state it (unrounded).
+pub(super) fn period_ms(hz: u32) -> f64 {
+    1000.0 / hz as f64
+}
+
+impl Rates {
+    /// Every rate positive and at most [`MAX_RATE_HZ`]; the inner and outer rates divide the
+    /// plant's, and the outer rate divides the inner one.
+    pub(super) fn check(&self) -> Result<(), ValidationError> {
+        for (key, hz) in [
+            ("rates.plant_hz", self.plant_hz),
+            ("rates.inner_hz", self.inner_hz),
+            ("rates.outer_hz", self.outer_hz),
+        ] {
+            if hz == 0 {
+                return Err(invalid(key, "must be a positive rate in Hz"));
+            }
+            if hz > MAX_RATE_HZ {
+                return Err(invalid(
+                    key,
+                    format!("{hz} Hz is above the maximum, {MAX_RATE_HZ} Hz"),
+                ));
+            }
+        }
+        if !self.plant_hz.is_multiple_of(self.inner_hz) {
+            return Err(invalid(
+                "rates.inner_hz",
+                format!(
+                    "{} Hz does not divide rates.plant_hz = {} Hz",
+                    self.inner_hz, self.plant_hz
+                ),
+            ));
+        }
+        if !self.plant_hz.is_multiple_of(self.outer_hz) {
+            return Err(invalid(
+                "rates.outer_hz",
+                format!(
+                    "{} Hz does not divide rates.plant_hz = {} Hz",
+                    self.outer_hz, self.plant_hz
+                ),
+            ));
+        }
+        if self.outer_hz > self.inner_hz {
+            return Err(invalid(
+                "rates.outer_hz",
+                format!(
+                    "{} Hz is faster than rates.inner_hz = {} Hz",
+                    self.outer_hz, self.inner_hz
+                ),
+            ));
+        }
+        if !self.inner_hz.is_multiple_of(self.outer_hz) {
+            // Otherwise outer ticks fall between inner ticks and v_d reaches the inner loop
+            // with a delay that varies from step to step (measured: it destabilises the DOB).
+            return Err(invalid(
+                "rates.outer_hz",
+                format!(
+                    "{} Hz does not divide rates.inner_hz = {} Hz",
+                    self.outer_hz, self.inner_hz
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+pub(super) mod tests {
+    use super::super::testing::{check_boundaries, check_fixtures, Boundary, Fixture};
+    use super::*;
+
+    pub(crate) const BOUNDARIES: &[Boundary] = &[
+        (
+            "rates.plant_hz",
+            |c| c.rates.plant_hz = 1000,
+            |c| c.rates.plant_hz = 0,
+        ),
+        (
+            "rates.plant_hz",
+            |c| {
+                c.rates.plant_hz = MAX_RATE_HZ;
+                c.scenario.duration_s = Some(1.0);
+            },
+            |c| c.rates.plant_hz = MAX_RATE_HZ + 10,
+        ),
+        (
+            "rates.inner_hz",
+            |c| c.rates.inner_hz = 500,
+            |c| c.rates.inner_hz = 300,
+        ),
+        (
+            "rates.outer_hz",
+            |c| c.rates.outer_hz = 200,
+            |c| c.rates.outer_hz = 400,
+        ),
+        (
+            "rates.outer_hz",
+            |c| {
+                c.rates.inner_hz = 500;
+                c.rates.outer_hz = 500;
+            },
+            |c| {
+                c.rates.inner_hz = 500;
+                c.rates.outer_hz = 1000;
+            },
+        ),
+        (
+            "rates.outer_hz",
+            |c| {
+                c.rates.plant_hz = 1200;
+                c.rates.inner_hz = 400;
+                c.rates.outer_hz = 200;
+            },
+            |c| {
+                c.rates.plant_hz = 1200;
+                c.rates.inner_hz = 400;
+                c.rates.outer_hz = 300;
+            },
+        ),
+    ];
+
+    pub(crate) const FIXTURES: &[Fixture] = &[
+        (
+            "[rates]\nplant_hz = 0\n",
+            "x.toml: rates.plant_hz: must be a positive rate in Hz",
+        ),
+        (
+            "[rates]\nouter_hz = 0\n",
+            "x.toml: rates.outer_hz: must be a positive rate in Hz",
+        ),
+        (
+            "[rates]\nplant_hz = 200000\n",
+            "x.toml: rates.plant_hz: 200000 Hz is above the maximum, 100000 Hz",
+        ),
+        (
+            "[rates]\ninner_hz = 300\n",
+            "x.toml: rates.inner_hz: 300 Hz does not divide rates.plant_hz = 1000 Hz",
+        ),
+        (
+            "[rates]\nouter_hz = 300\n",
+            "x.toml: rates.outer_hz: 300 Hz does not divide rates.plant_hz = 1000 Hz",
+        ),
+        (
+            "[rates]\ninner_hz = 500\nouter_hz = 1000\n",
+            "x.toml: rates.outer_hz: 1000 Hz is faster than rates.inner_hz = 500 Hz",
+        ),
+        (
+            "[rates]\nplant_hz = 1200\ninner_hz = 400\nouter_hz = 300\n",
+            "x.toml: rates.outer_hz: 300 Hz does not divide rates.inner_hz = 400 Hz",
+        ),
+    ];
+
+    #[test]
+    fn rules_draw_each_line_where_they_say() {
+        check_boundaries(BOUNDARIES);
+    }
+
+    #[test]
+    fn fixtures_give_their_one_line_error() {
+        check_fixtures(FIXTURES);
+    }
+
+    #[test]
+    fn rate_periods_and_tick_ratios() {
+        let r = Rates {
+            plant_hz: 2000,
+            inner_hz: 500,
+            outer_hz: 250,
+        };
+        assert_eq!(
+            (r.plant_dt(), r.inner_dt(), r.outer_dt()),
+            (0.0005, 0.002, 0.004)
+        );
+        assert_eq!((r.inner_every(), r.outer_every()), (4, 8));
+        assert_eq!((period_ms(250), period_ms(3)), (4.0, 1000.0 / 3.0));
+    }
+}
