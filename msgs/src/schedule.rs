@@ -48,6 +48,28 @@ impl Rates {
     pub fn outer_dt(&self) -> f64 {
         1.0 / self.outer_hz as f64
     }
+    /// The wall-clock period of the plant's tick, ns (the realtime shell's timer).
+    /// [`Rates::period_ns`]'s rounding.
+    pub fn plant_period_ns(&self) -> u64 {
+        Rates::period_ns(self.plant_hz)
+    }
+    /// The wall-clock period of the velocity loop, ns. [`Rates::period_ns`]'s rounding.
+    pub fn inner_period_ns(&self) -> u64 {
+        Rates::period_ns(self.inner_hz)
+    }
+    /// The wall-clock period of the position loop, ns (the realtime shell's timer).
+    /// [`Rates::period_ns`]'s rounding.
+    pub fn outer_period_ns(&self) -> u64 {
+        Rates::period_ns(self.outer_hz)
+    }
+    /// The period of a loop at `hz`, ns: `1e9 / hz` in f64 (correctly rounded), then rounded
+    /// to the nearest nanosecond, halves away from zero (`f64::round`); exact when `hz`
+    /// divides 10⁹. Not the floor of the integer division (`1_000_000_000 / hz`, which
+    /// [`crate::config::Config::budgets_ns`] uses for the default budgets): the two differ by
+    /// 1 ns where the fraction is ≥ ½ (7 Hz: 142 857 143 against 142 857 142).
+    pub fn period_ns(hz: u32) -> u64 {
+        (1e9 / hz as f64).round() as u64
+    }
     /// The inner loop runs on plant ticks k with `k % inner_every() == 0`.
     pub fn inner_every(&self) -> u64 {
         (self.plant_hz / self.inner_hz) as u64
@@ -219,6 +241,33 @@ mod tests {
         let refs: Vec<u64> = (0..9).map(|k| s.reference_tick(k)).collect();
         assert_eq!(refs, [0, 0, 0, 0, 4, 4, 4, 4, 8]);
         assert_eq!(s.inner_period_of(5), 2);
+    }
+
+    /// The wall-clock periods: rounded to the nearest ns, bit for bit the expression the
+    /// realtime shells used, at every rate `validate` accepts.
+    #[test]
+    fn periods_in_ns_are_rounded_to_the_nearest() {
+        let r = Rates {
+            plant_hz: 1000,
+            inner_hz: 500,
+            outer_hz: 250,
+        };
+        assert_eq!(
+            (
+                r.plant_period_ns(),
+                r.inner_period_ns(),
+                r.outer_period_ns()
+            ),
+            (1_000_000, 2_000_000, 4_000_000)
+        );
+        assert_eq!(Rates::period_ns(3), 333_333_333);
+        assert_eq!(Rates::period_ns(7), 142_857_143, "rounded, not truncated");
+        assert_eq!(Rates::period_ns(100_000), 10_000);
+        for hz in 1..=100_000u32 {
+            assert_eq!(Rates::period_ns(hz), (1e9 / hz as f64).round() as u64);
+            let ns = Rates::period_ns(hz) as f64;
+            assert!((ns - 1e9 / hz as f64).abs() <= 0.5, "{hz} Hz");
+        }
     }
 
     #[test]

@@ -204,7 +204,7 @@ impl Plant {
 
     fn run_realtime(&mut self, start_ns: u64) -> anyhow::Result<End> {
         let n = self.cfg.ticks();
-        let period_ns = (1e9 / self.cfg.rates.plant_hz as f64).round() as u64;
+        let period_ns = self.cfg.rates.plant_period_ns();
         let guard_ns = period_ns / 10;
         let catch_up_ns = period_ns / 2;
         let mut timer = PeriodicTimer::new(start_ns, period_ns);

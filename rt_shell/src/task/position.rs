@@ -134,7 +134,7 @@ impl Outer {
     ) -> anyhow::Result<()> {
         let r = self.cfg.rates;
         let mut newest_torque: Option<u64> = None;
-        let period_ns = (1e9 / r.outer_hz as f64).round() as u64;
+        let period_ns = r.outer_period_ns();
         let phase_ns = (PHASE_PLANT_TICKS * 1e9 / r.plant_hz as f64).round() as u64;
         let mut timer = PeriodicTimer::new(start_ns + phase_ns, period_ns);
         let deadline = DeadlineFd::new().context("timerfd_create")?;
