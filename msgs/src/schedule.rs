@@ -14,7 +14,7 @@
 use serde::{Deserialize, Serialize};
 
 /// `[rates]`: loop rates in Hz. The plant rate is the tick of the simulation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Rates {
     /// `rates.plant_hz`: plant tick rate (integration and state publication), Hz.

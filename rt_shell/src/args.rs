@@ -41,14 +41,15 @@ impl LoopArgs {
     }
 
     /// The configuration: the file, or the embedded default when none is given.
-    pub fn load_config(&self) -> Result<Config, String> {
+    pub fn load_config(&self) -> Result<Config, LoadError> {
         match &self.config {
-            None => Config::from_toml_str("", EMBEDDED, &[]).map_err(|e| e.to_string()),
+            None => Ok(Config::from_toml_str("", EMBEDDED, &[])?),
             Some(p) => {
-                let text = std::fs::read_to_string(p)
-                    .map_err(|e| format!("{}: cannot read the file: {e}", p.display()))?;
-                Config::from_toml_str(&text, &p.display().to_string(), &[])
-                    .map_err(|e| e.to_string())
+                let text = std::fs::read_to_string(p).map_err(|source| LoadError::Read {
+                    path: p.clone(),
+                    source,
+                })?;
+                Ok(Config::from_toml_str(&text, &p.display().to_string(), &[])?)
             }
         }
     }
@@ -69,6 +70,22 @@ impl LoopArgs {
             root: self.root.clone(),
         }
     }
+}
+
+/// Why a loop process could not load its configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// The file could not be read.
+    #[error("{}: cannot read the file: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// It does not validate.
+    #[error(transparent)]
+    Config(#[from] msgs::config::ConfigError),
 }
 
 /// What a loop process has once it has started (see [`run_process`]).

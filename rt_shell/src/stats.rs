@@ -233,11 +233,37 @@ impl ProcessReport {
     }
 
     /// Reads a report written by [`ProcessReport::write`].
-    pub fn read(path: &Path) -> Result<ProcessReport, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn read(path: &Path) -> Result<ProcessReport, ReportReadError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ReportReadError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|source| ReportReadError::Parse {
+            path: path.to_path_buf(),
+            source,
+        })
     }
+}
+
+/// Why a process report could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportReadError {
+    /// The file could not be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// It is not a report.
+    #[error("{}: {source}", path.display())]
+    Parse {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: serde_json::Error,
+    },
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@
 mod commands;
 
 use ::sim::ConfigSource;
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, CommandFactory, Parser, Subcommand};
 use commands::Failure;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -48,6 +48,9 @@ enum Command {
     /// of the velocity loop in each: a table judged against the targets on the feasible paths
     /// (exit 1 iff the first law misses one), suite.md, suite.json and a figure per path.
     Suite(commands::suite::SuiteArgs),
+    /// Print a reference generated from what it describes: `docs cli` (docs/CLI.md, every
+    /// command and option), `docs config` (docs/CONFIG.md, every configuration key).
+    Docs(commands::docs::DocsArgs),
 }
 
 /// Options that choose and adjust the configuration; shared by every command that runs.
@@ -74,7 +77,7 @@ pub struct ConfigArgs {
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
     /// Override one key, applied before validation (repeatable), e.g. `plant.slip_scale=0`.
-    /// Every key is listed in config/oval.toml and docs/CLI.md.
+    /// Every key is listed in config/oval.toml and docs/CONFIG.md.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
 }
@@ -110,6 +113,7 @@ fn main() -> ExitCode {
         Command::Latency(a) => commands::latency::run(a),
         Command::Path(a) => commands::path::run(a),
         Command::Suite(a) => commands::suite::run(a),
+        Command::Docs(a) => commands::docs::run(a, Cli::command()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

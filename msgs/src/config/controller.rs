@@ -22,7 +22,9 @@ pub const PAPER_LAWS: [&str; 4] = ["crab", "lookahead", "switch", "smc"];
 const CONTROLLER_TABLES: [&str; 5] = ["dob", "smc", "crab", "cusp", "laws"];
 
 /// Which controller pair runs: the paper's observer-based one or the SMC baseline (SPEC §5).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
     /// Disturbance-observer controllers (16)–(27).
@@ -43,7 +45,9 @@ impl ControllerKind {
 }
 
 /// How the outer loop avoids the singularity of h (SPEC §4, correction §7.3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum OuterMode {
     /// Control a point P at `lookahead_m` ahead of M, with the reference advanced by the same.
@@ -68,7 +72,7 @@ impl OuterMode {
 }
 
 /// `[controller]`: which laws run and how.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerConfig {
     /// `controller.law`: the position law, a name in `outer_loop::law::LAWS`: `slip` (the
@@ -82,6 +86,7 @@ pub struct ControllerConfig {
     /// unknown key is an error naming it). Every sub-table of `[controller]` that is not one of
     /// the typed ones below lands here.
     #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    #[schemars(skip)]
     pub laws: std::collections::BTreeMap<String, toml::Table>,
     /// `controller.kind`: the velocity law, `dob` | `smc`.
     pub kind: ControllerKind,

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// `[controller.crab]`: the crab-angle estimate of outer mode `crab` (SPEC §4).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct CrabParams {
     /// `controller.crab.tau_s`: time constant of the low-pass on M's body-frame velocity, s.

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 /// `[controller.cusp]`: the receding-horizon cusp planner (`outer_loop::cusp`, beyond the
 /// paper): where the reference is slower than the slip lets M be, it plans M's motion instead
 /// of the law.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct CuspParams {
     /// `controller.cusp.enabled`: whether the planner runs (DOB law, any outer mode, and only

@@ -4,7 +4,7 @@ use super::{Range, RangeCheck};
 use serde::{Deserialize, Serialize};
 
 /// `[controller.dob]`: gains of the observer-based controllers (SPEC §3–§4).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct DobGains {
     /// `controller.dob.c1`: inner error decay rate C1, 1/s.

@@ -4,7 +4,7 @@ use super::{Range, RangeCheck};
 use serde::{Deserialize, Serialize};
 
 /// `[metrics]`: how a run is scored (definitions in REPRODUCTION.md).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct MetricsConfig {
     /// `metrics.settle_band_m`: settling time = first time after which |D − M| stays below

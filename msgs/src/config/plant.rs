@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 pub const DEFAULT_TORQUE_TIMEOUT_MS: u32 = 2;
 
 /// `[plant]`: the emulated robot's test conditions (SPEC §2) and its integrator.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
     /// `plant.uncertainty`: fraction by which the plant's masses and inertias exceed the nominal

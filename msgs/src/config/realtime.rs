@@ -5,7 +5,9 @@ use super::{check_timeout_ms, invalid, Config, ValidationError};
 use serde::{Deserialize, Serialize};
 
 /// Clock of a multi-process run (DESIGN "Two clocks").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum ClockMode {
     /// Wall-clock time, loops at their rates.
@@ -26,7 +28,7 @@ impl ClockMode {
 }
 
 /// Real-time settings of one loop process.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoopRt {
     /// SCHED_FIFO priority 1..=99; 0 = stay at normal (SCHED_OTHER) priority.
@@ -49,7 +51,7 @@ impl Default for LoopRt {
 }
 
 /// `[realtime]`: process set-up of `supervisor run` (ignored by `supervisor sim`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RealtimeConfig {
     /// `realtime.plant.priority`, `realtime.plant.cpu`.

@@ -4,7 +4,7 @@ use super::{Range, RangeCheck};
 use serde::{Deserialize, Serialize};
 
 /// `[robot]`: the nominal parameters of SPEC §1 (what the controllers know).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotParams {
     /// `robot.m_g`: platform mass mG, kg.

@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 pub const MAX_TICKS: u64 = 100_000_000;
 
 /// The two scenarios of the paper (SPEC §6).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum ScenarioKind {
     /// (34): x_D = 1 + sin t, y_D = cos t; start (0.7, 1.2, 0); 20 s.
@@ -44,7 +46,7 @@ impl ScenarioKind {
 }
 
 /// `[scenario]`: which reference, for how long, from where.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ScenarioConfig {
     /// `scenario.path`: a built-in (`oval`, `heart`, `circle`, `figure8`, `lane_change`,
@@ -68,21 +70,27 @@ pub struct ScenarioConfig {
     pub start_offset: [f64; 3],
     /// `[scenario.circle]`: the built-in's parameters (`paths::Path::resolve`).
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(skip)]
     pub circle: Option<toml::Table>,
     /// `[scenario.figure8]`.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(skip)]
     pub figure8: Option<toml::Table>,
     /// `[scenario.lane_change]`.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(skip)]
     pub lane_change: Option<toml::Table>,
     /// `[scenario.sine_lane]`.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(skip)]
     pub sine_lane: Option<toml::Table>,
     /// `[scenario.rounded_rect]`.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(skip)]
     pub rounded_rect: Option<toml::Table>,
     /// `[scenario.random]`.
     #[serde(skip_serializing_if = "Option::is_none")]
+    #[schemars(skip)]
     pub random: Option<toml::Table>,
 }
 

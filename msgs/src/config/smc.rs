@@ -4,7 +4,9 @@ use super::{Range, RangeCheck};
 use serde::{Deserialize, Serialize};
 
 /// Switching function of the SMC baseline.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, schemars::JsonSchema,
+)]
 #[serde(rename_all = "lowercase")]
 pub enum Switching {
     /// Pure sign function: chatters, like the paper's baseline.
@@ -33,7 +35,7 @@ impl Switching {
 }
 
 /// `[controller.smc]`: gains of the sliding-mode baseline (SPEC §5).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SmcGains {
     /// `controller.smc.c_p`: outer linear reaching rate, 1/s (same role as C2).

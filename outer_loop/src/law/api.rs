@@ -3,6 +3,7 @@
 
 use crate::{Measured, PositionOutput, RefSample};
 use msgs::config::Config;
+use std::cell::RefCell;
 
 /// A position (outer-loop) law.
 pub trait PositionLaw: Send {
@@ -69,6 +70,35 @@ pub struct Section<'a> {
     law: &'static str,
     table: Option<&'a toml::Table>,
     read: Vec<&'static str>,
+    /// Where [`documented_keys`] collects what the constructor asks for.
+    record: Option<&'a RefCell<Vec<KeyDoc>>>,
+}
+
+/// A key a law's constructor reads from its section, for the configuration reference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyDoc {
+    /// The key within `[controller.<law>]`.
+    pub key: &'static str,
+    /// Its default, as TOML.
+    pub default: String,
+    /// The rule a value must pass (`> 0`), or its type.
+    pub rule: String,
+}
+
+/// The keys `entry`'s constructor reads from its section when built on `cfg` with the section
+/// absent (every key at its default), in the order it reads them.
+pub fn documented_keys(entry: &LawEntry, cfg: &Config) -> Vec<KeyDoc> {
+    let record = RefCell::new(Vec::new());
+    let ctx = LawContext {
+        cfg,
+        section: Section {
+            record: Some(&record),
+            ..Section::new(entry.name, None)
+        },
+    };
+    // A constructor that refuses the configuration still documents the keys it read.
+    let _ = (entry.build)(ctx);
+    record.into_inner()
 }
 
 impl<'a> Section<'a> {
@@ -78,6 +108,17 @@ impl<'a> Section<'a> {
             law,
             table,
             read: Vec::new(),
+            record: None,
+        }
+    }
+
+    fn note(&self, key: &'static str, default: String, rule: &str) {
+        if let Some(r) = self.record {
+            r.borrow_mut().push(KeyDoc {
+                key,
+                default,
+                rule: rule.to_string(),
+            });
         }
     }
 
@@ -95,6 +136,7 @@ impl<'a> Section<'a> {
         what: &str,
     ) -> Result<f64, LawError> {
         self.read.push(key);
+        self.note(key, format!("{default:?}"), what);
         let v = match self.table.and_then(|t| t.get(key)) {
             None => return Ok(default),
             Some(toml::Value::Float(x)) => *x,
@@ -119,6 +161,7 @@ impl<'a> Section<'a> {
     /// The boolean at `key`, `default` when absent.
     pub fn bool(&mut self, key: &'static str, default: bool) -> Result<bool, LawError> {
         self.read.push(key);
+        self.note(key, default.to_string(), "true or false");
         match self.table.and_then(|t| t.get(key)) {
             None => Ok(default),
             Some(toml::Value::Boolean(b)) => Ok(*b),
@@ -177,5 +220,44 @@ mod tests {
             "{e}"
         );
         assert!(s.finish().is_ok());
+    }
+
+    /// The reference lists what a constructor reads, with its default and its rule, in order;
+    /// a plain section records nothing.
+    #[test]
+    fn documented_keys_are_what_the_constructor_reads() {
+        fn build(mut ctx: LawContext) -> Result<Box<dyn PositionLaw>, LawError> {
+            ctx.section.f64("gain", 2.5, |x| x > 0.0, "> 0")?;
+            ctx.section.bool("on", true)?;
+            Err(LawError::BadValue {
+                key: "x".into(),
+                message: "refused".into(),
+            })
+        }
+        let e = LawEntry {
+            name: "t",
+            summary: "test",
+            build,
+        };
+        let cfg = Config::from_toml_str("", "t", &[]).unwrap();
+        let keys = documented_keys(&e, &cfg);
+        assert_eq!(
+            keys,
+            vec![
+                KeyDoc {
+                    key: "gain",
+                    default: "2.5".into(),
+                    rule: "> 0".into()
+                },
+                KeyDoc {
+                    key: "on",
+                    default: "true".into(),
+                    rule: "true or false".into()
+                }
+            ]
+        );
+        let mut s = Section::new("t", None);
+        s.f64("gain", 1.0, |_| true, "any").unwrap();
+        assert!(s.record.is_none());
     }
 }

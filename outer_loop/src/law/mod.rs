@@ -18,7 +18,7 @@
 
 pub mod api;
 
-pub use api::{LawContext, LawEntry, LawError, PositionLaw, Section};
+pub use api::{documented_keys, KeyDoc, LawContext, LawEntry, LawError, PositionLaw, Section};
 
 use crate::{Measured, PositionController, PositionOutput, RefSample};
 use msgs::config::Config;

@@ -2,6 +2,8 @@
 
 pub mod bench;
 pub mod bench_stack;
+pub mod config_docs;
+pub mod docs;
 pub mod faults;
 pub mod latency;
 pub mod path;

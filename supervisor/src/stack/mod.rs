@@ -693,7 +693,9 @@ fn run_in(run: &RunDir, opts: &RunOptions, em: &mut Emitter) -> Result<RunOutcom
         if path.exists() {
             match ProcessReport::read(&path) {
                 Ok(r) => *slot = Some(r),
-                Err(e) => em.event(EventKind::Warning { message: e }),
+                Err(e) => em.event(EventKind::Warning {
+                    message: e.to_string(),
+                }),
             }
         }
     }
