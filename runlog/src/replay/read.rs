@@ -206,8 +206,7 @@ pub fn scan(
         .with_prevalidate_chunk_crcs(true)
         .with_record_length_limit(RECORD_LIMIT);
     let mut reader = LinearReader::new_with_options(opts);
-    let mut schemas: HashMap<u16, (String, String, Arc<Vec<u8>>)> = HashMap::new();
-    let mut channels: HashMap<u16, Channel> = HashMap::new();
+    let mut reg = Registry::default();
     let mut out = ScanOutcome {
         file_len,
         ..Default::default()
@@ -256,76 +255,9 @@ pub fn scan(
                         break;
                     }
                 };
-                let flow = match rec {
-                    Record::Header(_) => {
-                        saw_header = true;
-                        Flow::Continue
-                    }
-                    Record::Schema { header, data } => {
-                        let data = Arc::new(data.into_owned());
-                        let flow = visit(Item::Schema {
-                            id: header.id,
-                            name: &header.name,
-                            encoding: &header.encoding,
-                            data: &data,
-                        });
-                        schemas.insert(header.id, (header.name, header.encoding, data));
-                        flow
-                    }
-                    Record::Channel(c) => {
-                        let (name, enc, data) = match schemas.get(&c.schema_id) {
-                            Some((n, e, d)) => (n.clone(), e.clone(), d.clone()),
-                            None => (String::new(), String::new(), Arc::new(Vec::new())),
-                        };
-                        let ch = Channel {
-                            id: c.id,
-                            topic: c.topic,
-                            message_encoding: c.message_encoding,
-                            metadata: c.metadata,
-                            schema_id: c.schema_id,
-                            schema_name: name,
-                            schema_encoding: enc,
-                            schema_data: data,
-                        };
-                        let flow = visit(Item::Channel(&ch));
-                        channels.insert(ch.id, ch);
-                        flow
-                    }
-                    Record::Message { header, data } => match channels.get(&header.channel_id) {
-                        Some(ch) => {
-                            out.messages += 1;
-                            let t = header.log_time;
-                            out.log_time_ns = Some(
-                                out.log_time_ns
-                                    .map_or((t, t), |(a, b)| (a.min(t), b.max(t))),
-                            );
-                            visit(Item::Message {
-                                channel: ch,
-                                header,
-                                data: &data,
-                            })
-                        }
-                        None => {
-                            out.problem = Some(format!(
-                                "corrupt: a message refers to channel {} which was never defined",
-                                header.channel_id
-                            ));
-                            break;
-                        }
-                    },
-                    Record::Attachment { header, data, .. } => visit(Item::Attachment {
-                        name: &header.name,
-                        media_type: &header.media_type,
-                        log_time: header.log_time,
-                        create_time: header.create_time,
-                        data: &data,
-                    }),
-                    Record::Metadata(m) => visit(Item::Metadata(&m)),
-                    Record::DataEnd(_) => {
-                        out.complete = true;
-                        Flow::Continue
-                    }
-                    _ => Flow::Continue,
+                let Some(flow) = dispatch(rec, &mut reg, &mut out, &mut saw_header, &mut visit)
+                else {
+                    break;
                 };
                 if let Flow::Stop = flow {
                     out.complete = false;
@@ -336,6 +268,98 @@ pub fn scan(
     }
     pb.finish_and_clear();
     Ok(out)
+}
+
+/// The schemas and channels seen so far, by id.
+#[derive(Default)]
+struct Registry {
+    schemas: HashMap<u16, (String, String, Arc<Vec<u8>>)>,
+    channels: HashMap<u16, Channel>,
+}
+
+/// Hands one parsed record to `visit` (registering schemas and channels, counting messages);
+/// returns what the visitor wants next, or `None` when the record ends the walk as corrupt
+/// (`out.problem` says why).
+fn dispatch(
+    rec: Record<'_>,
+    reg: &mut Registry,
+    out: &mut ScanOutcome,
+    saw_header: &mut bool,
+    visit: &mut impl FnMut(Item<'_>) -> Flow,
+) -> Option<Flow> {
+    let flow = match rec {
+        Record::Header(_) => {
+            *saw_header = true;
+            Flow::Continue
+        }
+        Record::Schema { header, data } => {
+            let data = Arc::new(data.into_owned());
+            let flow = visit(Item::Schema {
+                id: header.id,
+                name: &header.name,
+                encoding: &header.encoding,
+                data: &data,
+            });
+            reg.schemas
+                .insert(header.id, (header.name, header.encoding, data));
+            flow
+        }
+        Record::Channel(c) => {
+            let (name, enc, data) = match reg.schemas.get(&c.schema_id) {
+                Some((n, e, d)) => (n.clone(), e.clone(), d.clone()),
+                None => (String::new(), String::new(), Arc::new(Vec::new())),
+            };
+            let ch = Channel {
+                id: c.id,
+                topic: c.topic,
+                message_encoding: c.message_encoding,
+                metadata: c.metadata,
+                schema_id: c.schema_id,
+                schema_name: name,
+                schema_encoding: enc,
+                schema_data: data,
+            };
+            let flow = visit(Item::Channel(&ch));
+            reg.channels.insert(ch.id, ch);
+            flow
+        }
+        Record::Message { header, data } => match reg.channels.get(&header.channel_id) {
+            Some(ch) => {
+                out.messages += 1;
+                let t = header.log_time;
+                out.log_time_ns = Some(
+                    out.log_time_ns
+                        .map_or((t, t), |(a, b)| (a.min(t), b.max(t))),
+                );
+                visit(Item::Message {
+                    channel: ch,
+                    header,
+                    data: &data,
+                })
+            }
+            None => {
+                out.problem = Some(format!(
+                    "corrupt: a message refers to channel {} which was never defined",
+                    header.channel_id
+                ));
+                return None;
+            }
+        },
+        Record::Attachment { header, data, .. } => visit(Item::Attachment {
+            name: &header.name,
+            media_type: &header.media_type,
+            log_time: header.log_time,
+            create_time: header.create_time,
+            data: &data,
+        }),
+        Record::Metadata(m) => visit(Item::Metadata(&m)),
+        Record::DataEnd(_) => {
+            out.complete = true;
+            Flow::Continue
+        }
+        _ => Flow::Continue,
+    };
+    Some(flow)
 }
 
 fn describe(e: &mcap::McapError, data_complete: bool) -> String {

@@ -137,6 +137,73 @@ struct Step<O, S> {
     status: Option<S>,
 }
 
+/// The recorded steps of both loops, by `Header.seq`, and the states they answered.
+struct Recorded {
+    states: HashMap<u64, PlantState>,
+    outer: BTreeMap<u64, Step<VelocityRef, OuterStatus>>,
+    inner: BTreeMap<u64, Step<WheelTorque, InnerStatus>>,
+}
+
+impl Recorded {
+    fn of(bus: &[(u64, BusMessage)]) -> Recorded {
+        let mut states: HashMap<u64, PlantState> = HashMap::new();
+        let mut outer: BTreeMap<u64, Step<VelocityRef, OuterStatus>> = BTreeMap::new();
+        let mut inner: BTreeMap<u64, Step<WheelTorque, InnerStatus>> = BTreeMap::new();
+        for (_, m) in bus {
+            match m {
+                BusMessage::PlantState(s) => {
+                    states.insert(s.header.seq, *s);
+                }
+                BusMessage::VelocityRef(v) => outer.entry(v.header.seq).or_default().out = Some(*v),
+                BusMessage::OuterStatus(v) => {
+                    outer.entry(v.header.seq).or_default().status = Some(*v)
+                }
+                BusMessage::WheelTorque(v) => inner.entry(v.header.seq).or_default().out = Some(*v),
+                BusMessage::InnerStatus(v) => {
+                    inner.entry(v.header.seq).or_default().status = Some(*v)
+                }
+                _ => {}
+            }
+        }
+        Recorded {
+            states,
+            outer,
+            inner,
+        }
+    }
+
+    /// The *plant/state* `state_seq` that `topic` seq `seq` answered.
+    fn state(
+        &self,
+        path: &Path,
+        topic: &str,
+        seq: u64,
+        state_seq: u64,
+    ) -> Result<PlantState, ReplayError> {
+        self.states.get(&state_seq).copied().ok_or_else(|| {
+            ReplayError::Other(format!(
+                "{}: {topic} seq {seq} answers plant/state {state_seq}, which is not in the log: \
+                 its input is unknown",
+                path.display()
+            ))
+        })
+    }
+}
+
+/// Every step of `topic` from 0 on is in the log (`keys` in order).
+fn check_contiguous(path: &Path, topic: &str, keys: Vec<u64>) -> Result<(), ReplayError> {
+    for (i, k) in keys.into_iter().enumerate() {
+        if k != i as u64 {
+            return Err(ReplayError::Other(format!(
+                "{}: {topic}: step {i} is missing (next recorded seq is {k}); the \
+                 controller's state after it is unknown",
+                path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Runs the comparison on `path`.
 pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
     let wanted = [
@@ -149,22 +216,8 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
     let log = load(path, "resim", |t| wanted.contains(&t))?;
     log.require_complete(path)?;
     let cfg = log.config(path)?;
-    let mut states: HashMap<u64, PlantState> = HashMap::new();
-    let mut outer: BTreeMap<u64, Step<VelocityRef, OuterStatus>> = BTreeMap::new();
-    let mut inner: BTreeMap<u64, Step<WheelTorque, InnerStatus>> = BTreeMap::new();
-    for (_, m) in &log.bus {
-        match m {
-            BusMessage::PlantState(s) => {
-                states.insert(s.header.seq, *s);
-            }
-            BusMessage::VelocityRef(v) => outer.entry(v.header.seq).or_default().out = Some(*v),
-            BusMessage::OuterStatus(v) => outer.entry(v.header.seq).or_default().status = Some(*v),
-            BusMessage::WheelTorque(v) => inner.entry(v.header.seq).or_default().out = Some(*v),
-            BusMessage::InnerStatus(v) => inner.entry(v.header.seq).or_default().status = Some(*v),
-            _ => {}
-        }
-    }
-    if outer.is_empty() && inner.is_empty() {
+    let rec = Recorded::of(&log.bus);
+    if rec.outer.is_empty() && rec.inner.is_empty() {
         return Err(ReplayError::Other(format!(
             "{}: no controller output recorded (no {} or {} messages): nothing to compare",
             path.display(),
@@ -172,45 +225,44 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
             topics::INNER_TORQUE
         )));
     }
-    let state = |topic: &str, seq: u64, state_seq: u64| {
-        states.get(&state_seq).copied().ok_or_else(|| {
-            ReplayError::Other(format!(
-                "{}: {topic} seq {seq} answers plant/state {state_seq}, which is not in the log: \
-                 its input is unknown",
-                path.display()
-            ))
-        })
-    };
-    let check_contiguous = |topic: &str, keys: Vec<u64>| -> Result<(), ReplayError> {
-        for (i, k) in keys.into_iter().enumerate() {
-            if k != i as u64 {
-                return Err(ReplayError::Other(format!(
-                    "{}: {topic}: step {i} is missing (next recorded seq is {k}); the \
-                     controller's state after it is unknown",
-                    path.display()
-                )));
-            }
-        }
-        Ok(())
-    };
-    check_contiguous(topics::OUTER_VELOCITY_REF, outer.keys().copied().collect())?;
-    check_contiguous(topics::INNER_TORQUE, inner.keys().copied().collect())?;
+    check_contiguous(
+        path,
+        topics::OUTER_VELOCITY_REF,
+        rec.outer.keys().copied().collect(),
+    )?;
+    check_contiguous(
+        path,
+        topics::INNER_TORQUE,
+        rec.inner.keys().copied().collect(),
+    )?;
     let mut report = ResimReport::default();
-
-    // Outer loop.
     let schedule = Schedule::new(&cfg.rates);
-    let mut pc = outer_loop::law::build(&cfg)
+    let v_refs = resim_outer(path, &cfg, &schedule, &rec, &mut report)?;
+    resim_inner(path, &cfg, &schedule, &rec, &v_refs, &mut report)?;
+    Ok(report)
+}
+
+/// The outer loop's steps, recomputed and compared; returns the recorded `v_ref` of each
+/// step by the `state_seq` it answered.
+fn resim_outer(
+    path: &Path,
+    cfg: &msgs::config::Config,
+    schedule: &Schedule,
+    rec: &Recorded,
+    report: &mut ResimReport,
+) -> Result<BTreeMap<u64, [f64; 2]>, ReplayError> {
+    let mut pc = outer_loop::law::build(cfg)
         .map_err(|e| ReplayError::Other(format!("the log's law: {e}")))?;
-    let path = Trajectory::of(&cfg);
+    let reference = Trajectory::of(cfg);
     let mut tracker = StepTracker::new();
     let mut v_refs: BTreeMap<u64, [f64; 2]> = BTreeMap::new();
-    for (seq, step) in &outer {
+    for (seq, step) in &rec.outer {
         let h = match (&step.out, &step.status) {
             (Some(o), _) => o.header,
             (None, Some(s)) => s.header,
             (None, None) => continue,
         };
-        let s = state(topics::OUTER_VELOCITY_REF, *seq, h.state_seq)?;
+        let s = rec.state(path, topics::OUTER_VELOCITY_REF, *seq, h.state_seq)?;
         let restarted = step.status.is_some_and(|st| st.restarted != 0);
         if restarted {
             // The loop rebuilt its controller before this step (realtime scheduling gap).
@@ -228,10 +280,10 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
             wheel_speed: s.wheel_speed,
         };
         let t = s.header.sim_time_s;
-        let o = pc.step(t, &path.sample(t), &m, dt);
+        let o = pc.step(t, &reference.sample(t), &m, dt);
         report.outer_steps += 1;
         let mut c = Cmp {
-            report: &mut report,
+            report,
             divergent: false,
         };
         if let Some(r) = &step.out {
@@ -254,17 +306,28 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
             c.done();
         }
     }
+    Ok(v_refs)
+}
 
-    // Inner loop.
-    let mut vc = VelocityController::from_config(&cfg);
+/// The inner loop's steps, recomputed and compared; `v_refs` are the outer loop's outputs
+/// ([`resim_outer`]).
+fn resim_inner(
+    path: &Path,
+    cfg: &msgs::config::Config,
+    schedule: &Schedule,
+    rec: &Recorded,
+    v_refs: &BTreeMap<u64, [f64; 2]>,
+    report: &mut ResimReport,
+) -> Result<(), ReplayError> {
+    let mut vc = VelocityController::from_config(cfg);
     let mut tracker = StepTracker::new();
-    for (seq, step) in &inner {
+    for (seq, step) in &rec.inner {
         let h = match (&step.out, &step.status) {
             (Some(o), _) => o.header,
             (None, Some(s)) => s.header,
             (None, None) => continue,
         };
-        let s = state(topics::INNER_TORQUE, *seq, h.state_seq)?;
+        let s = rec.state(path, topics::INNER_TORQUE, *seq, h.state_seq)?;
         let restarted = step.status.is_some_and(|st| st.restarted != 0);
         if restarted {
             vc.resume();
@@ -287,7 +350,7 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
         let o = vc.step(s.wheel_speed, v_ref, dt);
         report.inner_steps += 1;
         let mut c = Cmp {
-            report: &mut report,
+            report,
             divergent: false,
         };
         if let Some(r) = &step.out {
@@ -316,5 +379,5 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
             c.done();
         }
     }
-    Ok(report)
+    Ok(())
 }
