@@ -20,27 +20,32 @@
 //! reference whenever it holds one, another case when it also failed) is run once more and judged
 //! on its second attempt; the first is kept beside it ([`FirstAttempt`]) and the table says so.
 //! A real failure fails twice.
+//!
+//! The parts: `child.rs` the `supervisor run` child and the signals, `inject.rs` each fault's
+//! injection, `observe.rs` what is read back of a case, [`judge`] the criteria, `table.rs` the
+//! readable table.
 
+mod child;
 pub mod emulate;
+mod inject;
 pub mod judge;
+mod observe;
 pub mod plan;
+mod table;
 
+pub use child::rss_bytes;
+
+use child::{become_subreaper, RunChild};
+use inject::Injected;
 use judge::{
-    host_stalls, judge, HostStall, Limits, Observed, RssGrowth, SupervisorKillFacts, TruthFact,
-    Verdict, HOST_STALL_MS, INJECTION_MARGIN_MS,
+    host_stalls, judge, HostStall, Limits, Observed, RssGrowth, SupervisorKillFacts, Verdict,
+    HOST_STALL_MS, INJECTION_MARGIN_MS,
 };
 use msgs::config::Config;
-use msgs::topics;
 use plan::{Case, Fault};
 use rt_shell::clock::mono_ns;
-use runlog::replay;
 use serde::Serialize;
-use sim::bus::BusMessage;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::sync::mpsc;
-use std::time::Duration;
 
 /// How to run the campaign.
 #[derive(Debug, Clone)]
@@ -154,146 +159,11 @@ pub enum CampaignError {
     Setup(String),
 }
 
-fn become_subreaper() {
-    // SAFETY: prctl with PR_SET_CHILD_SUBREAPER and an integer flag has no memory effects.
-    unsafe { libc::prctl(libc::PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) };
-}
-
-fn signal(pid: i32, sig: libc::c_int) {
-    // SAFETY: kill(2) with a pid and a signal number; a stale pid only gives ESRCH.
-    unsafe { libc::kill(pid, sig) };
-}
-
-/// True when `pid` no longer runs (reaped, gone, or a zombie, which this subreaper then reaps).
-fn gone(pid: i32) -> bool {
-    let mut status = 0;
-    // SAFETY: waitpid on a specific pid with WNOHANG; `status` is a valid out-pointer.
-    let r = unsafe { libc::waitpid(pid, &mut status, libc::WNOHANG) };
-    if r == pid {
-        return true;
-    }
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Err(_) => true,
-        Ok(s) => s
-            .rsplit_once(')')
-            .and_then(|(_, rest)| rest.split_whitespace().next())
-            .is_some_and(|st| st == "Z" || st == "X"),
-    }
-}
-
 /// What the reference run measured, m.
 #[derive(Debug, Clone, Copy, Default)]
 struct Reference {
     tracking_m: Option<f64>,
     steady_m: Option<f64>,
-}
-
-/// Resident memory of `pid` (`VmRSS` in /proc/PID/status), bytes; None when it is gone.
-pub fn rss_bytes(pid: i32) -> Option<u64> {
-    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-    let kb: u64 = s
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))?
-        .split_whitespace()
-        .next()?
-        .parse()
-        .ok()?;
-    Some(kb * 1024)
-}
-
-fn sleep_until(t_ns: u64) {
-    let now = mono_ns();
-    if t_ns > now {
-        std::thread::sleep(Duration::from_nanos(t_ns - now));
-    }
-}
-
-/// A running `supervisor run` child with its stderr read line by line.
-struct RunChild {
-    child: std::process::Child,
-    lines: mpsc::Receiver<String>,
-    seen: Vec<String>,
-}
-
-impl RunChild {
-    fn spawn(exe: &Path, args: &[String]) -> Result<RunChild, CampaignError> {
-        let mut child = Command::new(exe)
-            .args(args)
-            .env("WMR_VERBOSE", "1")
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .map_err(|e| CampaignError::Setup(format!("cannot start {}: {e}", exe.display())))?;
-        let err = child.stderr.take().expect("stderr is piped");
-        let (tx, lines) = mpsc::channel();
-        std::thread::spawn(move || {
-            for l in BufReader::new(err).lines().map_while(Result::ok) {
-                if tx.send(l).is_err() {
-                    break;
-                }
-            }
-        });
-        Ok(RunChild {
-            child,
-            lines,
-            seen: Vec::new(),
-        })
-    }
-
-    /// Waits (≤ 60 s) for a stderr line containing `what`; returns when it was seen.
-    fn wait_for(&mut self, what: &str) -> Option<u64> {
-        let until = mono_ns() + 60_000_000_000;
-        while mono_ns() < until {
-            match self.lines.recv_timeout(Duration::from_millis(100)) {
-                Ok(l) => {
-                    let hit = l.contains(what);
-                    self.seen.push(l);
-                    if hit {
-                        return Some(mono_ns());
-                    }
-                }
-                Err(mpsc::RecvTimeoutError::Timeout) => {
-                    if let Ok(Some(_)) = self.child.try_wait() {
-                        return None;
-                    }
-                }
-                Err(mpsc::RecvTimeoutError::Disconnected) => return None,
-            }
-        }
-        None
-    }
-
-    fn pid_of(&self, process: &str) -> Option<i32> {
-        let key = format!("{process} spawned (pid ");
-        self.seen.iter().find_map(|l| {
-            l.split_once(&key)
-                .and_then(|(_, r)| r.trim_end_matches(')').parse().ok())
-        })
-    }
-
-    /// The run's iceoryx2 prefix, from its "run PREFIX (… clock)" line.
-    fn prefix(&self) -> Option<String> {
-        self.seen.iter().find_map(|l| {
-            l.strip_prefix("supervisor: run ")
-                .and_then(|r| r.split_whitespace().next())
-                .map(str::to_string)
-        })
-    }
-
-    /// Waits for the exit; returns (exit code, stdout, all stderr lines).
-    fn finish(mut self) -> (Option<i32>, String, Vec<String>) {
-        let mut out = String::new();
-        if let Some(mut o) = self.child.stdout.take() {
-            use std::io::Read;
-            let _ = o.read_to_string(&mut out);
-        }
-        let status = self.child.wait().ok();
-        while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(200)) {
-            self.seen.push(l);
-        }
-        (status.and_then(|s| s.code()), out, self.seen)
-    }
 }
 
 /// The name of the load generator the load case will use.
@@ -305,51 +175,6 @@ pub fn load_tool() -> String {
          apt-get install stress-ng)"
             .into()
     }
-}
-
-/// *plant/truth* of a log, in tick order, each with the wheel speeds of its *plant/state* (an
-/// unreadable log gives what could be read).
-fn truths_of(log: &Path) -> Vec<TruthFact> {
-    let Ok(l) = replay::load(log, "faults", |t| {
-        t == topics::PLANT_TRUTH || t == topics::PLANT_STATE
-    }) else {
-        return Vec::new();
-    };
-    let wheels: std::collections::HashMap<u64, [f64; 2]> = l
-        .bus
-        .iter()
-        .filter_map(|(_, m)| match m {
-            BusMessage::PlantState(s) => Some((s.header.state_seq, s.wheel_speed)),
-            _ => None,
-        })
-        .collect();
-    let mut v: Vec<TruthFact> = l
-        .bus
-        .iter()
-        .filter_map(|(_, m)| match m {
-            BusMessage::PlantTruth(t) => Some(TruthFact {
-                tick: t.header.state_seq,
-                publish_mono_ns: t.header.publish_mono_ns,
-                safe: t.safe_state != 0,
-                age_ticks: t.torque_age_ticks,
-                applied: t.applied_torque,
-                wheels: wheels.get(&t.header.state_seq).copied(),
-            }),
-            _ => None,
-        })
-        .collect();
-    v.sort_by_key(|t| t.tick);
-    v
-}
-
-fn shm_files_with(prefix: &str) -> usize {
-    std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.filter_map(Result::ok)
-                .filter(|e| e.file_name().to_string_lossy().starts_with(prefix))
-                .count()
-        })
-        .unwrap_or(0)
 }
 
 impl CampaignOptions {
@@ -387,155 +212,21 @@ impl CampaignOptions {
         let log = self.out_dir.join(format!("{}.mcap", case.name));
         let duration_s = case.duration_s.unwrap_or(self.cfg.duration_s());
         let mut run = RunChild::spawn(&self.supervisor, &self.run_args(&log, duration_s, &[]))?;
-        let mut injections = Vec::new();
-        let mut sup_kill = None;
-        let mut rss = Vec::new();
         let ready = run.wait_for("): plant, inner_loop, outer_loop ready");
-        if let Some(t_ready) = ready {
-            // START is published 20 ms after this line; simulated time 0 is then.
-            let t0 = t_ready + 20_000_000;
-            let at = |s: f64| t0 + (s * 1e9) as u64;
-            let pids = |names: &[&str]| -> Vec<i32> {
-                names.iter().filter_map(|n| run.pid_of(n)).collect()
-            };
-            match &case.fault {
-                Fault::Clean => {}
-                Fault::Stall { targets, ms, times } => {
-                    let p = pids(targets);
-                    for i in 0..*times {
-                        sleep_until(at(case.at_s + i as f64 * case.every_s));
-                        let start = mono_ns();
-                        for &pid in &p {
-                            signal(pid, libc::SIGSTOP);
-                        }
-                        std::thread::sleep(Duration::from_millis(*ms));
-                        for &pid in &p {
-                            signal(pid, libc::SIGCONT);
-                        }
-                        injections.push((start, mono_ns()));
-                    }
-                }
-                Fault::Kill { target } => {
-                    sleep_until(at(case.at_s));
-                    let start = mono_ns();
-                    for pid in pids(&[target]) {
-                        signal(pid, libc::SIGKILL);
-                    }
-                    injections.push((start, start));
-                }
-                Fault::Nan { target, times } => {
-                    for i in 0..*times {
-                        sleep_until(at(case.at_s + i as f64 * case.every_s));
-                        let start = mono_ns();
-                        for pid in pids(&[target]) {
-                            signal(pid, libc::SIGUSR1);
-                        }
-                        injections.push((start, start));
-                    }
-                }
-                Fault::Load { ms } | Fault::Memory { ms } => {
-                    let kind = if matches!(case.fault, Fault::Load { .. }) {
-                        crate::load::LoadKind::Cpu
-                    } else {
-                        crate::load::LoadKind::Vm
-                    };
-                    sleep_until(at(case.at_s));
-                    let start = mono_ns();
-                    let (l, _) = crate::load::Load::start(kind, ms.div_ceil(1000));
-                    sleep_until(start + ms * 1_000_000);
-                    drop(l);
-                    injections.push((start, mono_ns()));
-                }
-                Fault::Noise { stalls, .. } => {
-                    let sup = run.child.id() as i32;
-                    for st in stalls {
-                        sleep_until(at(st.at_s));
-                        let pid = match st.target {
-                            "supervisor" => Some(sup),
-                            t => run.pid_of(t),
-                        };
-                        let start = mono_ns();
-                        if let Some(pid) = pid {
-                            signal(pid, libc::SIGSTOP);
-                            std::thread::sleep(Duration::from_millis(st.ms));
-                            signal(pid, libc::SIGCONT);
-                        }
-                        injections.push((start, mono_ns()));
-                    }
-                }
-                Fault::Soak => {
-                    let mut pids: Vec<(String, i32)> = plan::LOOPS
-                        .iter()
-                        .filter_map(|n| run.pid_of(n).map(|p| (n.to_string(), p)))
-                        .collect();
-                    pids.push(("supervisor".into(), run.child.id() as i32));
-                    // After the first seconds (allocations of the start), and near the end.
-                    sleep_until(at(10.0_f64.min(duration_s / 4.0)));
-                    let first: Vec<Option<u64>> = pids.iter().map(|p| rss_bytes(p.1)).collect();
-                    sleep_until(at(duration_s - 2.0));
-                    for ((name, pid), a) in pids.iter().zip(first) {
-                        if let (Some(a), Some(b)) = (a, rss_bytes(*pid)) {
-                            rss.push(RssGrowth {
-                                process: name.clone(),
-                                start_bytes: a,
-                                end_bytes: b,
-                            });
-                        }
-                    }
-                }
-                Fault::KillSupervisor => {
-                    sleep_until(at(case.at_s));
-                    let loops = pids(&plan::LOOPS);
-                    let prefix = run.prefix();
-                    let start = mono_ns();
-                    signal(run.child.id() as i32, libc::SIGKILL);
-                    injections.push((start, start));
-                    let _ = run.child.wait();
-                    let until = start + 2_000_000_000;
-                    let mut gone_at = None;
-                    while mono_ns() < until {
-                        if loops.iter().all(|&p| gone(p)) {
-                            gone_at = Some(mono_ns());
-                            break;
-                        }
-                        std::thread::sleep(Duration::from_micros(200));
-                    }
-                    let mut k = SupervisorKillFacts {
-                        children_gone_ms: gone_at.map(|g| (g - start) as f64 / 1e6),
-                        ..SupervisorKillFacts::default()
-                    };
-                    let recovered = self.out_dir.join(format!("{}.recovered.mcap", case.name));
-                    match replay::recover::recover(&log, &recovered) {
-                        Ok(r) => k.recovered_messages = Some(r.messages),
-                        Err(e) => k.recover_error = Some(e.to_string()),
-                    }
-                    // The next run must start without manual clean-up.
-                    let next_log = self.out_dir.join(format!("{}.next.mcap", case.name));
-                    let next = RunChild::spawn(
-                        &self.supervisor,
-                        &self.run_args(&next_log, 1.0, &["--clock", "lockstep"]),
-                    )?;
-                    let (code, _, lines) = next.finish();
-                    k.next_run_exit = code;
-                    if let Some(p) = &prefix {
-                        k.next_run_cleaned = lines
-                            .iter()
-                            .any(|l| l.contains(&format!("stale files of dead run {p}")));
-                        k.leftover_files = shm_files_with(p);
-                    }
-                    sup_kill = Some(k);
-                }
-            }
-        }
+        let Injected {
+            injections,
+            sup_kill,
+            rss,
+        } = match ready {
+            Some(t_ready) => self.inject(case, &mut run, t_ready, duration_s, &log)?,
+            None => Injected::default(),
+        };
         let (exit_code, stdout, lines) = run.finish();
         let _ = std::fs::write(
             self.out_dir.join(format!("{}.stderr.txt", case.name)),
             lines.join("\n"),
         );
-        let summary: Option<serde_json::Value> = stdout
-            .lines()
-            .rev()
-            .find_map(|l| serde_json::from_str(l).ok());
+        let summary = observe::summary_of(&stdout);
         if let Some(s) = &summary {
             let _ = std::fs::write(
                 self.out_dir.join(format!("{}.json", case.name)),
@@ -549,17 +240,12 @@ impl CampaignOptions {
             summary,
             injections,
             truths: if ready.is_some() {
-                truths_of(&log)
+                observe::truths_of(&log)
             } else {
                 Vec::new()
             },
             supervisor_kill: sup_kill.clone(),
-            lost_records: replay::info::info(&log).ok().map(|i| {
-                i.metadata
-                    .get(runlog::record::META_DROPS)
-                    .map(|d| d.values().filter_map(|v| v.parse::<u64>().ok()).sum())
-                    .unwrap_or(0)
-            }),
+            lost_records: observe::lost_records(&log),
             rss: rss.clone(),
         };
         let stalls = host_stalls(
@@ -662,124 +348,6 @@ impl CampaignOptions {
             passed,
             cases: results,
         })
-    }
-}
-
-impl Campaign {
-    /// The readable table.
-    pub fn table(&self) -> String {
-        use std::fmt::Write as _;
-        let mut s = String::new();
-        let _ = writeln!(
-            s,
-            "fault campaign: {} / law {} / velocity {}, {}, {} s per run, load by {}",
-            self.scenario,
-            self.law,
-            self.controller,
-            match self.torque_limit_nm {
-                Some(t) => format!("torque limit {t} N·m"),
-                None => "no torque limit".into(),
-            },
-            self.duration_s,
-            self.load_tool
-        );
-        let _ = writeln!(
-            s,
-            "{:<28}{:>8}  {:>12}  {:>11}  {:<34}{:>12}  result",
-            "fault", "when s", "detected ms", "safe after", "outcome", "tracking Δ mm"
-        );
-        for r in &self.cases {
-            let v = &r.verdict;
-            let when = if r.case.fault == Fault::Clean {
-                "—".to_string()
-            } else {
-                format!("{:.1}", r.case.at_s)
-            };
-            let det = v
-                .detected_ms
-                .map(|d| format!("{d:.1}"))
-                .unwrap_or_else(|| "—".into());
-            let safe = v
-                .safe_after_ticks
-                .map(|n| format!("{n} ticks"))
-                .unwrap_or_else(|| "—".into());
-            let judged = matches!(r.case.fault, Fault::Stall { .. } | Fault::Nan { .. });
-            let host = matches!(
-                r.case.fault,
-                Fault::Load { .. } | Fault::Memory { .. } | Fault::Noise { .. } | Fault::Soak
-            );
-            let steady = match (
-                r.case.fault == Fault::Clean,
-                v.tracking_mean_m,
-                v.tracking_delta_m,
-            ) {
-                (true, Some(m), _) => format!(
-                    "{:.2} (ref; steady {:.2})",
-                    m * 1000.0,
-                    v.steady_mean_m.unwrap_or(f64::NAN) * 1000.0
-                ),
-                (false, _, _) if host => {
-                    format!("steady {:.2}", v.steady_mean_m.unwrap_or(f64::NAN) * 1000.0)
-                }
-                (false, _, Some(d)) if judged => format!("{:+.2}", d * 1000.0),
-                _ => "—".into(),
-            };
-            let mut outcome = v.outcome.clone();
-            if outcome.chars().count() > 33 {
-                outcome = outcome.chars().take(32).collect::<String>() + "…";
-            }
-            let _ = writeln!(
-                s,
-                "{:<28}{:>8}  {:>12}  {:>11}  {:<34}{:>12}  {}",
-                r.label,
-                when,
-                det,
-                safe,
-                outcome,
-                steady,
-                if v.pass { "pass" } else { "FAIL" }
-            );
-            for m in &r.rss {
-                let _ = writeln!(
-                    s,
-                    "    - {}: {:.1} MB → {:.1} MB resident ({:+.2} MB)",
-                    m.process,
-                    m.start_bytes as f64 / 1048576.0,
-                    m.end_bytes as f64 / 1048576.0,
-                    (m.end_bytes as f64 - m.start_bytes as f64) / 1048576.0
-                );
-            }
-            for why in &v.reasons {
-                let _ = writeln!(s, "    - {why}");
-            }
-            if let Some(f) = &r.first_attempt {
-                let _ = writeln!(
-                    s,
-                    "    - run twice: the host stalled in the first attempt ({}; no fault injected then){}",
-                    r.host_stall_text(&f.host_stalls),
-                    f.verdict
-                        .reasons
-                        .first()
-                        .map(|w| format!(", which failed: {w}"))
-                        .unwrap_or_default()
-                );
-            }
-            if !r.host_stalls.is_empty() {
-                let _ = writeln!(
-                    s,
-                    "    - the host stalled: {}",
-                    r.host_stall_text(&r.host_stalls)
-                );
-            }
-        }
-        let _ = writeln!(
-            s,
-            "{} of {} cases passed{}",
-            self.passed,
-            self.cases.len(),
-            if self.failed > 0 { "" } else { "." }
-        );
-        s
     }
 }
 
