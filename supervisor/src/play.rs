@@ -422,20 +422,7 @@ pub fn play(
     let (t0, t1) = (first.log_ns, last.log_ns);
     let span_s = t1.saturating_sub(t0) as f64 * 1e-9;
     let playhead = Arc::new(Mutex::new(Playhead::new(t0, t1, o.rate, mono_now_ns())));
-    let server = match o.live {
-        Some(addr) => {
-            let name = format!("wmr-dob supervisor replay play ({})", input.display());
-            let control = Playback {
-                listener: Arc::new(AppControl {
-                    playhead: playhead.clone(),
-                }),
-                start_ns: t0,
-                end_ns: t1,
-            };
-            Some(LiveServer::start(addr, &name, &w.specs, Some(control))?)
-        }
-        None => None,
-    };
+    let server = start_server(input, o, &w, &playhead, t0, t1)?;
     let ns = namespace(&o.namespace);
     // One player per namespace; what a dead player left goes, a live subscriber's stays.
     let _lock = NamespaceLock::acquire(&o.namespace)?;
@@ -453,99 +440,7 @@ pub fn play(
     if let Some(s) = &server {
         announce(s.addr());
     }
-    let result = (|| {
-        let node = ns.node("replay_play").map_err(ipc_err)?;
-        let mut pubs = Pubs::default();
-        let mut played = Played {
-            span_s,
-            prefix: ns.prefix.clone(),
-            root: ns.root.clone(),
-            live: server.as_ref().map(|s| s.addr()),
-            ..Default::default()
-        };
-        let n = w.entries.len();
-        let pb = if std::io::stderr().is_terminal() {
-            let pb = indicatif::ProgressBar::new(n as u64);
-            if let Ok(s) = indicatif::ProgressStyle::with_template(
-                "play [{bar:40}] {pos}/{len} messages ({elapsed})",
-            ) {
-                pb.set_style(s.progress_chars("=> "));
-            }
-            pb
-        } else {
-            indicatif::ProgressBar::hidden()
-        };
-        let mut i = 0usize;
-        let mut time_sent_wall = 0u64;
-        loop {
-            if STOP.load(Ordering::Relaxed) {
-                played.interrupted = true;
-                break;
-            }
-            let wall = mono_now_ns();
-            let (seek, wait, status) = {
-                let mut p = lock(&playhead);
-                let seek = p.take_seek();
-                let wait = w.entries.get(i).and_then(|e| p.wait_ns(e.log_ns, wall));
-                (seek, wait, p.status())
-            };
-            if let Some(t) = seek {
-                i = w.entries.partition_point(|e| e.log_ns < t);
-                if let Some(s) = &server {
-                    s.broadcast_time(t);
-                }
-                continue;
-            }
-            if i == n {
-                if status == Status::Ended {
-                    std::thread::sleep(POLL);
-                    continue;
-                }
-                played.passes += 1;
-                pb.set_position(n as u64);
-                let mut p = lock(&playhead);
-                if o.looped {
-                    p.restart(wall);
-                } else if server.is_some() {
-                    p.end(wall);
-                } else {
-                    break;
-                }
-                if let Some(s) = &server {
-                    s.broadcast_playback_state(playback_state(&p, wall, o.looped, None));
-                }
-                continue;
-            }
-            match wait {
-                None => std::thread::sleep(POLL),
-                Some(ns) if ns > 200_000 => {
-                    std::thread::sleep(Duration::from_nanos(ns).min(POLL));
-                }
-                Some(_) => {
-                    let e = &w.entries[i];
-                    if let Some(m) = &e.bus {
-                        pubs.send(&node, m)?;
-                    }
-                    if let (Some(s), Some((ch, at, len))) = (&server, e.live) {
-                        if wall.saturating_sub(time_sent_wall) >= TIME_BROADCAST_NS {
-                            s.broadcast_time(e.log_ns);
-                            time_sent_wall = wall;
-                        }
-                        s.log(ch, e.log_ns, &w.payload[at..at + len]);
-                    }
-                    played.messages += 1;
-                    i += 1;
-                    if i.is_multiple_of(256) {
-                        pb.set_position(i as u64);
-                    }
-                }
-            }
-        }
-        pb.finish_and_clear();
-        drop(pubs);
-        drop(node);
-        Ok(played)
-    })();
+    let result = play_window(&w, o, &playhead, server.as_ref(), &ns, span_s);
     if let Some(s) = server {
         s.stop();
     }
@@ -559,4 +454,138 @@ pub fn play(
         cleanup(&ns);
     }
     result
+}
+
+/// With `--live`, the Foxglove server of the window's channels, its playback control on
+/// `playhead` over `t0`..`t1`.
+fn start_server(
+    input: &Path,
+    o: &PlayOptions,
+    w: &Window,
+    playhead: &Arc<Mutex<Playhead>>,
+    t0: u64,
+    t1: u64,
+) -> Result<Option<LiveServer>, ReplayError> {
+    Ok(match o.live {
+        Some(addr) => {
+            let name = format!("wmr-dob supervisor replay play ({})", input.display());
+            let control = Playback {
+                listener: Arc::new(AppControl {
+                    playhead: playhead.clone(),
+                }),
+                start_ns: t0,
+                end_ns: t1,
+            };
+            Some(LiveServer::start(addr, &name, &w.specs, Some(control))?)
+        }
+        None => None,
+    })
+}
+
+/// The progress bar of `n` messages on stderr when it is a terminal, else hidden.
+fn progress_bar(n: usize) -> indicatif::ProgressBar {
+    if std::io::stderr().is_terminal() {
+        let pb = indicatif::ProgressBar::new(n as u64);
+        if let Ok(s) = indicatif::ProgressStyle::with_template(
+            "play [{bar:40}] {pos}/{len} messages ({elapsed})",
+        ) {
+            pb.set_style(s.progress_chars("=> "));
+        }
+        pb
+    } else {
+        indicatif::ProgressBar::hidden()
+    }
+}
+
+/// Plays the window `w` on the namespace `ns` (a node of its own) until its end, or for
+/// ever with `--loop` or `--live`, or until SIGINT / SIGTERM.
+fn play_window(
+    w: &Window,
+    o: &PlayOptions,
+    playhead: &Mutex<Playhead>,
+    server: Option<&LiveServer>,
+    ns: &Namespace,
+    span_s: f64,
+) -> Result<Played, ReplayError> {
+    let node = ns.node("replay_play").map_err(ipc_err)?;
+    let mut pubs = Pubs::default();
+    let mut played = Played {
+        span_s,
+        prefix: ns.prefix.clone(),
+        root: ns.root.clone(),
+        live: server.map(|s| s.addr()),
+        ..Default::default()
+    };
+    let n = w.entries.len();
+    let pb = progress_bar(n);
+    let mut i = 0usize;
+    let mut time_sent_wall = 0u64;
+    loop {
+        if STOP.load(Ordering::Relaxed) {
+            played.interrupted = true;
+            break;
+        }
+        let wall = mono_now_ns();
+        let (seek, wait, status) = {
+            let mut p = lock(playhead);
+            let seek = p.take_seek();
+            let wait = w.entries.get(i).and_then(|e| p.wait_ns(e.log_ns, wall));
+            (seek, wait, p.status())
+        };
+        if let Some(t) = seek {
+            i = w.entries.partition_point(|e| e.log_ns < t);
+            if let Some(s) = server {
+                s.broadcast_time(t);
+            }
+            continue;
+        }
+        if i == n {
+            if status == Status::Ended {
+                std::thread::sleep(POLL);
+                continue;
+            }
+            played.passes += 1;
+            pb.set_position(n as u64);
+            let mut p = lock(playhead);
+            if o.looped {
+                p.restart(wall);
+            } else if server.is_some() {
+                p.end(wall);
+            } else {
+                break;
+            }
+            if let Some(s) = server {
+                s.broadcast_playback_state(playback_state(&p, wall, o.looped, None));
+            }
+            continue;
+        }
+        match wait {
+            None => std::thread::sleep(POLL),
+            Some(ns) if ns > 200_000 => {
+                std::thread::sleep(Duration::from_nanos(ns).min(POLL));
+            }
+            Some(_) => {
+                let e = &w.entries[i];
+                if let Some(m) = &e.bus {
+                    pubs.send(&node, m)?;
+                }
+                if let (Some(s), Some((ch, at, len))) = (server, e.live) {
+                    if wall.saturating_sub(time_sent_wall) >= TIME_BROADCAST_NS {
+                        s.broadcast_time(e.log_ns);
+                        time_sent_wall = wall;
+                    }
+                    s.log(ch, e.log_ns, &w.payload[at..at + len]);
+                }
+                played.messages += 1;
+                i += 1;
+                if i.is_multiple_of(256) {
+                    pb.set_position(i as u64);
+                }
+            }
+        }
+    }
+    pb.finish_and_clear();
+    drop(pubs);
+    drop(node);
+    Ok(played)
 }
