@@ -19,6 +19,7 @@
 pub mod gate;
 pub mod impulse;
 pub mod law;
+pub mod task;
 pub mod velocity;
 
 pub use law::VelocityController;

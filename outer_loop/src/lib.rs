@@ -37,6 +37,7 @@ mod paper;
 pub mod pid;
 pub mod plan;
 pub mod slip;
+pub mod task;
 
 pub use law::PositionLaw;
 pub mod trajectory;

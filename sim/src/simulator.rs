@@ -25,12 +25,14 @@
 //! jitter: it is the real stack's schedule on an ideal machine, deterministic, milliseconds a
 //! run. Without stalls nothing of this is used and the run is the lockstep one, bit for bit.
 
-use inner_loop::gate::{InnerDecision, InnerGate, RefSample};
+use inner_loop::gate::{InnerGate, RefSample};
+use inner_loop::task::{VelocityTask, VelocityTick};
 use inner_loop::{VelocityController, VelocityOutput};
 use msgs::config::{ClockMode, Config};
 use msgs::schedule::Schedule;
-use outer_loop::gate::{OuterDecision, OuterGate};
+use outer_loop::gate::OuterGate;
 use outer_loop::plan::PlanFollower;
+use outer_loop::task::{PositionTask, PositionTick};
 use outer_loop::{Measured, PositionLaw, PositionOutput, Trajectory};
 use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, Slip, State};
@@ -186,11 +188,10 @@ pub struct Simulator {
     cfg: Config,
     schedule: Schedule,
     model: Model,
-    trajectory: Trajectory,
-    outer: Box<dyn PositionLaw>,
-    inner: VelocityController,
-    outer_gate: OuterGate,
-    inner_gate: InnerGate,
+    /// The position loop (gate, reference, law), as the process steps it.
+    outer: PositionTask,
+    /// The velocity loop (gate, law), as the process steps it.
+    inner: VelocityTask,
     watchdog: TorqueWatchdog,
     state: State,
     newest_ref: Option<RefSample>,
@@ -231,16 +232,27 @@ impl Simulator {
         outer: Box<dyn PositionLaw>,
         inner: VelocityController,
     ) -> Simulator {
-        let law = outer;
+        Simulator::assemble(cfg, outer, inner, ClockMode::Lockstep)
+    }
+
+    /// The simulator with the loops' gates in `clock`'s mode (lockstep; realtime when
+    /// emulating stalls).
+    fn assemble(
+        cfg: &Config,
+        outer: Box<dyn PositionLaw>,
+        inner: VelocityController,
+        clock: ClockMode,
+    ) -> Simulator {
         Simulator {
             cfg: cfg.clone(),
             schedule: Schedule::new(&cfg.rates),
             model: Model::from_config(cfg),
-            trajectory: Trajectory::of(cfg),
-            outer: law,
-            inner,
-            outer_gate: OuterGate::from_config(cfg, ClockMode::Lockstep),
-            inner_gate: InnerGate::from_config(cfg, ClockMode::Lockstep),
+            outer: PositionTask::new(
+                OuterGate::from_config(cfg, clock),
+                Trajectory::of(cfg),
+                outer,
+            ),
+            inner: VelocityTask::new(InnerGate::from_config(cfg, clock), inner),
             watchdog: TorqueWatchdog::from_config(cfg),
             state: State::at_rest(cfg.start_pose()),
             newest_ref: None,
@@ -254,8 +266,8 @@ impl Simulator {
         }
     }
 
-    /// The same run, measuring the wall time of every position-law step (`PositionLaw::step`
-    /// alone, with `std::time::Instant`; read by [`Simulator::outer_step_ns`]). For `supervisor
+    /// The same run, measuring the wall time of every position-loop step (the task's
+    /// `PositionTask::offer`: gate, reference sample and law, with `std::time::Instant`; read by [`Simulator::outer_step_ns`]). For `supervisor
     /// suite`'s compute column: the simulated run is the same bit for bit, only slower.
     pub fn timing_outer_steps(mut self) -> Simulator {
         self.outer_step_ns = Some(Vec::with_capacity(self.cfg.ticks().min(1 << 20) as usize));
@@ -280,18 +292,23 @@ impl Simulator {
     /// A simulator that emulates `stalls` of the loop processes (module doc). Without stalls it
     /// is [`Simulator::new`].
     pub fn with_stalls(cfg: &Config, stalls: &[EmulatedStall]) -> Simulator {
-        let mut sim = Simulator::new(cfg);
         if stalls.is_empty() {
-            return sim;
+            return Simulator::new(cfg);
         }
+        let law = outer_loop::law::build(cfg)
+            .unwrap_or_else(|e| panic!("a configuration the loader did not check: {e}"));
+        let mut sim = Simulator::assemble(
+            cfg,
+            law,
+            VelocityController::from_config(cfg),
+            ClockMode::Realtime,
+        );
         let hz = cfg.rates.plant_hz as f64;
         let tick = |s: f64| (s * hz).round().max(0.0) as u64;
         sim.stalls = stalls
             .iter()
             .map(|s| (s.process, tick(s.at_s), tick(s.at_s + s.ms / 1000.0)))
             .collect();
-        sim.outer_gate = OuterGate::from_config(cfg, ClockMode::Realtime);
-        sim.inner_gate = InnerGate::from_config(cfg, ClockMode::Realtime);
         sim
     }
 
@@ -309,33 +326,21 @@ impl Simulator {
         let newest_torque = self.watchdog.newest().map(|n| n.state_seq);
         // Realtime gates step on every new state they are given: the processes' timers call
         // them at their own rate, so the emulation does too.
-        let decision = if emulating
-            && (!self.schedule.is_outer_tick(k) || self.stalled(StalledLoop::OuterLoop, k))
+        if emulating && (!self.schedule.is_outer_tick(k) || self.stalled(StalledLoop::OuterLoop, k))
         {
-            OuterDecision::Skip
-        } else {
-            self.outer_gate.next(k, newest_torque)
-        };
-        let OuterDecision::Step(step) = decision else {
             return None;
-        };
-        if step.restart {
-            self.outer.resume();
         }
         let m = Measured {
             pose: [s.x, s.y, s.theta],
             wheel_speed: [s.w_r, s.w_l],
         };
-        let r = self.trajectory.sample(t);
-        let mut o = match &mut self.outer_step_ns {
-            None => self.outer.step(t, &r, &m, step.dt),
-            Some(ns) => {
-                let start = std::time::Instant::now();
-                let o = self.outer.step(t, &r, &m, step.dt);
-                ns.push(u32::try_from(start.elapsed().as_nanos()).unwrap_or(u32::MAX));
-                o
-            }
+        let start = self.outer_step_ns.is_some().then(std::time::Instant::now);
+        let PositionTick::Stepped(_, mut o) = self.outer.offer(k, t, &m, newest_torque) else {
+            return None;
         };
+        if let (Some(ns), Some(start)) = (&mut self.outer_step_ns, start) {
+            ns.push(u32::try_from(start.elapsed().as_nanos()).unwrap_or(u32::MAX));
+        }
         if let Some(v) = self.plans.as_ref().and_then(|p| p.v_d(t, m.pose)) {
             o.v_d = v;
         }
@@ -354,24 +359,19 @@ impl Simulator {
     /// The velocity loop's part of tick k: its gate's decision on the newest reference, then
     /// the law if it steps, its torque offered to the plant's watchdog.
     fn inner_part(&mut self, k: u64, s: &State) -> Option<VelocityOutput> {
-        let decision = if !self.stalls.is_empty()
+        if !self.stalls.is_empty()
             && (!self.schedule.is_inner_tick(k) || self.stalled(StalledLoop::InnerLoop, k))
         {
-            InnerDecision::Skip
-        } else {
-            self.inner_gate.next(k, self.newest_ref)
-        };
+            return None;
+        }
         // Lockstep: the outer loop steps first at every tick, so the reference an inner tick
         // needs is always there (no Wait).
-        let InnerDecision::Step(step) = decision else {
+        let VelocityTick::Stepped(step, i) = self.inner.offer(k, [s.w_r, s.w_l], self.newest_ref)
+        else {
             return None;
         };
-        if step.restart {
-            self.inner.resume();
-        }
         self.v_d = step.v_d;
         self.v_d_state_seq = step.v_ref_state_seq;
-        let i = self.inner.step([s.w_r, s.w_l], step.v_d, step.dt);
         self.watchdog.offer(TorqueCommand {
             state_seq: k,
             torque: i.tau,
@@ -412,7 +412,7 @@ impl Simulator {
         let applied = self
             .watchdog
             .torque_for(k, [self.state.w_r, self.state.w_l]);
-        let desired = self.trajectory.sample(t).p;
+        let desired = self.outer.path().sample(t).p;
         let rec = TickRecord {
             k,
             t,
@@ -439,7 +439,7 @@ impl Simulator {
                 t: t_next,
             });
         }
-        let d = self.trajectory.sample(t_next).p;
+        let d = self.outer.path().sample(t_next).p;
         let error_m = (d[0] - next.x).hypot(d[1] - next.y);
         let bound_m = self.cfg.metrics.divergence_bound_m;
         if error_m > bound_m {
@@ -482,6 +482,8 @@ pub fn simulate_with_stalls(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use inner_loop::gate::InnerDecision;
+    use outer_loop::gate::OuterDecision;
 
     fn cfg(duration_s: f64) -> Config {
         let mut c = Config::default();

@@ -5,7 +5,8 @@
 //! publishes `outer/velocity_ref` (answering state k) and `outer/status`.
 //!
 //! Whether it steps, holds (cascade anti-windup while the velocity loop is silent) or restarts,
-//! and the Δt of the step, are decided by the pure [`outer_loop::gate::OuterGate`] (rules
+//! and the Δt of the step, are decided by the pure task [`outer_loop::task::PositionTask`]
+//! (its gate [`outer_loop::gate::OuterGate`]; rules
 //! documented and tested there); the shell only feeds it the newest state and the newest torque
 //! it has seen, and publishes.
 //!
@@ -32,9 +33,10 @@ use msgs::messages::{
 };
 use msgs::schedule::Schedule;
 use msgs::topics;
-use outer_loop::gate::{OuterDecision, OuterGate};
+use outer_loop::gate::OuterGate;
 use outer_loop::law::LawEntry;
-use outer_loop::{Measured, PositionLaw, Trajectory};
+use outer_loop::task::{PositionTask, PositionTick};
+use outer_loop::{Measured, PositionOutput, Trajectory};
 use std::process::ExitCode;
 
 /// Offset of the realtime outer schedule from the plant's, in plant ticks.
@@ -43,55 +45,46 @@ pub const PHASE_PLANT_TICKS: f64 = 0.5;
 struct Outer {
     cfg: Config,
     schedule: Schedule,
-    gate: OuterGate,
-    ctrl: Box<dyn PositionLaw>,
-    /// The reference the law is handed, x_D, ẋ_D, ẍ_D at each sample.
-    path: Trajectory,
+    /// The loop: gate, reference (x_D, ẋ_D, ẍ_D at each sample) and law.
+    task: PositionTask,
     tx_ref: Tx<VelocityRef>,
     tx_status: Tx<OuterStatus>,
     stats: LoopStats,
     cycles: u64,
-    /// Steps skipped because the inner loop was not answering (anti-windup).
-    held: u64,
-    /// Controller restarts after such a gap.
-    restarts: u64,
     /// Steps taken early, on the plant's catch-up notification (realtime).
     catch_up_steps: u64,
 }
 
 impl Outer {
-    /// Asks the gate about state `s` and steps when it says so. Returns true on a step.
+    /// Offers state `s` to the task (`outer_loop::task`: the gate decides, a restart after a
+    /// gap comes first, then the law steps on the reference at the state's time) and publishes
+    /// its output on a step. Returns true on a step.
     fn offer(&mut self, s: &PlantState, newest_torque: Option<u64>) -> anyhow::Result<bool> {
-        match self.gate.next(s.header.state_seq, newest_torque) {
-            OuterDecision::Skip => Ok(false),
-            OuterDecision::Hold => {
-                self.held += 1;
-                Ok(false)
-            }
-            OuterDecision::Step(step) => {
-                if step.restart {
-                    self.ctrl.resume();
-                    self.restarts += 1;
-                }
-                self.step(s, step.dt, step.restart)?;
-                Ok(true)
-            }
-        }
-    }
-
-    /// One step on state `s`, `dt` after the previous one; `restarted` records that the
-    /// controller was just rebuilt.
-    fn step(&mut self, s: &PlantState, dt: f64, restarted: bool) -> anyhow::Result<()> {
         let k = s.header.state_seq;
         let t = self.schedule.time_of(k);
-        let t0 = mono_ns();
         let m = Measured {
             pose: [s.x, s.y, s.theta],
             wheel_speed: s.wheel_speed,
         };
-        let r = self.path.sample(t);
-        let o = self.ctrl.step(t, &r, &m, dt);
+        let t0 = mono_ns();
+        let PositionTick::Stepped(step, o) = self.task.offer(k, t, &m, newest_torque) else {
+            return Ok(false);
+        };
         let compute_ns = mono_ns().saturating_sub(t0);
+        self.publish(k, t, &o, compute_ns, step.restart)?;
+        Ok(true)
+    }
+
+    /// Publishes the output `o` of the step on state `k` (time `t`); `restarted` records that
+    /// the law was warm-restarted before it.
+    fn publish(
+        &mut self,
+        k: u64,
+        t: f64,
+        o: &PositionOutput,
+        compute_ns: u64,
+        restarted: bool,
+    ) -> anyhow::Result<()> {
         // Fault injection (`supervisor faults`): one reference with NaN in every field per
         // SIGUSR1.
         let nan = crate::fault::take_nan_request();
@@ -225,16 +218,16 @@ fn run(a: &LoopArgs, started: Started, laws: &[LawEntry]) -> anyhow::Result<Exit
     let budget_ns = cfg.budgets_ns()[2];
     let mut outer = Outer {
         schedule: Schedule::new(&cfg.rates),
-        gate: OuterGate::from_config(&cfg, clock),
-        ctrl: outer_loop::law::build_from(laws, &cfg)?,
-        path: Trajectory::of(&cfg),
+        task: PositionTask::new(
+            OuterGate::from_config(&cfg, clock),
+            Trajectory::of(&cfg),
+            outer_loop::law::build_from(laws, &cfg)?,
+        ),
         tx_ref: Tx::new(&node, topics::OUTER_VELOCITY_REF)?,
         tx_status: Tx::new(&node, topics::OUTER_STATUS)?,
         cfg,
         stats: LoopStats::with_budget(budget_ns),
         cycles: 0,
-        held: 0,
-        restarts: 0,
         catch_up_steps: 0,
     };
     let lrt = outer.cfg.realtime.outer;
@@ -258,8 +251,8 @@ fn run(a: &LoopArgs, started: Started, laws: &[LawEntry]) -> anyhow::Result<Exit
     let timing = outer.stats.report(outer.cfg.rates.outer_hz as f64);
     ProcessReport {
         cycles: outer.cycles,
-        safety_events: outer.held,
-        restarts: outer.restarts,
+        safety_events: outer.task.held,
+        restarts: outer.task.restarts,
         catch_up_steps: outer.catch_up_steps,
         ..ProcessReport::new("outer_loop", clock, in_force, timing)
     }

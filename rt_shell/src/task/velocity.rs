@@ -5,7 +5,8 @@
 //! listeners of `plant/state`, `outer/velocity_ref` and `supervisor/control`; only the listeners
 //! that were notified are drained). No polling, no timed sleep.
 //!
-//! Every state received goes through the pure [`inner_loop::gate::InnerGate`], which decides
+//! Every state received goes through the pure task [`inner_loop::task::VelocityTask`], whose
+//! gate ([`inner_loop::gate::InnerGate`]) decides
 //! whether the loop steps, with which reference and Δt, and whether it restarts first (the
 //! rules are documented and tested there); on a step the shell publishes `inner/torque`
 //! (answering state k) then `inner/status` (the reference used, `ref_stale`, `restarted`).
@@ -23,8 +24,9 @@ use crate::process::{self, Go};
 use crate::rt::{self, RtRequest};
 use crate::stats::{LoopStats, ProcessReport};
 use anyhow::Context;
-use inner_loop::gate::{InnerDecision, InnerGate, RefSample};
+use inner_loop::gate::{InnerGate, RefSample};
 use inner_loop::law::VelocityLawEntry;
+use inner_loop::task::{VelocityTask, VelocityTick};
 use inner_loop::VelocityController;
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{
@@ -37,15 +39,12 @@ use std::process::ExitCode;
 struct Inner {
     cfg: Config,
     clock: ClockMode,
-    ctrl: VelocityController,
+    task: VelocityTask,
     tx_torque: Tx<WheelTorque>,
     tx_status: Tx<InnerStatus>,
-    gate: InnerGate,
     newest_ref: Option<VelocityRef>,
     pending: VecDeque<PlantState>,
     stats: LoopStats,
-    stale_steps: u64,
-    restarts: u64,
     cycles: u64,
     seq: u64,
 }
@@ -84,25 +83,20 @@ impl Inner {
                 state_seq: r.header.state_seq,
                 v_ref: r.v_ref,
             });
-            let step = match self.gate.next(k, newest_ref) {
-                InnerDecision::Skip => {
+            // The task's rule (`inner_loop::task`): the gate decides, a restart after a gap
+            // longer than the torque timeout comes first, then the law steps.
+            let t0 = mono_ns();
+            let (step, out) = match self.task.offer(k, s.wheel_speed, newest_ref) {
+                VelocityTick::Skip => {
                     self.pending.pop_front();
                     continue;
                 }
-                InnerDecision::Wait => return Ok(()),
-                InnerDecision::Step(step) => step,
+                VelocityTick::Wait => return Ok(()),
+                VelocityTick::Stepped(step, out) => (step, out),
             };
-            self.pending.pop_front();
-            if step.restart {
-                // The gate's rule: after a gap longer than the torque timeout the observer's
-                // memory no longer describes the plant; restart from the initial state.
-                self.ctrl.resume();
-                self.restarts += 1;
-            }
-            self.stats.woke(woke_ns);
-            let t0 = mono_ns();
-            let out = self.ctrl.step(s.wheel_speed, step.v_d, step.dt);
             let compute_ns = mono_ns().saturating_sub(t0);
+            self.pending.pop_front();
+            self.stats.woke(woke_ns);
             let header = Header {
                 seq: self.seq,
                 state_seq: k,
@@ -135,7 +129,6 @@ impl Inner {
             })?;
             self.seq += 1;
             self.cycles += 1;
-            self.stale_steps += step.stale as u64;
             // The deadline model: lateness = the state's age when the loop ran on it, then the
             // work (law and publications), against the budget (default one inner period).
             let done = mono_ns();
@@ -160,8 +153,10 @@ fn run(a: &LoopArgs, started: Started, laws: &[VelocityLawEntry]) -> anyhow::Res
     crate::fault::install();
     let budget_ns = cfg.budgets_ns()[1];
     let mut inner = Inner {
-        gate: InnerGate::from_config(&cfg, clock),
-        ctrl: VelocityController::with_law(inner_loop::law::build_from(laws, &cfg)?),
+        task: VelocityTask::new(
+            InnerGate::from_config(&cfg, clock),
+            VelocityController::with_law(inner_loop::law::build_from(laws, &cfg)?),
+        ),
         tx_torque: Tx::new(&node, topics::INNER_TORQUE)?,
         tx_status: Tx::new(&node, topics::INNER_STATUS)?,
         cfg,
@@ -169,8 +164,6 @@ fn run(a: &LoopArgs, started: Started, laws: &[VelocityLawEntry]) -> anyhow::Res
         newest_ref: None,
         pending: VecDeque::with_capacity(64),
         stats: LoopStats::with_budget(budget_ns),
-        stale_steps: 0,
-        restarts: 0,
         cycles: 0,
         seq: 0,
     };
@@ -216,8 +209,8 @@ fn run(a: &LoopArgs, started: Started, laws: &[VelocityLawEntry]) -> anyhow::Res
     let timing = inner.stats.report(inner.cfg.rates.inner_hz as f64);
     ProcessReport {
         cycles: inner.cycles,
-        safety_events: inner.stale_steps,
-        restarts: inner.restarts,
+        safety_events: inner.task.stale_steps,
+        restarts: inner.task.restarts,
         ..ProcessReport::new("inner_loop", clock, in_force, timing)
     }
     .with_ports(
