@@ -41,36 +41,71 @@ pub(crate) fn parse(file: &str, text: &str) -> Result<(Vec<Knot>, SplineKind), P
     let Some((header_line, header)) = lines.next() else {
         return Err(PathError::Empty { file: file.into() });
     };
-    // Column index of each known name, and which header field is which.
-    let mut index: [Option<usize>; 7] = [None; 7];
-    let mut unknown = Vec::new();
-    let mut fields_of = Vec::new();
-    for (i, name) in header.split(',').map(str::trim).enumerate() {
-        match COLUMNS.iter().position(|c| *c == name) {
-            Some(c) if index[c].is_some() => {
-                return Err(PathError::DuplicateColumn {
-                    file: file.into(),
-                    line: header_line,
-                    column: name.into(),
-                })
-            }
-            Some(c) => {
-                index[c] = Some(i);
-                fields_of.push(c);
-            }
-            None => {
-                unknown.push(name.to_string());
-                fields_of.push(usize::MAX);
-            }
-        }
-    }
-    if !unknown.is_empty() {
-        return Err(PathError::UnknownColumn {
+    let header = Header::parse(file, header_line, header)?;
+    let (has_v, has_a) = (header.index[3].is_some(), header.index[5].is_some());
+    let rows = rows(file, &header, lines)?;
+    if rows.len() < 4 {
+        return Err(PathError::TooFewSamples {
             file: file.into(),
-            line: header_line,
-            columns: unknown,
+            count: rows.len(),
         });
     }
+    Ok(knots(&rows, has_v, has_a))
+}
+
+/// What a file's header names.
+struct Header {
+    /// Column index of each known name ([`COLUMNS`] order).
+    index: [Option<usize>; 7],
+    /// Which known name each header field is.
+    fields_of: Vec<usize>,
+}
+
+impl Header {
+    /// The header line `header` (line `header_line` of `file`): every field a known column,
+    /// none twice, t, x, y present and the optional columns in their pairs.
+    fn parse(file: &str, header_line: usize, header: &str) -> Result<Header, PathError> {
+        // Column index of each known name, and which header field is which.
+        let mut index: [Option<usize>; 7] = [None; 7];
+        let mut unknown = Vec::new();
+        let mut fields_of = Vec::new();
+        for (i, name) in header.split(',').map(str::trim).enumerate() {
+            match COLUMNS.iter().position(|c| *c == name) {
+                Some(c) if index[c].is_some() => {
+                    return Err(PathError::DuplicateColumn {
+                        file: file.into(),
+                        line: header_line,
+                        column: name.into(),
+                    })
+                }
+                Some(c) => {
+                    index[c] = Some(i);
+                    fields_of.push(c);
+                }
+                None => {
+                    unknown.push(name.to_string());
+                    fields_of.push(usize::MAX);
+                }
+            }
+        }
+        if !unknown.is_empty() {
+            return Err(PathError::UnknownColumn {
+                file: file.into(),
+                line: header_line,
+                columns: unknown,
+            });
+        }
+        required_columns(file, header_line, &index)?;
+        Ok(Header { index, fields_of })
+    }
+}
+
+/// t, x, y present; vx, vy and ax, ay each both or neither; ax, ay only with vx, vy.
+fn required_columns(
+    file: &str,
+    header_line: usize,
+    index: &[Option<usize>; 7],
+) -> Result<(), PathError> {
     let missing = |column: &str, hint: &str| PathError::MissingColumn {
         file: file.into(),
         line: header_line,
@@ -104,9 +139,17 @@ pub(crate) fn parse(file: &str, text: &str) -> Result<(Vec<Knot>, SplineKind), P
     if has_a && !has_v {
         return Err(missing("vx", "ax, ay need vx, vy"));
     }
-    let ncols = fields_of.len();
+    Ok(())
+}
 
-    // Rows: [t, x, y, vx, vy, ax, ay] (absent columns 0), t shifted to the first sample's.
+/// The data lines after the header as rows [t, x, y, vx, vy, ax, ay] (absent columns 0), t
+/// shifted to the first sample's and increasing in steps of at most [`MAX_STEP_S`].
+fn rows<'a>(
+    file: &str,
+    header: &Header,
+    lines: impl Iterator<Item = (usize, &'a str)>,
+) -> Result<Vec<[f64; 7]>, PathError> {
+    let ncols = header.fields_of.len();
     let mut rows: Vec<[f64; 7]> = Vec::new();
     let mut first_t = 0.0;
     let mut prev_text = String::new();
@@ -120,26 +163,8 @@ pub(crate) fn parse(file: &str, text: &str) -> Result<(Vec<Knot>, SplineKind), P
                 expected: ncols,
             });
         }
-        let mut row = [0.0; 7];
-        for (&text, &c) in fields.iter().zip(&fields_of) {
-            let column = COLUMNS[c];
-            let x: f64 = text.parse().map_err(|_| PathError::NotANumber {
-                file: file.into(),
-                line,
-                column: column.into(),
-                text: text.into(),
-            })?;
-            if !x.is_finite() {
-                return Err(PathError::NotFinite {
-                    file: file.into(),
-                    line,
-                    column: column.into(),
-                    text: text.into(),
-                });
-            }
-            row[c] = x;
-        }
-        let t_text = fields[index[0].unwrap_or(0)];
+        let mut row = parse_row(file, line, &fields, &header.fields_of)?;
+        let t_text = fields[header.index[0].unwrap_or(0)];
         match rows.last() {
             None => first_t = row[0],
             Some(prev) => {
@@ -169,12 +194,42 @@ pub(crate) fn parse(file: &str, text: &str) -> Result<(Vec<Knot>, SplineKind), P
         prev_text = t_text.to_string();
         rows.push(row);
     }
-    if rows.len() < 4 {
-        return Err(PathError::TooFewSamples {
+    Ok(rows)
+}
+
+/// One data line's fields (line `line`), each a finite number, as a row in [`COLUMNS`] order
+/// (absent columns 0); `fields_of` says which column each field is.
+fn parse_row(
+    file: &str,
+    line: usize,
+    fields: &[&str],
+    fields_of: &[usize],
+) -> Result<[f64; 7], PathError> {
+    let mut row = [0.0; 7];
+    for (&text, &c) in fields.iter().zip(fields_of) {
+        let column = COLUMNS[c];
+        let x: f64 = text.parse().map_err(|_| PathError::NotANumber {
             file: file.into(),
-            count: rows.len(),
-        });
+            line,
+            column: column.into(),
+            text: text.into(),
+        })?;
+        if !x.is_finite() {
+            return Err(PathError::NotFinite {
+                file: file.into(),
+                line,
+                column: column.into(),
+                text: text.into(),
+            });
+        }
+        row[c] = x;
     }
+    Ok(row)
+}
+
+/// The knots of the rows and their interpolation: the derivatives a file does not give from
+/// the not-a-knot cubic spline (see the module doc of the crate).
+fn knots(rows: &[[f64; 7]], has_v: bool, has_a: bool) -> (Vec<Knot>, SplineKind) {
     let t: Vec<f64> = rows.iter().map(|r| r[0]).collect();
     let column = |c: usize| -> Vec<f64> { rows.iter().map(|r| r[c]).collect() };
     let mut knots: Vec<Knot> = rows
@@ -211,7 +266,7 @@ pub(crate) fn parse(file: &str, text: &str) -> Result<(Vec<Knot>, SplineKind), P
         }
         SplineKind::CubicNotAKnot
     };
-    Ok((knots, kind))
+    (knots, kind)
 }
 
 #[cfg(test)]
