@@ -320,9 +320,69 @@ pub fn check(
     };
     let n = ((duration / dt + 1e-9) as usize).min(MAX_STEPS - 1) + 1;
     let time = |k: usize| k as f64 * dt;
-    let d = dynamics;
+    let f = path_figures(path, n, dt, slip);
+    let Torques {
+        peak,
+        peak_t,
+        torque,
+    } = torques(&f, n, dt, dynamics, slip, disturbance);
+    let t_end = time(n - 1);
+    PathReport {
+        duration_s: t_end,
+        dt_s: dt,
+        length_m: f.length,
+        speed_min_mps: f.speed_min,
+        speed_min_t_s: f.speed_min_t,
+        speed_max_mps: f.speed_max,
+        curvature_max_per_m: f.curvature,
+        eta_dot_max_mps: f.eta_max,
+        slip_margin: if f.eta_max > 0.0 {
+            f.speed_min / f.eta_max
+        } else {
+            f64::INFINITY
+        },
+        slip_feasible: f.speed_min >= SLIP_MARGIN * f.eta_max,
+        slip_infeasible_from_s: f.infeasible_from,
+        slip_infeasible_s: f.infeasible_steps as f64 * dt,
+        torque_peak_nm: peak,
+        torque_peak_wheel_t_s: peak_t,
+        torque_peak_t_s: if peak[1] > peak[0] {
+            peak_t[1]
+        } else {
+            peak_t[0]
+        },
+        torque,
+    }
+}
 
-    // Pass 1: the path's figures, the forward speed ϑ and the unwrapped heading θ.
+/// Pass 1 of [`check`]: the path's figures, the forward speed ϑ and the unwrapped heading θ at
+/// every grid point.
+struct PathFigures {
+    /// θ, unwrapped continuously in time, rad.
+    theta: Vec<f64>,
+    /// ϑ = √(max(0, |ẋ_D|² − η̇²)), m/s.
+    forward: Vec<f64>,
+    /// The first instant with |ẋ_D| < |η̇|, s.
+    infeasible_from: Option<f64>,
+    /// Grid points with |ẋ_D| < |η̇|.
+    infeasible_steps: usize,
+    /// min_t |ẋ_D|, m/s.
+    speed_min: f64,
+    /// The first instant of the minimum, s.
+    speed_min_t: f64,
+    /// max_t |ẋ_D|, m/s.
+    speed_max: f64,
+    /// Trapezoidal ∫|ẋ_D| dt, m.
+    length: f64,
+    /// max curvature where |ẋ_D| ≥ 1 mm/s, 1/m.
+    curvature: f64,
+    /// max_t |η̇|, m/s.
+    eta_max: f64,
+}
+
+/// Pass 1 over the `n` grid points `dt` apart.
+fn path_figures(path: &Path, n: usize, dt: f64, slip: &dyn Fn(f64) -> Slip) -> PathFigures {
+    let time = |k: usize| k as f64 * dt;
     let mut theta: Vec<f64> = Vec::with_capacity(n);
     let mut forward = Vec::with_capacity(n);
     let (mut infeasible_from, mut infeasible_steps) = (None, 0usize);
@@ -360,8 +420,42 @@ pub fn check(
         theta.push(th);
         forward.push(vartheta);
     }
+    PathFigures {
+        theta,
+        forward,
+        infeasible_from,
+        infeasible_steps,
+        speed_min,
+        speed_min_t,
+        speed_max,
+        length,
+        curvature,
+        eta_max,
+    }
+}
 
-    // Pass 2: ω = θ̇, the wheel speeds of (1), v̇, and the torque of (2).
+/// Pass 2 of [`check`]: the torque peaks per wheel, when they occur, and the decimated series.
+struct Torques {
+    /// max |τᵢ| per wheel (R, L) outside the first and last [`EDGE_S`], N·m.
+    peak: [f64; 2],
+    /// When each wheel's peak occurs, s.
+    peak_t: [f64; 2],
+    /// τ(t), decimated.
+    torque: Vec<TorqueSample>,
+}
+
+/// Pass 2 over the `n` grid points `dt` apart: ω = θ̇, the wheel speeds of (1), v̇, and the
+/// torque of (2).
+fn torques(
+    f: &PathFigures,
+    n: usize,
+    dt: f64,
+    d: &Dynamics,
+    slip: &dyn Fn(f64) -> Slip,
+    disturbance: &dyn Fn(f64) -> [f64; 2],
+) -> Torques {
+    let time = |k: usize| k as f64 * dt;
+    let (theta, forward) = (&f.theta, &f.forward);
     let omega = |k: usize| {
         let at = |j: Option<usize>| j.and_then(|j| theta.get(j)).copied();
         difference(at(k.checked_sub(1)), theta[k], at(Some(k + 1)), dt)
@@ -390,25 +484,7 @@ pub fn check(
             (sl, wheels(k + 1, &sl))
         });
         let acc = [0, 1].map(|i| difference(prev.map(|p| p[i]), cur[i], next.map(|x| x.1[i]), dt));
-        let (sl, w, v) = (&cur_slip, omega(k), cur);
-        let td = disturbance(time(k));
-        // (2): τ = M v̇ + B v + Q γ̈ + C η̇ + G η̈ + τ_d, with B v = b_coeff·ω·(φ̇L, −φ̇R).
-        let tau = [
-            d.m11 * acc[0]
-                + d.m12 * acc[1]
-                + d.b_coeff * w * v[1]
-                + d.q1 * sl.gamma_ddot[0]
-                + d.q2 * sl.gamma_ddot[1]
-                + d.c_coeff * w * sl.eta_dot
-                + d.g_coeff * sl.eta_ddot
-                + td[0],
-            d.m12 * acc[0] + d.m11 * acc[1] - d.b_coeff * w * v[0]
-                + d.q2 * sl.gamma_ddot[0]
-                + d.q1 * sl.gamma_ddot[1]
-                + d.c_coeff * w * sl.eta_dot
-                - d.g_coeff * sl.eta_ddot
-                + td[1],
-        ];
+        let tau = torque_of(d, acc, omega(k), cur, &cur_slip, disturbance(time(k)));
         if whole_run || inside(time(k)) {
             for i in 0..2 {
                 // A NaN torque becomes the peak and stays (the verdict then fails).
@@ -429,33 +505,39 @@ pub fn check(
             (cur_slip, cur) = (sl, v);
         }
     }
-
-    PathReport {
-        duration_s: t_end,
-        dt_s: dt,
-        length_m: length,
-        speed_min_mps: speed_min,
-        speed_min_t_s: speed_min_t,
-        speed_max_mps: speed_max,
-        curvature_max_per_m: curvature,
-        eta_dot_max_mps: eta_max,
-        slip_margin: if eta_max > 0.0 {
-            speed_min / eta_max
-        } else {
-            f64::INFINITY
-        },
-        slip_feasible: speed_min >= SLIP_MARGIN * eta_max,
-        slip_infeasible_from_s: infeasible_from,
-        slip_infeasible_s: infeasible_steps as f64 * dt,
-        torque_peak_nm: peak,
-        torque_peak_wheel_t_s: peak_t,
-        torque_peak_t_s: if peak[1] > peak[0] {
-            peak_t[1]
-        } else {
-            peak_t[0]
-        },
+    Torques {
+        peak,
+        peak_t,
         torque,
     }
+}
+
+/// (2): τ = M v̇ + B v + Q γ̈ + C η̇ + G η̈ + τ_d, with B v = b_coeff·ω·(φ̇L, −φ̇R), for the
+/// wheel accelerations `acc`, yaw rate `w`, wheel speeds `v`, slip `sl` and disturbance `td`.
+fn torque_of(
+    d: &Dynamics,
+    acc: [f64; 2],
+    w: f64,
+    v: [f64; 2],
+    sl: &Slip,
+    td: [f64; 2],
+) -> [f64; 2] {
+    [
+        d.m11 * acc[0]
+            + d.m12 * acc[1]
+            + d.b_coeff * w * v[1]
+            + d.q1 * sl.gamma_ddot[0]
+            + d.q2 * sl.gamma_ddot[1]
+            + d.c_coeff * w * sl.eta_dot
+            + d.g_coeff * sl.eta_ddot
+            + td[0],
+        d.m12 * acc[0] + d.m11 * acc[1] - d.b_coeff * w * v[0]
+            + d.q2 * sl.gamma_ddot[0]
+            + d.q1 * sl.gamma_ddot[1]
+            + d.c_coeff * w * sl.eta_dot
+            - d.g_coeff * sl.eta_ddot
+            + td[1],
+    ]
 }
 
 #[cfg(test)]
