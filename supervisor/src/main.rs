@@ -83,6 +83,33 @@ pub struct ConfigArgs {
 }
 
 impl ConfigArgs {
+    /// The options that choose the configuration (`--config`, `--scenario`, `--path`,
+    /// `--controller`, `--set`), as arguments for a child `supervisor run`; `--duration` is
+    /// left to the caller, which sets each run's length.
+    pub fn pass_through(&self) -> Vec<String> {
+        let mut a = Vec::new();
+        let mut push = |flag: &str, v: String| {
+            a.push(flag.to_string());
+            a.push(v);
+        };
+        if let Some(f) = &self.config {
+            push("--config", f.display().to_string());
+        }
+        if let Some(s) = &self.scenario {
+            push("--scenario", s.clone());
+        }
+        if let Some(p) = &self.path {
+            push("--path", p.clone());
+        }
+        if let Some(k) = &self.controller {
+            push("--controller", k.clone());
+        }
+        for s in &self.sets {
+            push("--set", s.clone());
+        }
+        a
+    }
+
     /// Loads and validates; a bad configuration is a usage failure (exit 2).
     pub fn load(&self) -> Result<msgs::Config, Failure> {
         let mut extra = Vec::new();

@@ -302,7 +302,7 @@ impl Config {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{check_boundaries, check_fixtures, serde_name, Boundary, Fixture};
+    use super::super::testing::{serde_name, Boundary, Fixture};
     use super::super::MAX_TIMEOUT_MS;
     use super::*;
 
@@ -367,16 +367,6 @@ pub(super) mod tests {
             "x.toml: controller.stale_ref_ms: 600001 ms is longer than the maximum, 600000 ms",
         ),
     ];
-
-    #[test]
-    fn rules_draw_each_line_where_they_say() {
-        check_boundaries(BOUNDARIES);
-    }
-
-    #[test]
-    fn fixtures_give_their_one_line_error() {
-        check_fixtures(FIXTURES);
-    }
 
     /// `name()` is the spelling of the config file (serde's), for every variant.
     #[test]

@@ -138,7 +138,7 @@ impl CrabParams {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{check_boundaries, check_fixtures, Boundary, Fixture};
+    use super::super::testing::{Boundary, Fixture};
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
@@ -215,14 +215,4 @@ pub(super) mod tests {
             "x.toml: controller.crab.reverse_angle_rad: must be from π/2 to π, got NaN",
         ),
     ];
-
-    #[test]
-    fn rules_draw_each_line_where_they_say() {
-        check_boundaries(BOUNDARIES);
-    }
-
-    #[test]
-    fn fixtures_give_their_one_line_error() {
-        check_fixtures(FIXTURES);
-    }
 }

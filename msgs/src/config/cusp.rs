@@ -139,7 +139,7 @@ impl CuspParams {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{check_boundaries, check_fixtures, Boundary, Fixture};
+    use super::super::testing::{Boundary, Fixture};
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
         (
@@ -178,14 +178,4 @@ pub(super) mod tests {
             "x.toml: controller.cusp.iterations: must be at least 1",
         ),
     ];
-
-    #[test]
-    fn rules_draw_each_line_where_they_say() {
-        check_boundaries(BOUNDARIES);
-    }
-
-    #[test]
-    fn fixtures_give_their_one_line_error() {
-        check_fixtures(FIXTURES);
-    }
 }

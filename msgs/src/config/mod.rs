@@ -319,6 +319,17 @@ mod tests {
         );
     }
 
+    /// Each section's rules draw each line where its boundary cases say (the last value
+    /// accepted passes, the first rejected fails on that key), and each of its TOML fixtures
+    /// gives its one-line error. The cases live beside the rules, in the section's file.
+    #[test]
+    fn every_sections_boundaries_and_fixtures_hold() {
+        for s in testing::SECTIONS {
+            testing::check_boundaries(s.boundaries);
+            testing::check_fixtures(s.fixtures);
+        }
+    }
+
     /// Every rule of `Config::validate` has a fixture that trips it: every range-checked key is
     /// tripped here by `-1` (which every range rejects), and every key a section's file names
     /// outside its ranges and its tests is a key (or the prefix of the keys) of that section's

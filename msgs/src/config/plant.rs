@@ -119,7 +119,7 @@ impl Config {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{check_boundaries, check_fixtures, Boundary, Fixture};
+    use super::super::testing::{Boundary, Fixture};
     use super::super::MAX_TIMEOUT_MS;
     use super::*;
 
@@ -201,16 +201,6 @@ pub(super) mod tests {
             "x.toml: plant.torque_timeout_ms: 600001 ms is longer than the maximum, 600000 ms",
         ),
     ];
-
-    #[test]
-    fn rules_draw_each_line_where_they_say() {
-        check_boundaries(BOUNDARIES);
-    }
-
-    #[test]
-    fn fixtures_give_their_one_line_error() {
-        check_fixtures(FIXTURES);
-    }
 
     #[test]
     fn torque_timeout_defaults_to_2_ms_or_two_inner_periods() {

@@ -77,7 +77,7 @@ impl Rates {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{check_boundaries, check_fixtures, Boundary, Fixture};
+    use super::super::testing::{Boundary, Fixture};
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
@@ -160,16 +160,6 @@ pub(super) mod tests {
             "x.toml: rates.outer_hz: 300 Hz does not divide rates.inner_hz = 400 Hz",
         ),
     ];
-
-    #[test]
-    fn rules_draw_each_line_where_they_say() {
-        check_boundaries(BOUNDARIES);
-    }
-
-    #[test]
-    fn fixtures_give_their_one_line_error() {
-        check_fixtures(FIXTURES);
-    }
 
     #[test]
     fn rate_periods_and_tick_ratios() {

@@ -183,7 +183,7 @@ impl Config {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{check_boundaries, check_fixtures, serde_name, Boundary, Fixture};
+    use super::super::testing::{serde_name, Boundary, Fixture};
     use super::super::MAX_TIMEOUT_MS;
     use super::*;
 
@@ -296,16 +296,6 @@ pub(super) mod tests {
             "x.toml: realtime.outer.budget_us: must be positive",
         ),
     ];
-
-    #[test]
-    fn rules_draw_each_line_where_they_say() {
-        check_boundaries(BOUNDARIES);
-    }
-
-    #[test]
-    fn fixtures_give_their_one_line_error() {
-        check_fixtures(FIXTURES);
-    }
 
     /// The supervisor's budget is not a rule: it has none (its thread is not a loop).
     #[test]

@@ -86,7 +86,7 @@ impl RobotParams {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{check_boundaries, check_fixtures, Boundary, Fixture};
+    use super::super::testing::{Boundary, Fixture};
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
@@ -117,16 +117,6 @@ pub(super) mod tests {
             "x.toml: robot.torque_limit_nm: must be > 0, got 0",
         ),
     ];
-
-    #[test]
-    fn rules_draw_each_line_where_they_say() {
-        check_boundaries(BOUNDARIES);
-    }
-
-    #[test]
-    fn fixtures_give_their_one_line_error() {
-        check_fixtures(FIXTURES);
-    }
 
     /// SPEC §2's uncertainty: masses and inertias × (1 + u), geometry unchanged.
     #[test]

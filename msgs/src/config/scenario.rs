@@ -306,7 +306,7 @@ impl Config {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{check_boundaries, check_fixtures, serde_name, Boundary, Fixture};
+    use super::super::testing::{serde_name, Boundary, Fixture};
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
@@ -376,16 +376,6 @@ pub(super) mod tests {
              clockwise)",
         ),
     ];
-
-    #[test]
-    fn rules_draw_each_line_where_they_say() {
-        check_boundaries(BOUNDARIES);
-    }
-
-    #[test]
-    fn fixtures_give_their_one_line_error() {
-        check_fixtures(FIXTURES);
-    }
 
     /// `name()` is the spelling of the config file (serde's); SPEC §6's start poses and run
     /// lengths.

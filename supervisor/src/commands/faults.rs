@@ -55,28 +55,6 @@ fn parse_step(s: &str) -> Result<f64, String> {
     }
 }
 
-/// The `--config/--scenario/--controller/--set` arguments, to pass on to every run.
-fn pass_through(c: &ConfigArgs) -> Vec<String> {
-    let mut a = Vec::new();
-    if let Some(f) = &c.config {
-        a.push("--config".into());
-        a.push(f.display().to_string());
-    }
-    if let Some(s) = &c.scenario {
-        a.push("--scenario".into());
-        a.push(s.clone());
-    }
-    if let Some(k) = &c.controller {
-        a.push("--controller".into());
-        a.push(k.clone());
-    }
-    for s in &c.sets {
-        a.push("--set".into());
-        a.push(s.clone());
-    }
-    a
-}
-
 /// Runs `supervisor faults`.
 pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
     let mut cfg = a.config.load()?;
@@ -118,7 +96,7 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
     let exe = std::env::current_exe().map_err(|e| Failure::Run(format!("current_exe: {e}")))?;
     let opts = CampaignOptions {
         supervisor: exe,
-        config_args: pass_through(&a.config),
+        config_args: a.config.pass_through(),
         cfg,
         cases,
         out_dir: out_dir.clone(),

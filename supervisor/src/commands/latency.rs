@@ -32,27 +32,6 @@ pub struct LatencyArgs {
     pub json: bool,
 }
 
-fn pass_through(c: &ConfigArgs) -> Vec<String> {
-    let mut a = Vec::new();
-    if let Some(f) = &c.config {
-        a.push("--config".into());
-        a.push(f.display().to_string());
-    }
-    if let Some(s) = &c.scenario {
-        a.push("--scenario".into());
-        a.push(s.clone());
-    }
-    if let Some(k) = &c.controller {
-        a.push("--controller".into());
-        a.push(k.clone());
-    }
-    for s in &c.sets {
-        a.push("--set".into());
-        a.push(s.clone());
-    }
-    a
-}
-
 /// Runs `supervisor latency`.
 pub fn run(a: &LatencyArgs) -> Result<(), Failure> {
     let cfg = a.config.load()?;
@@ -89,7 +68,7 @@ pub fn run(a: &LatencyArgs) -> Result<(), Failure> {
     let exe = std::env::current_exe().map_err(|e| Failure::Run(format!("current_exe: {e}")))?;
     let opts = LatencyOptions {
         supervisor: exe,
-        config_args: pass_through(&a.config),
+        config_args: a.config.pass_through(),
         cfg,
         duration_s,
         loads,
