@@ -25,6 +25,17 @@ pub struct RtRequest {
     pub mlockall: bool,
 }
 
+impl RtRequest {
+    /// The request of a loop's `[realtime.<loop>]` section (`mlockall` from `[realtime]`).
+    pub fn of(l: &msgs::config::LoopRt, mlockall: bool) -> Self {
+        RtRequest {
+            priority: l.priority,
+            cpu: l.cpu,
+            mlockall,
+        }
+    }
+}
+
 /// What was actually in force after [`apply`].
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub struct RtInForce {

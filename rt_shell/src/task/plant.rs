@@ -352,14 +352,9 @@ fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
     )?;
     let rx_control = Rx::new(&node, topics::SUPERVISOR_CONTROL, 8, true)?;
     let mut tx_ready = Tx::new(&node, READY)?;
-    let lrt = cfg.realtime.plant;
     let in_force = rt::apply(
         "plant",
-        RtRequest {
-            priority: lrt.priority,
-            cpu: lrt.cpu,
-            mlockall: cfg.realtime.mlockall,
-        },
+        RtRequest::of(&cfg.realtime.plant, cfg.realtime.mlockall),
     );
     crate::fault::install();
     let budget_ns = cfg.budgets_ns()[0];

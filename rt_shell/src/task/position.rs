@@ -230,14 +230,9 @@ fn run(a: &LoopArgs, started: Started, laws: &[LawEntry]) -> anyhow::Result<Exit
         cycles: 0,
         catch_up_steps: 0,
     };
-    let lrt = outer.cfg.realtime.outer;
     let in_force = rt::apply(
         "outer_loop",
-        RtRequest {
-            priority: lrt.priority,
-            cpu: lrt.cpu,
-            mlockall: outer.cfg.realtime.mlockall,
-        },
+        RtRequest::of(&outer.cfg.realtime.outer, outer.cfg.realtime.mlockall),
     );
     match process::announce_and_wait(&mut tx_ready, &rx_control, process_id::OUTER, &in_force)? {
         Go::Stop => {}

@@ -167,14 +167,9 @@ fn run(a: &LoopArgs, started: Started, laws: &[VelocityLawEntry]) -> anyhow::Res
         cycles: 0,
         seq: 0,
     };
-    let lrt = inner.cfg.realtime.inner;
     let in_force = rt::apply(
         "inner_loop",
-        RtRequest {
-            priority: lrt.priority,
-            cpu: lrt.cpu,
-            mlockall: inner.cfg.realtime.mlockall,
-        },
+        RtRequest::of(&inner.cfg.realtime.inner, inner.cfg.realtime.mlockall),
     );
     let go = process::announce_and_wait(&mut tx_ready, &rx_control, process_id::INNER, &in_force)?;
     if go != Go::Stop {

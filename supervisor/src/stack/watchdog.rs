@@ -81,14 +81,7 @@ impl Watchdog {
         let handle = std::thread::Builder::new()
             .name("watchdog".into())
             .spawn(move || {
-                let in_force = rt::apply(
-                    "supervisor watchdog",
-                    RtRequest {
-                        priority: rt_req.priority,
-                        cpu: rt_req.cpu,
-                        mlockall: false,
-                    },
-                );
+                let in_force = rt::apply("supervisor watchdog", RtRequest::of(&rt_req, false));
                 let ports = ns.node("supervisor_watchdog").and_then(|node| {
                     Tx::<Control>::new(&node, topics::SUPERVISOR_CONTROL).map(|tx| (node, tx))
                 });
