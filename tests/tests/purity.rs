@@ -23,7 +23,10 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for e in std::fs::read_dir(dir).unwrap().flatten() {
         let p = e.path();
         if p.is_dir() {
-            rust_files(&p, out);
+            // A `tests/` directory under src/ holds `#[cfg(test)]` modules (fixtures on disk).
+            if p.file_name().is_some_and(|n| n != "tests") {
+                rust_files(&p, out);
+            }
         } else if p.extension().is_some_and(|x| x == "rs")
             // tests.rs is a `#[cfg(test)]` module, which may read its fixtures from disk.
             && p.file_name().is_some_and(|n| n != "tests.rs")

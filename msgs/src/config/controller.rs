@@ -1,7 +1,7 @@
 //! `[controller]`: which laws run and how; its typed sub-sections are in `dob`, `smc`, `crab`
 //! and `cusp`, every other sub-table is a law's own section (`controller.laws`).
 
-use super::load::Override;
+use super::overrides::Override;
 use super::rates::period_ms;
 use super::{invalid, Config, Range, RangeCheck, Rates, ValidationError};
 use super::{CrabParams, CuspParams, DobGains, SmcGains};

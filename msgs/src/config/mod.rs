@@ -23,6 +23,7 @@ mod cusp;
 mod dob;
 mod load;
 mod metrics;
+mod overrides;
 mod plant;
 mod rates;
 mod realtime;
@@ -38,8 +39,8 @@ pub use controller::{
 pub use crab::CrabParams;
 pub use cusp::CuspParams;
 pub use dob::DobGains;
-pub use load::Override;
 pub use metrics::MetricsConfig;
+pub use overrides::Override;
 pub use plant::{PlantConfig, DEFAULT_TORQUE_TIMEOUT_MS};
 pub use rates::{Rates, MAX_RATE_HZ};
 pub use realtime::{ClockMode, LoopRt, RealtimeConfig};

@@ -1,6 +1,6 @@
 //! `[scenario]`: which reference, for how long, from where; and the run length it gives.
 
-use super::load::{origin_of, Override};
+use super::overrides::{origin_of, Override};
 use super::{invalid, Config, ConfigError, Range, RangeCheck, ValidationError};
 use serde::{Deserialize, Serialize};
 

@@ -2,7 +2,7 @@
 //! the manoeuvre from the track and back (`manoeuvre.rs`) and the manoeuvres fed through the
 //! loops (`followed.rs`).
 
-use super::plan_figure::cusp_plan_figure;
+use super::plan_figure::{cusp_plan_figure, CuspPlans};
 use super::{list_or_none, AIM_CUSP_M};
 use crate::cases::TARGET_TORQUE_NM;
 use crate::format::Figures;
@@ -436,24 +436,6 @@ fn draw_cusp_plans(
         }
     );
     Ok(())
-}
-
-/// What [`cusp_leaving`] finds at one cusp.
-pub(super) struct CuspPlans {
-    /// The cusp's time, s.
-    pub(super) cusp: f64,
-    /// The measured max error within ±[`CUSP_MARGIN_S`] of it, m.
-    pub(super) error: f64,
-    /// Its slow interval, s.
-    pub(super) interval: (f64, f64),
-    /// The circles on M's axis that leave in step, D behind and ahead: (radius, how it goes).
-    pub(super) circles: [Option<(f64, orbit::Leaving)>; 2],
-    /// The plan of least torque within the aim's radius.
-    pub(super) plan: Option<(orbit::Plan, orbit::Leaving)>,
-    /// The manoeuvre from the track and back of least torque within it: (pad, it, how it goes).
-    pub(super) manoeuvre: Option<(f64, manoeuvre::Manoeuvre, manoeuvre::Outcome)>,
-    /// That manoeuvre with its forward speed free at every knot and its heading searched again.
-    pub(super) refined: Option<manoeuvre::Refined>,
 }
 
 /// The widest circle about the moving D that [`cusp_leaving`] tries, m.

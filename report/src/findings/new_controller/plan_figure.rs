@@ -1,13 +1,31 @@
 //! §5.7: the figure of the plans at the heart's cusps beside the run.
 
-use super::leaving::CuspPlans;
 use crate::cases::TARGET_TORQUE_NM;
+use crate::manoeuvre;
 use crate::orbit;
 use crate::run::Outcome;
 use outer_loop::Trajectory;
 use sim::metrics::CUSP_MARGIN_S;
 use sim::plots::{self, Figure, Panel, Series};
 use sim::trace::TraceRow;
+
+/// What `cusp_leaving` finds at one cusp, and what its figure draws.
+pub(super) struct CuspPlans {
+    /// The cusp's time, s.
+    pub(super) cusp: f64,
+    /// The measured max error within ±[`CUSP_MARGIN_S`] of it, m.
+    pub(super) error: f64,
+    /// Its slow interval, s.
+    pub(super) interval: (f64, f64),
+    /// The circles on M's axis that leave in step, D behind and ahead: (radius, how it goes).
+    pub(super) circles: [Option<(f64, orbit::Leaving)>; 2],
+    /// The plan of least torque within the aim's radius.
+    pub(super) plan: Option<(orbit::Plan, orbit::Leaving)>,
+    /// The manoeuvre from the track and back of least torque within it: (pad, it, how it goes).
+    pub(super) manoeuvre: Option<(f64, manoeuvre::Manoeuvre, manoeuvre::Outcome)>,
+    /// That manoeuvre with its forward speed free at every knot and its heading searched again.
+    pub(super) refined: Option<manoeuvre::Refined>,
+}
 
 /// The figure of [`cusp_leaving`](super::leaving::cusp_leaving): per cusp with a plan, one x–y
 /// panel with D over the cusp's ±[`CUSP_MARGIN_S`], M in `o`'s run (re-simulated with its trace), M
