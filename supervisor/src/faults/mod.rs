@@ -199,9 +199,9 @@ impl CampaignOptions {
             brake: plant::watchdog::Brake::from_config(&self.cfg),
             gap_threshold_ms: self.cfg.realtime.gap_event_ms as f64,
             periods_ms: [
-                1000.0 / r.plant_hz as f64,
-                1000.0 / r.inner_hz as f64,
-                1000.0 / r.outer_hz as f64,
+                r.plant_period_ns() as f64 / 1e6,
+                r.inner_period_ns() as f64 / 1e6,
+                r.outer_period_ns() as f64 / 1e6,
             ],
         }
     }

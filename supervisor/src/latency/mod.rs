@@ -328,7 +328,7 @@ fn report_of(j: &serde_json::Value, name: &str) -> Option<ProcessReport> {
 impl LatencyOptions {
     fn interval(&self) -> u64 {
         self.interval_us
-            .unwrap_or(1_000_000 / self.cfg.rates.plant_hz as u64)
+            .unwrap_or(self.cfg.rates.plant_period_ns() / 1000)
     }
 
     fn measure_load(&self, kind: LoadKind) -> LoadResult {
@@ -474,7 +474,7 @@ impl LatencyOptions {
         t.plant_lag_max_ms = j["timing"]["plant_lag_max_ms"]
             .as_f64()
             .unwrap_or(f64::INFINITY);
-        let period_ms = 1000.0 / hz as f64;
+        let period_ms = msgs::schedule::Rates::period_ns(hz) as f64 / 1e6;
         let lag_bound_ms = 10.0 * period_ms + 5.0;
         t.why = if let Some(f) = j["failure"].as_str() {
             Some(f.to_string())
@@ -521,7 +521,7 @@ impl LatencyOptions {
             .iter()
             .find(|t| !t.held && t.attempt == 2 && highest_held_hz.is_none_or(|h| t.hz > h))
             .map(|t| {
-                let period_us = 1e6 / t.hz as f64;
+                let period_us = msgs::schedule::Rates::period_ns(t.hz) as f64 / 1e3;
                 let figs = [
                     ("IPC round trip (end-to-end p99)", t.end_to_end_p99_us),
                     ("plant compute p99", t.plant_compute_p99_us),

@@ -79,7 +79,6 @@ impl Collector {
     /// A collector for a run of `cfg`, writing the trace to `trace` when given.
     pub fn new(cfg: &Config, clock: ClockMode, trace: Option<&Path>) -> Result<Collector, String> {
         let n = cfg.ticks();
-        let period = |hz: u32| 1_000_000_000 / hz as u64;
         let r = &cfg.rates;
         let window = ((WINDOW_S * r.plant_hz as f64) as usize).max(64);
         Ok(Collector {
@@ -105,7 +104,11 @@ impl Collector {
             gaps: (clock == ClockMode::Realtime).then(|| {
                 GapTracker::new(
                     PROCESSES,
-                    [period(r.plant_hz), period(r.inner_hz), period(r.outer_hz)],
+                    [
+                        r.plant_period_ns(),
+                        r.inner_period_ns(),
+                        r.outer_period_ns(),
+                    ],
                     cfg.realtime.gap_event_ms as u64 * 1_000_000,
                 )
             }),

@@ -264,7 +264,7 @@ impl Stack {
         if opts.clock == ClockMode::Realtime {
             self.col.lag = Some(lag::LagMonitor::new(
                 start_ns,
-                1e9 / cfg.rates.plant_hz as f64,
+                cfg.rates.plant_period_ns() as f64,
                 cfg.realtime.max_lag_ms as u64 * 1_000_000,
             ));
         }
