@@ -77,16 +77,42 @@ pub fn write_row(mut w: impl Write, r: &TraceRow) -> io::Result<()> {
 pub struct CsvWriter {
     path: std::path::PathBuf,
     w: io::BufWriter<std::fs::File>,
-    error: Option<String>,
+    error: Option<io::Error>,
+}
+
+/// Why a trace file could not be written; names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum TraceWriteError {
+    /// It could not be created.
+    #[error("cannot create {}: {source}", path.display())]
+    Create {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: io::Error,
+    },
+    /// Writing it failed.
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: io::Error,
+    },
 }
 
 impl CsvWriter {
     /// Creates the file and writes the header; the error names the file.
-    pub fn create(path: &std::path::Path) -> Result<CsvWriter, String> {
-        let f = std::fs::File::create(path)
-            .map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+    pub fn create(path: &std::path::Path) -> Result<CsvWriter, TraceWriteError> {
+        let f = std::fs::File::create(path).map_err(|source| TraceWriteError::Create {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let mut w = io::BufWriter::new(f);
-        writeln!(w, "{HEADER}").map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        writeln!(w, "{HEADER}").map_err(|source| TraceWriteError::Write {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Ok(CsvWriter {
             path: path.to_path_buf(),
             w,
@@ -98,19 +124,21 @@ impl CsvWriter {
     pub fn row(&mut self, r: &TraceRow) {
         if self.error.is_none() {
             if let Err(e) = write_row(&mut self.w, r) {
-                self.error = Some(format!("cannot write {}: {e}", self.path.display()));
+                self.error = Some(e);
             }
         }
     }
 
     /// Flushes; the first error, naming the file.
-    pub fn finish(mut self) -> Result<(), String> {
-        if let Some(e) = self.error.take() {
-            return Err(e);
-        }
-        self.w
-            .flush()
-            .map_err(|e| format!("cannot write {}: {e}", self.path.display()))
+    pub fn finish(mut self) -> Result<(), TraceWriteError> {
+        let result = match self.error.take() {
+            Some(e) => Err(e),
+            None => self.w.flush(),
+        };
+        result.map_err(|source| TraceWriteError::Write {
+            path: self.path,
+            source,
+        })
     }
 }
 

@@ -5,14 +5,25 @@ use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 /// What `--live` alone means: the Foxglove app's default WebSocket address.
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 
+/// A `--live` address that does not parse: what is wrong, and what was given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "--live: {why}: expected HOST:PORT with HOST an IP address or localhost (e.g. \
+     {DEFAULT_ADDR}; port 0 picks a free one), got {given:?}"
+)]
+pub struct AddrError {
+    /// What is wrong.
+    pub why: &'static str,
+    /// The text given.
+    pub given: String,
+}
+
 /// Parses `HOST:PORT`, HOST an IPv4 address, `[IPv6]` or `localhost`; port 0 picks a free one.
 /// The error is one line naming what was given.
-pub fn parse_addr(s: &str) -> Result<SocketAddr, String> {
-    let bad = |why: &str| {
-        format!(
-            "--live: {why}: expected HOST:PORT with HOST an IP address or localhost (e.g. \
-             {DEFAULT_ADDR}; port 0 picks a free one), got {s:?}"
-        )
+pub fn parse_addr(s: &str) -> Result<SocketAddr, AddrError> {
+    let bad = |why: &'static str| AddrError {
+        why,
+        given: s.to_string(),
     };
     let s = s.trim();
     if let Ok(a) = s.parse::<SocketAddr>() {
@@ -60,7 +71,7 @@ mod tests {
             ("robot.local:8765", "not an IP address"),
             ("", "no port"),
         ] {
-            let e = parse_addr(s).unwrap_err();
+            let e = parse_addr(s).unwrap_err().to_string();
             assert!(e.contains(why), "{s:?}: {e}");
             assert!(e.starts_with("--live: ") && !e.contains('\n'), "{e}");
         }

@@ -25,7 +25,7 @@
 
 pub mod addr;
 
-pub use addr::{parse_addr, DEFAULT_ADDR};
+pub use addr::{parse_addr, AddrError, DEFAULT_ADDR};
 
 use crossbeam::channel::{self, Receiver, RecvTimeoutError, Sender, TrySendError};
 use foxglove::websocket::{Capability, PlaybackState, ServerListener};

@@ -53,7 +53,7 @@ pub fn print_json_or_table(
 pub fn live_addr(arg: Option<&str>) -> Result<Option<std::net::SocketAddr>, Failure> {
     arg.map(runlog::live::parse_addr)
         .transpose()
-        .map_err(Failure::Usage)
+        .map_err(|e| Failure::Usage(e.to_string()))
 }
 
 /// A recorder that did not start: an address the live server cannot listen on is a usage

@@ -59,7 +59,7 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     // not grow with its length.
     let mut metrics = Accumulator::new(sim::metrics::Context::of(&cfg), cfg.metrics, cfg.ticks());
     let mut trace = match &a.trace {
-        Some(p) => Some(trace::CsvWriter::create(p).map_err(Failure::Run)?),
+        Some(p) => Some(trace::CsvWriter::create(p).map_err(|e| Failure::Run(e.to_string()))?),
         None => None,
     };
     let stalls: Vec<_> = a.stall.iter().flatten().copied().collect();
@@ -104,7 +104,7 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
         }
     }
     if let Some(t) = trace {
-        t.finish().map_err(Failure::Run)?;
+        t.finish().map_err(|e| Failure::Run(e.to_string()))?;
     }
     let ticks = result.map_err(|e| {
         Failure::Run(format!(

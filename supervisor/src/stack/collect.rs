@@ -77,7 +77,11 @@ pub(super) struct Collector {
 
 impl Collector {
     /// A collector for a run of `cfg`, writing the trace to `trace` when given.
-    pub fn new(cfg: &Config, clock: ClockMode, trace: Option<&Path>) -> Result<Collector, String> {
+    pub fn new(
+        cfg: &Config,
+        clock: ClockMode,
+        trace: Option<&Path>,
+    ) -> Result<Collector, trace::TraceWriteError> {
         let n = cfg.ticks();
         let r = &cfg.rates;
         let window = ((WINDOW_S * r.plant_hz as f64) as usize).max(64);
@@ -313,7 +317,7 @@ impl Collector {
 
     /// Flushes the window: the metrics over every row, how many rows there were, and the trace
     /// file's first error.
-    pub fn finish(mut self) -> (Metrics, u64, Result<(), String>) {
+    pub fn finish(mut self) -> (Metrics, u64, Result<(), trace::TraceWriteError>) {
         self.advance(u64::MAX);
         let traced = self.trace.take().map_or(Ok(()), trace::CsvWriter::finish);
         (self.metrics.finish(), self.metrics.rows(), traced)

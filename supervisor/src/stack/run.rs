@@ -124,7 +124,7 @@ pub(super) fn run_in(
     let bus = Bus::open(run)?;
     let (procs, mut failure) = spawn_all(run, opts, em);
     let col = collect::Collector::new(cfg, opts.clock, opts.trace.as_deref())
-        .map_err(LaunchError::Setup)?;
+        .map_err(|e| LaunchError::Setup(e.to_string()))?;
     // The watchdog thread: SAFE to the plant the moment a loop dies.
     let dog = if failure.is_none() {
         let children: Vec<(&'static str, u32)> =
@@ -190,7 +190,9 @@ pub(super) fn run_in(
     let gap_summary = col.gap_summary.clone();
     let (metrics, rows, traced) = col.finish();
     if let Err(e) = traced {
-        em.event(EventKind::Warning { message: e });
+        em.event(EventKind::Warning {
+            message: e.to_string(),
+        });
     }
     let wall_s = end_ns.saturating_sub(start_ns) as f64 / 1e9;
     let summary = RunSummary {
