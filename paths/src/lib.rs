@@ -54,6 +54,7 @@ mod builtin;
 
 pub use error::PathError;
 
+pub use params::ParamDoc;
 use params::Params;
 use spline::Knot;
 
@@ -224,6 +225,23 @@ const SCAN_HZ: f64 = 1000.0;
 const STOP_SPEED_MPS: f64 = 0.05;
 
 impl Path {
+    /// Each built-in's parameters as its constructor reads them with every key absent (name,
+    /// then key, default and rule in the order read), for the configuration reference.
+    pub fn documented_params() -> Vec<(&'static str, Vec<ParamDoc>)> {
+        BUILTINS
+            .iter()
+            .map(|b| {
+                let record = std::cell::RefCell::new(Vec::new());
+                if let Ok(mut p) = Params::new(b.name, None, b.keys) {
+                    p.record = Some(&record);
+                    // A constructor that refuses its defaults still documents what it read.
+                    let _ = (b.build)(&p);
+                }
+                (b.name, record.into_inner())
+            })
+            .collect()
+    }
+
     /// The built-in names, in registry order.
     pub fn builtin_names() -> impl Iterator<Item = &'static str> {
         BUILTINS.iter().map(|b| b.name)

@@ -2,6 +2,7 @@
 //! optional; an unknown key, a wrong type, NaN, infinity or a value outside its range is an
 //! error naming `scenario.<name>.<key>`).
 
+use std::cell::RefCell;
 use std::fmt;
 
 use crate::PathError;
@@ -68,6 +69,19 @@ pub(crate) struct Params<'a> {
     prefix: String,
     table: Option<&'a toml::Table>,
     allowed: &'static [&'static str],
+    /// Where [`crate::Path::documented_params`] collects the keys a built-in reads.
+    pub(crate) record: Option<&'a RefCell<Vec<ParamDoc>>>,
+}
+
+/// A parameter a built-in path reads, for the configuration reference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamDoc {
+    /// The key within `[scenario.<name>]`.
+    pub key: String,
+    /// Its default, as TOML.
+    pub default: String,
+    /// Its type and range.
+    pub rule: String,
 }
 
 impl<'a> Params<'a> {
@@ -106,7 +120,18 @@ impl<'a> Params<'a> {
             prefix,
             table,
             allowed,
+            record: None,
         })
+    }
+
+    fn note(&self, key: &str, default: String, rule: String) {
+        if let Some(r) = self.record {
+            r.borrow_mut().push(ParamDoc {
+                key: key.to_string(),
+                default,
+                rule,
+            });
+        }
     }
 
     /// `scenario.<name>.<key>`.
@@ -134,6 +159,7 @@ impl<'a> Params<'a> {
 
     /// A number (TOML float or integer) in `range`.
     pub fn number(&self, key: &str, default: f64, range: Range) -> Result<f64, PathError> {
+        self.note(key, format!("{default:?}"), format!("a number in {range}"));
         let x = match self.get(key) {
             None => return Ok(default),
             Some(v) => self.as_number(key, v)?,
@@ -164,6 +190,7 @@ impl<'a> Params<'a> {
 
     /// A boolean.
     pub fn boolean(&self, key: &str, default: bool) -> Result<bool, PathError> {
+        self.note(key, default.to_string(), "true or false".into());
         match self.get(key) {
             None => Ok(default),
             Some(toml::Value::Boolean(b)) => Ok(*b),
@@ -173,6 +200,7 @@ impl<'a> Params<'a> {
 
     /// An integer ≥ 0.
     pub fn natural(&self, key: &str, default: u64) -> Result<u64, PathError> {
+        self.note(key, default.to_string(), "an integer ≥ 0".into());
         match self.get(key) {
             None => Ok(default),
             Some(toml::Value::Integer(i)) => u64::try_from(*i).map_err(|_| PathError::OutOfRange {
@@ -186,6 +214,11 @@ impl<'a> Params<'a> {
 
     /// A point `[x, y]`, each coordinate in `range`.
     pub fn point(&self, key: &str, default: [f64; 2], range: Range) -> Result<[f64; 2], PathError> {
+        self.note(
+            key,
+            format!("[{:?}, {:?}]", default[0], default[1]),
+            format!("[x, y], each in {range}"),
+        );
         let v = match self.get(key) {
             None => return Ok(default),
             Some(v) => v,

@@ -401,3 +401,35 @@ fn the_rounded_rectangle_is_smooth_and_fits_its_box() {
 }
 
 const FRAC_PI_2_: f64 = std::f64::consts::FRAC_PI_2;
+
+/// The configuration reference lists what each built-in reads: every declared key once, in
+/// the order read, with its default; the paper's paths read none.
+#[test]
+fn documented_params_are_every_declared_key_with_its_default() {
+    let docs = Path::documented_params();
+    assert_eq!(
+        docs.iter().map(|(n, _)| *n).collect::<Vec<_>>(),
+        Path::builtin_names().collect::<Vec<_>>()
+    );
+    for (name, keys) in &docs {
+        let declared = BUILTINS.iter().find(|b| b.name == *name).unwrap().keys;
+        let read: Vec<&str> = keys.iter().map(|k| k.key.as_str()).collect();
+        let mut sorted = read.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), read.len(), "{name}: a key read twice");
+        let mut want = declared.to_vec();
+        want.sort_unstable();
+        assert_eq!(sorted, want, "{name}: read keys against declared keys");
+    }
+    let circle = &docs.iter().find(|(n, _)| *n == "circle").unwrap().1;
+    assert_eq!(circle[0].key, "radius_m");
+    assert_eq!(circle[0].default, "2.0");
+    assert_eq!(circle[0].rule, "a number in (0, 10000]");
+    assert!(docs
+        .iter()
+        .find(|(n, _)| *n == "oval")
+        .unwrap()
+        .1
+        .is_empty());
+}

@@ -17,10 +17,8 @@ pub fn reference() -> String {
          laws' own sections;\n`tests/tests/docs.rs` fails when this file is stale. One TOML \
          file, every key optional (absent =\nthe default), an unknown key is an error naming \
          it; `--set KEY=VALUE` sets one key. Units are in\nthe names. `config/oval.toml` (the \
-         embedded default) and `config/heart.toml` are examples. The parameters of the\nbuilt-in \
-         paths, `[scenario.<name>]` (`scenario.circle.radius_m`, …), are listed with their \
-         ranges in\n`paths/src/lib.rs`; `supervisor path check NAME` prints a path's \
-         figures.\n",
+         embedded default) and `config/heart.toml` are examples; `supervisor path check \
+         NAME`\nprints a path's figures.\n",
     );
     let mut sections = Vec::new();
     walk("", root, &defs, &mut sections);
@@ -40,7 +38,35 @@ pub fn reference() -> String {
             );
         }
     }
+    out += &path_sections();
     out += &law_sections();
+    out
+}
+
+/// Each built-in path's parameters, `[scenario.<name>]`, as its constructor reads them.
+fn path_sections() -> String {
+    let mut out = String::from(
+        "\n## The built-in paths' parameters\n\n\
+         `scenario.path = \"<name>\"` takes its parameters from `[scenario.<name>]` (every key \
+         optional;\nan integer is taken for a number). The keys below are the ones each path's \
+         constructor reads.\n",
+    );
+    for (name, keys) in paths::Path::documented_params() {
+        out += &format!("\n### `[scenario.{name}]`\n\n");
+        if keys.is_empty() {
+            out += "No parameters.\n";
+            continue;
+        }
+        out += "| key | default | must be |\n| --- | --- | --- |\n";
+        for k in keys {
+            out += &format!(
+                "| `scenario.{name}.{}` | `{}` | {} |\n",
+                k.key,
+                k.default,
+                cell(&k.rule)
+            );
+        }
+    }
     out
 }
 
