@@ -88,6 +88,12 @@ pub enum LoadError {
     Config(#[from] msgs::config::ConfigError),
 }
 
+/// Prints `NAME: config error: …` and gives exit code 2, the code of a bad configuration.
+pub fn config_error(name: &str, e: &dyn std::fmt::Display) -> std::process::ExitCode {
+    eprintln!("{name}: config error: {e}");
+    std::process::ExitCode::from(2)
+}
+
 /// What a loop process has once it has started (see [`run_process`]).
 pub struct Started {
     /// The validated configuration of the run.
@@ -110,10 +116,7 @@ pub fn run_process<E: std::fmt::Display>(
     crate::rt::die_with_parent(args.parent_pid);
     let cfg = match args.load_config() {
         Ok(c) => c,
-        Err(e) => {
-            eprintln!("{name}: config error: {e}");
-            return std::process::ExitCode::from(2);
-        }
+        Err(e) => return config_error(name, &e),
     };
     let started = args.namespace().node(name).map(|node| Started {
         cfg,

@@ -186,3 +186,28 @@ fn outside_laws_run_in_the_stacks_lockstep_bit_for_bit_the_simulator() {
     // The built-in `outer_loop` does not know the law: the stack's own binaries refuse it.
     assert!(law::build(&cfg).is_err());
 }
+
+/// The stack's own position loop does not hold the outside law: it refuses the configuration
+/// as a configuration error (exit code 2), before it is ready, and the run fails saying so.
+#[test]
+fn the_stock_binary_refuses_an_outside_law_as_a_configuration_error() {
+    let _one = one_stack_at_a_time();
+    let dir = scratch("law-plugin-stock");
+    let mut cfg = config(&[("scenario.duration_s", "1")]);
+    cfg.controller.law = "ahead_p".into();
+    let out = run_stack(
+        &RunOptions {
+            cfg,
+            clock: ClockMode::Lockstep,
+            bin_dir: release_bin("outer_loop").parent().unwrap().to_path_buf(),
+            trace: Some(dir.join("run.csv")),
+        },
+        None,
+    )
+    .expect("the stack starts");
+    let failure = out.summary.failure.expect("the run fails");
+    assert!(
+        failure.contains("outer_loop") && failure.contains("configuration error"),
+        "{failure}"
+    );
+}

@@ -202,6 +202,12 @@ impl Outer {
 
 fn run(a: &LoopArgs, started: Started, laws: &[LawEntry]) -> anyhow::Result<ExitCode> {
     let Started { cfg, clock, node } = started;
+    // A law the registry does not hold, or a bad `[controller.<law>]`, is a configuration
+    // error (exit code 2), as in the supervisor's own loader.
+    let law = match outer_loop::law::build_from(laws, &cfg) {
+        Ok(law) => law,
+        Err(e) => return Ok(crate::args::config_error("outer_loop", &e)),
+    };
     // Woken on outer ticks only (lockstep: every one; realtime: while the plant catches up);
     // the states of the ticks between wait in the queue.
     let rx_state = Rx::<PlantState>::with_wake_event(
@@ -221,7 +227,7 @@ fn run(a: &LoopArgs, started: Started, laws: &[LawEntry]) -> anyhow::Result<Exit
         task: PositionTask::new(
             OuterGate::from_config(&cfg, clock),
             Trajectory::of(&cfg),
-            outer_loop::law::build_from(laws, &cfg)?,
+            law,
         ),
         tx_ref: Tx::new(&node, topics::OUTER_VELOCITY_REF)?,
         tx_status: Tx::new(&node, topics::OUTER_STATUS)?,

@@ -146,6 +146,11 @@ impl Inner {
 
 fn run(a: &LoopArgs, started: Started, laws: &[VelocityLawEntry]) -> anyhow::Result<ExitCode> {
     let Started { cfg, clock, node } = started;
+    // A law the registry does not hold is a configuration error (exit code 2).
+    let law = match inner_loop::law::build_from(laws, &cfg) {
+        Ok(law) => law,
+        Err(e) => return Ok(crate::args::config_error("inner_loop", &e)),
+    };
     let rx_state = Rx::<PlantState>::new(&node, topics::PLANT_STATE, 64, true)?;
     let rx_ref = Rx::<VelocityRef>::new(&node, topics::OUTER_VELOCITY_REF, 64, true)?;
     let rx_control = Rx::<Control>::new(&node, topics::SUPERVISOR_CONTROL, 8, true)?;
@@ -155,7 +160,7 @@ fn run(a: &LoopArgs, started: Started, laws: &[VelocityLawEntry]) -> anyhow::Res
     let mut inner = Inner {
         task: VelocityTask::new(
             InnerGate::from_config(&cfg, clock),
-            VelocityController::with_law(inner_loop::law::build_from(laws, &cfg)?),
+            VelocityController::with_law(law),
         ),
         tx_torque: Tx::new(&node, topics::INNER_TORQUE)?,
         tx_status: Tx::new(&node, topics::INNER_STATUS)?,
