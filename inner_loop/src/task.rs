@@ -50,12 +50,19 @@ impl VelocityTask {
             InnerDecision::Wait => return VelocityTick::Wait,
             InnerDecision::Step(step) => step,
         };
+        VelocityTick::Stepped(step, self.apply(&step, v))
+    }
+
+    /// The step path every driver shares: the law warm-restarted first when `step` says so,
+    /// then stepped on wheel speeds `v` with its reference and Δt. [`VelocityTask::offer`]
+    /// takes `step` from the gate; `replay resim` from the log, which records each decision.
+    pub fn apply(&mut self, step: &InnerStep, v: [f64; 2]) -> VelocityOutput {
         if step.restart {
             self.law.resume();
             self.restarts += 1;
         }
         self.stale_steps += step.stale as u64;
-        VelocityTick::Stepped(step, self.law.step(v, step.v_d, step.dt))
+        self.law.step(v, step.v_d, step.dt)
     }
 
     /// The torque to apply when the loop cannot step (its law's safe output).
@@ -122,5 +129,33 @@ mod tests {
             "the steps on a stale reference are counted"
         );
         assert_eq!(task.safe_output(), law.safe_output());
+    }
+
+    /// `apply` is the law's step after the restart the step asks for, and counts it.
+    #[test]
+    fn apply_restarts_when_asked_then_steps_the_law() {
+        let (cfg, mut task) = task(ClockMode::Lockstep);
+        let mut law = VelocityController::from_config(&cfg);
+        let mut step = InnerStep {
+            v_d: [1.5, -0.5],
+            v_ref_state_seq: 0,
+            stale: false,
+            restart: false,
+            dt: 0.001,
+        };
+        for k in 0..6 {
+            step.restart = k == 3;
+            step.stale = k == 4;
+            let v = [0.2 * k as f64, 0.1];
+            if step.restart {
+                law.resume();
+            }
+            assert_eq!(
+                task.apply(&step, v),
+                law.step(v, step.v_d, step.dt),
+                "step {k}"
+            );
+        }
+        assert_eq!((task.restarts, task.stale_steps), (1, 1));
     }
 }

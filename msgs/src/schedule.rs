@@ -80,6 +80,40 @@ impl Rates {
     }
 }
 
+/// One of the three loops of a run (the plant counts as one: it ticks on its own period).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Loop {
+    /// The plant emulator, at `plant_hz`.
+    Plant,
+    /// The velocity loop, at `inner_hz`.
+    Inner,
+    /// The position loop, at `outer_hz`.
+    Outer,
+}
+
+impl Loop {
+    /// Its index in per-loop arrays (`[plant, inner, outer]`, e.g. `Config::budgets_ns`).
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+impl Rates {
+    /// The rate of loop `l`, Hz.
+    pub fn hz(&self, l: Loop) -> u32 {
+        match l {
+            Loop::Plant => self.plant_hz,
+            Loop::Inner => self.inner_hz,
+            Loop::Outer => self.outer_hz,
+        }
+    }
+
+    /// The wall-clock period of loop `l`, ns ([`Rates::period_ns`]'s rounding).
+    pub fn period_ns_of(&self, l: Loop) -> u64 {
+        Rates::period_ns(self.hz(l))
+    }
+}
+
 /// Which plant ticks are inner or outer ticks, and how long a number of ticks lasts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Schedule {
@@ -259,6 +293,18 @@ mod tests {
                 r.outer_period_ns()
             ),
             (1_000_000, 2_000_000, 4_000_000)
+        );
+        assert_eq!(
+            [Loop::Plant, Loop::Inner, Loop::Outer].map(|l| (
+                r.hz(l),
+                r.period_ns_of(l),
+                l.index()
+            )),
+            [
+                (1000, 1_000_000, 0),
+                (500, 2_000_000, 1),
+                (250, 4_000_000, 2)
+            ]
         );
         assert_eq!(Rates::period_ns(3), 333_333_333);
         assert_eq!(Rates::period_ns(7), 142_857_143, "rounded, not truncated");

@@ -61,12 +61,20 @@ impl PositionTask {
             }
             OuterDecision::Step(step) => step,
         };
+        PositionTick::Stepped(step, self.apply(&step, t, m))
+    }
+
+    /// The step path every driver shares: the law warm-restarted first when `step` says so,
+    /// then stepped on the reference at time `t` and measurement `m` with the step's Δt.
+    /// [`PositionTask::offer`] takes `step` from the gate; `replay resim` from the log, which
+    /// records each decision.
+    pub fn apply(&mut self, step: &OuterStep, t: f64, m: &Measured) -> PositionOutput {
         if step.restart {
             self.law.resume();
             self.restarts += 1;
         }
         let r = self.path.sample(t);
-        PositionTick::Stepped(step, self.law.step(t, &r, m, step.dt))
+        self.law.step(t, &r, m, step.dt)
     }
 
     /// The reference the law follows.
@@ -137,5 +145,35 @@ mod tests {
         assert!(holds > 0 && restarts > 0, "the plan holds and restarts");
         assert_eq!(task.safe_output(), law.safe_output());
         assert_eq!(task.path().sample(1.0), path.sample(1.0));
+    }
+
+    /// `apply` is the law's step on the reference at `t` after the restart the step asks for.
+    #[test]
+    fn apply_restarts_when_asked_then_steps_the_law_on_the_reference() {
+        let cfg = Config::from_toml_str("", "t", &[]).unwrap();
+        let mut task = PositionTask::new(
+            OuterGate::from_config(&cfg, ClockMode::Lockstep),
+            Trajectory::of(&cfg),
+            crate::law::build(&cfg).unwrap(),
+        );
+        let mut law = crate::law::build(&cfg).unwrap();
+        let path = Trajectory::of(&cfg);
+        for k in 0..6u64 {
+            let step = OuterStep {
+                restart: k == 2,
+                dt: 0.004,
+            };
+            let t = 0.004 * k as f64;
+            let m = Measured {
+                pose: [0.7 + 0.01 * k as f64, 1.2, 0.0],
+                wheel_speed: [1.0, 1.0],
+            };
+            if step.restart {
+                law.resume();
+            }
+            let want = law.step(t, &path.sample(t), &m, step.dt);
+            assert_eq!(task.apply(&step, t, &m), want, "step {k}");
+        }
+        assert_eq!(task.restarts, 1);
     }
 }

@@ -20,5 +20,6 @@ pub mod fault;
 pub mod ipc;
 pub mod process;
 pub mod rt;
+pub mod runtime;
 pub mod stats;
 pub mod task;

@@ -33,20 +33,19 @@
 //! Exit codes: 0 after STOP, 1 on an IPC failure, 2 on a bad configuration, 3 when the state
 //! became NaN or infinite.
 
-use crate::args::{run_process, LoopArgs, Started};
-use crate::clock::{mono_ns, PeriodicTimer};
-use crate::ipc::{wait_readable, wait_readable_mask, Rx, Tx, Waker, READY};
-use crate::process::{self, Go};
-use crate::rt::{self, RtRequest};
-use crate::stats::{DurationHistogram, LoopStats, ProcessReport};
+use crate::clock::mono_ns;
+use crate::ipc::{wait_readable, wait_readable_mask, Rx, Tx, Waker};
+use crate::runtime::{newest_tick, Counters, End, LoopTask, Node, Ports, Runtime};
+use crate::stats::DurationHistogram;
 use anyhow::Context;
-use msgs::config::{ClockMode, Config};
-use msgs::messages::{process_id, Header, PlantState, PlantTruth, VelocityRef, WheelTorque};
-use msgs::schedule::Schedule;
+use msgs::config::ClockMode;
+use msgs::messages::{
+    process_id, Control, Header, PlantState, PlantTruth, VelocityRef, WheelTorque,
+};
+use msgs::schedule::{Loop, Schedule};
 use msgs::topics;
 use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, State};
-use std::process::ExitCode;
 
 /// Length of the ring of state publication times used for end-to-end latency, ticks.
 const RING: usize = 4096;
@@ -54,18 +53,13 @@ const RING: usize = 4096;
 /// Lockstep: how many ticks the plant may run ahead of the supervisor's `PROGRESS`.
 const FLOW_WINDOW: u64 = 1024;
 
-/// Why the loop ended early.
-enum End {
-    /// STOP received during the run.
-    Stopped,
-    /// Every tick of the run was done; STOP still to come.
-    Done,
-    Diverged(u64),
-}
-
-struct Plant {
-    cfg: Config,
+/// The plant emulator's process: the model, its torque watchdog and its ports.
+pub struct Plant {
     schedule: Schedule,
+    /// Plant ticks of the run (`scenario.duration_s · plant_hz`).
+    ticks: u64,
+    /// RK4 substeps per tick (`plant.substeps`).
+    substeps: u32,
     model: Model,
     state: State,
     tx_state: Tx<PlantState>,
@@ -73,14 +67,12 @@ struct Plant {
     rx_torque: Rx<WheelTorque>,
     rx_ref: Rx<VelocityRef>,
     newest_ref: Option<u64>,
-    rx_control: Rx<msgs::messages::Control>,
-    rx_progress: Rx<msgs::messages::Control>,
+    rx_progress: Rx<Control>,
     outer_tick: Waker,
     acked: u64,
     watchdog: TorqueWatchdog,
     published_ns: Vec<(u64, u64)>,
     e2e: DurationHistogram,
-    stats: LoopStats,
     safe_ticks: u64,
     cycles: u64,
 }
@@ -115,8 +107,8 @@ impl Plant {
     }
 
     /// Polls the supervisor's commands: SAFE latches the safe state; returns STOP.
-    fn poll_control(&mut self) -> anyhow::Result<bool> {
-        let c = process::poll_control(&self.rx_control)?;
+    fn poll_control(&mut self, rt: &Runtime) -> anyhow::Result<bool> {
+        let c = rt.poll_control()?;
         if c.safe {
             self.watchdog.latch_safe();
         }
@@ -124,8 +116,8 @@ impl Plant {
     }
 
     /// SAFE and STOP pending, from shared memory only (the listener is drained by the waits).
-    fn peek_control(&mut self) -> anyhow::Result<bool> {
-        let c = process::peek_control(&self.rx_control)?;
+    fn peek_control(&mut self, rt: &Runtime) -> anyhow::Result<bool> {
+        let c = rt.peek_control()?;
         if c.safe {
             self.watchdog.latch_safe();
         }
@@ -158,10 +150,7 @@ impl Plant {
     fn drain_refs(&mut self) -> anyhow::Result<()> {
         self.rx_ref.drain_events()?;
         while let Some(r) = self.rx_ref.receive()? {
-            self.newest_ref = Some(
-                self.newest_ref
-                    .map_or(r.header.state_seq, |n| n.max(r.header.state_seq)),
-            );
+            self.newest_ref = newest_tick(self.newest_ref, r.header.state_seq);
         }
         Ok(())
     }
@@ -195,25 +184,23 @@ impl Plant {
             safe_state: safe as u8,
             _pad: [0; 7],
         })?;
-        self.state = self
-            .model
-            .advance(t, &self.state, tau, dt, self.cfg.plant.substeps);
+        self.state = self.model.advance(t, &self.state, tau, dt, self.substeps);
         self.cycles += 1;
         Ok(self.state.is_finite())
     }
 
-    fn run_realtime(&mut self, start_ns: u64) -> anyhow::Result<End> {
-        let n = self.cfg.ticks();
-        let period_ns = self.cfg.rates.plant_period_ns();
+    fn run_realtime(&mut self, rt: &mut Runtime, start_ns: u64) -> anyhow::Result<End> {
+        let n = self.ticks;
+        let period_ns = rt.period_ns();
         let guard_ns = period_ns / 10;
         let catch_up_ns = period_ns / 2;
-        let mut timer = PeriodicTimer::new(start_ns, period_ns);
+        let mut timer = rt.timer(start_ns, 0);
         let fd = self.rx_torque.fd().context("torque listener")?;
         let ref_fd = self.rx_ref.fd().context("reference listener")?;
         for k in 0..=n {
             let w = timer.wait();
-            self.stats.woke(w.woke_ns);
-            let stop = self.poll_control()?;
+            rt.stats.woke(w.woke_ns);
+            let stop = self.poll_control(rt)?;
             // Keep the reference listener drained every tick (it is only waited on when
             // catching up), so that its queue and socket never fill.
             self.drain_refs()?;
@@ -232,8 +219,7 @@ impl Plant {
             self.publish_state(k, true)?;
             // The deadline model: the tick's lateness plus its work (integration and the
             // publications) against the budget; the wait for the torque is not work.
-            self.stats
-                .cycle(w.latency_ns(), mono_ns().saturating_sub(w.woke_ns));
+            rt.cycle(w.latency_ns(), mono_ns().saturating_sub(w.woke_ns));
             // A whole period or more behind: catching up; close the position loop too.
             let catching_up = w.latency_ns() >= period_ns;
             let outer_tick = catching_up && self.schedule.is_outer_tick(k);
@@ -266,15 +252,15 @@ impl Plant {
         Ok(End::Stopped)
     }
 
-    fn run_lockstep(&mut self) -> anyhow::Result<End> {
-        let n = self.cfg.ticks();
+    fn run_lockstep(&mut self, rt: &mut Runtime) -> anyhow::Result<End> {
+        let n = self.ticks;
         let fds = [
             self.rx_torque.fd().context("torque listener")?,
-            self.rx_control.fd().context("control listener")?,
+            rt.control.fd().context("control listener")?,
         ];
         let pfds = [
             self.rx_progress.fd().context("progress listener")?,
-            self.rx_control.fd().context("control listener")?,
+            rt.control.fd().context("control listener")?,
         ];
         for k in 0..n {
             // Flow control: never run more than FLOW_WINDOW ticks ahead of what the supervisor
@@ -288,17 +274,17 @@ impl Plant {
                 if k < self.acked + FLOW_WINDOW {
                     break;
                 }
-                if self.poll_control()? {
+                if self.poll_control(rt)? {
                     return Ok(End::Stopped);
                 }
                 wait_readable(&pfds, Some(100_000_000));
             }
             let woke = mono_ns();
-            self.stats.woke(woke);
+            rt.stats.woke(woke);
             // Lockstep is latency-bound by its sequential hand-offs: per tick, read control
             // and torques from shared memory, and drain a listener (a system call) only when
             // the wait says it was notified.
-            if self.peek_control()? {
+            if self.peek_control(rt)? {
                 return Ok(End::Stopped);
             }
             // On outer ticks only the position loop is woken: the velocity loop waits for its
@@ -320,7 +306,7 @@ impl Plant {
                     if woken & 1 != 0 {
                         self.rx_torque.drain_events()?;
                     }
-                    if woken & 2 != 0 && self.poll_control()? {
+                    if woken & 2 != 0 && self.poll_control(rt)? {
                         return Ok(End::Stopped);
                     }
                 }
@@ -330,97 +316,74 @@ impl Plant {
                 return Ok(End::Diverged(k + 1));
             }
             // Compute: the tick's own work, without the wait for the torque.
-            self.stats
-                .compute
-                .record(mono_ns().saturating_sub(woke).saturating_sub(waited));
+            rt.cycle(0, mono_ns().saturating_sub(woke).saturating_sub(waited));
         }
         Ok(End::Done)
     }
 }
 
-fn run(a: &LoopArgs, started: Started) -> anyhow::Result<ExitCode> {
-    let Started { cfg, clock, node } = started;
-    let tx_state = Tx::<PlantState>::new(&node, topics::PLANT_STATE)?;
-    let tx_truth = Tx::<PlantTruth>::new(&node, topics::PLANT_TRUTH)?;
-    let rx_torque = Rx::<WheelTorque>::new(&node, topics::INNER_TORQUE, 64, true)?;
-    // Realtime only (catch-up): the references answering the outer ticks.
-    let rx_ref = Rx::<VelocityRef>::new(
-        &node,
-        topics::OUTER_VELOCITY_REF,
-        64,
-        clock == ClockMode::Realtime,
-    )?;
-    let rx_control = Rx::new(&node, topics::SUPERVISOR_CONTROL, 8, true)?;
-    let mut tx_ready = Tx::new(&node, READY)?;
-    let in_force = rt::apply(
-        "plant",
-        RtRequest::of(&cfg.realtime.plant, cfg.realtime.mlockall),
-    );
-    crate::fault::install();
-    let budget_ns = cfg.budgets_ns()[0];
-    let mut p = Plant {
-        schedule: Schedule::new(&cfg.rates),
-        watchdog: TorqueWatchdog::from_config(&cfg),
-        model: Model::from_config(&cfg),
-        state: State::at_rest(cfg.start_pose()),
-        cfg,
-        tx_state,
-        tx_truth,
-        rx_torque,
-        rx_ref,
-        newest_ref: None,
-        rx_control,
-        rx_progress: Rx::new(&node, topics::SUPERVISOR_PROGRESS, 8, true)?,
-        outer_tick: Waker::new(&node, topics::PLANT_STATE_OUTER_TICK)?,
-        acked: 0,
-        published_ns: vec![(u64::MAX, 0); RING],
-        e2e: DurationHistogram::new(),
-        stats: LoopStats::with_budget(budget_ns),
-        safe_ticks: 0,
-        cycles: 0,
-    };
-    let go =
-        process::announce_and_wait(&mut tx_ready, &p.rx_control, process_id::PLANT, &in_force)?;
-    let end = match go {
-        Go::Stop => End::Stopped,
-        Go::Start(start_ns) => match clock {
-            ClockMode::Realtime => p.run_realtime(start_ns)?,
-            ClockMode::Lockstep => p.run_lockstep()?,
-        },
-    };
-    let diverged = match end {
-        End::Diverged(k) => {
-            eprintln!("plant: diverged at tick {k}: the state is not finite");
-            true
+impl LoopTask for Plant {
+    type Laws = ();
+    const NAME: &'static str = "plant";
+    const ID: u32 = process_id::PLANT;
+    const LOOP: Loop = Loop::Plant;
+
+    fn build(rt: &Runtime, node: &Node, _: &()) -> anyhow::Result<Self> {
+        let cfg = &rt.cfg;
+        Ok(Plant {
+            schedule: rt.schedule,
+            ticks: cfg.ticks(),
+            substeps: cfg.plant.substeps,
+            watchdog: TorqueWatchdog::from_config(cfg),
+            model: Model::from_config(cfg),
+            state: State::at_rest(cfg.start_pose()),
+            tx_state: Tx::new(node, topics::PLANT_STATE)?,
+            tx_truth: Tx::new(node, topics::PLANT_TRUTH)?,
+            rx_torque: Rx::new(node, topics::INNER_TORQUE, 64, true)?,
+            // Realtime only (catch-up): the references answering the outer ticks.
+            rx_ref: Rx::new(
+                node,
+                topics::OUTER_VELOCITY_REF,
+                64,
+                rt.clock == ClockMode::Realtime,
+            )?,
+            newest_ref: None,
+            rx_progress: Rx::new(node, topics::SUPERVISOR_PROGRESS, 8, true)?,
+            outer_tick: Waker::new(node, topics::PLANT_STATE_OUTER_TICK)?,
+            acked: 0,
+            published_ns: vec![(u64::MAX, 0); RING],
+            e2e: DurationHistogram::new(),
+            safe_ticks: 0,
+            cycles: 0,
+        })
+    }
+
+    fn run(&mut self, rt: &mut Runtime, start_ns: u64) -> anyhow::Result<End> {
+        match rt.clock {
+            ClockMode::Realtime => self.run_realtime(rt, start_ns),
+            ClockMode::Lockstep => self.run_lockstep(rt),
         }
-        End::Stopped | End::Done => false,
-    };
-    ProcessReport {
-        cycles: p.cycles,
-        end_to_end: Some(p.e2e.percentiles()),
-        safety_events: p.safe_ticks,
-        ..ProcessReport::new(
-            "plant",
-            clock,
-            in_force,
-            p.stats.report(p.cfg.rates.plant_hz as f64),
-        )
     }
-    .with_ports(
-        &[&p.rx_torque, &p.rx_ref, &p.rx_control],
-        &[&p.tx_state, &p.tx_truth],
-    )
-    .write_if_asked(a.report.as_deref())?;
-    if diverged {
-        return Ok(ExitCode::from(3));
+
+    fn counters(&self) -> Counters {
+        Counters {
+            cycles: self.cycles,
+            end_to_end: Some(self.e2e.percentiles()),
+            safety_events: self.safe_ticks,
+            ..Counters::default()
+        }
     }
-    if matches!(end, End::Done) {
-        process::wait_for_stop(&p.rx_control)?;
+
+    fn ports(&self) -> Ports<'_> {
+        Ports {
+            received: vec![&self.rx_torque, &self.rx_ref],
+            published: vec![&self.tx_state, &self.tx_truth],
+        }
     }
-    Ok(ExitCode::SUCCESS)
 }
 
-/// The process: [`run_process`] around this loop, with `args` as the supervisor passed them.
-pub fn main(args: &LoopArgs) -> ExitCode {
-    run_process("plant", args, |started| run(args, started))
+/// The process: the runtime ([`crate::runtime::main`]) around the plant, with `args` as the
+/// supervisor passed them.
+pub fn main(args: &crate::args::LoopArgs) -> std::process::ExitCode {
+    crate::runtime::main::<Plant>(args, &())
 }

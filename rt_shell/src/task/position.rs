@@ -11,7 +11,7 @@
 //! it has seen, and publishes.
 //!
 //! - `realtime`: its own period `1/outer_hz`, absolute deadlines from the common start time
-//!   shifted by half a plant tick ([`PHASE_PLANT_TICKS`]) so that the state of the outer tick
+//!   shifted by half a plant tick so that the state of the outer tick
 //!   has been published when it wakes; it uses the newest state received. It also wakes early
 //!   on `plant/state/outer_tick`, which the plant notifies only while it catches up after a
 //!   stall (then the plant runs many times faster than real time and waits for this loop on
@@ -20,53 +20,55 @@
 //!   every outer tick); takes states in order and steps on outer ticks, as `supervisor sim`
 //!   does.
 
-use crate::args::{run_process, LoopArgs, Started};
-use crate::clock::{mono_ns, DeadlineFd, PeriodicTimer};
-use crate::ipc::{wait_readable, Rx, Tx, READY};
-use crate::process::{self, Go};
-use crate::rt::{self, RtRequest};
-use crate::stats::{LoopStats, ProcessReport};
-use anyhow::Context;
-use msgs::config::{ClockMode, Config};
-use msgs::messages::{
-    process_id, Control, Header, OuterStatus, PlantState, VelocityRef, WheelTorque,
+use crate::clock::{mono_ns, DeadlineFd};
+use crate::ipc::{wait_readable, Rx, Tx};
+use crate::runtime::{
+    newest_tick, Coalesce, ConfigRejected, Counters, End, Inbox, LoopTask, Node, Ports, Runtime,
 };
-use msgs::schedule::Schedule;
+use anyhow::Context;
+use msgs::config::ClockMode;
+use msgs::messages::{process_id, Header, OuterStatus, PlantState, VelocityRef, WheelTorque};
+use msgs::schedule::Loop;
 use msgs::topics;
 use outer_loop::gate::OuterGate;
 use outer_loop::law::LawEntry;
 use outer_loop::task::{PositionTask, PositionTick};
 use outer_loop::{Measured, PositionOutput, Trajectory};
-use std::process::ExitCode;
 
-/// Offset of the realtime outer schedule from the plant's, in plant ticks.
-pub const PHASE_PLANT_TICKS: f64 = 0.5;
-
-struct Outer {
-    cfg: Config,
-    schedule: Schedule,
+/// The position loop's process: its task and its ports.
+pub struct Position {
     /// The loop: gate, reference (x_D, ẋ_D, ẍ_D at each sample) and law.
     task: PositionTask,
+    rx_state: Rx<PlantState>,
+    rx_torque: Rx<WheelTorque>,
     tx_ref: Tx<VelocityRef>,
     tx_status: Tx<OuterStatus>,
-    stats: LoopStats,
+    /// The states received and not yet offered (realtime: the newest only).
+    pending: Inbox<PlantState>,
+    /// The tick the newest torque answers (realtime anti-windup: is the velocity loop
+    /// answering?).
+    newest_torque: Option<u64>,
     cycles: u64,
     /// Steps taken early, on the plant's catch-up notification (realtime).
     catch_up_steps: u64,
 }
 
-impl Outer {
+impl Position {
     /// Offers state `s` to the task (`outer_loop::task`: the gate decides, a restart after a
     /// gap comes first, then the law steps on the reference at the state's time) and publishes
     /// its output on a step. Returns true on a step.
-    fn offer(&mut self, s: &PlantState, newest_torque: Option<u64>) -> anyhow::Result<bool> {
+    fn offer(&mut self, rt: &Runtime, s: &PlantState) -> anyhow::Result<bool> {
         let k = s.header.state_seq;
-        let t = self.schedule.time_of(k);
+        let t = rt.schedule.time_of(k);
         let m = Measured {
             pose: [s.x, s.y, s.theta],
             wheel_speed: s.wheel_speed,
         };
         let t0 = mono_ns();
+        let newest_torque = match rt.clock {
+            ClockMode::Realtime => self.newest_torque,
+            ClockMode::Lockstep => None,
+        };
         let PositionTick::Stepped(step, o) = self.task.offer(k, t, &m, newest_torque) else {
             return Ok(false);
         };
@@ -118,156 +120,135 @@ impl Outer {
         Ok(())
     }
 
-    fn run_realtime(
-        &mut self,
-        start_ns: u64,
-        rx_state: &Rx<PlantState>,
-        rx_torque: &Rx<WheelTorque>,
-        rx_control: &Rx<Control>,
-    ) -> anyhow::Result<()> {
-        let r = self.cfg.rates;
-        let mut newest_torque: Option<u64> = None;
-        let period_ns = r.outer_period_ns();
-        let phase_ns = (PHASE_PLANT_TICKS * 1e9 / r.plant_hz as f64).round() as u64;
-        let mut timer = PeriodicTimer::new(start_ns + phase_ns, period_ns);
+    /// Receives the states and torques that arrived: states into the inbox, torques as the
+    /// newest tick answered.
+    fn take(&mut self) -> anyhow::Result<()> {
+        while let Some(s) = self.rx_state.receive()? {
+            self.pending.push(s);
+        }
+        while let Some(t) = self.rx_torque.receive()? {
+            self.newest_torque = newest_tick(self.newest_torque, t.header.state_seq);
+        }
+        Ok(())
+    }
+
+    fn run_realtime(&mut self, rt: &mut Runtime, start_ns: u64) -> anyhow::Result<End> {
+        // Half a plant tick after the plant's deadlines, so the state of the outer tick has
+        // been published when the loop wakes.
+        let mut timer = rt.timer(start_ns, rt.cfg.rates.plant_period_ns() / 2);
         let deadline = DeadlineFd::new().context("timerfd_create")?;
-        let catch_up = rx_state.fd().context("outer-tick listener")?;
+        let catch_up = self.rx_state.fd().context("outer-tick listener")?;
         loop {
             let Some(w) = timer.wait_or(&deadline, &[catch_up]) else {
                 // The plant is catching up and asks for this tick's reference now.
-                rx_state.drain_events()?;
-                let mut newest = None;
-                while let Some(s) = rx_state.receive()? {
-                    newest = Some(s);
-                }
-                while let Some(t) = rx_torque.receive()? {
-                    newest_torque = Some(
-                        newest_torque.map_or(t.header.state_seq, |n| n.max(t.header.state_seq)),
-                    );
-                }
-                if let Some(s) = newest {
-                    if self.offer(&s, newest_torque)? {
+                self.rx_state.drain_events()?;
+                self.take()?;
+                if let Some(s) = self.pending.pop() {
+                    if self.offer(rt, &s)? {
                         self.catch_up_steps += 1;
                     }
                 }
                 continue;
             };
-            rx_state.drain_events()?;
-            self.stats.woke(w.woke_ns);
-            if process::stop_requested(rx_control)? {
-                return Ok(());
+            self.rx_state.drain_events()?;
+            rt.stats.woke(w.woke_ns);
+            if rt.poll_control()?.stop {
+                return Ok(End::Stopped);
             }
-            let mut newest = None;
-            while let Some(s) = rx_state.receive()? {
-                newest = Some(s);
-            }
-            while let Some(t) = rx_torque.receive()? {
-                newest_torque =
-                    Some(newest_torque.map_or(t.header.state_seq, |n| n.max(t.header.state_seq)));
-            }
-            if let Some(s) = newest {
-                self.offer(&s, newest_torque)?;
+            self.take()?;
+            if let Some(s) = self.pending.pop() {
+                self.offer(rt, &s)?;
             }
             // The deadline model: the timer's lateness plus the step, against the budget.
-            self.stats
-                .cycle(w.latency_ns(), mono_ns().saturating_sub(w.woke_ns));
+            rt.cycle(w.latency_ns(), mono_ns().saturating_sub(w.woke_ns));
         }
     }
 
-    fn run_lockstep(
-        &mut self,
-        rx_state: &Rx<PlantState>,
-        rx_control: &Rx<Control>,
-    ) -> anyhow::Result<()> {
+    fn run_lockstep(&mut self, rt: &mut Runtime) -> anyhow::Result<End> {
         let fds = [
-            rx_state.fd().context("state listener")?,
-            rx_control.fd().context("control listener")?,
+            self.rx_state.fd().context("state listener")?,
+            rt.control.fd().context("control listener")?,
         ];
         loop {
-            rx_state.drain_events()?;
-            while let Some(s) = rx_state.receive()? {
+            self.rx_state.drain_events()?;
+            while let Some(s) = self.rx_state.receive()? {
                 let woke = mono_ns();
-                if self.offer(&s, None)? {
-                    self.stats.woke(woke);
-                    self.stats.compute.record(mono_ns().saturating_sub(woke));
+                if self.offer(rt, &s)? {
+                    rt.stats.woke(woke);
+                    rt.cycle(0, mono_ns().saturating_sub(woke));
                 }
             }
-            if process::stop_requested(rx_control)? {
-                return Ok(());
+            if rt.poll_control()?.stop {
+                return Ok(End::Stopped);
             }
             wait_readable(&fds, Some(100_000_000));
         }
     }
 }
 
-fn run(a: &LoopArgs, started: Started, laws: &[LawEntry]) -> anyhow::Result<ExitCode> {
-    let Started { cfg, clock, node } = started;
-    // A law the registry does not hold, or a bad `[controller.<law>]`, is a configuration
-    // error (exit code 2), as in the supervisor's own loader.
-    let law = match outer_loop::law::build_from(laws, &cfg) {
-        Ok(law) => law,
-        Err(e) => return Ok(crate::args::config_error("outer_loop", &e)),
-    };
-    // Woken on outer ticks only (lockstep: every one; realtime: while the plant catches up);
-    // the states of the ticks between wait in the queue.
-    let rx_state = Rx::<PlantState>::with_wake_event(
-        &node,
-        topics::PLANT_STATE,
-        64,
-        topics::PLANT_STATE_OUTER_TICK,
-    )?;
-    let rx_control = Rx::<Control>::new(&node, topics::SUPERVISOR_CONTROL, 8, true)?;
-    // Realtime: is the velocity loop answering? (anti-windup, see `run_realtime`)
-    let rx_torque = Rx::<WheelTorque>::new(&node, topics::INNER_TORQUE, 64, false)?;
-    let mut tx_ready = Tx::new(&node, READY)?;
-    crate::fault::install();
-    let budget_ns = cfg.budgets_ns()[2];
-    let mut outer = Outer {
-        schedule: Schedule::new(&cfg.rates),
-        task: PositionTask::new(
-            OuterGate::from_config(&cfg, clock),
-            Trajectory::of(&cfg),
-            law,
-        ),
-        tx_ref: Tx::new(&node, topics::OUTER_VELOCITY_REF)?,
-        tx_status: Tx::new(&node, topics::OUTER_STATUS)?,
-        cfg,
-        stats: LoopStats::with_budget(budget_ns),
-        cycles: 0,
-        catch_up_steps: 0,
-    };
-    let in_force = rt::apply(
-        "outer_loop",
-        RtRequest::of(&outer.cfg.realtime.outer, outer.cfg.realtime.mlockall),
-    );
-    match process::announce_and_wait(&mut tx_ready, &rx_control, process_id::OUTER, &in_force)? {
-        Go::Stop => {}
-        Go::Start(start_ns) => match clock {
-            ClockMode::Realtime => {
-                outer.run_realtime(start_ns, &rx_state, &rx_torque, &rx_control)?
-            }
-            ClockMode::Lockstep => outer.run_lockstep(&rx_state, &rx_control)?,
-        },
+impl LoopTask for Position {
+    type Laws = [LawEntry];
+    const NAME: &'static str = "outer_loop";
+    const ID: u32 = process_id::OUTER;
+    const LOOP: Loop = Loop::Outer;
+
+    fn build(rt: &Runtime, node: &Node, laws: &Self::Laws) -> anyhow::Result<Self> {
+        // A law the registry does not hold, or a bad `[controller.<law>]`, is a configuration
+        // error (exit code 2), as in the supervisor's own loader.
+        let law = outer_loop::law::build_from(laws, &rt.cfg).map_err(ConfigRejected::new)?;
+        Ok(Position {
+            task: PositionTask::new(
+                OuterGate::from_config(&rt.cfg, rt.clock),
+                Trajectory::of(&rt.cfg),
+                law,
+            ),
+            // Woken on outer ticks only (lockstep: every one; realtime: while the plant catches
+            // up); the states of the ticks between wait in the queue.
+            rx_state: Rx::with_wake_event(
+                node,
+                topics::PLANT_STATE,
+                64,
+                topics::PLANT_STATE_OUTER_TICK,
+            )?,
+            // Realtime: is the velocity loop answering? (anti-windup, see `run_realtime`)
+            rx_torque: Rx::new(node, topics::INNER_TORQUE, 64, false)?,
+            tx_ref: Tx::new(node, topics::OUTER_VELOCITY_REF)?,
+            tx_status: Tx::new(node, topics::OUTER_STATUS)?,
+            pending: Inbox::new(Coalesce::of(rt.clock), 64),
+            newest_torque: None,
+            cycles: 0,
+            catch_up_steps: 0,
+        })
     }
-    let timing = outer.stats.report(outer.cfg.rates.outer_hz as f64);
-    ProcessReport {
-        cycles: outer.cycles,
-        safety_events: outer.task.held,
-        restarts: outer.task.restarts,
-        catch_up_steps: outer.catch_up_steps,
-        ..ProcessReport::new("outer_loop", clock, in_force, timing)
+
+    fn run(&mut self, rt: &mut Runtime, start_ns: u64) -> anyhow::Result<End> {
+        match rt.clock {
+            ClockMode::Realtime => self.run_realtime(rt, start_ns),
+            ClockMode::Lockstep => self.run_lockstep(rt),
+        }
     }
-    .with_ports(
-        &[&rx_state, &rx_torque, &rx_control],
-        &[&outer.tx_ref, &outer.tx_status],
-    )
-    .write_if_asked(a.report.as_deref())?;
-    Ok(ExitCode::SUCCESS)
+
+    fn counters(&self) -> Counters {
+        Counters {
+            cycles: self.cycles,
+            safety_events: self.task.held,
+            restarts: self.task.restarts,
+            catch_up_steps: self.catch_up_steps,
+            ..Counters::default()
+        }
+    }
+
+    fn ports(&self) -> Ports<'_> {
+        Ports {
+            received: vec![&self.rx_state, &self.rx_torque],
+            published: vec![&self.tx_ref, &self.tx_status],
+        }
+    }
 }
 
-/// The process: [`run_process`] around this loop, with `args` as the supervisor passed them;
-/// the position law is built from `laws` (a registry: [`outer_loop::law::LAWS`], or one
-/// extended with a law of the caller's).
-pub fn main(args: &LoopArgs, laws: &[LawEntry]) -> ExitCode {
-    run_process("outer_loop", args, |started| run(args, started, laws))
+/// The process: the runtime ([`crate::runtime::main`]) around this loop, with `args` as the
+/// supervisor passed them; the position law is built from `laws` (a registry:
+/// [`outer_loop::law::LAWS`], or one extended with a law of the caller's).
+pub fn main(args: &crate::args::LoopArgs, laws: &[LawEntry]) -> std::process::ExitCode {
+    crate::runtime::main::<Position>(args, laws)
 }

@@ -16,14 +16,22 @@
 //! On a lockstep (`sim`) log this is the simulator's own tick schedule, so the comparison is
 //! exact; on a realtime log it is exactly the input each command answered. The reference an
 //! `inner/status` says it used is also checked against the log: the recorded
-//! `outer/velocity_ref` answering its `v_ref_state_seq`, or exactly 0 on a stale step. Controllers are
-//! built from the recorded configuration. Every output field is compared with `f64::to_bits`.
+//! `outer/velocity_ref` answering its `v_ref_state_seq`, or exactly 0 on a stale step. The loops'
+//! tasks ([`VelocityTask`], [`PositionTask`]) are built from the recorded configuration and
+//! stepped through `apply`, the step path the processes, `sim` and lockstep share (their `offer`
+//! is the gate's decision, then `apply`); here the decisions (restart, Δt, reference) come from
+//! the log. Every output field is compared with `f64::to_bits`.
 
 use super::{load, ReplayError};
+use inner_loop::gate::{InnerGate, InnerStep};
+use inner_loop::task::VelocityTask;
 use inner_loop::VelocityController;
+use msgs::config::ClockMode;
 use msgs::messages::{InnerStatus, OuterStatus, PlantState, VelocityRef, WheelTorque};
 use msgs::schedule::{Schedule, StepTracker};
 use msgs::topics;
+use outer_loop::gate::{OuterGate, OuterStep};
+use outer_loop::task::PositionTask;
 use outer_loop::{Measured, Trajectory};
 use sim::bus::BusMessage;
 use std::collections::{BTreeMap, HashMap};
@@ -251,9 +259,15 @@ fn resim_outer(
     rec: &Recorded,
     report: &mut ResimReport,
 ) -> Result<BTreeMap<u64, [f64; 2]>, ReplayError> {
-    let mut pc = outer_loop::law::build(cfg)
+    let law = outer_loop::law::build(cfg)
         .map_err(|e| ReplayError::Other(format!("the log's law: {e}")))?;
-    let reference = Trajectory::of(cfg);
+    // The loop's own task, stepped through its shared step path (`PositionTask::apply`) with
+    // the decisions the log records; the gate is not consulted.
+    let mut task = PositionTask::new(
+        OuterGate::from_config(cfg, ClockMode::Lockstep),
+        Trajectory::of(cfg),
+        law,
+    );
     let mut tracker = StepTracker::new();
     let mut v_refs: BTreeMap<u64, [f64; 2]> = BTreeMap::new();
     for (seq, step) in &rec.outer {
@@ -264,11 +278,8 @@ fn resim_outer(
         };
         let s = rec.state(path, topics::OUTER_VELOCITY_REF, *seq, h.state_seq)?;
         let restarted = step.status.is_some_and(|st| st.restarted != 0);
-        if restarted {
-            // The loop rebuilt its controller before this step (realtime scheduling gap).
-            pc.resume();
-            report.restarts += 1;
-        }
+        // The loop warm-restarted its law before this step (realtime scheduling gap).
+        report.restarts += restarted as u64;
         let dt = schedule.step_dt(
             tracker.arrival(h.state_seq),
             restarted,
@@ -280,7 +291,14 @@ fn resim_outer(
             wheel_speed: s.wheel_speed,
         };
         let t = s.header.sim_time_s;
-        let o = pc.step(t, &reference.sample(t), &m, dt);
+        let o = task.apply(
+            &OuterStep {
+                restart: restarted,
+                dt,
+            },
+            t,
+            &m,
+        );
         report.outer_steps += 1;
         let mut c = Cmp {
             report,
@@ -319,7 +337,13 @@ fn resim_inner(
     v_refs: &BTreeMap<u64, [f64; 2]>,
     report: &mut ResimReport,
 ) -> Result<(), ReplayError> {
-    let mut vc = VelocityController::from_config(cfg);
+    let law = inner_loop::law::build(cfg)
+        .map_err(|e| ReplayError::Other(format!("the log's velocity law: {e}")))?;
+    // The loop's own task through its shared step path (`VelocityTask::apply`), as above.
+    let mut task = VelocityTask::new(
+        InnerGate::from_config(cfg, ClockMode::Lockstep),
+        VelocityController::with_law(law),
+    );
     let mut tracker = StepTracker::new();
     for (seq, step) in &rec.inner {
         let h = match (&step.out, &step.status) {
@@ -329,10 +353,7 @@ fn resim_inner(
         };
         let s = rec.state(path, topics::INNER_TORQUE, *seq, h.state_seq)?;
         let restarted = step.status.is_some_and(|st| st.restarted != 0);
-        if restarted {
-            vc.resume();
-            report.restarts += 1;
-        }
+        report.restarts += restarted as u64;
         let dt = schedule.step_dt(
             tracker.arrival(h.state_seq),
             restarted,
@@ -347,7 +368,14 @@ fn resim_inner(
                 .map(|(_, v)| *v)
                 .unwrap_or([0.0; 2]),
         };
-        let o = vc.step(s.wheel_speed, v_ref, dt);
+        let step_taken = InnerStep {
+            v_d: v_ref,
+            v_ref_state_seq: step.status.map_or(0, |st| st.v_ref_state_seq),
+            stale: step.status.is_some_and(|st| st.ref_stale != 0),
+            restart: restarted,
+            dt,
+        };
+        let o = task.apply(&step_taken, s.wheel_speed);
         report.inner_steps += 1;
         let mut c = Cmp {
             report,
