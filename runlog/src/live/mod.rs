@@ -19,11 +19,16 @@
 //! live view is what waits. The real-time loops are separate processes and never see any of
 //! this.
 //!
+//! The server listens behind a front door ([`legacy`]) that relays each viewer to it and also
+//! admits clients of the protocol's older name, `foxglove.websocket.v1` (the SDK negotiates
+//! only `foxglove.sdk.v1`).
+//!
 //! `replay play --live` calls [`LiveServer::log`] from its own pacing loop (no recorder there)
 //! and passes a [`ServerListener`] so that the app's play, pause, speed and seek controls reach
 //! the player (`playback_time_range` + the SDK's PlaybackControl capability).
 
 pub mod addr;
+pub mod legacy;
 
 pub use addr::{parse_addr, AddrError, DEFAULT_ADDR};
 
@@ -130,10 +135,25 @@ impl LiveServer {
             .enable_all()
             .build()
             .map_err(|e| LiveError::Start(format!("cannot start the server's runtime: {e}")))?;
+        // The front door on the user's address (it also admits the legacy subprotocol,
+        // `legacy.rs`); the SDK's server behind it on a free loopback port.
+        let front = runtime
+            .block_on(tokio::net::TcpListener::bind(addr))
+            .map_err(|e| LiveError::Bind {
+                addr,
+                detail: e.to_string(),
+            })?;
+        let bound = front
+            .local_addr()
+            .map_err(|e| LiveError::Start(format!("the bound address: {e}")))?;
+        let loopback = match addr {
+            SocketAddr::V4(_) => std::net::IpAddr::from(std::net::Ipv4Addr::LOCALHOST),
+            SocketAddr::V6(_) => std::net::IpAddr::from(std::net::Ipv6Addr::LOCALHOST),
+        };
         let context = Context::new();
         let mut server = WebSocketServer::new()
             .name(name)
-            .bind(addr.ip().to_string(), addr.port())
+            .bind(loopback.to_string(), 0)
             .message_backlog_size(VIEWER_BACKLOG)
             .context(&context);
         if let Some(p) = playback {
@@ -150,7 +170,8 @@ impl LiveServer {
             },
             other => LiveError::Start(other.to_string()),
         })?;
-        let bound = SocketAddr::new(addr.ip(), handle.port());
+        let backend = SocketAddr::new(loopback, handle.port());
+        runtime.spawn(legacy::serve(front, backend));
         let mut by_id = BTreeMap::new();
         for c in channels {
             // A channel without a schema (schema id 0 in a foreign file) is advertised without.
