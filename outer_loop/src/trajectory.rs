@@ -25,7 +25,9 @@ impl Trajectory {
     }
 
     fn builtin(name: &str) -> Trajectory {
-        match paths::Path::resolve(name, None, &mut |_| Err(String::new())) {
+        match paths::Path::resolve(name, None, &mut |_| {
+            Err(std::io::Error::other("a built-in reads no file"))
+        }) {
             Ok(p) => Trajectory(p),
             Err(e) => unreachable!("built-in {name} without parameters: {e}"),
         }

@@ -55,6 +55,10 @@ mod builtin;
 pub use error::PathError;
 
 pub use params::ParamDoc;
+
+/// The caller's file reader for [`Path::resolve`]: the text of the file a spec names, or the
+/// I/O error that says why not (its message goes into [`PathError::Unresolved`]).
+pub type ReadFile<'a> = dyn FnMut(&str) -> std::io::Result<String> + 'a;
 use params::Params;
 use spline::Knot;
 
@@ -270,7 +274,7 @@ impl Path {
     pub fn resolve(
         spec: &str,
         params: Option<&toml::Table>,
-        read_file: &mut dyn FnMut(&str) -> Result<String, String>,
+        read_file: &mut ReadFile,
     ) -> Result<Path, PathError> {
         if let Some(b) = BUILTINS.iter().find(|b| b.name == spec) {
             let p = Params::new(b.name, params, b.keys)?;
@@ -292,7 +296,7 @@ impl Path {
             Err(reason) => Err(PathError::Unresolved {
                 spec: spec.to_string(),
                 builtins: Path::builtin_names().collect::<Vec<_>>().join(", "),
-                reason,
+                reason: reason.to_string(),
             }),
         }
     }

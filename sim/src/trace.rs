@@ -142,32 +142,80 @@ impl CsvWriter {
     }
 }
 
+/// Why a trace does not read back. Every message names the line (1-based).
+#[derive(Debug, thiserror::Error)]
+pub enum TraceReadError {
+    /// No line at all.
+    #[error("empty file: no header")]
+    Empty,
+    /// The first line is not [`HEADER`].
+    #[error("line 1: expected header `{HEADER}`, got `{0}`")]
+    Header(String),
+    /// Reading a line failed.
+    #[error("line {line}: {source}")]
+    Io {
+        /// The line.
+        line: usize,
+        /// Why.
+        source: io::Error,
+    },
+    /// A row with more than 12 cells.
+    #[error("line {0}: more than 12 columns")]
+    TooManyColumns(usize),
+    /// A row with fewer than 12 cells.
+    #[error("line {line}: {n} columns, expected 12")]
+    TooFewColumns {
+        /// The line.
+        line: usize,
+        /// Its cells.
+        n: usize,
+    },
+    /// A cell that is not a number.
+    #[error("line {line}, column {column}: {source}")]
+    Number {
+        /// The line.
+        line: usize,
+        /// The column (1-based).
+        column: usize,
+        /// Why.
+        source: std::num::ParseFloatError,
+    },
+}
+
 /// Reads a trace written by [`write_csv`]. Errors name the line.
-pub fn read_csv(r: impl BufRead) -> Result<Vec<TraceRow>, String> {
+pub fn read_csv(r: impl BufRead) -> Result<Vec<TraceRow>, TraceReadError> {
     let mut lines = r.lines();
     match lines.next() {
         Some(Ok(h)) if h.trim() == HEADER => {}
-        Some(Ok(h)) => return Err(format!("line 1: expected header `{HEADER}`, got `{h}`")),
-        Some(Err(e)) => return Err(format!("line 1: {e}")),
-        None => return Err("empty file: no header".into()),
+        Some(Ok(h)) => return Err(TraceReadError::Header(h)),
+        Some(Err(source)) => return Err(TraceReadError::Io { line: 1, source }),
+        None => return Err(TraceReadError::Empty),
     }
     let mut rows = Vec::new();
     for (i, line) in lines.enumerate() {
-        let line = line.map_err(|e| format!("line {}: {e}", i + 2))?;
+        let line_no = i + 2;
+        let line = line.map_err(|source| TraceReadError::Io {
+            line: line_no,
+            source,
+        })?;
         let mut f = [0.0; 12];
         let mut n = 0;
         for (j, cell) in line.split(',').enumerate() {
             if j >= 12 {
-                return Err(format!("line {}: more than 12 columns", i + 2));
+                return Err(TraceReadError::TooManyColumns(line_no));
             }
             f[j] = cell
                 .trim()
                 .parse()
-                .map_err(|e| format!("line {}, column {}: {e}", i + 2, j + 1))?;
+                .map_err(|source| TraceReadError::Number {
+                    line: line_no,
+                    column: j + 1,
+                    source,
+                })?;
             n += 1;
         }
         if n != 12 {
-            return Err(format!("line {}: {n} columns, expected 12", i + 2));
+            return Err(TraceReadError::TooFewColumns { line: line_no, n });
         }
         rows.push(TraceRow {
             t: f[0],

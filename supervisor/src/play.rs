@@ -170,10 +170,46 @@ pub fn cleanup(ns: &Namespace) {
     }
 }
 
+/// Why [`validate`] refused the options (a usage error, exit 2).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlayOptionsError {
+    /// `--rate` is not a positive finite number.
+    #[error("--rate must be a positive number, got {0}")]
+    Rate(f64),
+    /// `--namespace` is empty, too long or has a character other than letters, digits, `-`.
+    #[error("--namespace must be 1-40 letters, digits or '-', got {0:?}")]
+    Namespace(String),
+    /// `--namespace` has the form of a run's namespace, whose clean-up could take it.
+    #[error(
+        "--namespace {0:?} has the form of a `supervisor run` namespace (wmr<pid>x<n>); \
+         choose another"
+    )]
+    RunNamespace(String),
+    /// A `--topics` entry that is neither a bus topic nor (with `--live`) a derived one.
+    #[error("--topics: `{0}` is not a recorded topic (one of {all}, {derived})",
+        all = topics::ALL.join(", "),
+        derived = runlog::record::DERIVED_TOPICS.join(", "))]
+    NotRecorded(String),
+    /// A `--topics` entry that is not a bus topic (without `--live`).
+    #[error(
+        "--topics: `{0}` is not a bus topic (one of {all}; the Foxglove topics play with --live)",
+        all = topics::ALL.join(", ")
+    )]
+    NotBus(String),
+    /// `--end` is not after `--start`.
+    #[error("--end ({end}) must be after --start ({start})")]
+    EndBeforeStart {
+        /// `--start`, s.
+        start: f64,
+        /// `--end`, s.
+        end: f64,
+    },
+}
+
 /// Checks the options (usage errors).
-pub fn validate(o: &PlayOptions) -> Result<(), String> {
+pub fn validate(o: &PlayOptions) -> Result<(), PlayOptionsError> {
     if !(o.rate.is_finite() && o.rate > 0.0) {
-        return Err(format!("--rate must be a positive number, got {}", o.rate));
+        return Err(PlayOptionsError::Rate(o.rate));
     }
     if o.namespace.is_empty()
         || o.namespace.len() > 40
@@ -182,39 +218,24 @@ pub fn validate(o: &PlayOptions) -> Result<(), String> {
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || c == '-')
     {
-        return Err(format!(
-            "--namespace must be 1-40 letters, digits or '-', got {:?}",
-            o.namespace
-        ));
+        return Err(PlayOptionsError::Namespace(o.namespace.clone()));
     }
     if crate::stack::namespace::pid_of(&format!("{}_", o.namespace)).is_some() {
-        return Err(format!(
-            "--namespace {:?} has the form of a `supervisor run` namespace (wmr<pid>x<n>); \
-             choose another",
-            o.namespace
-        ));
+        return Err(PlayOptionsError::RunNamespace(o.namespace.clone()));
     }
     for t in &o.topics {
         let derived = o.live.is_some() && runlog::record::DERIVED_TOPICS.contains(&t.as_str());
         if !topics::ALL.contains(&t.as_str()) && !derived {
             return Err(if o.live.is_some() {
-                format!(
-                    "--topics: `{t}` is not a recorded topic (one of {}, {})",
-                    topics::ALL.join(", "),
-                    runlog::record::DERIVED_TOPICS.join(", ")
-                )
+                PlayOptionsError::NotRecorded(t.clone())
             } else {
-                format!(
-                    "--topics: `{t}` is not a bus topic (one of {}; the Foxglove topics play \
-                     with --live)",
-                    topics::ALL.join(", ")
-                )
+                PlayOptionsError::NotBus(t.clone())
             });
         }
     }
-    if let (Some(s), Some(e)) = (o.start_s, o.end_s) {
-        if e <= s {
-            return Err(format!("--end ({e}) must be after --start ({s})"));
+    if let (Some(start), Some(end)) = (o.start_s, o.end_s) {
+        if end <= start {
+            return Err(PlayOptionsError::EndBeforeStart { start, end });
         }
     }
     Ok(())
@@ -408,7 +429,7 @@ pub fn play(
     o: &PlayOptions,
     announce: impl FnOnce(SocketAddr),
 ) -> Result<Played, ReplayError> {
-    validate(o).map_err(ReplayError::Other)?;
+    validate(o).map_err(|e| ReplayError::Other(e.to_string()))?;
     let w = load_window(input, o)?;
     if let Some(p) = w.outcome.problem_line(input) {
         eprintln!("supervisor: warning: {p}; playing what could be read");

@@ -48,7 +48,9 @@ impl Config {
         overrides: &[Override],
     ) -> Result<Config, ConfigError> {
         Config::from_toml_str_reading(text, origin, overrides, &mut |_| {
-            Err("no file reader here (the path must be given as scenario.path_csv)".into())
+            Err(std::io::Error::other(
+                "no file reader here (the path must be given as scenario.path_csv)",
+            ))
         })
     }
 
@@ -59,7 +61,7 @@ impl Config {
         text: &str,
         origin: &str,
         overrides: &[Override],
-        read_file: &mut dyn FnMut(&str) -> Result<String, String>,
+        read_file: &mut paths::ReadFile,
     ) -> Result<Config, ConfigError> {
         let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError {
             origin: origin.to_string(),

@@ -143,7 +143,9 @@ impl ScenarioConfig {
             }
         }
         paths::Path::resolve(&self.path, Some(&params), &mut |_| {
-            Err("not a built-in, and no file was loaded for it".into())
+            Err(std::io::Error::other(
+                "not a built-in, and no file was loaded for it",
+            ))
         })
     }
 
@@ -210,7 +212,7 @@ pub(super) fn load_path_file(
     table: &mut toml::Table,
     origin: &str,
     overrides: &[Override],
-    read_file: &mut dyn FnMut(&str) -> Result<String, String>,
+    read_file: &mut paths::ReadFile,
 ) -> Result<(), ConfigError> {
     let Some(toml::Value::Table(sc)) = table.get_mut("scenario") else {
         return Ok(());

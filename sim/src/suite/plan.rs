@@ -104,24 +104,32 @@ pub fn limit_name(limit_nm: Option<f64>) -> String {
     }
 }
 
+/// Why `--limits` does not parse (a usage error).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LimitsError {
+    /// An entry that is neither `none` nor a positive number.
+    #[error(
+        "--limits: `{0}` is neither `none` nor a number of N·m > 0 (e.g. --limits none,50,20)"
+    )]
+    NotALimit(String),
+    /// An entry given twice.
+    #[error("--limits: `{0}` is given twice")]
+    Twice(String),
+}
+
 /// Parses `--limits`: comma-separated `none` or numbers of N·m > 0, at least one, none twice.
-pub fn parse_limits(text: &str) -> Result<Vec<Option<f64>>, String> {
+pub fn parse_limits(text: &str) -> Result<Vec<Option<f64>>, LimitsError> {
     let mut v = Vec::new();
     for part in text.split(',').map(str::trim) {
         let l = match part {
             "none" => None,
             p => match p.parse::<f64>() {
                 Ok(x) if x.is_finite() && x > 0.0 => Some(x),
-                _ => {
-                    return Err(format!(
-                        "--limits: `{p}` is neither `none` nor a number of N·m > 0 \
-                         (e.g. --limits none,50,20)"
-                    ))
-                }
+                _ => return Err(LimitsError::NotALimit(p.to_string())),
             },
         };
         if v.contains(&l) {
-            return Err(format!("--limits: `{part}` is given twice"));
+            return Err(LimitsError::Twice(part.to_string()));
         }
         v.push(l);
     }

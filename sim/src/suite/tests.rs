@@ -123,7 +123,7 @@ fn suite_limits_parse_and_bad_ones_are_named() {
         ("", "``"),
         ("none,none", "twice"),
     ] {
-        let e = parse_limits(bad).unwrap_err();
+        let e = parse_limits(bad).unwrap_err().to_string();
         assert!(e.contains(names), "{bad}: {e}");
     }
     assert_eq!(limit_name(Some(20.0)), "20");

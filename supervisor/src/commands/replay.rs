@@ -146,7 +146,7 @@ pub fn run(a: &ReplayArgs) -> Result<(), Failure> {
                 namespace: namespace.clone(),
                 live,
             };
-            supervisor::play::validate(&o).map_err(Failure::Usage)?;
+            supervisor::play::validate(&o).map_err(|e| Failure::Usage(e.to_string()))?;
             let p = supervisor::play::play(file, &o, super::print_live).map_err(|e| match e {
                 ReplayError::Live(l) => Failure::Usage(l.to_string()),
                 other => fail(other),

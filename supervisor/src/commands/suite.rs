@@ -51,7 +51,7 @@ pub fn run(a: &SuiteArgs) -> Result<(), Failure> {
     };
     let controllers = controllers(a, &base)?;
     let limits = match &a.limits {
-        Some(l) => suite::parse_limits(l).map_err(Failure::Usage)?,
+        Some(l) => suite::parse_limits(l).map_err(|e| Failure::Usage(e.to_string()))?,
         None if a.quick => suite::QUICK_LIMITS.to_vec(),
         None => suite::DEFAULT_LIMITS.to_vec(),
     };

@@ -9,6 +9,25 @@
 
 use std::process::Command;
 
+/// Why there is no cyclictest histogram.
+#[derive(Debug, thiserror::Error)]
+pub enum CyclictestError {
+    /// The text has no `# Total:` footer.
+    #[error("no `# Total:` line: not cyclictest -h output")]
+    NotItsOutput,
+    /// The `cyclictest` binary could not be started.
+    #[error("cyclictest is not installed ({0}): apt-get install rt-tests to compare")]
+    NotInstalled(std::io::Error),
+    /// cyclictest ran and failed.
+    #[error("cyclictest failed ({status}): {stderr}")]
+    Failed {
+        /// Its exit status.
+        status: std::process::ExitStatus,
+        /// Its standard error, trimmed.
+        stderr: String,
+    },
+}
+
 /// Largest latency the histogram keeps, µs.
 pub const HIST_MAX_US: u64 = 20_000;
 
@@ -38,7 +57,7 @@ fn footer(line: &str, key: &str) -> Option<u64> {
 }
 
 /// Parses cyclictest's `-h` output (one thread). Errors name what is missing.
-pub fn parse(text: &str) -> Result<CyclicHistogram, String> {
+pub fn parse(text: &str) -> Result<CyclicHistogram, CyclictestError> {
     let mut h = CyclicHistogram::default();
     let mut saw_total = false;
     for line in text.lines() {
@@ -66,7 +85,7 @@ pub fn parse(text: &str) -> Result<CyclicHistogram, String> {
         }
     }
     if !saw_total {
-        return Err("no `# Total:` line: not cyclictest -h output".into());
+        return Err(CyclictestError::NotItsOutput);
     }
     h.buckets.sort_unstable();
     Ok(h)
@@ -99,7 +118,7 @@ impl CyclicHistogram {
 
 /// Runs cyclictest for `loops` wake-ups every `interval_us` at SCHED_FIFO `priority`, or says
 /// why it could not.
-pub fn run(priority: u8, interval_us: u64, loops: u64) -> Result<CyclicHistogram, String> {
+pub fn run(priority: u8, interval_us: u64, loops: u64) -> Result<CyclicHistogram, CyclictestError> {
     let out = Command::new("cyclictest")
         .args([
             "-m",
@@ -114,15 +133,12 @@ pub fn run(priority: u8, interval_us: u64, loops: u64) -> Result<CyclicHistogram
             &HIST_MAX_US.to_string(),
         ])
         .output()
-        .map_err(|e| {
-            format!("cyclictest is not installed ({e}): apt-get install rt-tests to compare")
-        })?;
+        .map_err(CyclictestError::NotInstalled)?;
     if !out.status.success() {
-        return Err(format!(
-            "cyclictest failed ({}): {}",
-            out.status,
-            String::from_utf8_lossy(&out.stderr).trim()
-        ));
+        return Err(CyclictestError::Failed {
+            status: out.status,
+            stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        });
     }
     parse(&String::from_utf8_lossy(&out.stdout))
 }
@@ -153,6 +169,9 @@ mod tests {
 
     #[test]
     fn rejects_what_is_not_cyclictest_output() {
-        assert!(parse("hello\n").is_err());
+        assert!(matches!(
+            parse("hello\n"),
+            Err(CyclictestError::NotItsOutput)
+        ));
     }
 }

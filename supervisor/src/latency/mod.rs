@@ -222,9 +222,14 @@ pub struct LatencyReport {
 /// Why the measurement could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum LatencyError {
-    /// Set-up.
-    #[error("{0}")]
-    Setup(String),
+    /// The output directory could not be created.
+    #[error("cannot create {dir}: {source}")]
+    OutDir {
+        /// The directory.
+        dir: String,
+        /// Why.
+        source: std::io::Error,
+    },
 }
 
 /// `nproc`, the kernel release and the CPU model, one line.
@@ -290,12 +295,28 @@ fn cyclic_series(h: &cyclictest::CyclicHistogram, interval_us: u64) -> Series {
     }
 }
 
+/// Why a `supervisor run --json` gave no summary.
+#[derive(Debug, thiserror::Error)]
+pub enum StackRunError {
+    /// The supervisor binary could not be started.
+    #[error("cannot start {exe}: {source}")]
+    Start {
+        /// The binary.
+        exe: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// It ran but printed no JSON summary; the last line of its standard error.
+    #[error("the stack printed no summary: {0}")]
+    NoSummary(String),
+}
+
 /// The summary of a `supervisor run --json`, or why there is none.
 fn run_stack(
     o: &LatencyOptions,
     extra: &[String],
     log: &Path,
-) -> Result<serde_json::Value, String> {
+) -> Result<serde_json::Value, StackRunError> {
     let out = Command::new(&o.supervisor)
         .arg("run")
         .arg("--json")
@@ -305,18 +326,21 @@ fn run_stack(
         .args(["--duration", &o.duration_s.to_string()])
         .args(extra)
         .output()
-        .map_err(|e| format!("cannot start {}: {e}", o.supervisor.display()))?;
+        .map_err(|source| StackRunError::Start {
+            exe: o.supervisor.display().to_string(),
+            source,
+        })?;
     String::from_utf8_lossy(&out.stdout)
         .lines()
         .rev()
         .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
         .ok_or_else(|| {
-            format!(
-                "the stack printed no summary: {}",
+            StackRunError::NoSummary(
                 String::from_utf8_lossy(&out.stderr)
                     .lines()
                     .last()
                     .unwrap_or("")
+                    .to_string(),
             )
         })
 }
@@ -340,7 +364,7 @@ impl LatencyOptions {
         let prio = self.cfg.realtime.plant.priority;
         let (cyc, absent) = match cyclictest::run(prio, interval, loops) {
             Ok(h) => (Some(cyclic_series(&h, interval)), None),
-            Err(e) => (None, Some(e)),
+            Err(e) => (None, Some(e.to_string())),
         };
         let log = self.out_dir.join(format!("stack-{}.mcap", kind.name()));
         let stack = run_stack(self, &[], &log);
@@ -377,7 +401,7 @@ impl LatencyOptions {
             Err(e) => r.ipc_one_way_absent = Some(e),
         }
         match stack {
-            Err(e) => r.stack_failure = Some(e),
+            Err(e) => r.stack_failure = Some(e.to_string()),
             Ok(j) => {
                 r.stack_failure = j["failure"].as_str().map(str::to_string);
                 r.plant_lag_max_ms = j["timing"]["plant_lag_max_ms"].as_f64();
@@ -455,7 +479,7 @@ impl LatencyOptions {
         let j = match run_stack(self, &extra, &log) {
             Ok(j) => j,
             Err(e) => {
-                t.why = Some(e);
+                t.why = Some(e.to_string());
                 return t;
             }
         };
@@ -552,8 +576,9 @@ impl LatencyOptions {
         &self,
         mut progress: impl FnMut(&LoadResult),
     ) -> Result<LatencyReport, LatencyError> {
-        std::fs::create_dir_all(&self.out_dir).map_err(|e| {
-            LatencyError::Setup(format!("cannot create {}: {e}", self.out_dir.display()))
+        std::fs::create_dir_all(&self.out_dir).map_err(|source| LatencyError::OutDir {
+            dir: self.out_dir.display().to_string(),
+            source,
         })?;
         let mut loads = Vec::new();
         for &k in &self.loads {
