@@ -65,7 +65,7 @@ fn dob(cfg: &Config) -> Box<dyn VelocityLaw> {
         cfg.robot,
         c.c1,
         c.l1,
-        cfg.robot.torque_limit_nm,
+        cfg.actuator().torque_limit_nm,
     ))
 }
 
@@ -77,7 +77,7 @@ fn smc(cfg: &Config) -> Box<dyn VelocityLaw> {
         c.k_v,
         c.switching,
         c.phi_v,
-        cfg.robot.torque_limit_nm,
+        cfg.actuator().torque_limit_nm,
     ))
 }
 

@@ -74,7 +74,7 @@ impl Brake {
         Brake {
             gain: cfg.plant.brake_gain,
             safe_speed: cfg.plant.safe_speed_rad_s,
-            limit: cfg.robot.torque_limit_nm.unwrap_or(f64::INFINITY),
+            limit: cfg.actuator().max_torque_nm(),
         }
     }
 }

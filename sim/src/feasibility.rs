@@ -46,7 +46,7 @@ pub fn report(cfg: &Config) -> PathReport {
 
 /// The verdict at the configured torque limit.
 pub fn verdict(cfg: &Config, report: &PathReport) -> Verdict {
-    report.feasible_at(cfg.robot.torque_limit_nm)
+    report.feasible_at(cfg.actuator().torque_limit_nm)
 }
 
 /// The one-line warning `sim` and `run` print for an infeasible path (they run it anyway);

@@ -48,7 +48,7 @@ impl Context {
         Context {
             dt: cfg.rates.plant_dt(),
             cusps: Trajectory::of(cfg).cusps(cfg.duration_s()),
-            torque_limit_nm: cfg.robot.torque_limit_nm,
+            torque_limit_nm: cfg.actuator().torque_limit_nm,
         }
     }
 }

@@ -44,7 +44,7 @@ pub use overrides::Override;
 pub use plant::{PlantConfig, DEFAULT_TORQUE_TIMEOUT_MS};
 pub use rates::{Rates, MAX_RATE_HZ};
 pub use realtime::{ClockMode, LoopRt, RealtimeConfig};
-pub use robot::RobotParams;
+pub use robot::{Actuator, RobotParams};
 pub use scenario::{ScenarioConfig, ScenarioKind, MAX_TICKS};
 pub use smc::{SmcGains, Switching};
 

@@ -84,6 +84,35 @@ impl RobotParams {
     }
 }
 
+/// The actuators as every component sees them, resolved from `[robot]` by [`Config::actuator`]
+/// (the one place the torque limit is read from the configuration; the plant, both loops,
+/// the fault campaign and the path check all take it from here).
+///
+/// [`Config::actuator`]: super::Config::actuator
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuator {
+    /// The motors' symmetric wheel-torque limit, N·m (`robot.torque_limit_nm`, validated
+    /// positive and finite); `None`: no limit.
+    pub torque_limit_nm: Option<f64>,
+}
+
+impl Actuator {
+    /// The most torque a motor gives, N·m: the limit, or +∞ without one.
+    pub fn max_torque_nm(&self) -> f64 {
+        self.torque_limit_nm.unwrap_or(f64::INFINITY)
+    }
+}
+
+impl super::Config {
+    /// The actuators of this configuration (see [`Actuator`]): read the torque limit here,
+    /// never from `robot.torque_limit_nm` directly.
+    pub fn actuator(&self) -> Actuator {
+        Actuator {
+            torque_limit_nm: self.robot.torque_limit_nm,
+        }
+    }
+}
+
 #[cfg(test)]
 pub(super) mod tests {
     use super::super::testing::{Boundary, Fixture};

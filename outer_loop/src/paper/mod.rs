@@ -50,11 +50,12 @@ impl PositionController {
     pub fn from_config(cfg: &Config) -> Self {
         let g = OuterGeometry::from_config(cfg);
         let c = &cfg.controller;
+        let limit = cfg.actuator().torque_limit_nm;
         let trajectory = g.trajectory.clone();
         let law = match c.kind {
             ControllerKind::Dob => PaperLaw::Dob(
                 DobPosition::new(g, c.dob.c2, c.dob.l2)
-                    .with_approach_error(cfg.robot.torque_limit_nm.map(|_| c.approach_error_m)),
+                    .with_approach_error(limit.map(|_| c.approach_error_m)),
             ),
             ControllerKind::Smc => PaperLaw::Smc(SmcPosition::new(
                 g,
@@ -64,10 +65,8 @@ impl PositionController {
                 c.smc.phi_p,
             )),
         };
-        let cusp = (c.cusp.enabled
-            && c.kind == ControllerKind::Dob
-            && cfg.robot.torque_limit_nm.is_some())
-        .then(|| cusp::CuspPlanner::new(c.cusp, trajectory, cfg.robot, cfg.robot.torque_limit_nm));
+        let cusp = (c.cusp.enabled && c.kind == ControllerKind::Dob && limit.is_some())
+            .then(|| cusp::CuspPlanner::new(c.cusp, trajectory, cfg.robot, limit));
         PositionController {
             law,
             limit: RateLimit::from_config(cfg),

@@ -57,18 +57,13 @@ fn build(mut ctx: LawContext) -> Result<Box<dyn PositionLaw>, LawError> {
     let stop_planner = s.bool("stop_planner", true)?;
     ctx.section.finish()?;
     let cfg = ctx.cfg;
-    let law = SlipLaw::new(&cfg.robot, cfg.robot.torque_limit_nm, p);
+    let limit = cfg.actuator().torque_limit_nm;
+    let law = SlipLaw::new(&cfg.robot, limit, p);
     // The stop planner at its own constants (`CuspParams::default()`, documented in
     // `cusp.rs`): `[controller.cusp]` tunes the `crab` law's copy, and the default law keeps
     // to its own keys.
-    let planner = (stop_planner && cfg.robot.torque_limit_nm.is_some()).then(|| {
-        CuspPlanner::new(
-            CuspParams::default(),
-            Trajectory::of(cfg),
-            cfg.robot,
-            cfg.robot.torque_limit_nm,
-        )
-    });
+    let planner = (stop_planner && limit.is_some())
+        .then(|| CuspPlanner::new(CuspParams::default(), Trajectory::of(cfg), cfg.robot, limit));
     Ok(Box::new(Planned { law, planner }))
 }
 

@@ -72,7 +72,7 @@ fn check(a: &CheckArgs) -> Result<(), Failure> {
         }
         let out = Out {
             path: &cfg.scenario.path,
-            torque_limit_nm: cfg.robot.torque_limit_nm,
+            torque_limit_nm: cfg.actuator().torque_limit_nm,
             report: &r,
             verdict: &v,
         };
@@ -92,7 +92,7 @@ fn table(cfg: &msgs::Config, r: &paths::check::PathReport, v: &paths::check::Ver
         Some(k) => format!("file, {}", k.name()),
         None => "built-in".into(),
     };
-    let limit = match cfg.robot.torque_limit_nm {
+    let limit = match cfg.actuator().torque_limit_nm {
         Some(l) => format!("{l} N·m"),
         None => "none".into(),
     };
