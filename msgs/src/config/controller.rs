@@ -302,46 +302,18 @@ impl Config {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{serde_name, Boundary, Fixture};
+    use super::super::testing::{edge, serde_name, Boundary, Fixture};
     use super::super::MAX_TIMEOUT_MS;
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
-        (
-            "controller.accel_share",
-            |c| c.controller.accel_share = 1.0,
-            |c| c.controller.accel_share = 1.0 + 1e-9,
-        ),
-        (
-            "controller.hold_share",
-            |c| c.controller.hold_share = 1.0,
-            |c| c.controller.hold_share = 1.0 + 1e-9,
-        ),
-        (
-            "controller.hold_share",
-            |c| c.controller.hold_share = 1e-9,
-            |c| c.controller.hold_share = 0.0,
-        ),
-        (
-            "controller.hold_filter_s",
-            |c| c.controller.hold_filter_s = 1e-9,
-            |c| c.controller.hold_filter_s = 0.0,
-        ),
-        (
-            "controller.approach_error_m",
-            |c| c.controller.approach_error_m = 1e-9,
-            |c| c.controller.approach_error_m = -1e-9,
-        ),
-        (
-            "controller.stale_ref_ms",
-            |c| c.controller.stale_ref_ms = Some(4),
-            |c| c.controller.stale_ref_ms = Some(3),
-        ),
-        (
-            "controller.stale_ref_ms",
-            |c| c.controller.stale_ref_ms = Some(MAX_TIMEOUT_MS),
-            |c| c.controller.stale_ref_ms = Some(u32::MAX),
-        ),
+        edge!(controller.accel_share: 1.0, 1.0 + 1e-9),
+        edge!(controller.hold_share: 1.0, 1.0 + 1e-9),
+        edge!(controller.hold_share: 1e-9, 0.0),
+        edge!(controller.hold_filter_s: 1e-9, 0.0),
+        edge!(controller.approach_error_m: 1e-9, -1e-9),
+        edge!(controller.stale_ref_ms: Some(4), Some(3)),
+        edge!(controller.stale_ref_ms: Some(MAX_TIMEOUT_MS), Some(u32::MAX)),
     ];
 
     pub(crate) const FIXTURES: &[Fixture] = &[

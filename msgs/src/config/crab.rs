@@ -138,50 +138,18 @@ impl CrabParams {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{Boundary, Fixture};
+    use super::super::testing::{edge, Boundary, Fixture};
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
-        (
-            "controller.crab.max_angle_rad",
-            |c| c.controller.crab.max_angle_rad = FRAC_PI_2 - 1e-4,
-            |c| c.controller.crab.max_angle_rad = FRAC_PI_2,
-        ),
-        (
-            "controller.crab.lead_filter_s",
-            |c| c.controller.crab.lead_filter_s = 0.0,
-            |c| c.controller.crab.lead_filter_s = -1e-12,
-        ),
-        (
-            "controller.crab.flip_blend_s",
-            |c| c.controller.crab.flip_blend_s = 0.0,
-            |c| c.controller.crab.flip_blend_s = -1e-12,
-        ),
-        (
-            "controller.crab.fade_s",
-            |c| c.controller.crab.fade_s = 0.0,
-            |c| c.controller.crab.fade_s = f64::NEG_INFINITY,
-        ),
-        (
-            "controller.crab.fade_in_angle_rad",
-            |c| c.controller.crab.fade_in_angle_rad = 1e-9,
-            |c| c.controller.crab.fade_in_angle_rad = 0.0,
-        ),
-        (
-            "controller.crab.flip_angle_rad",
-            |c| c.controller.crab.flip_angle_rad = PI,
-            |c| c.controller.crab.flip_angle_rad = FRAC_PI_2,
-        ),
-        (
-            "controller.crab.flip_angle_rad",
-            |c| c.controller.crab.flip_angle_rad = FRAC_PI_2 + 1e-4,
-            |c| c.controller.crab.flip_angle_rad = PI + 1e-9,
-        ),
-        (
-            "controller.crab.reverse_angle_rad",
-            |c| c.controller.crab.reverse_angle_rad = FRAC_PI_2,
-            |c| c.controller.crab.reverse_angle_rad = FRAC_PI_2 - 1e-9,
-        ),
+        edge!(controller.crab.max_angle_rad: FRAC_PI_2 - 1e-4, FRAC_PI_2),
+        edge!(controller.crab.lead_filter_s: 0.0, -1e-12),
+        edge!(controller.crab.flip_blend_s: 0.0, -1e-12),
+        edge!(controller.crab.fade_s: 0.0, f64::NEG_INFINITY),
+        edge!(controller.crab.fade_in_angle_rad: 1e-9, 0.0),
+        edge!(controller.crab.flip_angle_rad: PI, FRAC_PI_2),
+        edge!(controller.crab.flip_angle_rad: FRAC_PI_2 + 1e-4, PI + 1e-9),
+        edge!(controller.crab.reverse_angle_rad: FRAC_PI_2, FRAC_PI_2 - 1e-9),
         (
             "controller.crab.reverse_angle_rad",
             |c| c.controller.crab.reverse_angle_rad = PI,

@@ -139,14 +139,10 @@ impl CuspParams {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{Boundary, Fixture};
+    use super::super::testing::{edge, Boundary, Fixture};
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
-        (
-            "controller.cusp.iterations",
-            |c| c.controller.cusp.iterations = 1,
-            |c| c.controller.cusp.iterations = 0,
-        ),
+        edge!(controller.cusp.iterations: 1, 0),
         (
             "controller.cusp.off_speed_mps",
             |c| c.controller.cusp.off_speed_mps = c.controller.cusp.on_speed_mps,

@@ -119,36 +119,16 @@ impl Config {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{Boundary, Fixture};
+    use super::super::testing::{edge, Boundary, Fixture};
     use super::super::MAX_TIMEOUT_MS;
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
-        (
-            "plant.uncertainty",
-            |c| c.plant.uncertainty = -0.999,
-            |c| c.plant.uncertainty = -1.0,
-        ),
-        (
-            "plant.slip_scale",
-            |c| c.plant.slip_scale = 0.0,
-            |c| c.plant.slip_scale = f64::INFINITY,
-        ),
-        (
-            "plant.safe_speed_rad_s",
-            |c| c.plant.safe_speed_rad_s = 0.0,
-            |c| c.plant.safe_speed_rad_s = -1.0,
-        ),
-        (
-            "plant.brake_gain",
-            |c| c.plant.brake_gain = 0.0,
-            |c| c.plant.brake_gain = f64::NAN,
-        ),
-        (
-            "plant.substeps",
-            |c| c.plant.substeps = 1,
-            |c| c.plant.substeps = 0,
-        ),
+        edge!(plant.uncertainty: -0.999, -1.0),
+        edge!(plant.slip_scale: 0.0, f64::INFINITY),
+        edge!(plant.safe_speed_rad_s: 0.0, -1.0),
+        edge!(plant.brake_gain: 0.0, f64::NAN),
+        edge!(plant.substeps: 1, 0),
         (
             "plant.torque_timeout_ms",
             |c| {
@@ -160,16 +140,8 @@ pub(super) mod tests {
                 c.plant.torque_timeout_ms = Some(3);
             },
         ),
-        (
-            "plant.torque_timeout_ms",
-            |c| c.plant.torque_timeout_ms = Some(MAX_TIMEOUT_MS),
-            |c| c.plant.torque_timeout_ms = Some(MAX_TIMEOUT_MS + 1),
-        ),
-        (
-            "plant.torque_timeout_ms",
-            |c| c.plant.torque_timeout_ms = Some(MAX_TIMEOUT_MS / 2),
-            |c| c.plant.torque_timeout_ms = Some(u32::MAX),
-        ),
+        edge!(plant.torque_timeout_ms: Some(MAX_TIMEOUT_MS), Some(MAX_TIMEOUT_MS + 1)),
+        edge!(plant.torque_timeout_ms: Some(MAX_TIMEOUT_MS / 2), Some(u32::MAX)),
     ];
 
     pub(crate) const FIXTURES: &[Fixture] = &[

@@ -14,6 +14,18 @@ pub(super) fn period_ms(hz: u32) -> f64 {
     1000.0 / hz as f64
 }
 
+/// `key`'s rate `hz` divides `other_key`'s rate `other` (both positive), else the error on `key`.
+fn divides(key: &str, hz: u32, other_key: &str, other: u32) -> Result<(), ValidationError> {
+    if other.is_multiple_of(hz) {
+        Ok(())
+    } else {
+        Err(invalid(
+            key,
+            format!("{hz} Hz does not divide {other_key} = {other} Hz"),
+        ))
+    }
+}
+
 impl Rates {
     /// Every rate positive and at most [`MAX_RATE_HZ`]; the inner and outer rates divide the
     /// plant's, and the outer rate divides the inner one.
@@ -33,59 +45,28 @@ impl Rates {
                 ));
             }
         }
-        if !self.plant_hz.is_multiple_of(self.inner_hz) {
-            return Err(invalid(
-                "rates.inner_hz",
-                format!(
-                    "{} Hz does not divide rates.plant_hz = {} Hz",
-                    self.inner_hz, self.plant_hz
-                ),
-            ));
-        }
-        if !self.plant_hz.is_multiple_of(self.outer_hz) {
+        let (plant, inner, outer) = (self.plant_hz, self.inner_hz, self.outer_hz);
+        divides("rates.inner_hz", inner, "rates.plant_hz", plant)?;
+        divides("rates.outer_hz", outer, "rates.plant_hz", plant)?;
+        if outer > inner {
             return Err(invalid(
                 "rates.outer_hz",
-                format!(
-                    "{} Hz does not divide rates.plant_hz = {} Hz",
-                    self.outer_hz, self.plant_hz
-                ),
+                format!("{outer} Hz is faster than rates.inner_hz = {inner} Hz"),
             ));
         }
-        if self.outer_hz > self.inner_hz {
-            return Err(invalid(
-                "rates.outer_hz",
-                format!(
-                    "{} Hz is faster than rates.inner_hz = {} Hz",
-                    self.outer_hz, self.inner_hz
-                ),
-            ));
-        }
-        if !self.inner_hz.is_multiple_of(self.outer_hz) {
-            // Otherwise outer ticks fall between inner ticks and v_d reaches the inner loop
-            // with a delay that varies from step to step (measured: it destabilises the DOB).
-            return Err(invalid(
-                "rates.outer_hz",
-                format!(
-                    "{} Hz does not divide rates.inner_hz = {} Hz",
-                    self.outer_hz, self.inner_hz
-                ),
-            ));
-        }
-        Ok(())
+        // Otherwise outer ticks fall between inner ticks and v_d reaches the inner loop with a
+        // delay that varies from step to step (measured: it destabilises the DOB).
+        divides("rates.outer_hz", outer, "rates.inner_hz", inner)
     }
 }
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{Boundary, Fixture};
+    use super::super::testing::{edge, Boundary, Fixture};
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
-        (
-            "rates.plant_hz",
-            |c| c.rates.plant_hz = 1000,
-            |c| c.rates.plant_hz = 0,
-        ),
+        edge!(rates.plant_hz: 1000, 0),
         (
             "rates.plant_hz",
             |c| {
@@ -94,16 +75,8 @@ pub(super) mod tests {
             },
             |c| c.rates.plant_hz = MAX_RATE_HZ + 10,
         ),
-        (
-            "rates.inner_hz",
-            |c| c.rates.inner_hz = 500,
-            |c| c.rates.inner_hz = 300,
-        ),
-        (
-            "rates.outer_hz",
-            |c| c.rates.outer_hz = 200,
-            |c| c.rates.outer_hz = 400,
-        ),
+        edge!(rates.inner_hz: 500, 300),
+        edge!(rates.outer_hz: 200, 400),
         (
             "rates.outer_hz",
             |c| {

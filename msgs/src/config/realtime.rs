@@ -183,71 +183,23 @@ impl Config {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{serde_name, Boundary, Fixture};
+    use super::super::testing::{edge, serde_name, Boundary, Fixture};
     use super::super::MAX_TIMEOUT_MS;
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
-        (
-            "realtime.inner.priority",
-            |c| c.realtime.inner.priority = 99,
-            |c| c.realtime.inner.priority = 100,
-        ),
-        (
-            "realtime.supervisor.priority",
-            |c| c.realtime.supervisor.priority = 99,
-            |c| c.realtime.supervisor.priority = 100,
-        ),
-        (
-            "realtime.plant.priority",
-            |c| c.realtime.plant.priority = 99,
-            |c| c.realtime.plant.priority = 100,
-        ),
-        (
-            "realtime.heartbeat_timeout_ms",
-            |c| c.realtime.heartbeat_timeout_ms = 1,
-            |c| c.realtime.heartbeat_timeout_ms = 0,
-        ),
-        (
-            "realtime.heartbeat_timeout_ms",
-            |c| c.realtime.heartbeat_timeout_ms = MAX_TIMEOUT_MS,
-            |c| c.realtime.heartbeat_timeout_ms = MAX_TIMEOUT_MS + 1,
-        ),
-        (
-            "realtime.startup_timeout_ms",
-            |c| c.realtime.startup_timeout_ms = MAX_TIMEOUT_MS,
-            |c| c.realtime.startup_timeout_ms = MAX_TIMEOUT_MS + 1,
-        ),
-        (
-            "realtime.startup_timeout_ms",
-            |c| c.realtime.startup_timeout_ms = 1,
-            |c| c.realtime.startup_timeout_ms = 0,
-        ),
-        (
-            "realtime.gap_event_ms",
-            |c| c.realtime.gap_event_ms = MAX_TIMEOUT_MS,
-            |c| c.realtime.gap_event_ms = MAX_TIMEOUT_MS + 1,
-        ),
-        (
-            "realtime.gap_event_ms",
-            |c| c.realtime.gap_event_ms = 1,
-            |c| c.realtime.gap_event_ms = 0,
-        ),
-        (
-            "realtime.max_lag_ms",
-            |c| c.realtime.max_lag_ms = MAX_TIMEOUT_MS,
-            |c| c.realtime.max_lag_ms = MAX_TIMEOUT_MS + 1,
-        ),
-        (
-            "realtime.max_lag_ms",
-            |c| c.realtime.max_lag_ms = 1,
-            |c| c.realtime.max_lag_ms = 0,
-        ),
-        (
-            "realtime.outer.budget_us",
-            |c| c.realtime.outer.budget_us = Some(1),
-            |c| c.realtime.outer.budget_us = Some(0),
-        ),
+        edge!(realtime.inner.priority: 99, 100),
+        edge!(realtime.supervisor.priority: 99, 100),
+        edge!(realtime.plant.priority: 99, 100),
+        edge!(realtime.heartbeat_timeout_ms: 1, 0),
+        edge!(realtime.heartbeat_timeout_ms: MAX_TIMEOUT_MS, MAX_TIMEOUT_MS + 1),
+        edge!(realtime.startup_timeout_ms: MAX_TIMEOUT_MS, MAX_TIMEOUT_MS + 1),
+        edge!(realtime.startup_timeout_ms: 1, 0),
+        edge!(realtime.gap_event_ms: MAX_TIMEOUT_MS, MAX_TIMEOUT_MS + 1),
+        edge!(realtime.gap_event_ms: 1, 0),
+        edge!(realtime.max_lag_ms: MAX_TIMEOUT_MS, MAX_TIMEOUT_MS + 1),
+        edge!(realtime.max_lag_ms: 1, 0),
+        edge!(realtime.outer.budget_us: Some(1), Some(0)),
     ];
 
     pub(crate) const FIXTURES: &[Fixture] = &[

@@ -115,17 +115,13 @@ impl super::Config {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{Boundary, Fixture};
+    use super::super::testing::{edge, Boundary, Fixture};
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
-        ("robot.m_g", |c| c.robot.m_g = 1e-9, |c| c.robot.m_g = 0.0),
-        ("robot.a", |c| c.robot.a = 0.0, |c| c.robot.a = -1e-9),
-        (
-            "robot.torque_limit_nm",
-            |c| c.robot.torque_limit_nm = Some(1e-9),
-            |c| c.robot.torque_limit_nm = Some(f64::NAN),
-        ),
+        edge!(robot.m_g: 1e-9, 0.0),
+        edge!(robot.a: 0.0, -1e-9),
+        edge!(robot.torque_limit_nm: Some(1e-9), Some(f64::NAN)),
     ];
 
     pub(crate) const FIXTURES: &[Fixture] = &[

@@ -308,40 +308,16 @@ impl Config {
 
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{serde_name, Boundary, Fixture};
+    use super::super::testing::{edge, serde_name, Boundary, Fixture};
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
-        (
-            "scenario.duration_s",
-            |c| c.scenario.duration_s = Some(0.001),
-            |c| c.scenario.duration_s = Some(0.0),
-        ),
-        (
-            "scenario.duration_s",
-            |c| c.scenario.duration_s = Some(0.0005),
-            |c| c.scenario.duration_s = Some(0.0004),
-        ),
-        (
-            "scenario.duration_s",
-            |c| c.scenario.duration_s = Some(MAX_TICKS as f64 / 1000.0),
-            |c| c.scenario.duration_s = Some(MAX_TICKS as f64 / 1000.0 + 0.01),
-        ),
-        (
-            "scenario.start_pose",
-            |c| c.scenario.start_pose = Some([0.0, 5.0, -1e300]),
-            |c| c.scenario.start_pose = Some([0.0, 5.0, f64::INFINITY]),
-        ),
-        (
-            "scenario.start_offset",
-            |c| c.scenario.start_offset = [1.0, -0.5, 3.0],
-            |c| c.scenario.start_offset = [0.0, f64::INFINITY, 0.0],
-        ),
-        (
-            "scenario.path",
-            |c| c.scenario.path = "circle".into(),
-            |c| c.scenario.path = "no_such_path".into(),
-        ),
+        edge!(scenario.duration_s: Some(0.001), Some(0.0)),
+        edge!(scenario.duration_s: Some(0.0005), Some(0.0004)),
+        edge!(scenario.duration_s: Some(MAX_TICKS as f64 / 1000.0), Some(MAX_TICKS as f64 / 1000.0 + 0.01)),
+        edge!(scenario.start_pose: Some([0.0, 5.0, -1e300]), Some([0.0, 5.0, f64::INFINITY])),
+        edge!(scenario.start_offset: [1.0, -0.5, 3.0], [0.0, f64::INFINITY, 0.0]),
+        edge!(scenario.path: "circle".into(), "no_such_path".into()),
     ];
 
     pub(crate) const FIXTURES: &[Fixture] = &[

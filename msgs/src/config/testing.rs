@@ -15,6 +15,20 @@ pub(crate) type Boundary = (&'static str, Edit, Edit);
 /// as `x.toml`.
 pub(crate) type Fixture = (&'static str, &'static str);
 
+/// A [`Boundary`] of one field: `edge!(plant.substeps: 1, 0)` is the case
+/// `("plant.substeps", |c| c.plant.substeps = 1, |c| c.plant.substeps = 0)`; the key is the
+/// field's path, so the two cannot disagree.
+macro_rules! edge {
+    ($($field:ident).+ : $ok:expr, $bad:expr) => {
+        (
+            stringify!($($field).+),
+            |c| c.$($field).+ = $ok,
+            |c| c.$($field).+ = $bad,
+        )
+    };
+}
+pub(crate) use edge;
+
 /// One section's file with its cases (for [`super::tests`]' scan).
 pub(crate) struct Section {
     pub name: &'static str,
@@ -23,56 +37,29 @@ pub(crate) struct Section {
     pub fixtures: &'static [Fixture],
 }
 
+/// The [`Section`] `name` of the module `file` (`file.rs`, its `tests::BOUNDARIES` and
+/// `tests::FIXTURES`).
+macro_rules! section {
+    ($name:literal, $file:ident) => {
+        Section {
+            name: $name,
+            source: include_str!(concat!(stringify!($file), ".rs")),
+            boundaries: super::$file::tests::BOUNDARIES,
+            fixtures: super::$file::tests::FIXTURES,
+        }
+    };
+}
+
 /// Every section with rules of its own.
 pub(crate) const SECTIONS: [Section; 8] = [
-    Section {
-        name: "scenario",
-        source: include_str!("scenario.rs"),
-        boundaries: super::scenario::tests::BOUNDARIES,
-        fixtures: super::scenario::tests::FIXTURES,
-    },
-    Section {
-        name: "robot",
-        source: include_str!("robot.rs"),
-        boundaries: super::robot::tests::BOUNDARIES,
-        fixtures: super::robot::tests::FIXTURES,
-    },
-    Section {
-        name: "plant",
-        source: include_str!("plant.rs"),
-        boundaries: super::plant::tests::BOUNDARIES,
-        fixtures: super::plant::tests::FIXTURES,
-    },
-    Section {
-        name: "rates",
-        source: include_str!("rates.rs"),
-        boundaries: super::rates::tests::BOUNDARIES,
-        fixtures: super::rates::tests::FIXTURES,
-    },
-    Section {
-        name: "controller",
-        source: include_str!("controller.rs"),
-        boundaries: super::controller::tests::BOUNDARIES,
-        fixtures: super::controller::tests::FIXTURES,
-    },
-    Section {
-        name: "controller.crab",
-        source: include_str!("crab.rs"),
-        boundaries: super::crab::tests::BOUNDARIES,
-        fixtures: super::crab::tests::FIXTURES,
-    },
-    Section {
-        name: "controller.cusp",
-        source: include_str!("cusp.rs"),
-        boundaries: super::cusp::tests::BOUNDARIES,
-        fixtures: super::cusp::tests::FIXTURES,
-    },
-    Section {
-        name: "realtime",
-        source: include_str!("realtime.rs"),
-        boundaries: super::realtime::tests::BOUNDARIES,
-        fixtures: super::realtime::tests::FIXTURES,
-    },
+    section!("scenario", scenario),
+    section!("robot", robot),
+    section!("plant", plant),
+    section!("rates", rates),
+    section!("controller", controller),
+    section!("controller.crab", crab),
+    section!("controller.cusp", cusp),
+    section!("realtime", realtime),
 ];
 
 /// Each rule at its boundary: the last accepted value passes and the first rejected one fails,
