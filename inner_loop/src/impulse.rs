@@ -30,13 +30,13 @@ mod tests {
 
     #[test]
     fn no_step_no_torque_step() {
-        let m = DynamicsCoeffs::new(&RobotParams::default());
+        let m = msgs::robot::coeffs(&RobotParams::default());
         assert_eq!(torque_step_nm(&m, 200.0, 2.0, [0.0, 0.0]), 0.0);
     }
 
     #[test]
     fn is_the_larger_component_of_m_times_the_step() {
-        let m = DynamicsCoeffs::new(&RobotParams::default());
+        let m = msgs::robot::coeffs(&RobotParams::default());
         let dv = [0.5, -2.0];
         let right = 202.0 * (m.m11 * 0.5 - m.m12 * 2.0);
         let left = 202.0 * (m.m12 * 0.5 - m.m11 * 2.0);
@@ -57,7 +57,7 @@ mod tests {
         let jump = (after.tau[0] - before.tau[0])
             .abs()
             .max((after.tau[1] - before.tau[1]).abs());
-        let pred = torque_step_nm(&DynamicsCoeffs::new(&params), l1, c1, dv);
+        let pred = torque_step_nm(&msgs::robot::coeffs(&params), l1, c1, dv);
         assert!(
             (jump - pred).abs() < 1e-3 * pred,
             "torque step {jump} N·m, predicted {pred} N·m"

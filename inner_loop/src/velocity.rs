@@ -3,7 +3,7 @@
 
 use msgs::config::{RobotParams, Switching};
 use msgs::observer::DisturbanceObserver;
-use msgs::robot::{wheel_yaw_rate, DynamicsCoeffs};
+use msgs::robot::wheel_yaw_rate;
 use nalgebra::{Matrix2, Vector2};
 
 /// Output of one velocity-loop step.
@@ -28,7 +28,7 @@ struct NominalDynamics {
 
 impl NominalDynamics {
     fn new(params: RobotParams) -> Self {
-        let c = DynamicsCoeffs::new(&params);
+        let c = msgs::robot::coeffs(&params);
         let m = Matrix2::new(c.m11, c.m12, c.m12, c.m11);
         NominalDynamics {
             params,
@@ -305,7 +305,7 @@ mod tests {
         );
         let out = c.step([1.0, 1.0], [0.0, 0.0], 1e-3);
         // ω = 0 so B = 0; τ = −M K sgn(e) = −30 (m11 + m12) on both wheels.
-        let m = DynamicsCoeffs::new(&RobotParams::default());
+        let m = msgs::robot::coeffs(&RobotParams::default());
         assert!((out.tau[0] + 30.0 * (m.m11 + m.m12)).abs() < 1e-12);
     }
 

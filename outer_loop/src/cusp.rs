@@ -172,7 +172,7 @@ impl CuspPlanner {
             params,
             trajectory,
             robot,
-            coeffs: DynamicsCoeffs::new(&robot),
+            coeffs: msgs::robot::coeffs(&robot),
             torque_max: torque_limit.map(|l| l * params.torque_share),
             prev: None,
             slip: None,

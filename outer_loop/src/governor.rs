@@ -24,7 +24,7 @@
 use crate::crab::wrap_pi;
 use crate::Measured;
 use msgs::config::{Config, RobotParams};
-use msgs::robot::{wheel_yaw_rate, DynamicsCoeffs};
+use msgs::robot::wheel_yaw_rate;
 
 /// The governor's state: the pose before, and the filtered slip yaw rate and lateral velocity.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,8 +43,8 @@ pub struct HoldGovernor {
 impl HoldGovernor {
     /// The governor of a configuration; none without a torque limit.
     pub fn from_config(cfg: &Config) -> Option<Self> {
-        let limit = cfg.robot.torque_limit_nm?;
-        let c = DynamicsCoeffs::new(&cfg.robot);
+        let limit = cfg.actuator().torque_limit_nm?;
+        let c = msgs::robot::coeffs(&cfg.robot);
         Some(HoldGovernor {
             budget: cfg.controller.hold_share * limit,
             k_b: c.b_coeff,

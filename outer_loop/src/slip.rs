@@ -75,7 +75,6 @@ pub use crate::Measured;
 pub use entry::ENTRY;
 use estimate::Lead;
 use msgs::config::RobotParams;
-use msgs::robot::DynamicsCoeffs;
 pub use paths::RefSample;
 
 /// Every numeric key of the law (9), SI units; `stop_planner` (a switch) is the tenth.
@@ -207,7 +206,7 @@ impl SlipLaw {
     /// A law for the nominal robot `robot`, under the actuator limit `torque_limit_nm` (N·m per
     /// wheel, none = unlimited).
     pub fn new(robot: &RobotParams, torque_limit_nm: Option<f64>, params: SlipParams) -> SlipLaw {
-        let c = DynamicsCoeffs::new(robot);
+        let c = msgs::robot::coeffs(robot);
         let (sin_margin, cos_margin) = params.flip_margin_rad.sin_cos();
         // θ_r's yaw acceleration: the wheels' a_max in opposition, r·a_max/b, and under a
         // limit L what the share `hold_share` of L gives the differential mode of (2),

@@ -80,7 +80,7 @@ impl Robot {
 
 impl Dynamics {
     /// The coefficients of (2) for `robot` (SPEC §1, with m₁₁'s a² of correction §7.1). The
-    /// one evaluation of SPEC §1 in the workspace: `msgs::robot::DynamicsCoeffs` is this.
+    /// one evaluation of SPEC §1 in the workspace: `msgs::robot::DynamicsCoeffs` is this type.
     pub fn of(robot: &Robot) -> Dynamics {
         let Robot {
             m_g,

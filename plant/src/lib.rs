@@ -139,7 +139,7 @@ pub struct Model {
 impl Model {
     /// A model with explicit true parameters and signals.
     pub fn with_params(params: RobotParams, signals: Signals) -> Model {
-        let coeffs = DynamicsCoeffs::new(&params);
+        let coeffs = msgs::robot::coeffs(&params);
         let m = Matrix2::new(coeffs.m11, coeffs.m12, coeffs.m12, coeffs.m11);
         let m_inv = m
             .try_inverse()
@@ -564,7 +564,7 @@ mod tests {
         };
         let p = RobotParams::default().with_mass_scale(0.2);
         let model = Model::with_params(p, sig);
-        let c = DynamicsCoeffs::new(&p);
+        let c = msgs::robot::coeffs(&p);
         for (t, v) in [
             (0.0, [0.0, 0.0]),
             (20.0, [-11.0, -9.0]),

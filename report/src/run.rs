@@ -12,7 +12,6 @@
 use super::cases::{extra_id, paper_id, Group, Job, Variant};
 use inner_loop::impulse::torque_step_nm;
 use msgs::config::{Config, ControllerKind, OuterMode, ScenarioKind};
-use msgs::robot::DynamicsCoeffs;
 use outer_loop::disturbance::slip_disturbance;
 use outer_loop::Trajectory;
 use rayon::prelude::*;
@@ -331,7 +330,7 @@ fn impulse_pred_nm(cfg: &Config, rows: &[TraceRow]) -> f64 {
     if cfg.controller.kind != ControllerKind::Dob {
         return 0.0;
     }
-    let m = DynamicsCoeffs::new(&cfg.robot);
+    let m = msgs::robot::coeffs(&cfg.robot);
     let dob = &cfg.controller.dob;
     rows.windows(2)
         .filter(|w| w[1].t < 0.1)

@@ -90,7 +90,7 @@ pub fn wheel_p(cfg: &Config) -> Box<dyn inner_loop::law::VelocityLaw> {
     // m11 of SPEC §1's M with the nominal parameters: a wheel's own share of the inertia.
     Box::new(WheelP {
         k: 40.0,
-        inertia: msgs::robot::DynamicsCoeffs::new(&cfg.robot).m11,
+        inertia: msgs::robot::coeffs(&cfg.robot).m11,
     })
 }
 

@@ -1,7 +1,6 @@
 //! The v_d rate limit of the paper's family under a torque limit (`controller.accel_share`).
 
 use msgs::config::Config;
-use msgs::robot::DynamicsCoeffs;
 
 /// The v_d rate limit that keeps the position loop within the torque limit: each wheel's
 /// reference changes by at most `max_rate · Δt` per step (`controller.accel_share`).
@@ -17,8 +16,8 @@ impl RateLimit {
     /// M (its largest eigenvalue, m11 + |m12|: the most inertia a torque on the wheels meets);
     /// none without a torque limit.
     pub fn from_config(cfg: &Config) -> Option<RateLimit> {
-        let limit = cfg.robot.torque_limit_nm?;
-        let c = DynamicsCoeffs::new(&cfg.robot);
+        let limit = cfg.actuator().torque_limit_nm?;
+        let c = msgs::robot::coeffs(&cfg.robot);
         Some(RateLimit {
             max_rate: cfg.controller.accel_share * limit / (c.m11 + c.m12.abs()),
             prev: None,
