@@ -67,19 +67,6 @@ fn quantile(sorted: &[f64], p: f64) -> f64 {
     sorted[i] + f * (sorted[j] - sorted[i])
 }
 
-/// CPU model from /proc/cpuinfo (Linux), else "unknown".
-fn cpu_model() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split_once(':'))
-                .map(|(_, v)| v.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown".into())
-}
-
 /// One timed run of `cfg` in the simulator, s of wall time.
 fn timed_run(cfg: &msgs::Config) -> Result<f64, Failure> {
     let mut s = Simulator::new(cfg);
@@ -137,7 +124,7 @@ fn compare(a: &BenchSimArgs) -> Result<(), Failure> {
     let nproc = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(0);
-    let cpu = cpu_model();
+    let cpu = supervisor::latency::cpu_model().unwrap_or_else(|| "unknown".into());
     if a.json {
         let laws: Vec<_> = rows
             .iter()
@@ -217,7 +204,7 @@ fn sim(a: &BenchSimArgs) -> Result<(), Failure> {
     let nproc = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(0);
-    let cpu = cpu_model();
+    let cpu = supervisor::latency::cpu_model().unwrap_or_else(|| "unknown".into());
     if a.json {
         println!(
             "{}",

@@ -61,25 +61,6 @@ struct Report {
     inner_wake_p99_over_one_way_p99: Option<f64>,
 }
 
-fn machine() -> String {
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split_once(':'))
-                .map(|(_, v)| v.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
-    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease")
-        .map(|s| s.trim().to_string())
-        .unwrap_or_default();
-    let n = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(0);
-    format!("{n} CPUs, {cpu}, Linux {kernel}")
-}
-
 fn run_once(cfg: &Config, clock: ClockMode) -> Result<sim::summary::RunSummary, Failure> {
     let opts = RunOptions {
         cfg: cfg.clone(),
@@ -163,7 +144,7 @@ pub fn stack(a: &BenchStackArgs) -> Result<(), Failure> {
         "rms_m": rt.sim.metrics.error.rms_m,
     });
     let report = Report {
-        machine: machine(),
+        machine: supervisor::latency::machine(),
         lockstep,
         ping_pong: pp,
         realtime,

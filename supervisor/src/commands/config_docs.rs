@@ -57,15 +57,20 @@ fn path_sections() -> String {
             out += "No parameters.\n";
             continue;
         }
-        out += "| key | default | must be |\n| --- | --- | --- |\n";
-        for k in keys {
-            out += &format!(
-                "| `scenario.{name}.{}` | `{}` | {} |\n",
-                k.key,
-                k.default,
-                cell(&k.rule)
-            );
-        }
+        let rows = keys.iter().map(|k| (k.key.as_str(), &k.default, &k.rule));
+        out += &key_table(&format!("scenario.{name}"), rows);
+    }
+    out
+}
+
+/// The table of a section's keys: (key within `section`, default as TOML, rule) rows.
+fn key_table<'a>(
+    section: &str,
+    rows: impl Iterator<Item = (&'a str, &'a String, &'a String)>,
+) -> String {
+    let mut out = String::from("| key | default | must be |\n| --- | --- | --- |\n");
+    for (key, default, rule) in rows {
+        out += &format!("| `{section}.{key}` | `{default}` | {} |\n", cell(rule));
     }
     out
 }
@@ -263,16 +268,8 @@ fn law_sections() -> String {
                     `[controller.smc]`, `[controller.crab]`, `[controller.cusp]`).\n";
             continue;
         }
-        out += "| key | default | must be |\n| --- | --- | --- |\n";
-        for k in keys {
-            out += &format!(
-                "| `controller.{}.{}` | `{}` | {} |\n",
-                e.name,
-                k.key,
-                k.default,
-                cell(&k.rule)
-            );
-        }
+        let rows = keys.iter().map(|k| (k.key, &k.default, &k.rule));
+        out += &key_table(&format!("controller.{}", e.name), rows);
     }
     out
 }

@@ -60,12 +60,11 @@ pub fn run(a: &LatencyArgs) -> Result<(), Failure> {
             "--duration {duration_s}: must be positive"
         )));
     }
-    let out_dir = a.out.clone().unwrap_or_else(|| {
-        let p = runlog::record::default_out_path();
-        let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
-        PathBuf::from("runs").join(format!("latency-{}", stem.unwrap_or_default()))
-    });
-    let exe = std::env::current_exe().map_err(|e| Failure::Run(format!("current_exe: {e}")))?;
+    let out_dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| super::default_out_dir("latency"));
+    let exe = super::current_exe()?;
     let opts = LatencyOptions {
         supervisor: exe,
         config_args: a.config.pass_through(),

@@ -25,12 +25,35 @@ pub fn warn_if_infeasible(cfg: &msgs::Config) {
     }
 }
 
+/// What a run (`run`, `sim`) prints, and the trace it writes.
+#[derive(clap::Args)]
+pub struct RunOutput {
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write one CSV row per plant tick (t,x,y,theta,w_r,w_l,tau_r,tau_l,x_d,y_d,vd_r,vd_l).
+    #[arg(long, value_name = "FILE.csv")]
+    pub trace: Option<std::path::PathBuf>,
+}
+
 /// How a command failed, and so which exit code.
 pub enum Failure {
     /// Bad usage or configuration: exit 2.
     Usage(String),
     /// The run itself failed: exit 1.
     Run(String),
+}
+
+/// `runs/<KIND>-<UTC date-time>`: where a campaign (`faults`, `latency`) writes by default.
+pub fn default_out_dir(kind: &str) -> std::path::PathBuf {
+    let p = runlog::record::default_out_path();
+    let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
+    std::path::PathBuf::from("runs").join(format!("{kind}-{}", stem.unwrap_or_default()))
+}
+
+/// This binary, which a campaign runs as its `supervisor run`s.
+pub fn current_exe() -> Result<std::path::PathBuf, Failure> {
+    std::env::current_exe().map_err(|e| Failure::Run(format!("current_exe: {e}")))
 }
 
 /// Prints `value` as one line of JSON (`--json`), or else `table()` for the terminal.

@@ -15,12 +15,8 @@ pub struct RunArgs {
     /// `lockstep`: simulated time, every hand-off waited for (bit-identical to `supervisor sim`).
     #[arg(long, value_parser = ["realtime", "lockstep"], default_value = "realtime")]
     pub clock: String,
-    /// Print one JSON object instead of the table.
-    #[arg(long)]
-    pub json: bool,
-    /// Write one CSV row per plant tick (t,x,y,theta,w_r,w_l,tau_r,tau_l,x_d,y_d,vd_r,vd_l).
-    #[arg(long, value_name = "FILE.csv")]
-    pub trace: Option<PathBuf>,
+    #[command(flatten)]
+    pub output: super::RunOutput,
     /// Record every topic to this MCAP log (default: runs/<UTC date-time>.mcap, with -2, -3, …
     /// when a run that started in the same second has the name).
     #[arg(long, value_name = "FILE.mcap")]
@@ -55,7 +51,7 @@ pub fn run(a: &RunArgs) -> Result<(), Failure> {
         cfg,
         clock: a.clock_mode(),
         bin_dir,
-        trace: a.trace.clone(),
+        trace: a.output.trace.clone(),
     };
     let log = a
         .out
@@ -84,7 +80,7 @@ pub fn run(a: &RunArgs) -> Result<(), Failure> {
         st.writer_cpu_s,
         100.0 * st.writer_cpu_s / st.wall_s.max(1e-9)
     );
-    super::print_json_or_table(a.json, &out.summary, || out.summary.table());
+    super::print_json_or_table(a.output.json, &out.summary, || out.summary.table());
     match out.summary.failure {
         Some(f) => Err(Failure::Run(f)),
         None => Ok(()),

@@ -14,12 +14,8 @@ use std::time::Instant;
 pub struct SimArgs {
     #[command(flatten)]
     pub config: ConfigArgs,
-    /// Print one JSON object instead of the table.
-    #[arg(long)]
-    pub json: bool,
-    /// Write one CSV row per plant tick (t,x,y,theta,w_r,w_l,tau_r,tau_l,x_d,y_d,vd_r,vd_l).
-    #[arg(long, value_name = "FILE.csv")]
-    pub trace: Option<PathBuf>,
+    #[command(flatten)]
+    pub output: super::RunOutput,
     /// Record every topic to an MCAP log (the same topics and schemas as `supervisor run`).
     #[arg(long, value_name = "FILE.mcap")]
     pub out: Option<PathBuf>,
@@ -58,7 +54,7 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     // Streamed: the metrics and the trace take each row as it comes, so a run's memory does
     // not grow with its length.
     let mut metrics = Accumulator::new(sim::metrics::Context::of(&cfg), cfg.metrics, cfg.ticks());
-    let mut trace = match &a.trace {
+    let mut trace = match &a.output.trace {
         Some(p) => Some(trace::CsvWriter::create(p).map_err(|e| Failure::Run(e.to_string()))?),
         None => None,
     };
@@ -115,6 +111,6 @@ pub fn run(a: &SimArgs) -> Result<(), Failure> {
     })?;
     let mut summary = SimSummary::new(&cfg, ticks, wall_s, metrics.finish());
     summary.emulated_stalls = stalls;
-    super::print_json_or_table(a.json, &summary, || summary.table());
+    super::print_json_or_table(a.output.json, &summary, || summary.table());
     Ok(())
 }

@@ -66,18 +66,9 @@ pub struct EmulatedCase {
 /// The whole emulated campaign.
 #[derive(Debug, Clone, Serialize)]
 pub struct EmulatedCampaign {
-    /// Scenario name.
-    pub scenario: String,
-    /// Controller kind.
-    pub controller: String,
-    /// Outer mode.
-    pub outer_mode: String,
-    /// `controller.law`: the position law that ran.
-    pub law: String,
-    /// Torque limit, N·m (None: unlimited).
-    pub torque_limit_nm: Option<f64>,
-    /// Run length, s.
-    pub duration_s: f64,
+    /// What ran.
+    #[serde(flatten)]
+    pub setup: super::CampaignSetup,
     /// The reference run's tracking mean error, m.
     pub reference_tracking_mean_m: f64,
     /// The tolerance on the tracking mean's difference, m.
@@ -214,12 +205,7 @@ pub fn emulate(
         .collect();
     let runs_passed = runs.iter().filter(|p| p.pass).count();
     Ok(EmulatedCampaign {
-        scenario: cfg.scenario.path.as_str().to_string(),
-        controller: cfg.controller.kind.name().to_string(),
-        outer_mode: cfg.controller.outer_mode.name().to_string(),
-        law: cfg.controller.law.clone(),
-        torque_limit_nm: cfg.robot.torque_limit_nm,
-        duration_s: end,
+        setup: super::CampaignSetup::of(cfg, end),
         reference_tracking_mean_m: clean,
         tolerance_m: tol,
         phases,
@@ -241,16 +227,9 @@ impl EmulatedCampaign {
     pub fn table(&self) -> String {
         let mm = |m: f64| m * 1000.0;
         let mut s = format!(
-            "emulated campaign (sim --stall): {} / law {} / velocity {}, {}, {} s runs, each case at {} phases {} ms apart\n\
+            "emulated campaign (sim --stall): {} runs, each case at {} phases {} ms apart\n\
              reference tracking mean {:.2} mm (the steady window without ±2 s of the cusps); a run passes with no divergence and a tracking mean within {:.2} mm of it\n\n",
-            self.scenario,
-            self.law,
-            self.controller,
-            match self.torque_limit_nm {
-                Some(t) => format!("torque limit {t} N·m"),
-                None => "no torque limit".to_string(),
-            },
-            self.duration_s,
+            self.setup.describe(),
             self.phases,
             self.phase_step_ms,
             mm(self.reference_tracking_mean_m),

@@ -126,10 +126,10 @@ impl CaseResult {
     }
 }
 
-/// The whole campaign.
+/// What a campaign ran (the head of its report, real or emulated).
 #[derive(Debug, Clone, Serialize)]
-pub struct Campaign {
-    /// Scenario, controller, duration.
+pub struct CampaignSetup {
+    /// `scenario.path`.
     pub scenario: String,
     /// Controller kind.
     pub controller: String,
@@ -137,10 +137,47 @@ pub struct Campaign {
     pub outer_mode: String,
     /// `controller.law`: the position law that ran.
     pub law: String,
-    /// `robot.torque_limit_nm`, if any.
+    /// The torque limit ([`msgs::config::Actuator`]), N·m; None: unlimited.
     pub torque_limit_nm: Option<f64>,
     /// Run length of each case, s.
     pub duration_s: f64,
+}
+
+impl CampaignSetup {
+    /// The setup of runs of `cfg` that last `duration_s`.
+    pub fn of(cfg: &Config, duration_s: f64) -> CampaignSetup {
+        CampaignSetup {
+            scenario: cfg.scenario.path.as_str().into(),
+            controller: cfg.controller.kind.name().into(),
+            outer_mode: cfg.controller.outer_mode.name().into(),
+            law: cfg.controller.law.clone(),
+            torque_limit_nm: cfg.actuator().torque_limit_nm,
+            duration_s,
+        }
+    }
+
+    /// `PATH / law LAW / velocity KIND, LIMIT, DURATION s`, the tables' first line.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} / law {} / velocity {}, {}, {} s",
+            self.scenario,
+            self.law,
+            self.controller,
+            match self.torque_limit_nm {
+                Some(t) => format!("torque limit {t} N·m"),
+                None => "no torque limit".into(),
+            },
+            self.duration_s,
+        )
+    }
+}
+
+/// The whole campaign.
+#[derive(Debug, Clone, Serialize)]
+pub struct Campaign {
+    /// What ran.
+    #[serde(flatten)]
+    pub setup: CampaignSetup,
     /// The load generator used by the load case.
     pub load_tool: String,
     /// Every case, in order.
@@ -337,12 +374,7 @@ impl CampaignOptions {
         }
         let passed = results.iter().filter(|r| r.verdict.pass).count();
         Ok(Campaign {
-            scenario: self.cfg.scenario.path.as_str().into(),
-            controller: self.cfg.controller.kind.name().into(),
-            outer_mode: self.cfg.controller.outer_mode.name().into(),
-            law: self.cfg.controller.law.clone(),
-            torque_limit_nm: self.cfg.robot.torque_limit_nm,
-            duration_s: self.cfg.duration_s(),
+            setup: CampaignSetup::of(&self.cfg, self.cfg.duration_s()),
             load_tool: load_tool(),
             failed: results.len() - passed,
             passed,

@@ -10,15 +10,8 @@ impl Campaign {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "fault campaign: {} / law {} / velocity {}, {}, {} s per run, load by {}",
-            self.scenario,
-            self.law,
-            self.controller,
-            match self.torque_limit_nm {
-                Some(t) => format!("torque limit {t} N·m"),
-                None => "no torque limit".into(),
-            },
-            self.duration_s,
+            "fault campaign: {} per run, load by {}",
+            self.setup.describe(),
             self.load_tool
         );
         let _ = writeln!(

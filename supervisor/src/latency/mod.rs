@@ -241,16 +241,18 @@ pub fn machine() -> String {
         .unwrap_or_default()
         .trim()
         .to_string();
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .and_then(|l| l.split_once(':'))
-                .map(|(_, m)| m.trim().to_string())
-        })
-        .unwrap_or_else(|| "unknown CPU".into());
+    let model = cpu_model().unwrap_or_else(|| "unknown CPU".into());
     format!("{cpus} CPUs, {model}, Linux {kernel}")
+}
+
+/// The CPU model of /proc/cpuinfo (Linux), if it names one.
+pub fn cpu_model() -> Option<String> {
+    std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|t| {
+        t.lines()
+            .find(|l| l.starts_with("model name"))
+            .and_then(|l| l.split_once(':'))
+            .map(|(_, m)| m.trim().to_string())
+    })
 }
 
 fn loop_series(name: &str, r: &ProcessReport, measures: &str) -> Series {
