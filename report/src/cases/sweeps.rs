@@ -130,313 +130,298 @@ pub(crate) const INNER_RATE_KEY: &str = "rates.inner_hz";
 /// The sweeps of SPEC §6 (and three that explain the results: l without slip, the torque
 /// limit, l of the new controller).
 pub const SWEEPS: &[Sweep] = &[
+    sweep(
+        MOST,
+        SWEEP_SLIP,
+        "Slip scale (SPEC §2 slip × s)",
+        ("slip scale s (1)", "plant.slip_scale"),
+        &[0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0],
+        &[0.0, 1.0],
+    ),
+    sweep(
+        MOST,
+        "uncertainty",
+        "Parameter uncertainty (plant masses and inertias × (1 + u))",
+        ("uncertainty u (1)", "plant.uncertainty"),
+        &[-0.2, -0.1, 0.0, 0.1, 0.2],
+        &[-0.2, 0.2],
+    ),
+    sweep(
+        LOOKAHEAD_L,
+        SWEEP_LOOKAHEAD,
+        "Look-ahead distance l, full slip",
+        LOOKAHEAD,
+        L_VALUES,
+        &[0.05, 0.1],
+    ),
     Sweep {
-        id: SWEEP_SLIP,
-        title: "Slip scale (SPEC §2 slip × s)",
-        param: "slip scale s (1)",
-        key: "plant.slip_scale",
-        values: &[0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0],
-        quick_values: &[0.0, 1.0],
-        fixed: &[],
-        variants: BOTH,
-        log_x: false,
-        full_only: false,
-        lookahead_rows: false,
-        rows: STEADY_AND_PEAK,
-        panels: STEADY_AND_PEAK,
-    },
-    Sweep {
-        id: "uncertainty",
-        title: "Parameter uncertainty (plant masses and inertias × (1 + u))",
-        param: "uncertainty u (1)",
-        key: "plant.uncertainty",
-        values: &[-0.2, -0.1, 0.0, 0.1, 0.2],
-        quick_values: &[-0.2, 0.2],
-        fixed: &[],
-        variants: BOTH,
-        log_x: false,
-        full_only: false,
-        lookahead_rows: false,
-        rows: STEADY_AND_PEAK,
-        panels: STEADY_AND_PEAK,
-    },
-    Sweep {
-        id: SWEEP_LOOKAHEAD,
-        title: "Look-ahead distance l, full slip",
-        param: "look-ahead l (m)",
-        key: "controller.lookahead_m",
-        values: L_VALUES,
-        quick_values: &[0.05, 0.1],
-        fixed: &[],
-        variants: BOTH,
-        log_x: true,
-        full_only: false,
-        lookahead_rows: true,
-        rows: STEADY_AND_PEAK,
-        panels: STEADY_AND_PEAK,
-    },
-    Sweep {
-        id: SWEEP_LOOKAHEAD_NOSLIP,
-        title: "Look-ahead distance l, no slip (plant.slip_scale = 0)",
-        param: "look-ahead l (m)",
-        key: "controller.lookahead_m",
-        values: L_VALUES,
-        quick_values: &[0.1],
         fixed: &[("plant.slip_scale", "0")],
         variants: DOB,
-        log_x: true,
-        full_only: false,
-        lookahead_rows: true,
-        rows: STEADY_AND_PEAK,
-        panels: STEADY_AND_PEAK,
+        ..sweep(
+            LOOKAHEAD_L,
+            SWEEP_LOOKAHEAD_NOSLIP,
+            "Look-ahead distance l, no slip (plant.slip_scale = 0)",
+            LOOKAHEAD,
+            L_VALUES,
+            &[0.1],
+        )
     },
     Sweep {
-        id: SWEEP_OUTER_RATE,
-        title: "Outer-loop rate (plant and inner loop at 1000 Hz)",
-        param: "outer rate (Hz)",
-        key: "rates.outer_hz",
-        values: OUTER,
-        quick_values: &[100.0, 250.0],
-        fixed: &[],
-        variants: BOTH,
         log_x: true,
-        full_only: false,
-        lookahead_rows: false,
-        rows: STEADY_AND_PEAK,
-        panels: STEADY_AND_PEAK,
+        ..sweep(
+            MOST,
+            SWEEP_OUTER_RATE,
+            "Outer-loop rate (plant and inner loop at 1000 Hz)",
+            OUTER_RATE,
+            OUTER,
+            &[100.0, 250.0],
+        )
     },
     Sweep {
-        id: "rates_inner250",
-        title: "Outer rate with inner 250 Hz (plant 2000 Hz)",
-        param: "outer rate (Hz)",
-        key: "rates.outer_hz",
-        values: &[50.0, 125.0, 250.0],
-        quick_values: &[],
         fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "250")],
-        variants: BOTH,
-        log_x: true,
-        full_only: true,
-        lookahead_rows: false,
-        rows: STEADY_AND_PEAK,
-        panels: STEADY_AND_PEAK,
+        ..sweep(
+            RATE_GRID,
+            "rates_inner250",
+            "Outer rate with inner 250 Hz (plant 2000 Hz)",
+            OUTER_RATE,
+            &[50.0, 125.0, 250.0],
+            &[],
+        )
     },
     Sweep {
-        id: "rates_inner500",
-        title: "Outer rate with inner 500 Hz (plant 2000 Hz)",
-        param: "outer rate (Hz)",
-        key: "rates.outer_hz",
-        values: &[50.0, 100.0, 125.0, 250.0, 500.0],
-        quick_values: &[],
         fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "500")],
-        variants: BOTH,
-        log_x: true,
-        full_only: true,
-        lookahead_rows: false,
-        rows: STEADY_AND_PEAK,
-        panels: STEADY_AND_PEAK,
+        ..sweep(
+            RATE_GRID,
+            "rates_inner500",
+            "Outer rate with inner 500 Hz (plant 2000 Hz)",
+            OUTER_RATE,
+            &[50.0, 100.0, 125.0, 250.0, 500.0],
+            &[],
+        )
     },
     Sweep {
-        id: "rates_inner1000",
-        title: "Outer rate with inner 1000 Hz (plant 2000 Hz)",
-        param: "outer rate (Hz)",
-        key: "rates.outer_hz",
-        values: &[50.0, 100.0, 125.0, 200.0, 250.0, 500.0, 1000.0],
-        quick_values: &[],
         fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "1000")],
-        variants: BOTH,
-        log_x: true,
-        full_only: true,
-        lookahead_rows: false,
-        rows: STEADY_AND_PEAK,
-        panels: STEADY_AND_PEAK,
+        ..sweep(
+            RATE_GRID,
+            "rates_inner1000",
+            "Outer rate with inner 1000 Hz (plant 2000 Hz)",
+            OUTER_RATE,
+            &[50.0, 100.0, 125.0, 200.0, 250.0, 500.0, 1000.0],
+            &[],
+        )
     },
     Sweep {
-        id: "rates_inner2000",
-        title: "Outer rate with inner 2000 Hz (plant 2000 Hz)",
-        param: "outer rate (Hz)",
-        key: "rates.outer_hz",
-        values: &[50.0, 100.0, 125.0, 200.0, 250.0, 500.0, 1000.0, 2000.0],
-        quick_values: &[],
         fixed: &[("rates.plant_hz", "2000"), (INNER_RATE_KEY, "2000")],
-        variants: BOTH,
+        ..sweep(
+            RATE_GRID,
+            "rates_inner2000",
+            "Outer rate with inner 2000 Hz (plant 2000 Hz)",
+            OUTER_RATE,
+            &[50.0, 100.0, 125.0, 200.0, 250.0, 500.0, 1000.0, 2000.0],
+            &[],
+        )
+    },
+    sweep(
+        TORQUE_LIMIT,
+        SWEEP_TORQUE_LIMIT,
+        "Wheel-torque limit (robot.torque_limit_nm)",
+        ("torque limit (N·m)", "robot.torque_limit_nm"),
+        &[5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 200.0, 500.0],
+        &[20.0, 50.0],
+    ),
+    Sweep {
         log_x: true,
-        full_only: true,
-        lookahead_rows: false,
-        rows: STEADY_AND_PEAK,
-        panels: STEADY_AND_PEAK,
+        ..sweep(
+            CRAB_GAIN,
+            SWEEP_LOOKAHEAD_CRAB,
+            "Look-ahead distance l of the new controller (outer_mode = crab), full slip",
+            LOOKAHEAD,
+            L_VALUES,
+            &[0.1],
+        )
     },
+    sweep(
+        CRAB_GAIN,
+        SWEEP_CRAB_C2,
+        "Position-loop gain C2 of the new controller (outer_mode = crab), full slip",
+        ("C2 (1/s)", "controller.dob.c2"),
+        &[1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0],
+        &[2.0, 6.0],
+    ),
+    sweep(
+        CRAB_LIMITED,
+        SWEEP_CRAB_HOLD,
+        "Governor budget of the new controller at a 20 N·m torque limit",
+        ("hold_share", "controller.hold_share"),
+        &[0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0],
+        &[0.6],
+    ),
     Sweep {
-        id: SWEEP_TORQUE_LIMIT,
-        title: "Wheel-torque limit (robot.torque_limit_nm)",
-        param: "torque limit (N·m)",
-        key: "robot.torque_limit_nm",
-        values: &[5.0, 10.0, 20.0, 30.0, 50.0, 75.0, 100.0, 200.0, 500.0],
-        quick_values: &[20.0, 50.0],
-        fixed: &[],
-        variants: ALL,
         log_x: true,
-        full_only: false,
-        lookahead_rows: false,
-        rows: &[
-            Measure::SteadyMean,
-            Measure::SteadyMax,
-            Measure::TrackingMean,
-            Measure::TrackingMax,
-            Measure::CuspMax,
-            Measure::Saturated,
-        ],
-        panels: &[
-            Measure::SteadyMean,
-            Measure::TrackingMax,
-            Measure::Saturated,
-        ],
+        ..sweep(
+            CRAB_LIMITED,
+            SWEEP_CRAB_APPROACH,
+            "Approach-error bound of the new controller at a 20 N·m torque limit",
+            ("approach_error_m (m)", "controller.approach_error_m"),
+            &[0.1, 0.15, 0.2, 0.25, 0.3, 0.5, 1.0, 100.0],
+            &[0.25],
+        )
     },
-    Sweep {
-        id: SWEEP_LOOKAHEAD_CRAB,
-        title: "Look-ahead distance l of the new controller (outer_mode = crab), full slip",
-        param: "look-ahead l (m)",
-        key: "controller.lookahead_m",
-        values: L_VALUES,
-        quick_values: &[0.1],
-        fixed: &[],
-        variants: CRAB,
-        log_x: true,
-        full_only: false,
-        lookahead_rows: false,
-        rows: TRACKING_ROWS,
-        panels: &[
-            Measure::SteadyMean,
-            Measure::TrackingMax,
-            Measure::PeakTorque,
-        ],
-    },
-    Sweep {
-        id: SWEEP_CRAB_C2,
-        title: "Position-loop gain C2 of the new controller (outer_mode = crab), full slip",
-        param: "C2 (1/s)",
-        key: "controller.dob.c2",
-        values: &[1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0],
-        quick_values: &[2.0, 6.0],
-        fixed: &[],
-        variants: CRAB,
-        log_x: false,
-        full_only: false,
-        lookahead_rows: false,
-        rows: TRACKING_ROWS,
-        panels: &[
-            Measure::SteadyMean,
-            Measure::TrackingMax,
-            Measure::PeakTorque,
-        ],
-    },
-    Sweep {
-        id: SWEEP_CRAB_HOLD,
-        title: "Governor budget of the new controller at a 20 N·m torque limit",
-        param: "hold_share",
-        key: "controller.hold_share",
-        values: &[0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0],
-        quick_values: &[0.6],
-        fixed: AT_TARGET_LIMIT,
-        variants: CRAB,
-        log_x: false,
-        full_only: false,
-        lookahead_rows: false,
-        rows: LIMITED_ROWS,
-        panels: LIMITED_PANELS,
-    },
-    Sweep {
-        id: SWEEP_CRAB_APPROACH,
-        title: "Approach-error bound of the new controller at a 20 N·m torque limit",
-        param: "approach_error_m (m)",
-        key: "controller.approach_error_m",
-        values: &[0.1, 0.15, 0.2, 0.25, 0.3, 0.5, 1.0, 100.0],
-        quick_values: &[0.25],
-        fixed: AT_TARGET_LIMIT,
-        variants: CRAB,
-        log_x: true,
-        full_only: false,
-        lookahead_rows: false,
-        rows: LIMITED_ROWS,
-        panels: LIMITED_PANELS,
-    },
-    crab_near(
+    sweep(
+        CRAB_NEAR,
         SWEEP_CRAB_SLIP,
         "The new controller (outer_mode = crab) near the paper's slip (SPEC §2 slip × s)",
         ("slip scale s (1)", "plant.slip_scale"),
         &[0.8, 0.9, 0.95, 1.0, 1.05, 1.1, 1.2],
         &[1.0],
-        false,
     ),
-    crab_near(
+    sweep(
+        CRAB_NEAR,
         SWEEP_CRAB_UNCERTAINTY,
         "The new controller (outer_mode = crab) near the paper's 20 % model error",
         ("uncertainty u (1)", "plant.uncertainty"),
         &[0.1, 0.15, 0.19, 0.2, 0.21, 0.25, 0.3],
         &[0.2],
-        false,
     ),
-    crab_near(
-        SWEEP_CRAB_OUTER_RATE,
-        "The new controller's (outer_mode = crab) outer-loop rate (plant and inner loop at 1000 Hz)",
-        ("outer rate (Hz)", "rates.outer_hz"),
-        &[125.0, 200.0, 250.0, 500.0, 1000.0],
-        &[250.0],
-        true,
-    ),
-    plan_near(
+    Sweep {
+        log_x: true,
+        ..sweep(
+            CRAB_NEAR,
+            SWEEP_CRAB_OUTER_RATE,
+            "The new controller's (outer_mode = crab) outer-loop rate (plant and inner loop at 1000 Hz)",
+            OUTER_RATE,
+            &[125.0, 200.0, 250.0, 500.0, 1000.0],
+            &[250.0],
+        )
+    },
+    sweep(
+        PLAN_NEAR,
         SWEEP_PLAN_SLIP,
         "The new controller at a 20 N·m torque limit, with and without the cusp planner, near the paper's slip (SPEC §2 slip × s)",
         ("slip scale s (1)", "plant.slip_scale"),
         &[0.8, 0.9, 0.95, 1.0, 1.05, 1.1, 1.2],
-        false,
+        &[],
     ),
-    plan_near(
+    sweep(
+        PLAN_NEAR,
         SWEEP_PLAN_UNCERTAINTY,
         "The new controller at a 20 N·m torque limit, with and without the cusp planner, near the paper's 20 % model error",
         ("uncertainty u (1)", "plant.uncertainty"),
         &[0.1, 0.15, 0.19, 0.2, 0.21, 0.25, 0.3],
-        false,
+        &[],
     ),
-    plan_near(
-        SWEEP_PLAN_OUTER_RATE,
-        "The new controller at a 20 N·m torque limit, with and without the cusp planner: outer-loop rate (plant and inner loop at 1000 Hz)",
-        ("outer rate (Hz)", "rates.outer_hz"),
-        &[125.0, 200.0, 250.0, 500.0, 1000.0],
-        true,
-    ),
+    Sweep {
+        log_x: true,
+        ..sweep(
+            PLAN_NEAR,
+            SWEEP_PLAN_OUTER_RATE,
+            "The new controller at a 20 N·m torque limit, with and without the cusp planner: outer-loop rate (plant and inner loop at 1000 Hz)",
+            OUTER_RATE,
+            &[125.0, 200.0, 250.0, 500.0, 1000.0],
+            &[],
+        )
+    },
 ];
 
-/// A sweep of the new controller with and without the cusp planner at the target torque limit
-/// near the paper's conditions ([`crab_near`]'s, with the limited rows; not in `--quick`).
-const fn plan_near(
-    id: &'static str,
-    title: &'static str,
-    param_key: (&'static str, &'static str),
-    values: &'static [f64],
-    log_x: bool,
-) -> Sweep {
-    Sweep {
-        fixed: AT_TARGET_LIMIT,
-        variants: CRAB_AND_PLAN,
-        full_only: true,
-        rows: LIMITED_ROWS,
-        panels: &[Measure::CuspMax, Measure::TrackingMax, Measure::Saturated],
-        ..crab_near(id, title, param_key, values, &[], log_x)
-    }
-}
+/// The axis label and key of the look-ahead sweeps.
+const LOOKAHEAD: (&str, &str) = ("look-ahead l (m)", "controller.lookahead_m");
+/// The axis label and key of the outer-rate sweeps.
+const OUTER_RATE: (&str, &str) = ("outer rate (Hz)", "rates.outer_hz");
 
-/// The panels of the new controller's sweeps near the paper's conditions.
-const CRAB_NEAR_PANELS: &[Measure] = &[Measure::SteadyMean, Measure::TrackingMax, Measure::CuspMax];
+/// What most sweeps are: nothing fixed, both paper controllers, linear x, steady mean and peak
+/// torque. The bases below start from it; [`sweep`] fills in what is swept.
+const MOST: Sweep = Sweep {
+    id: "",
+    title: "",
+    param: "",
+    key: "",
+    values: &[],
+    quick_values: &[],
+    fixed: &[],
+    variants: BOTH,
+    log_x: false,
+    full_only: false,
+    lookahead_rows: false,
+    rows: STEADY_AND_PEAK,
+    panels: STEADY_AND_PEAK,
+};
+/// A sweep of the look-ahead l of the paper's controllers: log x, the `lookahead` rows.
+const LOOKAHEAD_L: Sweep = Sweep {
+    log_x: true,
+    lookahead_rows: true,
+    ..MOST
+};
+/// §5.6's grid: the outer rate at the plant and inner rates it fixes; not in `--quick`.
+const RATE_GRID: Sweep = Sweep {
+    log_x: true,
+    full_only: true,
+    ..MOST
+};
+/// The torque limit, for every variant.
+const TORQUE_LIMIT: Sweep = Sweep {
+    variants: ALL,
+    log_x: true,
+    rows: &[
+        Measure::SteadyMean,
+        Measure::SteadyMax,
+        Measure::TrackingMean,
+        Measure::TrackingMax,
+        Measure::CuspMax,
+        Measure::Saturated,
+    ],
+    panels: &[
+        Measure::SteadyMean,
+        Measure::TrackingMax,
+        Measure::Saturated,
+    ],
+    ..MOST
+};
+/// One of the new controller's gains: `crab` only, the tracking rows.
+const CRAB_GAIN: Sweep = Sweep {
+    variants: CRAB,
+    rows: TRACKING_ROWS,
+    panels: &[
+        Measure::SteadyMean,
+        Measure::TrackingMax,
+        Measure::PeakTorque,
+    ],
+    ..MOST
+};
+/// One of the new controller's torque-limit keys, at the target torque limit.
+const CRAB_LIMITED: Sweep = Sweep {
+    fixed: AT_TARGET_LIMIT,
+    variants: CRAB,
+    rows: LIMITED_ROWS,
+    panels: LIMITED_PANELS,
+    ..MOST
+};
+/// The new controller near the paper's conditions: `crab` only, the tracking rows; `quick` is
+/// its one point (the base configuration's, which the targets table checks).
+const CRAB_NEAR: Sweep = Sweep {
+    variants: CRAB,
+    rows: TRACKING_ROWS,
+    panels: &[Measure::SteadyMean, Measure::TrackingMax, Measure::CuspMax],
+    ..MOST
+};
+/// The new controller with and without the cusp planner at the target torque limit near the
+/// paper's conditions, with the limited rows; not in `--quick`.
+const PLAN_NEAR: Sweep = Sweep {
+    fixed: AT_TARGET_LIMIT,
+    variants: CRAB_AND_PLAN,
+    full_only: true,
+    rows: LIMITED_ROWS,
+    panels: &[Measure::CuspMax, Measure::TrackingMax, Measure::Saturated],
+    ..MOST
+};
 
-/// A sweep of the new controller near the paper's conditions: `crab` only, the tracking rows,
-/// `quick` its one point (the base configuration's, which the targets table checks).
-const fn crab_near(
+/// `base` sweeping `key` (axis label `param`) over `values` (`quick`: in `--quick` mode).
+const fn sweep(
+    base: Sweep,
     id: &'static str,
     title: &'static str,
     (param, key): (&'static str, &'static str),
     values: &'static [f64],
     quick: &'static [f64],
-    log_x: bool,
 ) -> Sweep {
     Sweep {
         id,
@@ -445,13 +430,7 @@ const fn crab_near(
         key,
         values,
         quick_values: quick,
-        fixed: &[],
-        variants: CRAB,
-        log_x,
-        full_only: false,
-        lookahead_rows: false,
-        rows: TRACKING_ROWS,
-        panels: CRAB_NEAR_PANELS,
+        ..base
     }
 }
 

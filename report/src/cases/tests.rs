@@ -49,24 +49,39 @@ fn the_limited_sweeps_fix_the_target_limit() {
 #[test]
 fn the_sweeps_near_the_paper_hold_its_point() {
     let base = Config::default();
-    for (id, at) in [
-        (SWEEP_CRAB_SLIP, base.plant.slip_scale),
-        (SWEEP_CRAB_UNCERTAINTY, base.plant.uncertainty),
-        (SWEEP_CRAB_OUTER_RATE, f64::from(base.rates.outer_hz)),
+    let points = [
+        base.plant.slip_scale,
+        base.plant.uncertainty,
+        f64::from(base.rates.outer_hz),
+    ];
+    // The planner's sweeps are full-report only.
+    for (ids, variants, quick) in [
+        (
+            [
+                SWEEP_CRAB_SLIP,
+                SWEEP_CRAB_UNCERTAINTY,
+                SWEEP_CRAB_OUTER_RATE,
+            ],
+            CRAB,
+            true,
+        ),
+        (
+            [
+                SWEEP_PLAN_SLIP,
+                SWEEP_PLAN_UNCERTAINTY,
+                SWEEP_PLAN_OUTER_RATE,
+            ],
+            CRAB_AND_PLAN,
+            false,
+        ),
     ] {
-        let sw = SWEEPS.iter().find(|s| s.id == id).unwrap();
-        assert!(sw.values.contains(&at), "{id}: {at}");
-        assert_eq!(sw.quick_values, &[at], "{id}");
-        assert_eq!(sw.variants, CRAB, "{id}");
-    }
-    for (id, at) in [
-        (SWEEP_PLAN_SLIP, base.plant.slip_scale),
-        (SWEEP_PLAN_UNCERTAINTY, base.plant.uncertainty),
-        (SWEEP_PLAN_OUTER_RATE, f64::from(base.rates.outer_hz)),
-    ] {
-        let sw = SWEEPS.iter().find(|s| s.id == id).unwrap();
-        assert!(sw.values.contains(&at), "{id}: {at}");
-        assert_eq!(sw.variants, CRAB_AND_PLAN, "{id}");
+        for (id, at) in ids.into_iter().zip(points) {
+            let sw = SWEEPS.iter().find(|s| s.id == id).unwrap();
+            assert!(sw.values.contains(&at), "{id}: {at}");
+            let quick_values: &[f64] = if quick { &[at] } else { &[] };
+            assert_eq!(sw.quick_values, quick_values, "{id}");
+            assert_eq!(sw.variants, variants, "{id}");
+        }
     }
 }
 

@@ -57,6 +57,15 @@ fn at_target_limit<'a>(
     sweep_point(outcomes, SWEEP_TORQUE_LIMIT, sc, v, TARGET_TORQUE_NM)
 }
 
+/// Each controller's run on `sc` at the target limit, in [`ALL`]'s order (those that ran).
+fn runs_at_target_limit(
+    outcomes: &[Outcome],
+    sc: ScenarioKind,
+) -> impl Iterator<Item = (&'static Variant, &Outcome)> {
+    ALL.iter()
+        .filter_map(move |v| at_target_limit(outcomes, sc, v).map(|o| (v, o)))
+}
+
 /// One bullet per controller on the heart at the target limit; (the runs lost before the
 /// first cusp after the start, the runs).
 fn heart_at_the_limit(
@@ -67,10 +76,7 @@ fn heart_at_the_limit(
 ) -> (usize, usize) {
     let mut in_approach = 0;
     let mut heart_runs = 0;
-    for v in ALL {
-        let Some(o) = at_target_limit(outcomes, ScenarioKind::Heart, v) else {
-            continue;
-        };
+    for (v, o) in runs_at_target_limit(outcomes, ScenarioKind::Heart) {
         heart_runs += 1;
         if o.diverged_t
             .is_some_and(|t| first_later.is_some_and(|c| t < c))
@@ -104,10 +110,7 @@ fn heart_at_the_limit(
 fn oval_at_the_limit(w: &mut String, outcomes: &[Outcome]) -> (usize, usize) {
     let mut oval_held = 0;
     let mut oval_runs = 0;
-    for v in ALL {
-        let Some(o) = at_target_limit(outcomes, ScenarioKind::Oval, v) else {
-            continue;
-        };
+    for (v, o) in runs_at_target_limit(outcomes, ScenarioKind::Oval) {
         oval_runs += 1;
         let held = holds(o);
         oval_held += held as usize;

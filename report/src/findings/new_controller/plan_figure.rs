@@ -27,6 +27,14 @@ pub(super) struct CuspPlans {
     pub(super) refined: Option<manoeuvre::Refined>,
 }
 
+/// M's (x, y) in `rows` within ±[`CUSP_MARGIN_S`] of the cusp at `cusp`, s.
+fn m_near(rows: &[TraceRow], cusp: f64) -> Vec<(f64, f64)> {
+    rows.iter()
+        .filter(|r| (r.t - cusp).abs() <= CUSP_MARGIN_S)
+        .map(|r| (r.x, r.y))
+        .collect()
+}
+
 /// The figure of [`cusp_leaving`](super::leaving::cusp_leaving): per cusp with a plan, one x–y
 /// panel with D over the cusp's ±[`CUSP_MARGIN_S`], M in `o`'s run (re-simulated with its trace), M
 /// on the plan and M on the refined manoeuvre from the track and back.
@@ -85,12 +93,7 @@ pub(super) fn cusp_plan_figure(
                 ));
                 title += &format!("; manoeuvre {:.1} N·m", r.fine.torque);
             }
-            let pm: Vec<(f64, f64)> = planned
-                .rows
-                .iter()
-                .filter(|r| (r.t - c).abs() <= CUSP_MARGIN_S)
-                .map(|r| (r.x, r.y))
-                .collect();
+            let pm = m_near(&planned.rows, c);
             if !pm.is_empty() {
                 series.push(Series::line(
                     format!("M, crab + cusp planner at {TARGET_TORQUE_NM} N·m"),
@@ -99,15 +102,9 @@ pub(super) fn cusp_plan_figure(
                 ));
             }
             if let Some(f) = followed.filter(|f| f.cusps.iter().any(|x| x.cusp == c)) {
-                let m: Vec<(f64, f64)> = f
-                    .rows
-                    .iter()
-                    .filter(|r| (r.t - c).abs() <= CUSP_MARGIN_S)
-                    .map(|r| (r.x, r.y))
-                    .collect();
                 series.push(Series::line(
                     format!("M, manoeuvres fed through the loops at {TARGET_TORQUE_NM} N·m"),
-                    m,
+                    m_near(&f.rows, c),
                     plots::color(3),
                 ));
             }
