@@ -38,6 +38,8 @@ pub mod pid;
 pub mod plan;
 pub mod slip;
 pub mod task;
+#[cfg(test)]
+mod test_support;
 
 pub use law::PositionLaw;
 pub mod trajectory;

@@ -105,6 +105,7 @@ impl PositionLaw for Pid {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::{at, steady};
     use msgs::Config;
 
     fn law() -> Box<dyn PositionLaw> {
@@ -117,15 +118,8 @@ mod tests {
     #[test]
     fn on_a_straight_line_it_commands_the_reference_speed() {
         let mut p = law();
-        let r = RefSample {
-            p: [1.0, 2.0],
-            v: [1.5, 0.0],
-            a: [0.0; 2],
-        };
-        let m = Measured {
-            pose: [1.0, 2.0, 0.0],
-            wheel_speed: [10.0, 10.0],
-        };
+        let r = steady([1.0, 2.0], [1.5, 0.0]);
+        let m = at([1.0, 2.0, 0.0], [10.0, 10.0]);
         let o = p.step(0.0, &r, &m, 0.004);
         assert!(
             (o.v_d[0] - 10.0).abs() < 1e-12 && (o.v_d[1] - 10.0).abs() < 1e-12,
@@ -140,15 +134,8 @@ mod tests {
     #[test]
     fn an_error_to_the_left_turns_left_and_integrates() {
         let mut p = law();
-        let r = RefSample {
-            p: [0.0, 0.5],
-            v: [1.0, 0.0],
-            a: [0.0; 2],
-        };
-        let m = Measured {
-            pose: [0.0, 0.0, 0.0],
-            wheel_speed: [0.0; 2],
-        };
+        let r = steady([0.0, 0.5], [1.0, 0.0]);
+        let m = at([0.0, 0.0, 0.0], [0.0; 2]);
         let first = p.step(0.0, &r, &m, 0.004).v_d;
         assert!(first[0] > first[1], "{first:?}");
         let mut later = first;

@@ -330,43 +330,32 @@ mod tests {
 
     #[test]
     fn pairs_and_velocity_only_files() {
-        let e = parse("f", "t,x,y,vy\n").unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "f:1: missing column `vx` (vx and vy go together)"
-        );
-        let e = parse("f", "t,x,y,vx\n").unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "f:1: missing column `vy` (vx and vy go together)"
-        );
-        let e = parse("f", "t,x,y,vx,vy,ay\n").unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "f:1: missing column `ax` (ax and ay go together)"
-        );
-        let e = parse("f", "t,x,y,vx,vy,ax\n").unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "f:1: missing column `ay` (ax and ay go together)"
-        );
-        let e = parse("f", "t,x,y,ax,ay\n").unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "f:1: missing column `vx` (ax, ay need vx, vy)"
-        );
-        let e = parse("f", "x,y\n").unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "f:1: missing column `t` (the header must name t, x, y; vx, vy, ax, ay are optional)"
-        );
+        for (header, error) in [
+            ("t,x,y,vy", "missing column `vx` (vx and vy go together)"),
+            ("t,x,y,vx", "missing column `vy` (vx and vy go together)"),
+            (
+                "t,x,y,vx,vy,ay",
+                "missing column `ax` (ax and ay go together)",
+            ),
+            (
+                "t,x,y,vx,vy,ax",
+                "missing column `ay` (ax and ay go together)",
+            ),
+            ("t,x,y,ax,ay", "missing column `vx` (ax, ay need vx, vy)"),
+            (
+                "x,y",
+                "missing column `t` (the header must name t, x, y; vx, vy, ax, ay are optional)",
+            ),
+            (
+                "t,x,q,r",
+                "unknown columns `q`, `r` (known: t, x, y, vx, vy, ax, ay)",
+            ),
+        ] {
+            let e = parse("f", &format!("{header}\n")).unwrap_err();
+            assert_eq!(e.to_string(), format!("f:1: {error}"), "{header}");
+        }
         let e = parse("f", "t,y\n").unwrap_err();
         assert!(e.to_string().starts_with("f:1: missing column `x` "), "{e}");
-        let e = parse("f", "t,x,q,r\n").unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "f:1: unknown columns `q`, `r` (known: t, x, y, vx, vy, ax, ay)"
-        );
         // Velocities given: kept as given; accelerations from the spline through them (v = t²:
         // a cubic spline reproduces it, so a = 2t).
         let text: String = std::iter::once("t,x,y,vx,vy\n".to_string())

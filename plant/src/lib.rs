@@ -273,6 +273,19 @@ mod tests {
         }
     }
 
+    /// All of SPEC §2: full slip and disturbance.
+    fn full() -> Signals {
+        Signals {
+            slip_scale: 1.0,
+            disturbance_scale: 1.0,
+        }
+    }
+
+    /// SPEC §2's plant: the masses and inertias 20 % heavier, under [`full`] signals.
+    fn heavier_under_full_signals() -> Model {
+        Model::with_params(RobotParams::default().with_mass_scale(0.2), full())
+    }
+
     #[test]
     fn mass_matrix_is_spec_value_and_positive_definite() {
         let m = Model::with_params(RobotParams::default(), quiet()).mass_matrix();
@@ -345,11 +358,7 @@ mod tests {
 
     #[test]
     fn rk4_error_shrinks_sixteenfold_when_step_halves() {
-        let sig = Signals {
-            slip_scale: 1.0,
-            disturbance_scale: 1.0,
-        };
-        let model = Model::with_params(RobotParams::default().with_mass_scale(0.2), sig);
+        let model = heavier_under_full_signals();
         let s0 = State {
             x: 0.7,
             y: 1.2,
@@ -494,13 +503,7 @@ mod tests {
     /// A tick in n substeps is n RK4 steps of tick/n at the stage times t + i·tick/n.
     #[test]
     fn substeps_are_rk4_steps_at_their_own_times() {
-        let model = Model::with_params(
-            RobotParams::default().with_mass_scale(0.2),
-            Signals {
-                slip_scale: 1.0,
-                disturbance_scale: 1.0,
-            },
-        );
+        let model = heavier_under_full_signals();
         let s0 = State {
             x: 0.1,
             y: 0.2,
@@ -535,13 +538,7 @@ mod tests {
 
     #[test]
     fn deterministic_bit_for_bit() {
-        let model = Model::with_params(
-            RobotParams::default().with_mass_scale(0.2),
-            Signals {
-                slip_scale: 1.0,
-                disturbance_scale: 1.0,
-            },
-        );
+        let model = heavier_under_full_signals();
         let run = || {
             let mut s = State::at_rest([0.7, 1.2, 0.0]);
             for k in 0..5000 {
@@ -558,12 +555,8 @@ mod tests {
     /// closed form B v + Q γ̈ + C η̇ + G η̈ + τ_d written out from SPEC §1 here.
     #[test]
     fn holding_torque_cancels_the_wheel_acceleration() {
-        let sig = Signals {
-            slip_scale: 1.0,
-            disturbance_scale: 1.0,
-        };
         let p = RobotParams::default().with_mass_scale(0.2);
-        let model = Model::with_params(p, sig);
+        let model = heavier_under_full_signals();
         let c = msgs::robot::coeffs(&p);
         for (t, v) in [
             (0.0, [0.0, 0.0]),

@@ -48,6 +48,18 @@ pub(super) fn spec_oval_advanced(t: f64, l: f64) -> ([f64; 2], [f64; 2], [f64; 2
     (d, [d[0] + l * c, d[1] - l * s], [c - l * s, -s - l * c])
 }
 
+/// The right-hand side T ẋ + C_p e + K_p sat(e/φ) of the SMC position law (SPEC §5) at the
+/// gains of [`config`] (C_p = 1.5, K_p = 0.3, saturation with φ = 0.05), for heading `theta`,
+/// the target's velocity `x_dot` and the error `e`.
+pub(super) fn spec_smc_rhs(theta: f64, x_dot: [f64; 2], e: [f64; 2]) -> [f64; 2] {
+    let sat = |x: f64| (x / 0.05).clamp(-1.0, 1.0);
+    let t_x = spec_t(theta, x_dot);
+    [
+        t_x[0] + 1.5 * e[0] + 0.3 * sat(e[0]),
+        t_x[1] + 1.5 * e[1] + 0.3 * sat(e[1]),
+    ]
+}
+
 /// `h v = −rhs` to rounding, i.e. v = −h⁻¹ rhs.
 pub(super) fn assert_h_v_is_minus(h: [[f64; 2]; 2], v: [f64; 2], rhs: [f64; 2]) {
     for i in 0..2 {

@@ -330,6 +330,21 @@ mod tests {
         assert!((h * h_inv(&h) - Matrix2::identity()).norm() < 1e-12);
     }
 
+    /// The rate `target` gives with its position at `t` is the position's central difference
+    /// over ±1 µs, to 1e-4 m/s.
+    fn assert_rate_is_exact(target: impl Fn(f64) -> ([f64; 2], [f64; 2]), t: f64, what: &str) {
+        let hh = 1e-6;
+        let ((pa, _), (pb, _), (_, d)) = (target(t - hh), target(t + hh), target(t));
+        for k in 0..2 {
+            let fd = (pb[k] - pa[k]) / (2.0 * hh);
+            assert!(
+                (fd - d[k]).abs() < 1e-4,
+                "{what} t = {t}, k = {k}: {fd} vs {}",
+                d[k]
+            );
+        }
+    }
+
     #[test]
     fn advanced_target_derivative_is_exact() {
         for traj in [Trajectory::oval(), Trajectory::heart()] {
@@ -339,18 +354,8 @@ mod tests {
             };
             for i in 1..300 {
                 let t = i as f64 * 0.27;
-                let hh = 1e-6;
-                let (pa, _) = g.advanced_target(&traj.sample(t - hh));
-                let (pb, _) = g.advanced_target(&traj.sample(t + hh));
-                let (_, d) = g.advanced_target(&traj.sample(t));
-                for k in 0..2 {
-                    let fd = (pb[k] - pa[k]) / (2.0 * hh);
-                    assert!(
-                        (fd - d[k]).abs() < 1e-4,
-                        "{traj:?} t={t} k={k}: {fd} vs {}",
-                        d[k]
-                    );
-                }
+                let target = |t: f64| g.advanced_target(&traj.sample(t));
+                assert_rate_is_exact(target, t, &format!("{traj:?}"));
             }
         }
     }
@@ -382,12 +387,7 @@ mod tests {
                     "e = e_p in switch mode"
                 );
             }
-            let sat = |x: f64| (x / 0.05).clamp(-1.0, 1.0);
-            let t_x = spec_t(theta, d_dot);
-            let rhs = [
-                t_x[0] + 1.5 * e_m[0] + 0.3 * sat(e_m[0]),
-                t_x[1] + 1.5 * e_m[1] + 0.3 * sat(e_m[1]),
-            ];
+            let rhs = spec_smc_rhs(theta, d_dot, e_m);
             assert_h_v_is_minus(spec_h(e1_in_h, e_m[1]), out.v_d, rhs);
         }
     }
@@ -410,12 +410,7 @@ mod tests {
             let mut law = SmcPosition::new(g.clone(), 1.5, 0.3, Switching::Saturation, 0.05);
             let out = law.step(t, &measured(pose), 0.004);
             let e = [e_m[0] - l, e_m[1]];
-            let sat = |x: f64| (x / 0.05).clamp(-1.0, 1.0);
-            let t_x = spec_t(theta, dp_dot);
-            let rhs = [
-                t_x[0] + 1.5 * e[0] + 0.3 * sat(e[0]),
-                t_x[1] + 1.5 * e[1] + 0.3 * sat(e[1]),
-            ];
+            let rhs = spec_smc_rhs(theta, dp_dot, e);
             assert_h_v_is_minus(spec_h(e1_in_h, e_m[1]), out.v_d, rhs);
         }
     }
@@ -462,18 +457,8 @@ mod tests {
             if speed > g.v0 && speed < g.crab.full_speed_mps {
                 faded += 1;
             }
-            let hh = 1e-6;
-            let (pa, _) = g.crab_target(&Trajectory::heart().sample(t - hh), a_of(t - hh));
-            let (pb, _) = g.crab_target(&Trajectory::heart().sample(t + hh), a_of(t + hh));
-            let (_, d) = g.crab_target(&Trajectory::heart().sample(t), a_of(t));
-            for k in 0..2 {
-                let fd = (pb[k] - pa[k]) / (2.0 * hh);
-                assert!(
-                    (fd - d[k]).abs() < 1e-4,
-                    "t = {t}, k = {k}: {fd} vs {}",
-                    d[k]
-                );
-            }
+            let target = |t: f64| g.crab_target(&Trajectory::heart().sample(t), a_of(t));
+            assert_rate_is_exact(target, t, "crab");
         }
         assert!(faded > 20, "the fade band was crossed ({faded} samples)");
     }

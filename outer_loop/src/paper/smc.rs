@@ -100,16 +100,11 @@ mod tests {
             assert!((out.e_p[i] - e[i]).abs() < 1e-12);
         }
         assert_eq!(out.d_hat, [0.0; 2]);
-        let sat = |x: f64| (x / 0.05).clamp(-1.0, 1.0);
         assert!(
             e[0].abs() > 0.05 || e[1].abs() > 0.05,
             "one outside the layer"
         );
-        let t_x = spec_t(pose[2], dp_dot);
-        let rhs = [
-            t_x[0] + 1.5 * e[0] + 0.3 * sat(e[0]),
-            t_x[1] + 1.5 * e[1] + 0.3 * sat(e[1]),
-        ];
+        let rhs = spec_smc_rhs(pose[2], dp_dot, e);
         assert_h_v_is_minus(spec_h(e_m[0], e_m[1]), out.v_d, rhs);
     }
 

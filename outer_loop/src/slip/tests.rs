@@ -1,9 +1,15 @@
 use super::math::wrap;
 use super::*;
+use crate::test_support::{at, steady};
 use std::f64::consts::PI;
 
 fn robot() -> RobotParams {
     RobotParams::default()
+}
+
+/// The law at its defaults for [`robot`], without a torque limit.
+fn unlimited() -> SlipLaw {
+    SlipLaw::new(&robot(), None, SlipParams::default())
 }
 
 /// Kinematics (1) with constant body velocities, integrated exactly (circular arc).
@@ -36,11 +42,8 @@ fn no_slip_exact_start_gives_kinematic_wheel_speeds() {
     };
     let psi_rate = v / rad;
     let want = [(v + rp.b * psi_rate) / rp.r, (v - rp.b * psi_rate) / rp.r];
-    let mut law = SlipLaw::new(&rp, None, SlipParams::default());
-    let m = Measured {
-        pose: [rad, 0.0, PI / 2.0],
-        wheel_speed: want,
-    };
+    let mut law = unlimited();
+    let m = at([rad, 0.0, PI / 2.0], want);
     let got = law.step(&r, &m, 0.004);
     assert!(
         (got[0] - want[0]).abs() < 1e-9 && (got[1] - want[1]).abs() < 1e-9,
@@ -57,23 +60,12 @@ fn estimator_recovers_a_constant_slip() {
     let wheels = [5.0, 3.0];
     let odo_fwd = rp.r * (wheels[0] + wheels[1]) / 2.0;
     let odo_yaw = rp.r * (wheels[0] - wheels[1]) / (2.0 * rp.b);
-    let mut law = SlipLaw::new(&rp, None, SlipParams::default());
+    let mut law = unlimited();
     let mut pose = [0.3, -0.2, 3.0]; // near +π: the heading wraps on the way
-    let r = RefSample {
-        p: [0.0, 0.0],
-        v: [1.0, 0.0],
-        a: [0.0, 0.0],
-    };
+    let r = steady([0.0, 0.0], [1.0, 0.0]);
     let dt = 0.004;
     for _ in 0..200 {
-        law.step(
-            &r,
-            &Measured {
-                pose: [pose[0], pose[1], wrap(pose[2])],
-                wheel_speed: wheels,
-            },
-            dt,
-        );
+        law.step(&r, &at([pose[0], pose[1], wrap(pose[2])], wheels), dt);
         pose = advance(pose, odo_fwd + g_fwd, eta, odo_yaw + g_yaw, dt);
     }
     let est = law.slip_estimate();
@@ -92,19 +84,8 @@ fn off_to_the_right_it_turns_left_and_drives_forward() {
         ..Default::default()
     };
     let mut law = SlipLaw::new(&rp, None, p);
-    let r = RefSample {
-        p: [0.0, 0.0],
-        v: [1.0, 0.0],
-        a: [0.0, 0.0],
-    };
-    let v = law.step(
-        &r,
-        &Measured {
-            pose: [0.0, -0.3, 0.0],
-            wheel_speed: [0.0; 2],
-        },
-        0.004,
-    );
+    let r = steady([0.0, 0.0], [1.0, 0.0]);
+    let v = law.step(&r, &at([0.0, -0.3, 0.0], [0.0; 2]), 0.004);
     assert!(v[0] > v[1], "{v:?}");
     assert!(v[0] + v[1] > 0.0, "{v:?}");
 }
@@ -115,7 +96,7 @@ fn off_to_the_right_it_turns_left_and_drives_forward() {
 #[test]
 fn constant_slip_closed_loop_takes_the_crab_heading_and_converges() {
     let rp = robot();
-    let mut law = SlipLaw::new(&rp, None, SlipParams::default());
+    let mut law = unlimited();
     let (g_fwd, eta, g_yaw) = (0.3, 0.5, 0.2);
     let dt = 0.004;
     let v_ref = 1.0;
@@ -124,20 +105,9 @@ fn constant_slip_closed_loop_takes_the_crab_heading_and_converges() {
     let mut wheels = [0.0; 2];
     for k in 0..1000 {
         let t = k as f64 * dt;
-        let r = RefSample {
-            p: [v_ref * t, 0.0],
-            v: [v_ref, 0.0],
-            a: [0.0; 2],
-        };
+        let r = steady([v_ref * t, 0.0], [v_ref, 0.0]);
         err = (r.p[0] - pose[0]).hypot(r.p[1] - pose[1]);
-        let w = law.step(
-            &r,
-            &Measured {
-                pose,
-                wheel_speed: wheels,
-            },
-            dt,
-        );
+        let w = law.step(&r, &at(pose, wheels), dt);
         wheels = w;
         let fwd = rp.r * (w[0] + w[1]) / 2.0 + g_fwd;
         let yaw = rp.r * (w[0] - w[1]) / (2.0 * rp.b) + g_yaw;
@@ -165,7 +135,7 @@ fn constant_slip_closed_loop_takes_the_crab_heading_and_converges() {
 #[test]
 fn the_oval_passes_its_drive_reversals_on_the_constant_heading() {
     let rp = robot();
-    let mut law = SlipLaw::new(&rp, None, SlipParams::default());
+    let mut law = unlimited();
     let dt = 0.004;
     let t0 = 1.4;
     let reference = |t: f64| RefSample {
@@ -192,14 +162,7 @@ fn the_oval_passes_its_drive_reversals_on_the_constant_heading() {
             worst_e = worst_e.max((r.p[0] - pose[0]).hypot(r.p[1] - pose[1]));
             worst_th = worst_th.max((pose[2] - PI).abs());
         }
-        let w = law.step(
-            &r,
-            &Measured {
-                pose,
-                wheel_speed: wheels,
-            },
-            dt,
-        );
+        let w = law.step(&r, &at(pose, wheels), dt);
         wheels = w;
         let (g, eta, gw) = slip(t + 0.5 * dt);
         let fwd = rp.r * (w[0] + w[1]) / 2.0 + g;
@@ -213,21 +176,9 @@ fn the_oval_passes_its_drive_reversals_on_the_constant_heading() {
 /// The rate limit bounds the change of v_d per step, from the measured wheel speeds.
 #[test]
 fn v_d_is_rate_limited_from_rest() {
-    let rp = robot();
-    let mut law = SlipLaw::new(&rp, None, SlipParams::default());
-    let r = RefSample {
-        p: [1.0, 0.0],
-        v: [2.0, 0.0],
-        a: [0.0; 2],
-    };
-    let v = law.step(
-        &r,
-        &Measured {
-            pose: [0.0, 0.0, 0.0],
-            wheel_speed: [0.0; 2],
-        },
-        0.004,
-    );
+    let mut law = unlimited();
+    let r = steady([1.0, 0.0], [2.0, 0.0]);
+    let v = law.step(&r, &at([0.0, 0.0, 0.0], [0.0; 2]), 0.004);
     let max = SlipParams::WHEEL_ACCEL_MAX * 0.004;
     assert!(
         v[0].abs() <= max + 1e-12 && v[1].abs() <= max + 1e-12,
@@ -239,8 +190,8 @@ fn v_d_is_rate_limited_from_rest() {
 #[test]
 fn a_wrapped_heading_gives_the_same_commands_as_a_continuous_one() {
     let rp = robot();
-    let mut cont = SlipLaw::new(&rp, None, SlipParams::default());
-    let mut wrapped = SlipLaw::new(&rp, None, SlipParams::default());
+    let mut cont = unlimited();
+    let mut wrapped = unlimited();
     let dt = 0.004;
     // A circle of radius 2 at 1.5 m/s, started where the heading is near π.
     let (rad, v) = (2.0, 1.5);
@@ -256,22 +207,8 @@ fn a_wrapped_heading_gives_the_same_commands_as_a_continuous_one() {
         };
         let th = ph + PI / 2.0; // passes π at t = 0.3/w = 0.4 s
         let wheels = [(v + rp.b * w) / rp.r, (v - rp.b * w) / rp.r];
-        let a = cont.step(
-            &r,
-            &Measured {
-                pose: [r.p[0], r.p[1], th],
-                wheel_speed: wheels,
-            },
-            dt,
-        );
-        let b = wrapped.step(
-            &r,
-            &Measured {
-                pose: [r.p[0], r.p[1], wrap(th)],
-                wheel_speed: wheels,
-            },
-            dt,
-        );
+        let a = cont.step(&r, &at([r.p[0], r.p[1], th], wheels), dt);
+        let b = wrapped.step(&r, &at([r.p[0], r.p[1], wrap(th)], wheels), dt);
         worst = worst.max((a[0] - b[0]).abs()).max((a[1] - b[1]).abs());
     }
     assert!(worst < 1e-6, "v_d differs by {worst} rad/s");
@@ -281,37 +218,18 @@ fn a_wrapped_heading_gives_the_same_commands_as_a_continuous_one() {
 /// estimate is the one held before the gap.
 #[test]
 fn resume_takes_no_difference_across_the_gap() {
-    let rp = robot();
-    let mut law = SlipLaw::new(&rp, None, SlipParams::default());
-    let r = RefSample {
-        p: [0.0, 0.0],
-        v: [1.0, 0.0],
-        a: [0.0; 2],
-    };
+    let mut law = unlimited();
+    let r = steady([0.0, 0.0], [1.0, 0.0]);
     let dt = 0.004;
     let mut pose = [0.0, 0.0, 0.0];
     for _ in 0..100 {
-        law.step(
-            &r,
-            &Measured {
-                pose,
-                wheel_speed: [0.0; 2],
-            },
-            dt,
-        );
+        law.step(&r, &at(pose, [0.0; 2]), dt);
         pose = advance(pose, 0.5, 0.2, 0.0, dt);
     }
     let before = law.slip_estimate();
     law.resume();
     pose[0] += 0.3; // moved during the gap
-    law.step(
-        &r,
-        &Measured {
-            pose,
-            wheel_speed: [0.0; 2],
-        },
-        0.1,
-    );
+    law.step(&r, &at(pose, [0.0; 2]), 0.1);
     let after = law.slip_estimate();
     for i in 0..3 {
         assert!(

@@ -10,6 +10,31 @@ fn no_disturbance(_: f64) -> [f64; 2] {
     [0.0, 0.0]
 }
 
+/// `path` checked for `duration_s` on the 1 ms grid at the nominal dynamics, under the paper's
+/// slip × `scale` and no disturbance.
+fn under_paper_slip(path: &Path, duration_s: f64, scale: f64) -> PathReport {
+    check(
+        path,
+        duration_s,
+        1e-3,
+        &nominal(),
+        &|t| Slip::paper(t, scale),
+        &no_disturbance,
+    )
+}
+
+/// Every sample of `r`'s torque series is `expect` (both wheels, to 1e-7 N·m).
+fn assert_torque_everywhere(r: &PathReport, expect: [f64; 2], case: &str) {
+    for s in &r.torque {
+        for i in 0..2 {
+            assert!(
+                (s.tau_nm[i] - expect[i]).abs() < 1e-7,
+                "{case}: {s:?} vs {expect:?}"
+            );
+        }
+    }
+}
+
 fn no_slip(_: f64) -> Slip {
     Slip::NONE
 }
@@ -110,16 +135,7 @@ fn a_circle_without_slip_needs_exactly_b_v() {
         let w = sign * 1.5 / 2.0;
         let (pr, pl) = ((1.5 + d.b * w) / d.r, (1.5 - d.b * w) / d.r);
         let expect = [d.b_coeff * w * pl, -d.b_coeff * w * pr];
-        for s in &r.torque {
-            assert!(
-                (s.tau_nm[0] - expect[0]).abs() < 1e-7,
-                "{clockwise} {s:?} vs {expect:?}"
-            );
-            assert!(
-                (s.tau_nm[1] - expect[1]).abs() < 1e-7,
-                "{clockwise} {s:?} vs {expect:?}"
-            );
-        }
+        assert_torque_everywhere(&r, expect, &format!("clockwise {clockwise}"));
         assert!((r.torque_peak_nm[0] - expect[0].abs()).abs() < 1e-7);
         assert!((r.torque_peak_nm[1] - expect[1].abs()).abs() < 1e-7);
         assert!((r.length_m - 18.0).abs() < 1e-9);
@@ -180,16 +196,7 @@ fn every_term_of_the_torque_against_the_closed_form() {
             - d.g_coeff * 0.9
             - 0.6,
     ];
-    for s in &r.torque {
-        assert!(
-            (s.tau_nm[0] - expect[0]).abs() < 1e-7,
-            "{s:?} vs {expect:?}"
-        );
-        assert!(
-            (s.tau_nm[1] - expect[1]).abs() < 1e-7,
-            "{s:?} vs {expect:?}"
-        );
-    }
+    assert_torque_everywhere(&r, expect, "every term");
     assert!((r.eta_dot_max_mps - 0.4).abs() < 1e-15);
     assert!((r.slip_margin - 5.0).abs() < 1e-12);
     assert!(r.slip_feasible);
@@ -260,14 +267,7 @@ fn the_oval_at_full_slip_is_not_slip_feasible() {
 #[test]
 fn slip_faster_than_the_path_is_flagged() {
     let oval = builtin("oval", "");
-    let r = check(
-        &oval,
-        3.0,
-        1e-3,
-        &nominal(),
-        &|t| Slip::paper(t, 1.2),
-        &no_disturbance,
-    );
+    let r = under_paper_slip(&oval, 3.0, 1.2);
     // 1.2 |sin t| > 1 from t = asin(1/1.2) to π − asin(1/1.2).
     let t0 = (1.0f64 / 1.2).asin();
     let from = r.slip_infeasible_from_s.unwrap();
@@ -409,14 +409,7 @@ fn grid_decimation_and_bad_arguments() {
 #[test]
 fn the_heart_under_slip_is_infeasible_and_its_curvature_large() {
     let heart = builtin("heart", "");
-    let r = check(
-        &heart,
-        40.0,
-        1e-3,
-        &nominal(),
-        &|t| Slip::paper(t, 1.0),
-        &no_disturbance,
-    );
+    let r = under_paper_slip(&heart, 40.0, 1.0);
     assert!(r.speed_min_mps < 1e-12 && r.speed_min_t_s == 0.0);
     assert!(!r.slip_feasible && r.slip_infeasible_from_s.is_some());
     assert!(r.curvature_max_per_m > 10.0);

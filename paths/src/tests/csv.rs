@@ -99,20 +99,17 @@ fn splines_interpolate_and_are_c2() {
             for j in 0..2 {
                 let pos = |t: f64| p.sample(t).p[j];
                 let vel = |t: f64| p.sample(t).v[j];
-                let (vl, vr) = (one_sided(&pos, tk, 1.0), one_sided(&pos, tk, -1.0));
-                let tol_v = 1e-4 * (1.0 + k.v[j].abs());
-                assert!(
-                    (vl - k.v[j]).abs() < tol_v && (vr - k.v[j]).abs() < tol_v,
-                    "{cols} C¹ at {tk}: {vl} {vr} {}",
-                    k.v[j]
-                );
-                let (al, ar) = (one_sided(&vel, tk, 1.0), one_sided(&vel, tk, -1.0));
+                let derivatives: [(&dyn Fn(f64) -> f64, f64, &str); 2] =
+                    [(&pos, k.v[j], "C¹"), (&vel, k.a[j], "C²")];
+                for (f, want, what) in derivatives {
+                    let (l, r) = (one_sided(f, tk, 1.0), one_sided(f, tk, -1.0));
+                    let tol = 1e-4 * (1.0 + want.abs());
+                    assert!(
+                        (l - want).abs() < tol && (r - want).abs() < tol,
+                        "{cols} {what} at {tk}: {l} {r} {want}"
+                    );
+                }
                 let tol_a = 1e-4 * (1.0 + k.a[j].abs());
-                assert!(
-                    (al - k.a[j]).abs() < tol_a && (ar - k.a[j]).abs() < tol_a,
-                    "{cols} C² at {tk}: {al} {ar} {}",
-                    k.a[j]
-                );
                 // And the interpolant's own a, just either side.
                 let (l, r) = (p.sample(tk - 1e-9).a[j], p.sample(tk + 1e-9).a[j]);
                 assert!(
