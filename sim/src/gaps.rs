@@ -100,31 +100,25 @@ impl GapTracker {
         let threshold = self.threshold_ns;
         let process = self.names[i];
         let t = &mut self.tracks[i];
+        let gap = |kind, start_mono_ns, length_ns: u64, detected_mono_ns| Gap {
+            process,
+            kind,
+            start_mono_ns,
+            duration_ms: length_ns as f64 / 1e6,
+            state_seq,
+            detected_mono_ns,
+        };
         let mut out = [None, None];
         if let Some(last) = t.last_ns {
             let interval = publish_ns.saturating_sub(last);
             if interval > t.period_ns + threshold {
-                out[0] = Some(Gap {
-                    process,
-                    kind: GapKind::Period,
-                    start_mono_ns: last,
-                    duration_ms: interval as f64 / 1e6,
-                    state_seq,
-                    detected_mono_ns: t.silent_since,
-                });
+                out[0] = Some(gap(GapKind::Period, last, interval, t.silent_since));
             }
         }
         if let Some(input) = input_ns {
             let age = publish_ns.saturating_sub(input);
             if age > threshold {
-                out[1] = Some(Gap {
-                    process,
-                    kind: GapKind::InputAge,
-                    start_mono_ns: input,
-                    duration_ms: age as f64 / 1e6,
-                    state_seq,
-                    detected_mono_ns: None,
-                });
+                out[1] = Some(gap(GapKind::InputAge, input, age, None));
             }
         }
         // Publication instants of one loop only increase; an older one is ignored.

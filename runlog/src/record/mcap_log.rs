@@ -328,20 +328,13 @@ impl McapLog {
 
 #[cfg(test)]
 mod tests {
+    use super::super::writer::tests::test_recording;
     use super::super::QUEUE_CAPACITY;
     use super::*;
 
     #[test]
     fn gaps_are_written_as_events_and_drops() {
-        let path = std::env::temp_dir().join(format!("wmr-gaps-{}.mcap", std::process::id()));
-        let opts = RecordOptions {
-            time_base: TimeBase::Sim,
-            lossless: true,
-            source: "test".into(),
-            extra: BTreeMap::new(),
-            queue_capacity: QUEUE_CAPACITY,
-            live: None,
-        };
+        let (path, opts) = test_recording("gaps", true, QUEUE_CAPACITY);
         let mut log = McapLog::create(&path, &Config::default(), &opts).unwrap();
         for seq in [0, 1, 5] {
             let mut s = msgs::messages::PlantState::default();

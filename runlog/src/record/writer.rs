@@ -262,25 +262,36 @@ impl Drop for Recorder {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::super::{EVENTS_DROPPED_KEY, META_DROPS};
     use super::*;
     use std::time::Duration;
+
+    /// A scratch log `wmr-<name>-<pid>.mcap` in the temporary directory, and the options of a
+    /// sim-time recording (`lossless`, a queue of `queue_capacity`) by a test.
+    pub(in crate::record) fn test_recording(
+        name: &str,
+        lossless: bool,
+        queue_capacity: usize,
+    ) -> (std::path::PathBuf, RecordOptions) {
+        let path = std::env::temp_dir().join(format!("wmr-{name}-{}.mcap", std::process::id()));
+        let opts = RecordOptions {
+            time_base: TimeBase::Sim,
+            lossless,
+            source: "test".into(),
+            extra: BTreeMap::new(),
+            queue_capacity,
+            live: None,
+        };
+        (path, opts)
+    }
 
     /// The loss path: a realtime recorder whose queue is full drops instead of blocking, and
     /// every drop is counted, in its statistics (what `supervisor run` prints) and in the log's
     /// `drops` metadata, with written + dropped = offered.
     #[test]
     fn a_full_queue_drops_and_counts_every_message() {
-        let path = std::env::temp_dir().join(format!("wmr-drops-{}.mcap", std::process::id()));
-        let opts = RecordOptions {
-            time_base: TimeBase::Sim,
-            lossless: false,
-            source: "test".into(),
-            extra: BTreeMap::new(),
-            queue_capacity: 2,
-            live: None,
-        };
+        let (path, opts) = test_recording("drops", false, 2);
         let mut rec = Recorder::create(&path, &Config::default(), opts).unwrap();
         let offered = 200_000u64;
         for seq in 0..offered {
@@ -320,15 +331,7 @@ mod tests {
     /// that lane is full too, each drop is counted and lands in the log's `drops`.
     #[test]
     fn events_never_block_on_a_full_queue_or_a_stopped_writer() {
-        let path = std::env::temp_dir().join(format!("wmr-evlane-{}.mcap", std::process::id()));
-        let opts = RecordOptions {
-            time_base: TimeBase::Sim,
-            lossless: false,
-            source: "test".into(),
-            extra: BTreeMap::new(),
-            queue_capacity: 4,
-            live: None,
-        };
+        let (path, opts) = test_recording("evlane", false, 4);
         let mut rec = Recorder::create(&path, &Config::default(), opts).unwrap();
         let gate = rec.stall_writer();
         let (done_tx, done_rx) = channel::bounded(1);

@@ -62,32 +62,23 @@ fn scalar(v: &Value, s: &mut String) {
     }
 }
 
+/// Appends `x` as `{x}` formats it.
+fn push(s: &mut String, x: impl std::fmt::Display) {
+    let _ = write!(s, "{x}");
+}
+
 /// A value unquoted: a list's elements joined by `;`, a map's entries as `key=value`, a message
 /// in the protobuf text format.
 fn raw(v: &Value, s: &mut String) {
     match v {
         Value::Bool(b) => s.push_str(if *b { "1" } else { "0" }),
-        Value::I32(x) => {
-            let _ = write!(s, "{x}");
-        }
-        Value::I64(x) => {
-            let _ = write!(s, "{x}");
-        }
-        Value::U32(x) => {
-            let _ = write!(s, "{x}");
-        }
-        Value::U64(x) => {
-            let _ = write!(s, "{x}");
-        }
-        Value::F32(x) => {
-            let _ = write!(s, "{x}");
-        }
-        Value::F64(x) => {
-            let _ = write!(s, "{x}");
-        }
-        Value::EnumNumber(x) => {
-            let _ = write!(s, "{x}");
-        }
+        Value::I32(x) => push(s, x),
+        Value::I64(x) => push(s, x),
+        Value::U32(x) => push(s, x),
+        Value::U64(x) => push(s, x),
+        Value::F32(x) => push(s, x),
+        Value::F64(x) => push(s, x),
+        Value::EnumNumber(x) => push(s, x),
         Value::String(t) => s.push_str(t),
         Value::Bytes(b) => {
             for byte in b.iter() {

@@ -1,6 +1,6 @@
 //! The figure builders: run data in, a [`Figure`] description out (nothing drawn).
 
-use super::{color, Figure, Panel, Run, Series, SeriesKind, SweepCurve, BLACK_RGB, WIDTH_PX};
+use super::{color, Figure, Panel, Run, Series, SeriesKind, SweepCurve, BLACK_RGB};
 use crate::trace::TraceRow;
 
 /// Figure (a) of the paper (its Figs. 3 and 5): the reference D (dashed, black) and M's path
@@ -25,10 +25,8 @@ pub fn trajectory_figure(title: &str, runs: &[Run<'_>]) -> Figure {
     let mut p = Panel::new("", "x (m)", "y (m)", series);
     p.equal_aspect = true;
     Figure {
-        title: title.into(),
-        panels: vec![p],
-        width: WIDTH_PX,
         panel_height: 880,
+        ..Figure::new(title, vec![p])
     }
 }
 
@@ -170,9 +168,7 @@ pub fn sweep_figure(
     p.log_x = log_x;
     p.log_y = log_y;
     Figure {
-        title: title.into(),
-        panels: vec![p],
-        width: WIDTH_PX,
         panel_height: 700,
+        ..Figure::new(title, vec![p])
     }
 }
