@@ -168,6 +168,36 @@ pub mod stack_support {
         OneStack { _file: file }
     }
 
+    /// A recorded stack run of a test. Bind `lock` to a name (`lock: _lock`), not to `_`: the
+    /// other stacks wait while it lives.
+    pub struct RecordedRun {
+        /// `supervisor run --json`, started and ready.
+        pub run: Background,
+        /// Its log, `target/stack-tests/<tag>/run.mcap`.
+        pub log: PathBuf,
+        /// [`one_stack_at_a_time`]'s lock.
+        pub lock: OneStack,
+    }
+
+    /// One stack at a time, `supervisor run` for `seconds` recorded to
+    /// `target/stack-tests/<tag>/run.mcap`, once its stack is ready.
+    pub fn recorded_run(tag: &str, seconds: &str) -> RecordedRun {
+        let lock = one_stack_at_a_time();
+        let log = scratch(tag).join("run.mcap");
+        RecordedRun {
+            run: Background::ready(seconds, Some(&log)),
+            log,
+            lock,
+        }
+    }
+
+    /// `supervisor ARGS…` to its end, which must succeed (`what` names it if it does not).
+    pub fn supervisor_ok(args: &[&str], what: &str) -> Output {
+        let o = supervisor().args(args).output().expect("spawn supervisor");
+        assert!(o.status.success(), "{what} failed:\n{}", describe(&o));
+        o
+    }
+
     /// Output as text, for assertion messages.
     pub fn describe(o: &Output) -> String {
         format!(
@@ -205,6 +235,18 @@ pub mod stack_support {
             let mut args = vec!["run", "--json"];
             args.extend_from_slice(extra);
             Background::spawn(&args)
+        }
+
+        /// Starts `supervisor run --json --duration SECONDS` (recorded to `log` when given)
+        /// and waits until the stack is ready.
+        pub fn ready(seconds: &str, log: Option<&std::path::Path>) -> Background {
+            let mut args = vec!["--duration", seconds];
+            if let Some(log) = log {
+                args.extend(["--out", log.to_str().expect("a UTF-8 log path")]);
+            }
+            let mut run = Background::start(&args);
+            run.wait_ready();
+            run
         }
 
         /// Starts `supervisor ARGS…` (any command) with its stderr read line by line.
@@ -329,6 +371,89 @@ pub mod stack_support {
             }
             (o, self.seen.join("\n"))
         }
+
+        /// [`Self::finish`] of a run that must succeed: its `--json` summary.
+        pub fn finish_ok(self) -> serde_json::Value {
+            let (o, stderr) = self.finish();
+            assert!(o.status.success(), "the run failed:\n{stderr}");
+            json(&o)
+        }
+
+        /// [`Self::finish`] of a run that must fail (exit 1) with a stderr line naming
+        /// `named`: its `--json` summary.
+        pub fn finish_failed(self, named: &str) -> serde_json::Value {
+            let (o, stderr) = self.finish();
+            assert_eq!(o.status.code(), Some(1), "stderr:\n{stderr}");
+            assert!(
+                stderr.contains(named),
+                "stderr does not say {named:?}:\n{stderr}"
+            );
+            json(&o)
+        }
+    }
+
+    /// The first line where `a` and `b` differ: its number (1-based) and both lines
+    /// (`<length>` where one text ends first); None when they are equal.
+    pub fn first_difference<'a>(a: &'a str, b: &'a str) -> Option<(usize, &'a str, &'a str)> {
+        if a == b {
+            return None;
+        }
+        let (i, (x, y)) = a
+            .lines()
+            .zip(b.lines())
+            .enumerate()
+            .find(|(_, (x, y))| x != y)
+            .unwrap_or((0, ("<length>", "<length>")));
+        Some((i + 1, x, y))
+    }
+
+    /// `supervisor replay resim LOG` reproduces the log bit for bit (exit 0).
+    pub fn resim_identical(log: &std::path::Path) {
+        let r = supervisor()
+            .args(["replay", "resim"])
+            .arg(log)
+            .output()
+            .expect("resim");
+        assert!(
+            r.status.success(),
+            "resim of {} is not identical:\n{}{}",
+            log.display(),
+            String::from_utf8_lossy(&r.stdout),
+            String::from_utf8_lossy(&r.stderr)
+        );
+    }
+
+    /// `supervisor sim OPTIONS --trace DIR/sim.csv` and `supervisor run --clock lockstep
+    /// OPTIONS RUN_EXTRA --trace DIR/run.csv`, both of which must succeed: both traces, and the
+    /// run's output.
+    pub fn sim_and_lockstep(
+        dir: &std::path::Path,
+        options: &[&str],
+        run_extra: &[&str],
+    ) -> (String, String, Output) {
+        let (sim_csv, run_csv) = (dir.join("sim.csv"), dir.join("run.csv"));
+        let o = supervisor()
+            .arg("sim")
+            .args(options)
+            .arg("--trace")
+            .arg(&sim_csv)
+            .output()
+            .expect("spawn supervisor sim");
+        assert!(o.status.success(), "sim failed:\n{}", describe(&o));
+        let o = supervisor()
+            .args(["run", "--clock", "lockstep"])
+            .args(options)
+            .args(run_extra)
+            .arg("--trace")
+            .arg(&run_csv)
+            .output()
+            .expect("spawn supervisor run");
+        assert!(o.status.success(), "lockstep run failed:\n{}", describe(&o));
+        (
+            std::fs::read_to_string(sim_csv).expect("sim trace"),
+            std::fs::read_to_string(run_csv).expect("run trace"),
+            o,
+        )
     }
 
     /// `kill SIG PID`, asserting that it was delivered.

@@ -7,7 +7,9 @@ use sim::metrics::Metrics;
 use sim::trace::TraceRow;
 use sim::{simulate, Simulator};
 use stack_tests::config;
-use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, supervisor};
+use stack_tests::stack_support::{
+    json, one_stack_at_a_time, resim_identical, scratch, sim_and_lockstep, supervisor,
+};
 
 /// `slip` is the default law; `crab` stays the paper family's default outer mode (issue 8),
 /// with the cusp planner on (built only under a torque limit); the shipped heart file says the
@@ -325,36 +327,10 @@ fn crab_reverses_twice_a_lap_without_kink_impulses() -> Result<()> {
 fn crab_runs_in_lockstep_bit_for_bit_and_resims() {
     let _one = one_stack_at_a_time();
     let dir = scratch("crab");
-    let (sim_csv, run_csv, log, rt_log) = (
-        dir.join("sim.csv"),
-        dir.join("run.csv"),
-        dir.join("lockstep.mcap"),
-        dir.join("realtime.mcap"),
-    );
+    let (log, rt_log) = (dir.join("lockstep.mcap"), dir.join("realtime.mcap"));
     let opts = ["--set", "controller.outer_mode=crab", "--duration", "4"];
-    let o = supervisor()
-        .arg("sim")
-        .args(opts)
-        .arg("--trace")
-        .arg(&sim_csv)
-        .output()
-        .expect("sim");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = supervisor()
-        .args(["run", "--clock", "lockstep", "--json"])
-        .args(opts)
-        .arg("--trace")
-        .arg(&run_csv)
-        .arg("--out")
-        .arg(&log)
-        .output()
-        .expect("run");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (a, b, o) = sim_and_lockstep(&dir, &opts, &["--json", "--out", log.to_str().unwrap()]);
     assert_eq!(json(&o)["outer_mode"], "crab");
-    let (a, b) = (
-        std::fs::read_to_string(&sim_csv).unwrap(),
-        std::fs::read_to_string(&run_csv).unwrap(),
-    );
     assert_eq!(a.lines().count(), 4001);
     assert!(a == b, "lockstep crab differs from sim");
     // The realtime run under a motor's 20 N·m (the issue's target case, with its governor and
@@ -371,17 +347,6 @@ fn crab_runs_in_lockstep_bit_for_bit_and_resims() {
         .expect("run");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for l in [&log, &rt_log] {
-        let r = supervisor()
-            .args(["replay", "resim"])
-            .arg(l)
-            .output()
-            .expect("resim");
-        assert!(
-            r.status.success(),
-            "resim of {}: {}{}",
-            l.display(),
-            String::from_utf8_lossy(&r.stdout),
-            String::from_utf8_lossy(&r.stderr)
-        );
+        resim_identical(l);
     }
 }

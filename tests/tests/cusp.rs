@@ -7,7 +7,9 @@ use anyhow::{anyhow, ensure, Result};
 use sim::metrics::Metrics;
 use sim::simulate;
 use stack_tests::config;
-use stack_tests::stack_support::{one_stack_at_a_time, scratch, supervisor};
+use stack_tests::stack_support::{
+    one_stack_at_a_time, resim_identical, scratch, sim_and_lockstep, supervisor,
+};
 
 const HEART_20: [(&str, &str); 3] = [
     ("scenario.name", "heart"),
@@ -78,11 +80,7 @@ fn the_planner_changes_nothing_where_it_never_takes_over() -> Result<()> {
 fn the_planner_runs_in_lockstep_bit_for_bit_and_resims() {
     let _one = one_stack_at_a_time();
     let dir = scratch("cusp");
-    let (sim_csv, run_csv, log) = (
-        dir.join("sim.csv"),
-        dir.join("run.csv"),
-        dir.join("lockstep.mcap"),
-    );
+    let log = dir.join("lockstep.mcap");
     let opts = [
         "--scenario",
         "heart",
@@ -97,28 +95,7 @@ fn the_planner_runs_in_lockstep_bit_for_bit_and_resims() {
         "--duration",
         "3",
     ];
-    let o = supervisor()
-        .arg("sim")
-        .args(opts)
-        .arg("--trace")
-        .arg(&sim_csv)
-        .output()
-        .expect("sim");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = supervisor()
-        .args(["run", "--clock", "lockstep"])
-        .args(opts)
-        .arg("--trace")
-        .arg(&run_csv)
-        .arg("--out")
-        .arg(&log)
-        .output()
-        .expect("run");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (a, b) = (
-        std::fs::read_to_string(&sim_csv).unwrap(),
-        std::fs::read_to_string(&run_csv).unwrap(),
-    );
+    let (a, b, _) = sim_and_lockstep(&dir, &opts, &["--out", log.to_str().unwrap()]);
     assert_eq!(a.lines().count(), 3001);
     assert!(a == b, "lockstep with the planner differs from sim");
     // The planner was in command: without it the run is another.
@@ -135,15 +112,5 @@ fn the_planner_runs_in_lockstep_bit_for_bit_and_resims() {
         std::fs::read_to_string(&off).unwrap() != a,
         "the planner changed nothing"
     );
-    let r = supervisor()
-        .args(["replay", "resim"])
-        .arg(&log)
-        .output()
-        .expect("resim");
-    assert!(
-        r.status.success(),
-        "resim: {}{}",
-        String::from_utf8_lossy(&r.stdout),
-        String::from_utf8_lossy(&r.stderr)
-    );
+    resim_identical(&log);
 }

@@ -3,7 +3,7 @@
 //! configuration's schema and the laws' sections). A change to an option, a key, its default or
 //! its doc comment fails here until the reference is regenerated.
 
-use stack_tests::stack_support::{describe, supervisor};
+use stack_tests::stack_support::{describe, first_difference, supervisor};
 use std::path::Path;
 
 fn assert_fresh(what: &str, file: &str) {
@@ -16,17 +16,10 @@ fn assert_fresh(what: &str, file: &str) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(file);
     let committed = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    if generated != committed {
-        let (i, (g, c)) = generated
-            .lines()
-            .zip(committed.lines())
-            .enumerate()
-            .find(|(_, (g, c))| g != c)
-            .unwrap_or((0, ("<length>", "<length>")));
+    if let Some((line, g, c)) = first_difference(&generated, &committed) {
         panic!(
             "{file} is stale: regenerate it with `target/release/supervisor docs {what} > {file}`\n\
-             first difference at line {}:\n  generated: {g}\n  committed: {c}",
-            i + 1
+             first difference at line {line}:\n  generated: {g}\n  committed: {c}"
         );
     }
 }

@@ -6,7 +6,8 @@
 use runlog::replay;
 use sim::bus::BusMessage;
 use stack_tests::stack_support::{
-    describe, json, one_stack_at_a_time, scratch, supervisor, Background,
+    describe, json, one_stack_at_a_time, recorded_run, resim_identical, scratch, supervisor,
+    Background, RecordedRun,
 };
 use std::path::Path;
 use std::time::Duration;
@@ -32,21 +33,6 @@ fn gap_events(log: &Path) -> Vec<String> {
         .collect()
 }
 
-fn resim_identical(log: &Path) {
-    let r = supervisor()
-        .args(["replay", "resim"])
-        .arg(log)
-        .output()
-        .expect("resim");
-    assert!(
-        r.status.success(),
-        "resim of {} is not identical:\n{}{}",
-        log.display(),
-        String::from_utf8_lossy(&r.stdout),
-        String::from_utf8_lossy(&r.stderr)
-    );
-}
-
 /// The velocity loop stopped for 100 ms, then the position loop for 200 ms, in one run. By their
 /// effect in the log:
 /// - every *plant/truth* tick in the safe state applies the drive's brake of the wheel speeds
@@ -59,17 +45,16 @@ fn resim_identical(log: &Path) {
 /// - both stalls left `gap` events, counted in the summary.
 #[test]
 fn safety_rules_act_as_specified_on_a_real_run() {
-    let _one = one_stack_at_a_time();
-    let log = scratch("faults-safety").join("run.mcap");
-    let mut run = Background::start(&["--duration", "5", "--out", log.to_str().unwrap()]);
-    run.wait_ready();
+    let RecordedRun {
+        run,
+        log,
+        lock: _lock,
+    } = recorded_run("faults-safety", "5");
     std::thread::sleep(Duration::from_millis(1500));
     run.stall(&["inner_loop"], 100);
     std::thread::sleep(Duration::from_millis(1000));
     run.stall(&["outer_loop"], 200);
-    let (o, stderr) = run.finish();
-    assert!(o.status.success(), "the run failed:\n{stderr}");
-    let j = json(&o);
+    let j = run.finish_ok();
     let msgs = bus(&log);
     let timeout = 2; // the default torque timeout at 1 kHz, ticks
     let brake = plant::watchdog::Brake::from_config(&msgs::config::Config::default());
@@ -166,15 +151,14 @@ fn safety_rules_act_as_specified_on_a_real_run() {
 /// time (a wall-clock-paced one would see 60–80 ticks between steps).
 #[test]
 fn a_stalled_plant_catches_up_with_the_loops_closed() {
-    let _one = one_stack_at_a_time();
-    let log = scratch("faults-plant").join("run.mcap");
-    let mut run = Background::start(&["--duration", "4", "--out", log.to_str().unwrap()]);
-    run.wait_ready();
+    let RecordedRun {
+        run,
+        log,
+        lock: _lock,
+    } = recorded_run("faults-plant", "4");
     std::thread::sleep(Duration::from_millis(1500));
     run.stall(&["plant"], 100);
-    let (o, stderr) = run.finish();
-    assert!(o.status.success(), "the run failed:\n{stderr}");
-    let j = json(&o);
+    let j = run.finish_ok();
     let msgs = bus(&log);
     let truths: Vec<_> = msgs
         .iter()
@@ -232,18 +216,17 @@ fn a_stalled_plant_catches_up_with_the_loops_closed() {
 /// finishes, every loop has a gap event, and the log re-simulates bit for bit.
 #[test]
 fn stalls_of_all_three_leave_a_trace_and_resim_bit_for_bit() {
-    let _one = one_stack_at_a_time();
-    let log = scratch("faults-all").join("run.mcap");
-    let mut run = Background::start(&["--duration", "4", "--out", log.to_str().unwrap()]);
-    run.wait_ready();
+    let RecordedRun {
+        run,
+        log,
+        lock: _lock,
+    } = recorded_run("faults-all", "4");
     let all = ["plant", "inner_loop", "outer_loop"];
     for _ in 0..3 {
         std::thread::sleep(Duration::from_millis(500));
         run.stall(&all, 100);
     }
-    let (o, stderr) = run.finish();
-    assert!(o.status.success(), "the run failed:\n{stderr}");
-    let j = json(&o);
+    let j = run.finish_ok();
     assert!(j["failure"].is_null());
     let gaps = gap_events(&log);
     for p in all {

@@ -77,6 +77,13 @@ fn close(what: &str, measured: f64, printed: f64) {
     );
 }
 
+/// [`close`] for each (measure, measured, printed) of one case.
+fn all_close(case: &str, measures: &[(&str, f64, f64)]) {
+    for (measure, measured, printed) in measures {
+        close(&format!("{case} {measure}"), *measured, *printed);
+    }
+}
+
 /// Table 1 of §1: columns scenario, controller, paper steady, ours steady mean / max, ours
 /// tracking mean / max, …
 #[test]
@@ -104,27 +111,15 @@ fn table_1_matches_the_committed_report() {
         let (tracking_mean, tracking_max) = pair(cells[4]);
         let mut sets = vec![("scenario.name", scenario)];
         sets.extend_from_slice(extra);
-        let m = metrics(&sets);
-        let what = format!("{scenario} {label}");
-        close(
-            &format!("{what} steady mean"),
-            m.error.steady_mean_m,
-            steady_mean,
-        );
-        close(
-            &format!("{what} steady max"),
-            m.error.steady_max_m,
-            steady_max,
-        );
-        close(
-            &format!("{what} tracking mean"),
-            m.error.tracking_mean_m,
-            tracking_mean,
-        );
-        close(
-            &format!("{what} tracking max"),
-            m.error.tracking_max_m,
-            tracking_max,
+        let e = metrics(&sets).error;
+        all_close(
+            &format!("{scenario} {label}"),
+            &[
+                ("steady mean", e.steady_mean_m, steady_mean),
+                ("steady max", e.steady_max_m, steady_max),
+                ("tracking mean", e.tracking_mean_m, tracking_mean),
+                ("tracking max", e.tracking_max_m, tracking_max),
+            ],
         );
     }
 }
@@ -159,17 +154,13 @@ fn no_slip_cases_match_the_committed_report_and_converge() {
             let mut all = vec![("scenario.name", scenario)];
             all.extend_from_slice(sets);
             all.extend_from_slice(extra);
-            let m = metrics(&all);
-            let what = format!("{scenario} {label}");
-            close(
-                &format!("{what} steady mean"),
-                m.error.steady_mean_m,
-                num(cells[3]),
-            );
-            close(
-                &format!("{what} steady max"),
-                m.error.steady_max_m,
-                num(cells[4]),
+            let e = metrics(&all).error;
+            all_close(
+                &format!("{scenario} {label}"),
+                &[
+                    ("steady mean", e.steady_mean_m, num(cells[3])),
+                    ("steady max", e.steady_max_m, num(cells[4])),
+                ],
             );
         }
     }

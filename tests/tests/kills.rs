@@ -6,7 +6,9 @@
 use rt_shell::clock::mono_ns;
 use runlog::replay;
 use sim::bus::BusMessage;
-use stack_tests::stack_support::{json, one_stack_at_a_time, scratch, Background};
+use stack_tests::stack_support::{
+    json, one_stack_at_a_time, recorded_run, scratch, Background, RecordedRun,
+};
 use std::path::Path;
 use std::time::Duration;
 
@@ -31,8 +33,7 @@ fn signal(pid: i32, sig: libc::c_int) {
 /// A 6 s recorded run, `fault(pid of process, supervisor pid)` applied to it 2 s after START.
 fn run_with(tag: &str, process: &str, fault: impl FnOnce(i32)) -> Ended {
     let log = scratch(tag).join("run.mcap");
-    let mut run = Background::start(&["--duration", "6", "--out", log.to_str().unwrap()]);
-    run.wait_ready();
+    let run = Background::ready("6", Some(&log));
     std::thread::sleep(Duration::from_millis(2000));
     let pid = match process {
         "supervisor" => run.child.id() as i32,
@@ -182,24 +183,25 @@ fn safe_sent_for(e: &Ended, process: &str) -> u64 {
         .expect("the SAFE message is in the log")
 }
 
-#[test]
-fn sigkill_of_the_velocity_loop_latches_the_safe_state_at_the_next_plant_tick() {
+/// A SIGKILL of the control loop `process`: named within 20 ms, SAFE sent for it, and the
+/// plant brakes from the next tick on.
+fn sigkill_of_a_loop_latches_the_safe_state(tag: &str, process: &str) {
     let _one = one_stack_at_a_time();
-    let e = run_with("kill-inner", "inner_loop", |p| signal(p, libc::SIGKILL));
-    named_within(&e, "inner_loop", 20.0);
-    let safe_ns = safe_sent_for(&e, "inner_loop");
+    let e = run_with(tag, process, |p| signal(p, libc::SIGKILL));
+    named_within(&e, process, 20.0);
+    let safe_ns = safe_sent_for(&e, process);
     assert!(brakes_from(&e, safe_ns) >= 1, "no plant tick after SAFE");
     counters_match_the_log(&e);
 }
 
 #[test]
+fn sigkill_of_the_velocity_loop_latches_the_safe_state_at_the_next_plant_tick() {
+    sigkill_of_a_loop_latches_the_safe_state("kill-inner", "inner_loop");
+}
+
+#[test]
 fn sigkill_of_the_position_loop_latches_the_safe_state() {
-    let _one = one_stack_at_a_time();
-    let e = run_with("kill-outer", "outer_loop", |p| signal(p, libc::SIGKILL));
-    named_within(&e, "outer_loop", 20.0);
-    let safe_ns = safe_sent_for(&e, "outer_loop");
-    assert!(brakes_from(&e, safe_ns) >= 1, "no plant tick after SAFE");
-    counters_match_the_log(&e);
+    sigkill_of_a_loop_latches_the_safe_state("kill-outer", "outer_loop");
 }
 
 #[test]
@@ -217,10 +219,11 @@ fn sigkill_of_the_plant_is_named_and_stops_the_run() {
 /// its log recovers up to the kill.
 #[test]
 fn sigkill_of_the_supervisor_leaves_no_child_and_a_log_that_recovers() {
-    let _one = one_stack_at_a_time();
-    let log = scratch("kill-supervisor").join("run.mcap");
-    let mut run = Background::start(&["--duration", "6", "--out", log.to_str().unwrap()]);
-    run.wait_ready();
+    let RecordedRun {
+        run,
+        log,
+        lock: _lock,
+    } = recorded_run("kill-supervisor", "6");
     std::thread::sleep(Duration::from_millis(2000));
     let loops: Vec<i32> = ["plant", "inner_loop", "outer_loop"]
         .iter()

@@ -478,6 +478,28 @@ fn runtime() -> tokio::runtime::Runtime {
         .expect("tokio runtime")
 }
 
+/// `supervisor ARGS… --live 127.0.0.1:0`, which must succeed, watched by a viewer that
+/// subscribes to `wanted` and collects `n` messages of each: the viewer, what it got and the
+/// command's stderr.
+fn watched_live(
+    args: &[&str],
+    wanted: &[&str],
+    n: usize,
+) -> Result<(Viewer, Vec<Received>, String)> {
+    let mut bg = Background::spawn(&[args, &["--live", "127.0.0.1:0"]].concat());
+    bg.wait_for(LIVE_LINE);
+    let addr = addr_from(bg.line_with(LIVE_LINE).unwrap());
+    let (viewer, got) = runtime().block_on(async {
+        let mut v = Viewer::connect(&addr, &TOPICS, None).await?;
+        v.subscribe(wanted).await?;
+        let got = v.collect(wanted, n).await?;
+        Ok::<_, anyhow::Error>((v, got))
+    })?;
+    let (o, stderr) = bg.finish();
+    ensure!(o.status.success(), "{}\n{stderr}", describe(&o));
+    Ok((viewer, got, stderr))
+}
+
 /// `supervisor run --live 127.0.0.1:0` serves every channel it records, with its schemas; a
 /// viewer gets /tf, /robot/pose, plant/state and /scene, decodes them with the advertised
 /// schemas, and they are the log's messages byte for byte.
@@ -486,25 +508,18 @@ fn run_live_serves_what_it_records() -> Result<()> {
     let _one = one_stack_at_a_time();
     let dir = scratch("live-run");
     let log = dir.join("run.mcap");
-    let mut bg = Background::start(&[
-        "--duration",
-        "4",
-        "--out",
-        log.to_str().unwrap(),
-        "--live",
-        "127.0.0.1:0",
-    ]);
-    bg.wait_for(LIVE_LINE);
-    let addr = addr_from(bg.line_with(LIVE_LINE).unwrap());
-    let wanted = ["/tf", "/robot/pose", "plant/state", "/scene"];
-    let (viewer, got) = runtime().block_on(async {
-        let mut v = Viewer::connect(&addr, &TOPICS, None).await?;
-        v.subscribe(&wanted).await?;
-        let got = v.collect(&wanted, 30).await?;
-        Ok::<_, anyhow::Error>((v, got))
-    })?;
-    let (o, stderr) = bg.finish();
-    ensure!(o.status.success(), "{}\n{stderr}", describe(&o));
+    let (viewer, got, stderr) = watched_live(
+        &[
+            "run",
+            "--json",
+            "--duration",
+            "4",
+            "--out",
+            log.to_str().unwrap(),
+        ],
+        &["/tf", "/robot/pose", "plant/state", "/scene"],
+        30,
+    )?;
     ensure!(
         viewer.topics() == TOPICS.iter().map(|t| t.to_string()).collect(),
         "advertised {:?}",
@@ -714,26 +729,11 @@ fn replay_play_live_streams_the_log_and_obeys_pause_and_seek() -> Result<()> {
 fn sim_live_serves_the_scene() -> Result<()> {
     let dir = scratch("live-sim");
     let log = dir.join("sim.mcap");
-    let mut bg = Background::spawn(&[
-        "sim",
-        "--duration",
-        "3",
-        "--out",
-        log.to_str().unwrap(),
-        "--live",
-        "127.0.0.1:0",
-    ]);
-    bg.wait_for(LIVE_LINE);
-    let addr = addr_from(bg.line_with(LIVE_LINE).unwrap());
-    let wanted = ["plant/state", "/scene", "/tf", "/robot/pose"];
-    let (viewer, got) = runtime().block_on(async {
-        let mut v = Viewer::connect(&addr, &TOPICS, None).await?;
-        v.subscribe(&wanted).await?;
-        let got = v.collect(&wanted, 10).await?;
-        Ok::<_, anyhow::Error>((v, got))
-    })?;
-    let (o, stderr) = bg.finish();
-    ensure!(o.status.success(), "{}\n{stderr}", describe(&o));
+    let (viewer, got, _) = watched_live(
+        &["sim", "--duration", "3", "--out", log.to_str().unwrap()],
+        &["plant/state", "/scene", "/tf", "/robot/pose"],
+        10,
+    )?;
     check_decoded(&got)?;
     ensure!(
         got.iter().any(|r| r.topic == "/scene"),

@@ -266,6 +266,32 @@ fn unix_ns() -> u64 {
         .as_nanos() as u64
 }
 
+/// A killed recording `log`: `replay info` calls it incomplete (exit 1), and `replay recover`
+/// writes `recovered.mcap` beside it, which `replay info` reads. Its info, and the recovered
+/// file.
+fn recover_killed(log: &Path) -> Result<(serde_json::Value, std::path::PathBuf)> {
+    let o = supervisor(&["replay", "info", "--json", log.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "a killed log is incomplete");
+    let info: serde_json::Value = serde_json::from_slice(&o.stdout).context("info --json")?;
+    assert_eq!(info["complete"], false);
+    let fixed = log.with_file_name("recovered.mcap");
+    let o = supervisor(&[
+        "replay",
+        "recover",
+        log.to_str().unwrap(),
+        fixed.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stdout).contains("recovered"), "{}", text(&o.stdout));
+    let o = supervisor(&["replay", "info", "--json", fixed.to_str().unwrap()]);
+    assert!(
+        o.status.success(),
+        "recovered file invalid: {}",
+        text(&o.stderr)
+    );
+    Ok((info, fixed))
+}
+
 #[test]
 fn sigkill_mid_recording_loses_at_most_two_flush_periods() -> Result<()> {
     let dir = scratch("sigkill");
@@ -287,31 +313,12 @@ fn sigkill_mid_recording_loses_at_most_two_flush_periods() -> Result<()> {
     child.kill()?; // SIGKILL
     child.wait()?;
 
-    let o = supervisor(&["replay", "info", "--json", log.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1), "a killed log is incomplete");
-    let info: serde_json::Value = serde_json::from_slice(&o.stdout).context("info --json")?;
-    assert_eq!(info["complete"], false);
+    let (info, fixed) = recover_killed(&log)?;
     assert!(info["problem"].as_str().unwrap_or("").contains("truncated"));
     let created_ns: u64 = info["metadata"]["recording"]["created_unix_ns"]
         .as_str()
         .context("created_unix_ns")?
         .parse()?;
-
-    let fixed = dir.join("recovered.mcap");
-    let o = supervisor(&[
-        "replay",
-        "recover",
-        log.to_str().unwrap(),
-        fixed.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    assert!(text(&o.stdout).contains("recovered"), "{}", text(&o.stdout));
-    let o = supervisor(&["replay", "info", "--json", fixed.to_str().unwrap()]);
-    assert!(
-        o.status.success(),
-        "recovered file invalid: {}",
-        text(&o.stderr)
-    );
 
     // Sim time runs at wall-clock pace from the file's creation; every plant/state older than
     // two flush periods before the kill must be there, contiguous from seq 0.
@@ -443,24 +450,7 @@ fn sigkill_of_supervisor_run_loses_at_most_two_flush_periods() -> Result<()> {
     std::thread::sleep(Duration::from_millis(300));
     supervisor::stack::namespace::clean_stale_runs();
 
-    let o = supervisor(&["replay", "info", "--json", log.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1), "a killed log is incomplete");
-    let info: serde_json::Value = serde_json::from_slice(&o.stdout).context("info --json")?;
-    assert_eq!(info["complete"], false);
-    let fixed = dir.join("recovered.mcap");
-    let o = supervisor(&[
-        "replay",
-        "recover",
-        log.to_str().unwrap(),
-        fixed.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o.stderr));
-    let o = supervisor(&["replay", "info", fixed.to_str().unwrap()]);
-    assert!(
-        o.status.success(),
-        "recovered file invalid: {}",
-        text(&o.stderr)
-    );
+    let (_, fixed) = recover_killed(&log)?;
 
     // Realtime logs are stamped with the receive instant on the Unix epoch: every plant/state
     // received more than two flush periods before the kill must be in the recovered file.

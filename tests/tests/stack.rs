@@ -5,7 +5,8 @@
 use runlog::replay;
 use sim::bus::BusMessage;
 use stack_tests::stack_support::{
-    describe, json, kill, one_stack_at_a_time, scratch, shm_with_prefix, supervisor, Background,
+    describe, first_difference, json, kill, one_stack_at_a_time, recorded_run, scratch,
+    shm_with_prefix, supervisor, supervisor_ok, Background, RecordedRun,
 };
 use std::time::Duration;
 
@@ -17,32 +18,12 @@ fn sim_and_lockstep(controller: &str, tag: &str) -> (String, String) {
 
 /// The same with any options.
 fn sim_and_lockstep_with(options: &[&str], tag: &str) -> (String, String) {
-    let dir = scratch(tag);
-    let sim_csv = dir.join("sim.csv");
-    let run_csv = dir.join("run.csv");
-    let o = supervisor()
-        .arg("sim")
-        .args(options)
-        .arg("--trace")
-        .arg(&sim_csv)
-        .output()
-        .expect("spawn supervisor sim");
-    assert!(o.status.success(), "sim failed:\n{}", describe(&o));
-    let o = supervisor()
-        .args(["run", "--clock", "lockstep", "--json"])
-        .args(options)
-        .arg("--trace")
-        .arg(&run_csv)
-        .output()
-        .expect("spawn supervisor run");
-    assert!(o.status.success(), "lockstep run failed:\n{}", describe(&o));
+    let (sim, run, o) =
+        stack_tests::stack_support::sim_and_lockstep(&scratch(tag), options, &["--json"]);
     let j = json(&o);
     assert_eq!(j["clock"], "lockstep");
     assert!(j["failure"].is_null(), "{}", describe(&o));
-    (
-        std::fs::read_to_string(sim_csv).expect("sim trace"),
-        std::fs::read_to_string(run_csv).expect("run trace"),
-    )
+    (sim, run)
 }
 
 fn assert_identical(sim: &str, run: &str) {
@@ -51,14 +32,8 @@ fn assert_identical(sim: &str, run: &str) {
 }
 
 fn assert_same(sim: &str, run: &str) {
-    if sim != run {
-        let (i, (a, b)) = sim
-            .lines()
-            .zip(run.lines())
-            .enumerate()
-            .find(|(_, (a, b))| a != b)
-            .unwrap_or((0, ("<length>", "<length>")));
-        panic!("traces differ at line {}:\n  sim: {a}\n  run: {b}", i + 1);
+    if let Some((line, a, b)) = first_difference(sim, run) {
+        panic!("traces differ at line {line}:\n  sim: {a}\n  run: {b}");
     }
 }
 
@@ -124,23 +99,10 @@ fn cycles(j: &serde_json::Value, p: &str) -> f64 {
 fn realtime_run_keeps_its_rates_and_tracks_like_lockstep() {
     let _one = one_stack_at_a_time();
     // 10 s: the steady window (the last half) starts after the transient (below).
-    let rt = supervisor()
-        .args(["run", "--duration", "10", "--json"])
-        .output()
-        .expect("spawn");
-    assert!(
-        rt.status.success(),
-        "realtime run failed:\n{}",
-        describe(&rt)
-    );
-    let ls = supervisor()
-        .args(["run", "--clock", "lockstep", "--duration", "10", "--json"])
-        .output()
-        .expect("spawn");
-    assert!(
-        ls.status.success(),
-        "lockstep run failed:\n{}",
-        describe(&ls)
+    let rt = supervisor_ok(&["run", "--duration", "10", "--json"], "realtime run");
+    let ls = supervisor_ok(
+        &["run", "--clock", "lockstep", "--duration", "10", "--json"],
+        "lockstep run",
     );
     let (rt, ls) = (json(&rt), json(&ls));
     assert_eq!(rt["clock"], "realtime");
@@ -248,14 +210,9 @@ fn after_sigkill_the_next_run_starts_without_manual_cleanup() {
         !shm_with_prefix(&prefix).is_empty(),
         "expected stale shared memory of the killed run {prefix}"
     );
-    let o = supervisor()
-        .args(["run", "--clock", "lockstep", "--duration", "1", "--json"])
-        .output()
-        .expect("spawn");
-    assert!(
-        o.status.success(),
-        "run after SIGKILL failed:\n{}",
-        describe(&o)
+    let o = supervisor_ok(
+        &["run", "--clock", "lockstep", "--duration", "1", "--json"],
+        "run after SIGKILL",
     );
     assert!(
         String::from_utf8_lossy(&o.stderr).contains(&format!("stale files of dead run {prefix}")),
@@ -268,17 +225,10 @@ fn after_sigkill_the_next_run_starts_without_manual_cleanup() {
 #[test]
 fn killing_the_inner_loop_puts_the_plant_in_its_safe_state() {
     let _one = one_stack_at_a_time();
-    let mut run = Background::start(&["--duration", "20"]);
-    run.wait_ready();
+    let run = Background::ready("20", None);
     std::thread::sleep(Duration::from_millis(1000));
     run.signal(&["inner_loop"], "-KILL");
-    let (o, stderr) = run.finish();
-    assert_eq!(o.status.code(), Some(1), "stderr:\n{stderr}");
-    assert!(
-        stderr.contains("inner_loop exited (signal 9)"),
-        "stderr does not name inner_loop:\n{stderr}"
-    );
-    let j = json(&o);
+    let j = run.finish_failed("inner_loop exited (signal 9)");
     assert!(
         j["failure"].as_str().unwrap_or("").contains("inner_loop"),
         "failure: {}",
@@ -295,19 +245,12 @@ fn killing_the_inner_loop_puts_the_plant_in_its_safe_state() {
 #[test]
 fn a_silent_outer_loop_is_named_and_the_inner_loop_holds_zero() {
     let _one = one_stack_at_a_time();
-    let mut run = Background::start(&["--duration", "20"]);
-    run.wait_ready();
+    let run = Background::ready("20", None);
     let outer = run.pid("outer_loop");
     std::thread::sleep(Duration::from_millis(500));
     // Stopped, not dead: only the age of its messages shows it.
     run.signal(&["outer_loop"], "-STOP");
-    let (o, stderr) = run.finish();
-    assert_eq!(o.status.code(), Some(1), "stderr:\n{stderr}");
-    assert!(
-        stderr.contains("outer_loop stopped sending"),
-        "stderr does not name outer_loop:\n{stderr}"
-    );
-    let j = json(&o);
+    let j = run.finish_failed("outer_loop stopped sending");
     assert!(
         j["safety"]["ref_stale_steps"].as_u64().unwrap_or(0) > 50,
         "the inner loop did not hold v_d = 0 on a stale reference: {}",
@@ -324,16 +267,14 @@ fn a_silent_outer_loop_is_named_and_the_inner_loop_holds_zero() {
 /// included.
 #[test]
 fn a_paused_inner_loop_recovers_and_resim_reproduces_the_restarts() {
-    let _one = one_stack_at_a_time();
-    let log = scratch("paused_inner").join("run.mcap");
-    let log_arg = log.to_string_lossy().into_owned();
-    let mut run = Background::start(&["--duration", "3", "--out", &log_arg]);
-    run.wait_ready();
+    let RecordedRun {
+        run,
+        log,
+        lock: _lock,
+    } = recorded_run("paused_inner", "3");
     std::thread::sleep(Duration::from_millis(1000));
     run.stall(&["inner_loop"], 150);
-    let (o, stderr) = run.finish();
-    assert!(o.status.success(), "stderr:\n{stderr}");
-    let j = json(&o);
+    let j = run.finish_ok();
     assert!(
         j["safety"]["safe_state_ticks"].as_u64().unwrap_or(0) > 0,
         "the plant never entered its safe state during the pause: {}",

@@ -80,23 +80,22 @@ fn quick_suite_passes_and_writes_its_table_and_figures() -> Result<()> {
 #[test]
 fn unknown_controller_or_limit_is_a_usage_error() -> Result<()> {
     let dir = scratch("bad");
-    let out = Command::new(supervisor_bin())
-        .args(["suite", "--quick", "--controller", "slip,nope", "--out"])
-        .arg(&dir)
-        .output()?;
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    ensure!(out.status.code() == Some(2), "exit {:?}", out.status.code());
-    ensure!(
-        stderr.contains("unknown law `nope`") && stderr.contains("slip, pid, crab"),
-        "{stderr}"
-    );
-    ensure!(!dir.join("suite.md").exists(), "wrote output on bad usage");
-    let out = Command::new(supervisor_bin())
-        .args(["suite", "--quick", "--limits", "abc", "--out"])
-        .arg(&dir)
-        .output()?;
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    ensure!(out.status.code() == Some(2), "exit {:?}", out.status.code());
-    ensure!(stderr.contains("`abc`"), "{stderr}");
+    for (option, value, says) in [
+        (
+            "--controller",
+            "slip,nope",
+            &["unknown law `nope`", "slip, pid, crab"][..],
+        ),
+        ("--limits", "abc", &["`abc`"]),
+    ] {
+        let out = Command::new(supervisor_bin())
+            .args(["suite", "--quick", option, value, "--out"])
+            .arg(&dir)
+            .output()?;
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        ensure!(out.status.code() == Some(2), "exit {:?}", out.status.code());
+        ensure!(says.iter().all(|s| stderr.contains(s)), "{stderr}");
+        ensure!(!dir.join("suite.md").exists(), "wrote output on bad usage");
+    }
     Ok(())
 }
