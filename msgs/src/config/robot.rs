@@ -84,19 +84,44 @@ impl RobotParams {
     }
 }
 
+/// The actuators as every component sees them, resolved from `[robot]` by [`Config::actuator`]
+/// (the one place the torque limit is read from the configuration; the plant, both loops,
+/// the fault campaign and the path check all take it from here).
+///
+/// [`Config::actuator`]: super::Config::actuator
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuator {
+    /// The motors' symmetric wheel-torque limit, N·m (`robot.torque_limit_nm`, validated
+    /// positive and finite); `None`: no limit.
+    pub torque_limit_nm: Option<f64>,
+}
+
+impl Actuator {
+    /// The most torque a motor gives, N·m: the limit, or +∞ without one.
+    pub fn max_torque_nm(&self) -> f64 {
+        self.torque_limit_nm.unwrap_or(f64::INFINITY)
+    }
+}
+
+impl super::Config {
+    /// The actuators of this configuration (see [`Actuator`]): read the torque limit here,
+    /// never from `robot.torque_limit_nm` directly.
+    pub fn actuator(&self) -> Actuator {
+        Actuator {
+            torque_limit_nm: self.robot.torque_limit_nm,
+        }
+    }
+}
+
 #[cfg(test)]
 pub(super) mod tests {
-    use super::super::testing::{Boundary, Fixture};
+    use super::super::testing::{edge, Boundary, Fixture};
     use super::*;
 
     pub(crate) const BOUNDARIES: &[Boundary] = &[
-        ("robot.m_g", |c| c.robot.m_g = 1e-9, |c| c.robot.m_g = 0.0),
-        ("robot.a", |c| c.robot.a = 0.0, |c| c.robot.a = -1e-9),
-        (
-            "robot.torque_limit_nm",
-            |c| c.robot.torque_limit_nm = Some(1e-9),
-            |c| c.robot.torque_limit_nm = Some(f64::NAN),
-        ),
+        edge!(robot.m_g: 1e-9, 0.0),
+        edge!(robot.a: 0.0, -1e-9),
+        edge!(robot.torque_limit_nm: Some(1e-9), Some(f64::NAN)),
     ];
 
     pub(crate) const FIXTURES: &[Fixture] = &[
