@@ -64,9 +64,10 @@ impl Rates {
     }
     /// The period of a loop at `hz`, ns: `1e9 / hz` in f64 (correctly rounded), then rounded
     /// to the nearest nanosecond, halves away from zero (`f64::round`); exact when `hz`
-    /// divides 10⁹. Not the floor of the integer division (`1_000_000_000 / hz`, which
-    /// [`crate::config::Config::budgets_ns`] uses for the default budgets): the two differ by
-    /// 1 ns where the fraction is ≥ ½ (7 Hz: 142 857 143 against 142 857 142).
+    /// divides 10⁹. The one rounding of a period: the timers, the default deadline budgets
+    /// ([`crate::config::Config::budgets_ns`]) and the reports all use it (not the floor of
+    /// the integer division, which differs by 1 ns where the fraction is ≥ ½: 7 Hz gives
+    /// 142 857 143, not 142 857 142).
     pub fn period_ns(hz: u32) -> u64 {
         (1e9 / hz as f64).round() as u64
     }

@@ -165,13 +165,13 @@ impl RealtimeConfig {
 
 impl Config {
     /// The deadline budgets of plant, inner loop and outer loop, ns: `realtime.<loop>.budget_us`
-    /// or the loop's period.
+    /// or the loop's period (its one rounding, [`crate::schedule::Rates::period_ns`]).
     pub fn budgets_ns(&self) -> [u64; 3] {
         let r = &self.rates;
         let rt = &self.realtime;
         let b = |l: &LoopRt, hz: u32| match l.budget_us {
             Some(us) => us as u64 * 1000,
-            None => 1_000_000_000 / hz as u64,
+            None => crate::schedule::Rates::period_ns(hz),
         };
         [
             b(&rt.plant, r.plant_hz),
@@ -271,5 +271,12 @@ pub(super) mod tests {
         c.rates.inner_hz = 500;
         c.realtime.plant.budget_us = Some(300);
         assert_eq!(c.budgets_ns(), [300_000, 2_000_000, 4_000_000]);
+        // The period's own rounding (to the nearest ns), not the integer division's floor.
+        c.rates = crate::schedule::Rates {
+            plant_hz: 21,
+            inner_hz: 7,
+            outer_hz: 7,
+        };
+        assert_eq!(c.budgets_ns()[1..], [142_857_143, 142_857_143]);
     }
 }
