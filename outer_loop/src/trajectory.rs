@@ -26,7 +26,7 @@ impl Trajectory {
 
     fn builtin(name: &str) -> Trajectory {
         match paths::Path::resolve(name, None, &mut |_| {
-            Err(std::io::Error::other("a built-in reads no file"))
+            Err(paths::Unreadable::new("a built-in reads no file"))
         }) {
             Ok(p) => Trajectory(p),
             Err(e) => unreachable!("built-in {name} without parameters: {e}"),

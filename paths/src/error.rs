@@ -3,6 +3,19 @@
 /// Why a path could not be resolved. Every message is one line. File errors name the file, the
 /// line (1-based, counted as in the file, comments and blank lines included) and the column;
 /// parameter errors name the key as `scenario.<name>.<key>`.
+/// Why the caller's file reader ([`crate::ReadFile`]) gave no text: the caller's own error
+/// (a shell's I/O error, say), kept as the source of its message.
+#[derive(Debug, thiserror::Error)]
+#[error(transparent)]
+pub struct Unreadable(pub Box<dyn std::error::Error + Send + Sync>);
+
+impl Unreadable {
+    /// The reader's error, or a message.
+    pub fn new(e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        Unreadable(e.into())
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PathError {
     /// The file has no header line (nothing but blank lines and comments).

@@ -52,13 +52,14 @@ mod spline;
 
 mod builtin;
 
-pub use error::PathError;
+pub use error::{PathError, Unreadable};
 
 pub use params::ParamDoc;
 
-/// The caller's file reader for [`Path::resolve`]: the text of the file a spec names, or the
-/// I/O error that says why not (its message goes into [`PathError::Unresolved`]).
-pub type ReadFile<'a> = dyn FnMut(&str) -> std::io::Result<String> + 'a;
+/// The caller's file reader for [`Path::resolve`]: the text of the file a spec names, or why
+/// not (the shell's own error, its message goes into [`PathError::Unresolved`]). The library
+/// reads no file itself.
+pub type ReadFile<'a> = dyn FnMut(&str) -> Result<String, Unreadable> + 'a;
 use params::Params;
 use spline::Knot;
 

@@ -70,7 +70,7 @@ impl ConfigSource<'_> {
         // A path file is read here, relative to the working directory, and travels on as
         // text (`scenario.path_csv`) in every configuration handed to a child or a log.
         let cfg = Config::from_toml_str_reading(&text, &origin, &overrides, &mut |f| {
-            std::fs::read_to_string(f)
+            std::fs::read_to_string(f).map_err(paths::Unreadable::new)
         })?;
         // The law parses its own section: a bad key there is a configuration error too.
         outer_loop::law::check(&cfg).map_err(|e| ConfigError {

@@ -48,7 +48,7 @@ impl Config {
         overrides: &[Override],
     ) -> Result<Config, ConfigError> {
         Config::from_toml_str_reading(text, origin, overrides, &mut |_| {
-            Err(std::io::Error::other(
+            Err(paths::Unreadable::new(
                 "no file reader here (the path must be given as scenario.path_csv)",
             ))
         })

@@ -143,7 +143,7 @@ impl ScenarioConfig {
             }
         }
         paths::Path::resolve(&self.path, Some(&params), &mut |_| {
-            Err(std::io::Error::other(
+            Err(paths::Unreadable::new(
                 "not a built-in, and no file was loaded for it",
             ))
         })

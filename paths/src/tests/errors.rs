@@ -101,7 +101,7 @@ fn unresolved_paths_name_the_spec_the_builtins_and_the_reason() {
     let e = Path::resolve("nope.csv", None, &mut |f| {
         calls.set(calls.get() + 1);
         assert_eq!(f, "nope.csv");
-        Err(std::io::Error::from_raw_os_error(2))
+        Err(crate::Unreadable::new(std::io::Error::from_raw_os_error(2)))
     })
     .unwrap_err();
     assert_eq!(calls.get(), 1);
@@ -117,7 +117,7 @@ fn unresolved_paths_name_the_spec_the_builtins_and_the_reason() {
     .unwrap();
     assert_eq!((p.name(), calls.get()), ("track.csv", 2));
     // Built-in names are exact.
-    assert!(Path::resolve("Oval", None, &mut |_| Err(std::io::Error::other("x"))).is_err());
+    assert!(Path::resolve("Oval", None, &mut |_| Err(crate::Unreadable::new("x"))).is_err());
 }
 
 /// Every parameter is validated, and every error names its key.
@@ -190,7 +190,7 @@ fn parameter_errors_name_the_key() {
     assert_eq!(c.sample(0.0).p, [3.0, 0.0]);
     assert!((speed(&c.sample(0.3)) - 1.5).abs() < 1e-12);
     assert!(try_builtin("oval", "[oval]\n").is_ok());
-    assert!(Path::resolve("circle", None, &mut |_| Err(std::io::Error::other(""))).is_ok());
+    assert!(Path::resolve("circle", None, &mut |_| Err(crate::Unreadable::new(""))).is_ok());
     // An impossible random bound: no draw.
     let e = try_builtin(
         "random",
