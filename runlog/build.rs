@@ -1,11 +1,12 @@
-//! Compiles `proto/**/*.proto` with protox (pure Rust: no system `protoc`), generates the Rust
-//! types with prost-build, and writes the FileDescriptorSet used as MCAP schema data.
+//! Compiles `proto/wmr/events.proto` (the supervisor's events; the bus payloads' schemas are the
+//! `wire` crate's) with protox (pure Rust: no system `protoc`), generates the Rust types with
+//! prost-build, and writes the FileDescriptorSet used as MCAP schema data.
 
 use protox::prost::Message as _;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("cargo:rerun-if-changed=proto");
-    let protos = ["proto/wmr/messages.proto", "proto/wmr/events.proto"];
+    let protos = ["proto/wmr/events.proto"];
     // The Foxglove well-known schemas come from the Foxglove SDK (`foxglove::messages`).
     // include_imports: every transitive dependency (google/protobuf/timestamp.proto comes from
     // protox's built-in copy of the well-known types) is in the set, dependencies first.

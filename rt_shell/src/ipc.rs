@@ -2,9 +2,10 @@
 //!
 //! A run is a namespace: an iceoryx2 prefix (every shared-memory file and socket of the run starts
 //! with it) and a root directory (service, node and socket files). Two runs with different
-//! prefixes never see each other's services. Every process opens every service through
-//! [`pubsub`] / [`event`] so that the QoS is identical on every side (an opener's QoS is a
-//! minimum requirement in iceoryx2).
+//! prefixes never see each other's services. Every port is made from a topic's declaration
+//! ([`wire::Topic`]: name, payload type, QoS), and every process opens every service through
+//! [`pubsub`] / [`event`] with that QoS, so that it is identical on every side (an opener's QoS
+//! is a minimum requirement in iceoryx2).
 //!
 //! Publish-subscribe does not wake anyone: each topic is paired with an event service of the same
 //! name; [`Tx::send`] publishes and then notifies, and a waiting process drains the listener of
@@ -17,20 +18,13 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::{DegradationAction, DegradationCause, DegradationInfo};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
-use msgs::messages::Finite;
-use msgs::topics;
 use std::cell::Cell;
 use std::fmt::Debug;
 use std::path::PathBuf;
+use wire::{EventTopic, Finite, Qos, Topic};
 
-/// Depth of every subscriber queue at the service level (the supervisor's queues use all of it:
-/// it drains them every millisecond, so at lockstep speed this bounds how long it may be late).
-/// Twice the lockstep plant's flow window (1024 ticks ahead of the supervisor at most), 2 s at
-/// 1 kHz in realtime. Every publisher's data segment is sized for it (4 subscribers × this), and
-/// each loop maps and locks the segments of its topics: 4096 locked 23.6 MB per loop, 2048
-/// 17.0 MB, and a SIGKILLed loop's teardown before its pidfd fires (the first part of the
-/// 3-tick safe-state budget) went from 2.55 to 2.16 ms median (ARCHITECTURE.md).
-pub const MAX_BUFFER: usize = 2048;
+/// Depth of every subscriber queue at the service level ([`wire::topic::MAX_BUFFER`]).
+pub use wire::topic::MAX_BUFFER;
 
 /// An iceoryx2 failure, with what was being done.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -50,8 +44,8 @@ fn err(what: impl Into<String>) -> impl FnOnce(&dyn Debug) -> IpcError {
     }
 }
 
-/// Topic of the one-time readiness message of each child ([`msgs::messages::Ready`]).
-pub const READY: &str = topics::PROCESS_READY;
+/// Topic of the one-time readiness message of each child ([`wire::messages::Ready`]).
+pub const READY: &Topic<wire::messages::Ready> = wire::topics::PROCESS_READY;
 
 /// The namespace of one run.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -94,43 +88,40 @@ fn service_name(topic: &str) -> Result<ServiceName, IpcError> {
     ServiceName::new(topic).map_err(|e| err(format!("service name {topic}"))(&e))
 }
 
-/// Opens (or creates) the publish-subscribe service of `topic` with the stack's QoS.
+/// Opens (or creates) the publish-subscribe service of `topic` with its QoS (a full queue
+/// overwrites its oldest sample).
 pub fn pubsub<T: Debug + ZeroCopySend + Copy + 'static>(
     node: &Node<ipc::Service>,
-    topic: &str,
+    topic: &Topic<T>,
 ) -> Result<publish_subscribe::PortFactory<ipc::Service, T, ()>, IpcError> {
-    // READY: one per loop. supervisor/control: the supervisor's main thread and its watchdog
-    // thread (SAFE). Every other topic has exactly one publisher.
-    let publishers = match topic {
-        READY => 4,
-        topics::SUPERVISOR_CONTROL => 2,
-        _ => 1,
-    };
-    node.service_builder(&service_name(topic)?)
+    let (name, q) = (topic.name, &topic.qos);
+    node.service_builder(&service_name(name)?)
         .publish_subscribe::<T>()
-        .max_publishers(publishers)
-        .max_subscribers(4)
-        .history_size(0)
-        .subscriber_max_buffer_size(MAX_BUFFER)
-        .subscriber_max_borrowed_samples(2)
+        .max_publishers(q.max_publishers)
+        .max_subscribers(q.max_subscribers)
+        .history_size(q.history_size)
+        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
+        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
         .enable_safe_overflow(true)
-        .max_nodes(8)
+        .max_nodes(q.max_nodes)
         .open_or_create()
-        .map_err(|e| err(format!("open service {topic}"))(&e))
+        .map_err(|e| err(format!("open service {name}"))(&e))
 }
 
-/// Opens (or creates) the event service paired with `topic`.
+/// Opens (or creates) the event service `name` (a topic's paired one, or an [`EventTopic`])
+/// with the event part of `qos`.
 pub fn event(
     node: &Node<ipc::Service>,
-    topic: &str,
+    name: &str,
+    qos: &Qos,
 ) -> Result<event::PortFactory<ipc::Service>, IpcError> {
-    node.service_builder(&service_name(topic)?)
+    node.service_builder(&service_name(name)?)
         .event()
-        .max_notifiers(4)
-        .max_listeners(4)
-        .max_nodes(8)
+        .max_notifiers(qos.max_notifiers)
+        .max_listeners(qos.max_listeners)
+        .max_nodes(qos.max_nodes)
         .open_or_create()
-        .map_err(|e| err(format!("open event {topic}"))(&e))
+        .map_err(|e| err(format!("open event {name}"))(&e))
 }
 
 /// The degradation handler of every port: iceoryx2 calls it when a connection to a peer port
@@ -177,14 +168,15 @@ pub struct Tx<T: Debug + ZeroCopySend + Copy + 'static> {
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Tx<T> {
     /// Creates both ports on `topic`.
-    pub fn new(node: &Node<ipc::Service>, topic: &'static str) -> Result<Self, IpcError> {
-        let publisher = pubsub::<T>(node, topic)?
+    pub fn new(node: &Node<ipc::Service>, topic: &Topic<T>) -> Result<Self, IpcError> {
+        let (decl, topic) = (topic, topic.name);
+        let publisher = pubsub::<T>(node, decl)?
             .publisher_builder()
             .max_loaned_samples(2)
             .set_degradation_handler(degradation_reporter("publisher", topic))
             .create()
             .map_err(|e| err(format!("publisher {topic}"))(&e))?;
-        let notifier = event(node, topic)?
+        let notifier = event(node, topic, &decl.qos)?
             .notifier_builder()
             .create()
             .map_err(|e| err(format!("notifier {topic}"))(&e))?;
@@ -237,11 +229,12 @@ impl<T: Debug + ZeroCopySend + Copy + Finite + 'static> Rx<T> {
     /// when `wake` is true.
     pub fn new(
         node: &Node<ipc::Service>,
-        topic: &'static str,
+        topic: &Topic<T>,
         buffer: usize,
         wake: bool,
     ) -> Result<Self, IpcError> {
-        let subscriber = pubsub::<T>(node, topic)?
+        let (decl, topic) = (topic, topic.name);
+        let subscriber = pubsub::<T>(node, decl)?
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, MAX_BUFFER))
             .set_degradation_handler(degradation_reporter("subscriber", topic))
@@ -249,7 +242,7 @@ impl<T: Debug + ZeroCopySend + Copy + Finite + 'static> Rx<T> {
             .map_err(|e| err(format!("subscriber {topic}"))(&e))?;
         let listener = if wake {
             Some(
-                event(node, topic)?
+                event(node, topic, &decl.qos)?
                     .listener_builder()
                     .create()
                     .map_err(|e| err(format!("listener {topic}"))(&e))?,
@@ -270,16 +263,16 @@ impl<T: Debug + ZeroCopySend + Copy + Finite + 'static> Rx<T> {
     /// topic's own (e.g. a subset of the topic's messages that the publisher signals apart).
     pub fn with_wake_event(
         node: &Node<ipc::Service>,
-        topic: &'static str,
+        topic: &Topic<T>,
         buffer: usize,
-        event_topic: &'static str,
+        event_topic: &EventTopic,
     ) -> Result<Self, IpcError> {
         let mut rx = Self::new(node, topic, buffer, false)?;
         rx.listener = Some(
-            event(node, event_topic)?
+            event(node, event_topic.name, &event_topic.qos)?
                 .listener_builder()
                 .create()
-                .map_err(|e| err(format!("listener {event_topic}"))(&e))?,
+                .map_err(|e| err(format!("listener {}", event_topic.name))(&e))?,
         );
         Ok(rx)
     }
@@ -346,9 +339,10 @@ pub struct Waker {
 }
 
 impl Waker {
-    /// Creates the notifier of event service `name`.
-    pub fn new(node: &Node<ipc::Service>, name: &'static str) -> Result<Self, IpcError> {
-        let notifier = event(node, name)?
+    /// Creates the notifier of event service `service`.
+    pub fn new(node: &Node<ipc::Service>, service: &EventTopic) -> Result<Self, IpcError> {
+        let name = service.name;
+        let notifier = event(node, name, &service.qos)?
             .notifier_builder()
             .create()
             .map_err(|e| err(format!("notifier {name}"))(&e))?;

@@ -9,17 +9,20 @@ use msgs::messages::{
     VelocityRef, WheelTorque,
 };
 use rt_shell::ipc::{Namespace, Rx, Tx};
+use wire::{Origin, Topic};
 
 /// Through one topic: a good message, then every field poisoned with NaN, +inf and −inf, then a
 /// good one: exactly the two good ones arrive and every bad one is counted.
 fn through_a_port<T>(
     node: &iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
-    topic: &'static str,
+    name: &'static str,
 ) where
     T: Finite + FloatFields + Default + Copy + std::fmt::Debug + ZeroCopySend + 'static,
 {
+    let topic = &Topic::<T>::new(name, Origin::Plant);
     let rx = Rx::<T>::new(node, topic, 256, false).expect("subscriber");
     let mut tx = Tx::<T>::new(node, topic).expect("publisher");
+    let topic = name;
     tx.send(T::default()).unwrap();
     let mut bad = 0;
     for (_, set) in T::FLOAT_FIELDS {

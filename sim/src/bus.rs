@@ -1,75 +1,16 @@
-//! The messages of a run as one type, whichever way they were produced.
+//! The simulator's messages: the bus messages ([`wire::BusMessage`]) a run would publish.
 //!
 //! `supervisor run` receives them from iceoryx2; `supervisor sim` makes the same messages from
 //! its [`TickRecord`]s (with `publish_mono_ns = 0`), so the recorder, the metrics and every
 //! replay tool see one stream type and one set of topics.
 
 use crate::TickRecord;
-use msgs::messages::{
-    Control, Finite, Header, InnerStatus, OuterStatus, PlantState, PlantTruth, VelocityRef,
-    WheelTorque,
+use wire::messages::{
+    Header, InnerStatus, OuterStatus, PlantState, PlantTruth, VelocityRef, WheelTorque,
 };
-use msgs::topics;
 
-/// Any message of the bus.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum BusMessage {
-    /// `plant/state`.
-    PlantState(PlantState),
-    /// `plant/truth`.
-    PlantTruth(PlantTruth),
-    /// `inner/torque`.
-    WheelTorque(WheelTorque),
-    /// `inner/status`.
-    InnerStatus(InnerStatus),
-    /// `outer/velocity_ref`.
-    VelocityRef(VelocityRef),
-    /// `outer/status`.
-    OuterStatus(OuterStatus),
-    /// `supervisor/control`.
-    Control(Control),
-}
-
-impl BusMessage {
-    /// The topic it travels on.
-    pub fn topic(&self) -> &'static str {
-        match self {
-            BusMessage::PlantState(_) => topics::PLANT_STATE,
-            BusMessage::PlantTruth(_) => topics::PLANT_TRUTH,
-            BusMessage::WheelTorque(_) => topics::INNER_TORQUE,
-            BusMessage::InnerStatus(_) => topics::INNER_STATUS,
-            BusMessage::VelocityRef(_) => topics::OUTER_VELOCITY_REF,
-            BusMessage::OuterStatus(_) => topics::OUTER_STATUS,
-            BusMessage::Control(_) => topics::SUPERVISOR_CONTROL,
-        }
-    }
-
-    /// Its header.
-    pub fn header(&self) -> &Header {
-        match self {
-            BusMessage::PlantState(m) => &m.header,
-            BusMessage::PlantTruth(m) => &m.header,
-            BusMessage::WheelTorque(m) => &m.header,
-            BusMessage::InnerStatus(m) => &m.header,
-            BusMessage::VelocityRef(m) => &m.header,
-            BusMessage::OuterStatus(m) => &m.header,
-            BusMessage::Control(m) => &m.header,
-        }
-    }
-
-    /// No NaN or infinity in any field.
-    pub fn is_finite(&self) -> bool {
-        match self {
-            BusMessage::PlantState(m) => m.is_finite(),
-            BusMessage::PlantTruth(m) => m.is_finite(),
-            BusMessage::WheelTorque(m) => m.is_finite(),
-            BusMessage::InnerStatus(m) => m.is_finite(),
-            BusMessage::VelocityRef(m) => m.is_finite(),
-            BusMessage::OuterStatus(m) => m.is_finite(),
-            BusMessage::Control(m) => m.is_finite(),
-        }
-    }
-}
+/// The old path of `wire::BusMessage`, until the import move (removed by its script).
+pub use wire::BusMessage;
 
 /// Per-topic sequence counters of the in-process simulator's virtual publishers.
 #[derive(Debug, Clone, Default)]

@@ -27,23 +27,19 @@ use crate::playhead::{Playhead, Request, Status};
 use foxglove::websocket::{
     PlaybackCommand, PlaybackControlRequest, PlaybackState, PlaybackStatus, ServerListener,
 };
-use msgs::messages::{
-    Control, InnerStatus, OuterStatus, PlantState, PlantTruth, VelocityRef, WheelTorque,
-};
-use msgs::topics;
 use rt_shell::ipc::{Namespace, Tx};
 use runlog::live::{ChannelSpec, LiveServer, Playback};
-use runlog::proto;
 use runlog::record::mono_now_ns;
 use runlog::replay::read::{self, Flow, Item, ScanOutcome};
 use runlog::replay::ReplayError;
-use sim::bus::BusMessage;
+use std::collections::HashMap;
 use std::io::IsTerminal;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
+use wire::{topics, BusMessage, BusPayload, WithPayload};
 
 /// The player never sleeps longer than this at once, so Ctrl-C and the app's requests act
 /// promptly.
@@ -107,52 +103,48 @@ pub fn namespace(name: &str) -> Namespace {
     }
 }
 
-#[derive(Default)]
-struct Pubs {
-    plant_state: Option<Tx<PlantState>>,
-    plant_truth: Option<Tx<PlantTruth>>,
-    torque: Option<Tx<WheelTorque>>,
-    inner_status: Option<Tx<InnerStatus>>,
-    velocity_ref: Option<Tx<VelocityRef>>,
-    outer_status: Option<Tx<OuterStatus>>,
-    control: Option<Tx<Control>>,
+type Node = iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>;
+
+/// A publisher of one recorded topic, its payload type erased.
+trait BusTx {
+    /// Publishes `m` (a message of this topic) and notifies.
+    fn send(&mut self, m: &BusMessage) -> Result<(), ReplayError>;
 }
+
+impl<T: BusPayload> BusTx for Tx<T> {
+    fn send(&mut self, m: &BusMessage) -> Result<(), ReplayError> {
+        match T::from_bus(m) {
+            Some(x) => Tx::send(self, *x).map_err(ipc_err),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Opens the publisher of a message's topic.
+struct OpenTx<'a>(&'a Node);
+
+impl WithPayload for OpenTx<'_> {
+    type Out = Result<Box<dyn BusTx>, ReplayError>;
+    fn apply<T: BusPayload>(self, _: &T) -> Self::Out {
+        Ok(Box::new(Tx::new(self.0, T::TOPIC).map_err(ipc_err)?))
+    }
+}
+
+/// The player's publishers, one per topic played, each opened with its first message.
+#[derive(Default)]
+struct Pubs(HashMap<&'static str, Box<dyn BusTx>>);
 
 fn ipc_err(e: rt_shell::ipc::IpcError) -> ReplayError {
     ReplayError::Other(format!("play: {e}"))
 }
 
-fn send<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + 'static>(
-    slot: &mut Option<Tx<T>>,
-    node: &iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
-    topic: &'static str,
-    m: T,
-) -> Result<(), ReplayError> {
-    if slot.is_none() {
-        *slot = Some(Tx::new(node, topic).map_err(ipc_err)?);
-    }
-    match slot {
-        Some(tx) => tx.send(m).map_err(ipc_err),
-        None => Ok(()),
-    }
-}
-
 impl Pubs {
-    fn send(
-        &mut self,
-        node: &iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>,
-        m: &BusMessage,
-    ) -> Result<(), ReplayError> {
-        let t = m.topic();
-        match *m {
-            BusMessage::PlantState(x) => send(&mut self.plant_state, node, t, x),
-            BusMessage::PlantTruth(x) => send(&mut self.plant_truth, node, t, x),
-            BusMessage::WheelTorque(x) => send(&mut self.torque, node, t, x),
-            BusMessage::InnerStatus(x) => send(&mut self.inner_status, node, t, x),
-            BusMessage::VelocityRef(x) => send(&mut self.velocity_ref, node, t, x),
-            BusMessage::OuterStatus(x) => send(&mut self.outer_status, node, t, x),
-            BusMessage::Control(x) => send(&mut self.control, node, t, x),
-        }
+    fn send(&mut self, node: &Node, m: &BusMessage) -> Result<(), ReplayError> {
+        let tx = match self.0.entry(m.topic()) {
+            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::hash_map::Entry::Vacant(e) => e.insert(m.with_payload(OpenTx(node))?),
+        };
+        tx.send(m)
     }
 }
 
@@ -316,8 +308,8 @@ fn load_window(input: &Path, o: &PlayOptions) -> Result<Window, ReplayError> {
                 if !keep(&channel.topic) {
                     return Flow::Continue;
                 }
-                let bus = if proto::schema_name_of_topic(&channel.topic).is_some() {
-                    match proto::decode_bus(&channel.schema_name, data) {
+                let bus = if topics::find(&channel.topic).is_some() {
+                    match wire::proto::decode_bus(&channel.schema_name, data) {
                         Ok(m) => Some(m),
                         Err(e) => {
                             err = Some((channel.topic.clone(), e.to_string()));

@@ -372,7 +372,7 @@ fn play_republishes_the_recorded_messages_onto_iceoryx2() -> Result<()> {
         let node = ns.node("mcap_test_sub").map_err(anyhow::Error::msg)?;
         let rx = Rx::<PlantState>::new(
             &node,
-            msgs::topics::PLANT_STATE,
+            wire::topics::PLANT_STATE,
             rt_shell::ipc::MAX_BUFFER,
             false,
         )

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-const PURE_CRATES: [&str; 5] = ["msgs", "plant", "inner_loop", "outer_loop", "paths"];
+const PURE_CRATES: [&str; 6] = ["wire", "msgs", "plant", "inner_loop", "outer_loop", "paths"];
 
 /// Uses that do not belong in a pure library.
 const FORBIDDEN: [&str; 10] = [

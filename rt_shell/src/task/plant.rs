@@ -43,10 +43,10 @@ use anyhow::Context;
 use msgs::config::{ClockMode, Config};
 use msgs::messages::{process_id, Header, PlantState, PlantTruth, VelocityRef, WheelTorque};
 use msgs::schedule::Schedule;
-use msgs::topics;
 use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, State};
 use std::process::ExitCode;
+use wire::topics;
 
 /// Length of the ring of state publication times used for end-to-end latency, ticks.
 const RING: usize = 4096;

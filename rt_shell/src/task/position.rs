@@ -32,12 +32,12 @@ use msgs::messages::{
     process_id, Control, Header, OuterStatus, PlantState, VelocityRef, WheelTorque,
 };
 use msgs::schedule::Schedule;
-use msgs::topics;
 use outer_loop::gate::OuterGate;
 use outer_loop::law::LawEntry;
 use outer_loop::task::{PositionTask, PositionTick};
 use outer_loop::{Measured, PositionOutput, Trajectory};
 use std::process::ExitCode;
+use wire::topics;
 
 /// Offset of the realtime outer schedule from the plant's, in plant ticks.
 pub const PHASE_PLANT_TICKS: f64 = 0.5;

@@ -32,9 +32,9 @@ use msgs::config::{ClockMode, Config};
 use msgs::messages::{
     process_id, Control, Header, InnerStatus, PlantState, VelocityRef, WheelTorque,
 };
-use msgs::topics;
 use std::collections::VecDeque;
 use std::process::ExitCode;
+use wire::topics;
 
 struct Inner {
     cfg: Config,

@@ -1,5 +1,7 @@
 //! [`McapLog`], the synchronous core of the recorder: an open MCAP file, every channel
-//! registered, one call per message, event or metadata record.
+//! registered, one call per message, event or metadata record. A topic's message is written by
+//! [`McapLog::record`], whatever its payload type; a bus message ([`McapLog::bus`]) is recorded
+//! on its topic and then feeds the derived Foxglove channels.
 
 use super::{
     path_samples, RecordError, RecordOptions, RecordStats, SeqGaps, TimeBase, CONFIG_ATTACHMENT,
@@ -12,15 +14,14 @@ use crate::scene::Scene;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
 use msgs::config::Config;
-use msgs::topics;
 use prost::Message as _;
-use sim::bus::BusMessage;
 use sim::wall::unix_now_ns;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use wire::{BusMessage, BusPayload, Message, Topic, WithPayload};
 
 /// The synchronous core: an open MCAP file with every channel registered.
 pub struct McapLog {
@@ -48,10 +49,34 @@ pub struct McapLog {
     live: Option<LiveFeed>,
 }
 
+/// Records a bus message on its topic ([`McapLog::record`] of its payload type).
+struct RecordOn<'a> {
+    log: &'a mut McapLog,
+    log_time: u64,
+}
+
+impl WithPayload for RecordOn<'_> {
+    type Out = Result<u64, RecordError>;
+    fn apply<T: BusPayload>(self, m: &T) -> Result<u64, RecordError> {
+        self.log.record(T::TOPIC, self.log_time, m)
+    }
+}
+
 impl McapLog {
-    /// Creates `path` and writes the header, the schemas and channels of every topic, the
-    /// `recording` metadata and the configuration attachment.
+    /// Creates `path` and writes the header, the schemas and channels of every recorded topic
+    /// ([`wire::topics::RECORDED`]), the `recording` metadata and the configuration attachment.
     pub fn create(path: &Path, cfg: &Config, opts: &RecordOptions) -> Result<McapLog, RecordError> {
+        Self::create_with_topics(path, cfg, opts, &[])
+    }
+
+    /// [`McapLog::create`] with the channels of `extra` too, after the registry's (a topic
+    /// declared outside the registry, e.g. a test's; a name already taken is an error).
+    pub fn create_with_topics(
+        path: &Path,
+        cfg: &Config,
+        opts: &RecordOptions,
+        extra: &[&'static dyn wire::AnyTopic],
+    ) -> Result<McapLog, RecordError> {
         let file = File::create(path).map_err(|source| RecordError::Create {
             path: path.to_path_buf(),
             source,
@@ -70,7 +95,12 @@ impl McapLog {
             .library(concat!("supervisor ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::with_capacity(1 << 16, file))
             .map_err(werr)?;
-        let ch = super::channels::register(&mut w, path)?;
+        let topics: Vec<_> = wire::topics::RECORDED
+            .iter()
+            .chain(extra)
+            .copied()
+            .collect();
+        let ch = super::channels::register(&mut w, path, &topics)?;
         let tf_every = cfg.rates.plant_hz.div_ceil(POSE_TOPIC_MAX_HZ).max(1) as u64;
         let reference_every = cfg.rates.outer_hz.div_ceil(POSE_TOPIC_MAX_HZ).max(1) as u64;
         let scene_every = cfg.rates.outer_hz.div_ceil(SCENE_MAX_HZ).max(1) as u64;
@@ -190,15 +220,25 @@ impl McapLog {
         Ok(())
     }
 
-    /// Writes one bus message (and, decimated, its Foxglove pose and scene messages).
-    pub fn bus(&mut self, log_time: u64, m: &BusMessage) -> Result<(), RecordError> {
-        let topic = m.topic();
-        let gap = self.gaps.see(topic, m.header().seq);
+    /// Writes one message `m` of `topic` at `log_time` (a gap in its `Header.seq` first becomes
+    /// a `seq_gap` event); returns its publish time.
+    pub fn record<T: Message>(
+        &mut self,
+        topic: &Topic<T>,
+        log_time: u64,
+        m: &T,
+    ) -> Result<u64, RecordError> {
+        let name = topic.name;
+        let ch = *self
+            .bus_channels
+            .get(name)
+            .ok_or_else(|| RecordError::UnknownTopic(name.into()))?;
+        let seq = m.header().seq;
+        let gap = self.gaps.see(name, seq);
         if gap > 0 && self.gap_events < MAX_GAP_EVENTS {
             self.gap_events += 1;
             let detail = format!(
-                "{topic}: {gap} message(s) never received before seq {}{}",
-                m.header().seq,
+                "{name}: {gap} message(s) never received before seq {seq}{}",
                 if self.gap_events == MAX_GAP_EVENTS {
                     " (last gap event; the `drops` metadata counts all)"
                 } else {
@@ -207,10 +247,19 @@ impl McapLog {
             );
             self.event(log_time, "seq_gap", &detail)?;
         }
-        let publish_time = self.time_base.publish_time(log_time, m);
-        proto::encode_bus(m, &mut self.buf);
-        let ch = self.bus_channels[topic];
+        let publish_time = self.time_base.publish_time(log_time, m.header());
+        self.buf.clear();
+        m.encode(&mut self.buf);
         self.put(ch, log_time, publish_time)?;
+        Ok(publish_time)
+    }
+
+    /// Writes one bus message (and, decimated, its Foxglove pose and scene messages).
+    pub fn bus(&mut self, log_time: u64, m: &BusMessage) -> Result<(), RecordError> {
+        let publish_time = m.with_payload(RecordOn {
+            log: self,
+            log_time,
+        })?;
         if let BusMessage::PlantState(s) = m {
             self.last_pose = [s.x, s.y, s.theta];
         }
@@ -293,8 +342,9 @@ impl McapLog {
         queue_full: u64,
         events_dropped: u64,
     ) -> Result<RecordStats, RecordError> {
-        let mut drops: BTreeMap<String, String> = topics::ALL
-            .iter()
+        let mut drops: BTreeMap<String, String> = self
+            .bus_channels
+            .keys()
             .map(|t| {
                 let n = self.gaps.missing.get(t).copied().unwrap_or(0);
                 (t.to_string(), n.to_string())

@@ -45,12 +45,12 @@ pub use writer::Recorder;
 use crate::proto;
 use crate::scene::SCENE_TOPIC;
 use msgs::config::Config;
-use sim::bus::BusMessage;
 pub use sim::wall::unix_now_ns;
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
+use wire::Header;
 
 /// The writer closes a chunk at least this often (when anything was written), ms.
 pub const FLUSH_PERIOD: Duration = Duration::from_millis(500);
@@ -151,19 +151,21 @@ impl TimeBase {
         }
     }
 
-    /// The log time of `m` received at `receive_mono_ns` (ignored for [`TimeBase::Sim`]).
-    pub fn log_time(&self, receive_mono_ns: u64, m: &BusMessage) -> u64 {
+    /// The log time of a message with header `h` received at `receive_mono_ns` (ignored for
+    /// [`TimeBase::Sim`]).
+    pub fn log_time(&self, receive_mono_ns: u64, h: &Header) -> u64 {
         match self {
-            TimeBase::Sim => sim_ns(m.header().sim_time_s),
+            TimeBase::Sim => sim_ns(h.sim_time_s),
             TimeBase::Realtime { .. } => self.shift(receive_mono_ns),
         }
     }
 
-    /// The publish time of `m` (its `publish_mono_ns` on this base, or `log_time` if unset).
-    pub fn publish_time(&self, log_time: u64, m: &BusMessage) -> u64 {
+    /// The publish time of a message with header `h` (its `publish_mono_ns` on this base, or
+    /// `log_time` if unset).
+    pub fn publish_time(&self, log_time: u64, h: &Header) -> u64 {
         match self {
             TimeBase::Sim => log_time,
-            TimeBase::Realtime { .. } => match m.header().publish_mono_ns {
+            TimeBase::Realtime { .. } => match h.publish_mono_ns {
                 0 => log_time,
                 p => self.shift(p),
             },
@@ -209,6 +211,12 @@ pub enum RecordError {
     /// A compiled-in schema is missing (a build problem).
     #[error("schema {0} is not compiled in")]
     Schema(String),
+    /// Two channels of the log were given one topic name.
+    #[error("topic {0} is declared twice")]
+    DuplicateTopic(String),
+    /// A message was given for a topic the log has no channel of.
+    #[error("topic {0} is not a channel of this log")]
+    UnknownTopic(String),
     /// The writer thread panicked or vanished.
     #[error("the recorder's writer thread died")]
     WriterDied,

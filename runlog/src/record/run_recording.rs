@@ -112,7 +112,7 @@ fn flatten_json(prefix: &str, v: &serde_json::Value, out: &mut BTreeMap<String, 
 
 impl crate::events::RunRecorder for RunRecording {
     fn message(&mut self, receive_mono_ns: u64, m: &BusMessage) {
-        self.last_log_time = self.rec.time_base.log_time(receive_mono_ns, m);
+        self.last_log_time = self.rec.time_base.log_time(receive_mono_ns, &m.header());
         self.rec.send(Cmd::Bus(self.last_log_time, *m), true);
     }
 

@@ -173,7 +173,7 @@ impl Recorder {
     /// Queues a bus message received at `receive_mono_ns` (CLOCK_MONOTONIC; ignored by a
     /// [`TimeBase::Sim`] recording). Never blocks a realtime recorder.
     pub fn message(&mut self, receive_mono_ns: u64, m: &BusMessage) {
-        let t = self.time_base.log_time(receive_mono_ns, m);
+        let t = self.time_base.log_time(receive_mono_ns, &m.header());
         self.send(Cmd::Bus(t, *m), true);
     }
 

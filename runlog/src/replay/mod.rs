@@ -139,10 +139,8 @@ pub fn load(path: &Path, what: &str, keep: impl Fn(&str) -> bool) -> Result<Load
                             return Flow::Stop;
                         }
                     }
-                } else if keep(&channel.topic)
-                    && proto::schema_name_of_topic(&channel.topic).is_some()
-                {
-                    match proto::decode_bus(&channel.schema_name, data) {
+                } else if keep(&channel.topic) && wire::topics::find(&channel.topic).is_some() {
+                    match wire::proto::decode_bus(&channel.schema_name, data) {
                         Ok(m) => l.bus.push((header.log_time, m)),
                         Err(e) => {
                             err = Some((channel.topic.clone(), e.to_string()));
@@ -174,4 +172,55 @@ pub fn load(path: &Path, what: &str, keep: impl Fn(&str) -> bool) -> Result<Load
     }
     l.outcome = outcome;
     Ok(l)
+}
+
+/// Every message of `topic` in the log at `path`, with its log time, in file order, decoded as
+/// its payload type; the topic's channel must carry `T`'s schema. The typed reader of one topic,
+/// for a topic declared outside the registry as for one of it.
+pub fn read_topic<T: wire::Message>(
+    path: &Path,
+    topic: &wire::Topic<T>,
+) -> Result<(Vec<(u64, T)>, ScanOutcome), ReplayError> {
+    let mut out = Vec::new();
+    let mut err = None;
+    let mut index = 0u64;
+    let outcome = read::scan(path, "read", |item| {
+        if let Item::Message {
+            channel,
+            header,
+            data,
+        } = item
+        {
+            index += 1;
+            if channel.topic != topic.name {
+                return Flow::Continue;
+            }
+            let decoded = if channel.schema_name == T::SCHEMA {
+                T::decode(data).map_err(|e| e.to_string())
+            } else {
+                Err(format!(
+                    "its schema is `{}`, not `{}`",
+                    channel.schema_name,
+                    T::SCHEMA
+                ))
+            };
+            match decoded {
+                Ok(m) => out.push((header.log_time, m)),
+                Err(e) => {
+                    err = Some(e);
+                    return Flow::Stop;
+                }
+            }
+        }
+        Flow::Continue
+    })?;
+    match err {
+        Some(detail) => Err(ReplayError::Decode {
+            path: path.to_path_buf(),
+            topic: topic.name.into(),
+            index,
+            detail,
+        }),
+        None => Ok((out, outcome)),
+    }
 }

@@ -305,7 +305,9 @@ impl Collector {
                 self.vref_seen = self.vref_seen.max(k.saturating_add(1));
                 self.step_of(2, &r.header);
             }
-            BusMessage::OuterStatus(_) | BusMessage::Control(_) => {}
+            // The other topics (outer/status, supervisor/control, any added since) carry
+            // nothing the trace, the metrics or the heartbeats read.
+            _ => {}
         }
         self.advance(0);
     }

@@ -15,11 +15,12 @@ use serde::Serialize;
 use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, Stdio};
+use wire::{Origin, Topic};
 
-/// Topic of the ping.
-pub const PING: &str = "bench/ping";
+/// Topic of the ping (a benchmark's, outside the registry).
+pub const PING: &Topic<PlantState> = &Topic::new("bench/ping", Origin::Supervisor);
 /// Topic of the pong.
-pub const PONG: &str = "bench/pong";
+pub const PONG: &Topic<PlantState> = &Topic::new("bench/pong", Origin::Supervisor);
 
 /// What the ping-pong measured.
 #[derive(Debug, Clone, Serialize)]

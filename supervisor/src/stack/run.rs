@@ -495,17 +495,10 @@ impl Stack {
         timing.supervisor_received = col.received.clone();
         timing.plant_lag_max_ms = col.lag.map(|l| l.worst_ns() as f64 / 1e6);
         timing.supervisor_lost = col.lost.clone();
-        for (t, n) in [
-            (bus.state.topic(), bus.state.rejected()),
-            (bus.truth.topic(), bus.truth.rejected()),
-            (bus.torque.topic(), bus.torque.rejected()),
-            (bus.inner_status.topic(), bus.inner_status.rejected()),
-            (bus.vref.topic(), bus.vref.rejected()),
-            (bus.outer_status.topic(), bus.outer_status.rejected()),
-        ] {
+        for rx in &bus.recorded {
             timing
                 .supervisor_rejected_non_finite
-                .insert(t.to_string(), n);
+                .insert(rx.topic().to_string(), rx.rejected());
         }
         let lost: u64 = col.lost.values().sum();
         if lost > 0 {

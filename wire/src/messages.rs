@@ -1,14 +1,19 @@
 //! Message payloads exchanged over iceoryx2 (and recorded to MCAP).
 //!
 //! Every payload is `#[repr(C)]`, fixed size, `ZeroCopySend`, with a stable `type_name` (so a
-//! type may move between modules without breaking the cross-process type check), and starts
-//! with a [`Header`]. Wheel order is always (Right, Left). Controllers never read
+//! type may move between modules and crates without breaking the cross-process type check), and
+//! starts with a [`Header`]. Wheel order is always (Right, Left). Controllers never read
 //! [`PlantTruth`].
 //!
 //! Every payload implements [`Finite`]: a receiver rejects (and counts) a message with a NaN or
-//! an infinity instead of feeding it to a control law.
+//! an infinity instead of feeding it to a control law. Every recorded payload implements
+//! [`Message`]: its schema in `proto/wmr/messages.proto` and the exact conversion to and from
+//! it (at the end of this file).
 
+use crate::proto::{d, decode_as, encode_into, hdr, narrow_u8, schema_of, unhdr, wmr};
+use crate::{DecodeError, Message};
 use iceoryx2::prelude::ZeroCopySend;
+use std::borrow::Cow;
 
 /// Common to every message.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
@@ -361,6 +366,251 @@ impl Finite for Control {
     }
 }
 
+/// The schema data of `name`, a message of `proto/wmr/messages.proto`.
+fn wmr_schema(name: &str) -> Cow<'static, [u8]> {
+    // Every payload's schema is compiled in (tested: `every_payload_has_its_schema`).
+    Cow::Owned(schema_of(name).unwrap_or_default())
+}
+
+impl Message for PlantState {
+    const SCHEMA: &'static str = "wmr.PlantState";
+    fn schema_data() -> Cow<'static, [u8]> {
+        wmr_schema(Self::SCHEMA)
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn encode(&self, buf: &mut Vec<u8>) {
+        encode_into(
+            &wmr::PlantState {
+                header: hdr(&self.header),
+                x: Some(self.x),
+                y: Some(self.y),
+                theta: Some(self.theta),
+                wheel_speed_r: Some(self.wheel_speed[0]),
+                wheel_speed_l: Some(self.wheel_speed[1]),
+            },
+            buf,
+        )
+    }
+    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
+        let s: wmr::PlantState = decode_as(Self::SCHEMA, data)?;
+        Ok(PlantState {
+            header: unhdr(s.header),
+            x: d(s.x),
+            y: d(s.y),
+            theta: d(s.theta),
+            wheel_speed: [d(s.wheel_speed_r), d(s.wheel_speed_l)],
+        })
+    }
+}
+
+impl Message for PlantTruth {
+    const SCHEMA: &'static str = "wmr.PlantTruth";
+    fn schema_data() -> Cow<'static, [u8]> {
+        wmr_schema(Self::SCHEMA)
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn encode(&self, buf: &mut Vec<u8>) {
+        encode_into(
+            &wmr::PlantTruth {
+                header: hdr(&self.header),
+                slip_long_r: Some(self.slip_long[0]),
+                slip_long_l: Some(self.slip_long[1]),
+                slip_lat: Some(self.slip_lat),
+                disturbance_r: Some(self.disturbance[0]),
+                disturbance_l: Some(self.disturbance[1]),
+                applied_torque_r: Some(self.applied_torque[0]),
+                applied_torque_l: Some(self.applied_torque[1]),
+                torque_age_ticks: self.torque_age_ticks,
+                safe_state: self.safe_state.into(),
+            },
+            buf,
+        )
+    }
+    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
+        let s: wmr::PlantTruth = decode_as(Self::SCHEMA, data)?;
+        Ok(PlantTruth {
+            header: unhdr(s.header),
+            slip_long: [d(s.slip_long_r), d(s.slip_long_l)],
+            slip_lat: d(s.slip_lat),
+            disturbance: [d(s.disturbance_r), d(s.disturbance_l)],
+            applied_torque: [d(s.applied_torque_r), d(s.applied_torque_l)],
+            torque_age_ticks: s.torque_age_ticks,
+            safe_state: narrow_u8(s.safe_state),
+            _pad: [0; 7],
+        })
+    }
+}
+
+impl Message for WheelTorque {
+    const SCHEMA: &'static str = "wmr.WheelTorque";
+    fn schema_data() -> Cow<'static, [u8]> {
+        wmr_schema(Self::SCHEMA)
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn encode(&self, buf: &mut Vec<u8>) {
+        encode_into(
+            &wmr::WheelTorque {
+                header: hdr(&self.header),
+                torque_r: Some(self.torque[0]),
+                torque_l: Some(self.torque[1]),
+            },
+            buf,
+        )
+    }
+    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
+        let s: wmr::WheelTorque = decode_as(Self::SCHEMA, data)?;
+        Ok(WheelTorque {
+            header: unhdr(s.header),
+            torque: [d(s.torque_r), d(s.torque_l)],
+        })
+    }
+}
+
+impl Message for InnerStatus {
+    const SCHEMA: &'static str = "wmr.InnerStatus";
+    fn schema_data() -> Cow<'static, [u8]> {
+        wmr_schema(Self::SCHEMA)
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn encode(&self, buf: &mut Vec<u8>) {
+        encode_into(
+            &wmr::InnerStatus {
+                header: hdr(&self.header),
+                v_ref_r: Some(self.v_ref[0]),
+                v_ref_l: Some(self.v_ref[1]),
+                v_ref_state_seq: self.v_ref_state_seq,
+                e_v_r: Some(self.e_v[0]),
+                e_v_l: Some(self.e_v[1]),
+                d_hat_r: Some(self.d_hat[0]),
+                d_hat_l: Some(self.d_hat[1]),
+                compute_ns: self.compute_ns,
+                ref_stale: self.ref_stale.into(),
+                restarted: self.restarted.into(),
+            },
+            buf,
+        )
+    }
+    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
+        let s: wmr::InnerStatus = decode_as(Self::SCHEMA, data)?;
+        Ok(InnerStatus {
+            header: unhdr(s.header),
+            v_ref: [d(s.v_ref_r), d(s.v_ref_l)],
+            v_ref_state_seq: s.v_ref_state_seq,
+            e_v: [d(s.e_v_r), d(s.e_v_l)],
+            d_hat: [d(s.d_hat_r), d(s.d_hat_l)],
+            compute_ns: s.compute_ns,
+            ref_stale: narrow_u8(s.ref_stale),
+            restarted: narrow_u8(s.restarted),
+            _pad: [0; 6],
+        })
+    }
+}
+
+impl Message for VelocityRef {
+    const SCHEMA: &'static str = "wmr.VelocityRef";
+    fn schema_data() -> Cow<'static, [u8]> {
+        wmr_schema(Self::SCHEMA)
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn encode(&self, buf: &mut Vec<u8>) {
+        encode_into(
+            &wmr::VelocityRef {
+                header: hdr(&self.header),
+                v_ref_r: Some(self.v_ref[0]),
+                v_ref_l: Some(self.v_ref[1]),
+            },
+            buf,
+        )
+    }
+    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
+        let s: wmr::VelocityRef = decode_as(Self::SCHEMA, data)?;
+        Ok(VelocityRef {
+            header: unhdr(s.header),
+            v_ref: [d(s.v_ref_r), d(s.v_ref_l)],
+        })
+    }
+}
+
+impl Message for OuterStatus {
+    const SCHEMA: &'static str = "wmr.OuterStatus";
+    fn schema_data() -> Cow<'static, [u8]> {
+        wmr_schema(Self::SCHEMA)
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn encode(&self, buf: &mut Vec<u8>) {
+        encode_into(
+            &wmr::OuterStatus {
+                header: hdr(&self.header),
+                desired_x: Some(self.desired[0]),
+                desired_y: Some(self.desired[1]),
+                target_x: Some(self.target[0]),
+                target_y: Some(self.target[1]),
+                e_p_x: Some(self.e_p[0]),
+                e_p_y: Some(self.e_p[1]),
+                d_hat_x: Some(self.d_hat[0]),
+                d_hat_y: Some(self.d_hat[1]),
+                compute_ns: self.compute_ns,
+                restarted: self.restarted.into(),
+            },
+            buf,
+        )
+    }
+    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
+        let s: wmr::OuterStatus = decode_as(Self::SCHEMA, data)?;
+        Ok(OuterStatus {
+            header: unhdr(s.header),
+            desired: [d(s.desired_x), d(s.desired_y)],
+            target: [d(s.target_x), d(s.target_y)],
+            e_p: [d(s.e_p_x), d(s.e_p_y)],
+            d_hat: [d(s.d_hat_x), d(s.d_hat_y)],
+            compute_ns: s.compute_ns,
+            restarted: narrow_u8(s.restarted),
+            _pad: [0; 7],
+        })
+    }
+}
+
+impl Message for Control {
+    const SCHEMA: &'static str = "wmr.Control";
+    fn schema_data() -> Cow<'static, [u8]> {
+        wmr_schema(Self::SCHEMA)
+    }
+    fn header(&self) -> &Header {
+        &self.header
+    }
+    fn encode(&self, buf: &mut Vec<u8>) {
+        encode_into(
+            &wmr::Control {
+                header: hdr(&self.header),
+                kind: self.kind,
+                start_mono_ns: self.start_mono_ns,
+            },
+            buf,
+        )
+    }
+    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
+        let s: wmr::Control = decode_as(Self::SCHEMA, data)?;
+        Ok(Control {
+            header: unhdr(s.header),
+            kind: s.kind,
+            _pad: 0,
+            start_mono_ns: s.start_mono_ns,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -409,6 +659,18 @@ mod tests {
         let mut t = WheelTorque::default();
         t.torque[0] = f64::INFINITY;
         assert!(!t.is_finite());
+    }
+
+    #[test]
+    fn schema_names_are_the_mirrors() {
+        use prost::Name;
+        assert_eq!(PlantState::SCHEMA, wmr::PlantState::full_name());
+        assert_eq!(PlantTruth::SCHEMA, wmr::PlantTruth::full_name());
+        assert_eq!(WheelTorque::SCHEMA, wmr::WheelTorque::full_name());
+        assert_eq!(InnerStatus::SCHEMA, wmr::InnerStatus::full_name());
+        assert_eq!(VelocityRef::SCHEMA, wmr::VelocityRef::full_name());
+        assert_eq!(OuterStatus::SCHEMA, wmr::OuterStatus::full_name());
+        assert_eq!(Control::SCHEMA, wmr::Control::full_name());
     }
 
     #[test]
