@@ -15,7 +15,7 @@ pub mod wmr {
 }
 
 /// The old paths of the bus encoding, until the import move (removed by its script).
-pub use wire::proto::{decode_bus, encode_bus, DecodeError};
+pub use wire::{decode_bus, encode_bus, DecodeError};
 
 /// The Foxglove well-known message types, from the Foxglove SDK.
 pub use foxglove::messages as fg;

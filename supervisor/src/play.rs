@@ -309,7 +309,7 @@ fn load_window(input: &Path, o: &PlayOptions) -> Result<Window, ReplayError> {
                     return Flow::Continue;
                 }
                 let bus = if topics::find(&channel.topic).is_some() {
-                    match wire::proto::decode_bus(&channel.schema_name, data) {
+                    match wire::decode_bus(&channel.schema_name, data) {
                         Ok(m) => Some(m),
                         Err(e) => {
                             err = Some((channel.topic.clone(), e.to_string()));

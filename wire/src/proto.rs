@@ -7,9 +7,7 @@
 //! file. The conversions are exact: doubles travel as binary64 and are declared `optional`, so
 //! `decode(encode(m)) == m` bit for bit, `-0.0` included.
 
-use crate::bus::WithPayload;
-use crate::messages::Header;
-use crate::{BusMessage, BusPayload};
+use crate::message::{DecodeError, Header};
 use prost::Message as _;
 use prost_types::{FileDescriptorProto, FileDescriptorSet};
 use std::collections::{HashMap, HashSet};
@@ -61,22 +59,6 @@ pub fn schema_of(full_name: &str) -> Option<Vec<u8>> {
     schema_in(DESCRIPTORS, full_name)
 }
 
-/// Why recorded bytes could not be turned back into a payload.
-#[derive(Debug, thiserror::Error)]
-pub enum DecodeError {
-    /// The schema is not one of the bus's.
-    #[error("schema `{0}` is not a bus message")]
-    NotBus(String),
-    /// The bytes are not a valid protobuf message of the schema.
-    #[error("invalid `{schema}` payload: {source}")]
-    Invalid {
-        /// Schema name.
-        schema: String,
-        /// What prost said.
-        source: prost::DecodeError,
-    },
-}
-
 /// Decodes `data` as the protobuf message `P`, the mirror of the payload whose schema is
 /// `schema`.
 pub fn decode_as<P: prost::Message + Default>(schema: &str, data: &[u8]) -> Result<P, DecodeError> {
@@ -123,119 +105,25 @@ pub fn narrow_u8(v: u32) -> u8 {
     u8::try_from(v).unwrap_or(u8::MAX)
 }
 
-struct Encode<'a>(&'a mut Vec<u8>);
-impl WithPayload for Encode<'_> {
-    type Out = ();
-    fn apply<T: BusPayload>(self, m: &T) {
-        m.encode(self.0)
-    }
-}
-
-/// Encodes a bus message as its protobuf mirror into `buf` (cleared first).
-pub fn encode_bus(msg: &BusMessage, buf: &mut Vec<u8>) {
-    buf.clear();
-    msg.with_payload(Encode(buf));
-}
-
-/// Decodes a recorded bus message from its schema name and protobuf bytes.
-pub fn decode_bus(schema: &str, data: &[u8]) -> Result<BusMessage, DecodeError> {
-    struct Decode<'a> {
-        schema: &'a str,
-        data: &'a [u8],
-        out: Option<Result<BusMessage, DecodeError>>,
-    }
-    impl crate::ForEachTopic for Decode<'_> {
-        fn topic<T: BusPayload>(&mut self, _: &'static crate::Topic<T>) {
-            if self.out.is_none() && self.schema == T::SCHEMA {
-                self.out = Some(T::decode(self.data).map(T::into_bus));
-            }
-        }
-    }
-    let mut d = Decode {
-        schema,
-        data,
-        out: None,
-    };
-    crate::topics::for_each_topic(&mut d);
-    d.out
-        .unwrap_or_else(|| Err(DecodeError::NotBus(schema.to_string())))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::messages as m;
 
     #[test]
-    fn every_payload_has_its_schema() {
-        for t in crate::topics::RECORDED {
-            let data = t.schema_data();
-            let fds = FileDescriptorSet::decode(&data[..]).unwrap();
-            assert_eq!(fds.file.len(), 1, "{}", t.schema_name());
-            let f = &fds.file[0];
-            assert_eq!(f.name(), "wmr/messages.proto");
-            assert!(f.source_code_info.is_none());
-            assert!(f
-                .message_type
-                .iter()
-                .any(|msg| format!("wmr.{}", msg.name()) == t.schema_name()));
+    fn every_message_of_the_file_has_its_schema() {
+        let all = FileDescriptorSet::decode(DESCRIPTORS).unwrap();
+        let file = all
+            .file
+            .iter()
+            .find(|f| f.name() == "wmr/messages.proto")
+            .unwrap();
+        for msg in &file.message_type {
+            let name = format!("wmr.{}", msg.name());
+            let fds = FileDescriptorSet::decode(&schema_of(&name).unwrap()[..]).unwrap();
+            assert_eq!(fds.file.len(), 1, "{name}");
+            assert_eq!(fds.file[0].name(), "wmr/messages.proto");
+            assert!(fds.file[0].source_code_info.is_none());
         }
         assert!(schema_of("wmr.Nope").is_none());
-    }
-
-    #[test]
-    fn bus_round_trip_is_exact() {
-        let msg = BusMessage::InnerStatus(m::InnerStatus {
-            header: m::Header {
-                seq: 7,
-                state_seq: 70,
-                sim_time_s: 0.1 + 0.2,
-                publish_mono_ns: 5,
-            },
-            v_ref: [1.0 / 3.0, -0.0],
-            v_ref_state_seq: 60,
-            e_v: [f64::MIN_POSITIVE, 2.5],
-            d_hat: [1e-300, -7.0],
-            compute_ns: 9,
-            ref_stale: 1,
-            restarted: 1,
-            _pad: [0; 6],
-        });
-        let mut buf = Vec::new();
-        encode_bus(&msg, &mut buf);
-        let back = decode_bus("wmr.InnerStatus", &buf).unwrap();
-        assert_eq!(format!("{msg:?}"), format!("{back:?}"));
-        assert!(decode_bus("wmr.InnerStatus", &[0xff, 0xff]).is_err());
-        assert!(matches!(
-            decode_bus("wmr.Nope", &buf),
-            Err(DecodeError::NotBus(_))
-        ));
-    }
-
-    /// Every payload of the registry round-trips bit for bit, and its schema name is the
-    /// generated mirror's.
-    #[test]
-    fn every_payload_round_trips() {
-        struct Check;
-        impl crate::ForEachTopic for Check {
-            fn topic<T: BusPayload>(&mut self, _: &'static crate::Topic<T>) {
-                let mut x = T::default();
-                for (i, (_, set)) in <T as m::FloatFields>::FLOAT_FIELDS.iter().enumerate() {
-                    set(
-                        &mut x,
-                        if i % 2 == 0 {
-                            -0.0
-                        } else {
-                            1.0 / (i as f64 + 3.0)
-                        },
-                    );
-                }
-                let mut buf = Vec::new();
-                x.encode(&mut buf);
-                let back = T::decode(&buf).unwrap();
-                assert_eq!(format!("{x:?}"), format!("{back:?}"), "{}", T::SCHEMA);
-            }
-        }
-        crate::topics::for_each_topic(&mut Check);
     }
 }

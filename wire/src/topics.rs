@@ -1,8 +1,8 @@
 //! The registry: every topic of the stack, declared once. The same names name the iceoryx2
 //! services and the MCAP channels, so a log reads like the bus.
 //!
-//! The recorded topics are the entries of [`bus!`](crate::bus::bus): each gives its constant,
-//! its [`BusMessage`] variant and its place in [`RECORDED`], [`ALL`] and [`for_each_topic`]; a
+//! The recorded topics are the entries of `bus!` (`bus.rs`): each gives its constant, its
+//! [`BusMessage`] variant and its place in [`RECORDED`], [`ALL`] and [`for_each_topic`]; a
 //! payload type is the payload of one recorded topic only. Registry order is the order of the
 //! log's channels. The topics below the registry travel on the bus but are not recorded.
 
@@ -10,6 +10,8 @@ use crate::messages::{
     Control, InnerStatus, OuterStatus, PlantState, PlantTruth, Ready, VelocityRef, WheelTorque,
 };
 use crate::{EventTopic, Origin, Qos, Topic};
+
+// The registry's entries; `bus!` makes the rest (`bus.rs`).
 
 crate::bus::bus! {
     /// Plant sensors: [`PlantState`], once per plant tick.
@@ -56,7 +58,10 @@ pub fn find(name: &str) -> Option<&'static dyn crate::AnyTopic> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{BusPayload, ForEachTopic, Message};
+    use crate::messages as m;
+    use crate::Message;
+    use prost::Message as _;
+    use prost_types::FileDescriptorSet;
     use std::collections::BTreeSet;
 
     /// Names and schemas are unique, [`ALL`] and [`for_each_topic`] follow [`RECORDED`], and
@@ -105,5 +110,90 @@ mod tests {
         assert_eq!(SUPERVISOR_CONTROL.qos.max_publishers, 2);
         assert_eq!(PROCESS_READY.qos.max_publishers, 4);
         assert_eq!(PLANT_STATE.qos.max_publishers, 1);
+    }
+
+    /// Every recorded payload's schema is its own message of `wmr/messages.proto`, alone.
+    #[test]
+    fn every_payload_has_its_schema() {
+        for t in RECORDED {
+            let data = t.schema_data();
+            let fds = FileDescriptorSet::decode(&data[..]).unwrap();
+            assert_eq!(fds.file.len(), 1, "{}", t.schema_name());
+            let f = &fds.file[0];
+            assert_eq!(f.name(), "wmr/messages.proto");
+            assert!(f
+                .message_type
+                .iter()
+                .any(|msg| format!("wmr.{}", msg.name()) == t.schema_name()));
+        }
+    }
+
+    #[test]
+    fn bus_round_trip_is_exact() {
+        let msg = BusMessage::InnerStatus(m::InnerStatus {
+            header: m::Header {
+                seq: 7,
+                state_seq: 70,
+                sim_time_s: 0.1 + 0.2,
+                publish_mono_ns: 5,
+            },
+            v_ref: [1.0 / 3.0, -0.0],
+            v_ref_state_seq: 60,
+            e_v: [f64::MIN_POSITIVE, 2.5],
+            d_hat: [1e-300, -7.0],
+            compute_ns: 9,
+            ref_stale: 1,
+            restarted: 1,
+            _pad: [0; 6],
+        });
+        let mut buf = vec![1, 2, 3];
+        encode_bus(&msg, &mut buf);
+        let back = decode_bus("wmr.InnerStatus", &buf).unwrap();
+        assert_eq!(format!("{msg:?}"), format!("{back:?}"));
+        assert!(decode_bus("wmr.InnerStatus", &[0xff, 0xff]).is_err());
+        assert!(matches!(
+            decode_bus("wmr.Nope", &buf),
+            Err(crate::DecodeError::NotBus(_))
+        ));
+    }
+
+    /// Every payload of the registry round-trips bit for bit through the bus encoding, and the
+    /// generic path ([`BusMessage::with_payload`]) sees the same topic and header.
+    #[test]
+    fn every_payload_round_trips() {
+        struct Check;
+        impl ForEachTopic for Check {
+            fn topic<T: BusPayload>(&mut self, topic: &'static Topic<T>) {
+                let mut x = T::default();
+                for (i, (_, set)) in T::FLOAT_FIELDS.iter().enumerate() {
+                    set(
+                        &mut x,
+                        if i % 2 == 0 {
+                            -0.0
+                        } else {
+                            1.0 / (i as f64 + 3.0)
+                        },
+                    );
+                }
+                let b = x.into_bus();
+                let mut buf = Vec::new();
+                encode_bus(&b, &mut buf);
+                let back = decode_bus(T::SCHEMA, &buf).unwrap();
+                assert_eq!(format!("{b:?}"), format!("{back:?}"), "{}", T::SCHEMA);
+                assert_eq!(b.topic(), topic.name);
+                assert_eq!(b.header(), *x.header());
+                assert!(b.is_finite());
+                struct Name;
+                impl WithPayload for Name {
+                    type Out = &'static str;
+                    fn apply<P: BusPayload>(self, _: &P) -> &'static str {
+                        P::TOPIC.name
+                    }
+                }
+                assert_eq!(b.with_payload(Name), topic.name);
+                assert!(T::from_bus(&b).is_some());
+            }
+        }
+        for_each_topic(&mut Check);
     }
 }

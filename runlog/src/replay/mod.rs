@@ -140,7 +140,7 @@ pub fn load(path: &Path, what: &str, keep: impl Fn(&str) -> bool) -> Result<Load
                         }
                     }
                 } else if keep(&channel.topic) && wire::topics::find(&channel.topic).is_some() {
-                    match wire::proto::decode_bus(&channel.schema_name, data) {
+                    match wire::decode_bus(&channel.schema_name, data) {
                         Ok(m) => l.bus.push((header.log_time, m)),
                         Err(e) => {
                             err = Some((channel.topic.clone(), e.to_string()));
