@@ -36,7 +36,7 @@ use crate::stats::{LoopStats, Percentiles, ProcessReport};
 use msgs::config::{ClockMode, Config};
 use msgs::messages::Control;
 use msgs::schedule::{Loop, Schedule};
-use msgs::topics;
+use wire::topics;
 use std::process::ExitCode;
 
 /// The iceoryx2 node a task opens its ports on.

@@ -43,7 +43,7 @@ use msgs::messages::{
     process_id, Control, Header, PlantState, PlantTruth, VelocityRef, WheelTorque,
 };
 use msgs::schedule::{Loop, Schedule};
-use msgs::topics;
+use wire::topics;
 use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, State};
 

@@ -29,7 +29,7 @@ use anyhow::Context;
 use msgs::config::ClockMode;
 use msgs::messages::{process_id, Header, OuterStatus, PlantState, VelocityRef, WheelTorque};
 use msgs::schedule::Loop;
-use msgs::topics;
+use wire::topics;
 use outer_loop::gate::OuterGate;
 use outer_loop::law::LawEntry;
 use outer_loop::task::{PositionTask, PositionTick};

@@ -30,7 +30,7 @@ use inner_loop::task::{VelocityTask, VelocityTick};
 use inner_loop::VelocityController;
 use msgs::messages::{process_id, Header, InnerStatus, PlantState, VelocityRef, WheelTorque};
 use msgs::schedule::Loop;
-use msgs::topics;
+use wire::topics;
 
 /// The velocity loop's process: its task and its ports.
 pub struct Velocity {
