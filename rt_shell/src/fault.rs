@@ -2,7 +2,7 @@
 //! command (or state) with NaN in every float field, once per signal.
 //!
 //! This exists so that the fault campaign can prove, on the real binaries, that a receiver
-//! rejects and counts a non-finite message (`msgs::messages::Finite`) and that the run goes on or
+//! rejects and counts a non-finite message (`wire::messages::Finite`) and that the run goes on or
 //! stops safely. Without a SIGUSR1 the hook does nothing; the handler only stores to an atomic
 //! (async-signal-safe).
 
@@ -33,9 +33,9 @@ pub fn take_nan_request() -> bool {
         .is_ok()
 }
 
-/// `m` with every float field ([`msgs::messages::FloatFields`], the header's time included)
+/// `m` with every float field ([`wire::messages::FloatFields`], the header's time included)
 /// set to NaN when `poison` is true: what a loop publishes for one SIGUSR1.
-pub fn poison_fields<T: msgs::messages::FloatFields>(mut m: T, poison: bool) -> T {
+pub fn poison_fields<T: wire::messages::FloatFields>(mut m: T, poison: bool) -> T {
     if poison {
         for (_, set) in T::FLOAT_FIELDS {
             set(&mut m, f64::NAN);
@@ -63,7 +63,7 @@ mod tests {
     /// only its pose (the wheel speeds went out finite).
     #[test]
     fn poisoning_sets_every_float_field() {
-        use msgs::messages::{
+        use wire::messages::{
             Finite, FloatFields, InnerStatus, OuterStatus, PlantState, PlantTruth, VelocityRef,
             WheelTorque,
         };

@@ -7,8 +7,8 @@ use crate::rt::RtInForce;
 use crate::stats::{LoopReport, ProcessReport};
 use anyhow::Context;
 use msgs::config::ClockMode;
-use msgs::messages::{control_kind, Control, Header, Ready};
 use std::path::Path;
+use wire::messages::{control_kind, Control, Header, Ready};
 
 /// What the supervisor said after readiness.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -125,7 +125,7 @@ impl<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + 'static> Port
 }
 
 impl<
-        T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + msgs::messages::Finite + 'static,
+        T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy + wire::messages::Finite + 'static,
     > PortCounts for Rx<T>
 {
     fn name(&self) -> &'static str {

@@ -1,14 +1,14 @@
 //! A message with a NaN or an infinity never reaches a control law: the receiving port drops it
 //! and counts it (DESIGN "Bad input gets a clear error and nothing is lost"). Table-driven over
-//! every payload type and every one of its float fields (`msgs::messages::FloatFields`), through
+//! every payload type and every one of its float fields (`wire::messages::FloatFields`), through
 //! real iceoryx2 ports.
 
 use iceoryx2::prelude::ZeroCopySend;
-use msgs::messages::{
+use rt_shell::ipc::{Namespace, Rx, Tx};
+use wire::messages::{
     Control, Finite, FloatFields, InnerStatus, OuterStatus, PlantState, PlantTruth, Ready,
     VelocityRef, WheelTorque,
 };
-use rt_shell::ipc::{Namespace, Rx, Tx};
 use wire::{Origin, Topic};
 
 /// Through one topic: a good message, then every field poisoned with NaN, +inf and −inf, then a

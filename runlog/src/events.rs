@@ -1,9 +1,9 @@
 //! What the supervisor tells a recorder: every bus message, its own events, the timing.
 
 use serde::Serialize;
-use sim::bus::BusMessage;
 use sim::summary::TimingSummary;
 use std::fmt;
+use wire::BusMessage;
 
 /// One event of the supervisor, with the CLOCK_MONOTONIC time it happened at.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -14,9 +14,6 @@ pub mod wmr {
     include!(concat!(env!("OUT_DIR"), "/wmr.rs"));
 }
 
-/// The old paths of the bus encoding, until the import move (removed by its script).
-pub use wire::{decode_bus, encode_bus, DecodeError};
-
 /// The Foxglove well-known message types, from the Foxglove SDK.
 pub use foxglove::messages as fg;
 

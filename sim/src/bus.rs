@@ -9,8 +9,7 @@ use wire::messages::{
     Header, InnerStatus, OuterStatus, PlantState, PlantTruth, VelocityRef, WheelTorque,
 };
 
-/// The old path of `wire::BusMessage`, until the import move (removed by its script).
-pub use wire::BusMessage;
+use wire::BusMessage;
 
 /// Per-topic sequence counters of the in-process simulator's virtual publishers.
 #[derive(Debug, Clone, Default)]

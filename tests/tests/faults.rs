@@ -4,13 +4,13 @@
 //! machine, which these tests run but whose timing verdicts they do not assert).
 
 use runlog::replay;
-use sim::bus::BusMessage;
 use stack_tests::stack_support::{
     describe, json, one_stack_at_a_time, recorded_run, resim_identical, scratch, supervisor,
     Background, RecordedRun,
 };
 use std::path::Path;
 use std::time::Duration;
+use wire::BusMessage;
 
 /// Every bus message of a log.
 fn bus(log: &Path) -> Vec<BusMessage> {

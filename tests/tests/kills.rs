@@ -5,12 +5,12 @@
 
 use rt_shell::clock::mono_ns;
 use runlog::replay;
-use sim::bus::BusMessage;
 use stack_tests::stack_support::{
     json, one_stack_at_a_time, recorded_run, scratch, Background, RecordedRun,
 };
 use std::path::Path;
 use std::time::Duration;
+use wire::BusMessage;
 
 /// A stall longer than the heartbeat bound (500 ms by default).
 const BEYOND_MS: u64 = 800;
@@ -80,7 +80,7 @@ fn read(log: &Path, killed: bool) -> Records {
     (l.bus, events)
 }
 
-fn truths(e: &Ended) -> Vec<msgs::messages::PlantTruth> {
+fn truths(e: &Ended) -> Vec<wire::messages::PlantTruth> {
     e.bus
         .iter()
         .filter_map(|(_, m)| match m {
@@ -115,7 +115,7 @@ fn counters_match_the_log(e: &Ended) {
     assert_eq!(s["ref_stale_steps"].as_u64(), Some(stale), "{s}");
     let sent_event = e.events.iter().any(|(k, _)| k == "safe_sent");
     let safe_msg = e.bus.iter().any(|(_, m)| {
-        matches!(m, BusMessage::Control(c) if c.kind == msgs::messages::control_kind::SAFE)
+        matches!(m, BusMessage::Control(c) if c.kind == wire::messages::control_kind::SAFE)
     });
     assert_eq!(s["safe_sent"].as_bool(), Some(sent_event), "{s}");
     assert_eq!(
@@ -175,7 +175,7 @@ fn safe_sent_for(e: &Ended, process: &str) -> u64 {
     e.bus
         .iter()
         .find_map(|(_, m)| match m {
-            BusMessage::Control(c) if c.kind == msgs::messages::control_kind::SAFE => {
+            BusMessage::Control(c) if c.kind == wire::messages::control_kind::SAFE => {
                 Some(c.header.publish_mono_ns)
             }
             _ => None,

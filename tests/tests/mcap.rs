@@ -4,12 +4,12 @@
 use anyhow::{ensure, Context, Result};
 use runlog::record::FLUSH_PERIOD;
 use runlog::replay::read::{scan, Flow, Item};
-use sim::bus::BusMessage;
 use stack_tests::mcap_support::{python_venv, scratch, supervisor_bin};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use wire::BusMessage;
 
 fn supervisor(args: &[&str]) -> Output {
     Command::new(supervisor_bin())
@@ -142,11 +142,11 @@ fn alter_one_torque(src: &Path, dst: &Path, seq: u64) -> Result<()> {
         if channel.topic != "inner/torque" {
             return None;
         }
-        match runlog::proto::decode_bus(&channel.schema_name, data) {
+        match wire::decode_bus(&channel.schema_name, data) {
             Ok(BusMessage::WheelTorque(mut t)) if t.header.seq == seq => {
                 t.torque[0] = f64::from_bits(t.torque[0].to_bits() + 1);
                 let mut buf = Vec::new();
-                runlog::proto::encode_bus(&BusMessage::WheelTorque(t), &mut buf);
+                wire::encode_bus(&BusMessage::WheelTorque(t), &mut buf);
                 altered = true;
                 Some(buf)
             }
@@ -327,9 +327,7 @@ fn sigkill_mid_recording_loses_at_most_two_flush_periods() -> Result<()> {
     let mut last_t = 0.0f64;
     scan(&fixed, "check", |item| {
         if let Item::Message { channel, data, .. } = item {
-            if let Ok(BusMessage::PlantState(s)) =
-                runlog::proto::decode_bus(&channel.schema_name, data)
-            {
+            if let Ok(BusMessage::PlantState(s)) = wire::decode_bus(&channel.schema_name, data) {
                 seqs.push(s.header.seq);
                 last_t = last_t.max(s.header.sim_time_s);
             }
@@ -355,17 +353,15 @@ fn sigkill_mid_recording_loses_at_most_two_flush_periods() -> Result<()> {
 
 #[test]
 fn play_republishes_the_recorded_messages_onto_iceoryx2() -> Result<()> {
-    use msgs::messages::PlantState;
     use rt_shell::ipc::Rx;
+    use wire::messages::PlantState;
     let dir = scratch("play");
     let log = dir.join("sim.mcap");
     record_sim(&log, &["--duration", "2"])?;
     let mut recorded = Vec::new();
     scan(&log, "read", |item| {
         if let Item::Message { channel, data, .. } = item {
-            if let Ok(BusMessage::PlantState(s)) =
-                runlog::proto::decode_bus(&channel.schema_name, data)
-            {
+            if let Ok(BusMessage::PlantState(s)) = wire::decode_bus(&channel.schema_name, data) {
                 recorded.push(s);
             }
         }

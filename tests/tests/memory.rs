@@ -6,9 +6,9 @@
 //! indexes per 100 ms chunk (630 MB over 25 hours).
 
 use runlog::record::{McapLog, RecordOptions, TimeBase, FLUSH_PERIOD, QUEUE_CAPACITY};
-use sim::bus::BusMessage;
 use stack_tests::stack_support::{self, Background};
 use std::time::Duration;
+use wire::BusMessage;
 
 /// Resident set of a process, bytes.
 fn rss_bytes(pid: u32) -> u64 {
@@ -68,7 +68,7 @@ fn the_chunk_indexes_of_25_hours_fit_the_memory_budget() {
     };
     let mut log = McapLog::create(&path, &msgs::config::Config::default(), &opts).unwrap();
     let chunks = (25.0 * 3600.0 / FLUSH_PERIOD.as_secs_f64()) as u64;
-    let mut state = msgs::messages::PlantState::default();
+    let mut state = wire::messages::PlantState::default();
     let mut write = |log: &mut McapLog, k: u64| {
         state.header.seq = k;
         state.header.state_seq = k;

@@ -3,9 +3,9 @@
 //! `inner/status` says it used is checked against the recorded `outer/velocity_ref`.
 
 use runlog::replay::{recover, resim};
-use sim::bus::BusMessage;
 use stack_tests::stack_support::{scratch, supervisor};
 use std::path::{Path, PathBuf};
+use wire::BusMessage;
 
 /// A 2 s `supervisor sim` log (500 outer and 2000 inner steps).
 fn sim_log(dir: &Path) -> PathBuf {
@@ -26,14 +26,14 @@ fn alter(src: &Path, dst: &Path, topic: &str, seq: u64, mut f: impl FnMut(&mut B
         if channel.topic != topic {
             return None;
         }
-        let mut m = runlog::proto::decode_bus(&channel.schema_name, data).ok()?;
+        let mut m = wire::decode_bus(&channel.schema_name, data).ok()?;
         if m.header().seq != seq {
             return None;
         }
         f(&mut m);
         altered = true;
         let mut buf = Vec::new();
-        runlog::proto::encode_bus(&m, &mut buf);
+        wire::encode_bus(&m, &mut buf);
         Some(buf)
     })
     .expect("rewrite");

@@ -3,12 +3,12 @@
 //! No test asserts a maximum time.
 
 use runlog::replay;
-use sim::bus::BusMessage;
 use stack_tests::stack_support::{
     describe, first_difference, json, kill, one_stack_at_a_time, recorded_run, scratch,
     shm_with_prefix, supervisor, supervisor_ok, Background, RecordedRun,
 };
 use std::time::Duration;
+use wire::BusMessage;
 
 /// `supervisor sim --trace` and `supervisor run --clock lockstep --trace` with the same
 /// options; returns both CSV texts.

@@ -34,10 +34,10 @@ use crate::process::{self, Commands, Go, PortCounts};
 use crate::rt::{self, RtInForce, RtRequest};
 use crate::stats::{LoopStats, Percentiles, ProcessReport};
 use msgs::config::{ClockMode, Config};
-use msgs::messages::Control;
 use msgs::schedule::{Loop, Schedule};
-use wire::topics;
 use std::process::ExitCode;
+use wire::messages::Control;
+use wire::topics;
 
 /// The iceoryx2 node a task opens its ports on.
 pub type Node = iceoryx2::node::Node<iceoryx2::prelude::ipc::Service>;
@@ -96,7 +96,7 @@ pub trait LoopTask: Sized {
     type Laws: ?Sized;
     /// The process name (`plant`, `inner_loop`, `outer_loop`).
     const NAME: &'static str;
-    /// Its id in `Ready` ([`msgs::messages::process_id`]).
+    /// Its id in `Ready` ([`wire::messages::process_id`]).
     const ID: u32;
     /// Which loop it is: its rate, period, budget and `realtime.<loop>` section.
     const LOOP: Loop;

@@ -39,13 +39,13 @@ use crate::runtime::{newest_tick, Counters, End, LoopTask, Node, Ports, Runtime}
 use crate::stats::DurationHistogram;
 use anyhow::Context;
 use msgs::config::ClockMode;
-use msgs::messages::{
-    process_id, Control, Header, PlantState, PlantTruth, VelocityRef, WheelTorque,
-};
 use msgs::schedule::{Loop, Schedule};
-use wire::topics;
 use plant::watchdog::{Applied, TorqueCommand, TorqueWatchdog};
 use plant::{Model, State};
+use wire::messages::{
+    process_id, Control, Header, PlantState, PlantTruth, VelocityRef, WheelTorque,
+};
+use wire::topics;
 
 /// Length of the ring of state publication times used for end-to-end latency, ticks.
 const RING: usize = 4096;

@@ -27,13 +27,13 @@ use crate::runtime::{
 };
 use anyhow::Context;
 use msgs::config::ClockMode;
-use msgs::messages::{process_id, Header, OuterStatus, PlantState, VelocityRef, WheelTorque};
 use msgs::schedule::Loop;
-use wire::topics;
 use outer_loop::gate::OuterGate;
 use outer_loop::law::LawEntry;
 use outer_loop::task::{PositionTask, PositionTick};
 use outer_loop::{Measured, PositionOutput, Trajectory};
+use wire::messages::{process_id, Header, OuterStatus, PlantState, VelocityRef, WheelTorque};
+use wire::topics;
 
 /// The position loop's process: its task and its ports.
 pub struct Position {

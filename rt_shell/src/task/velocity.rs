@@ -28,8 +28,8 @@ use inner_loop::gate::{InnerGate, RefSample};
 use inner_loop::law::VelocityLawEntry;
 use inner_loop::task::{VelocityTask, VelocityTick};
 use inner_loop::VelocityController;
-use msgs::messages::{process_id, Header, InnerStatus, PlantState, VelocityRef, WheelTorque};
 use msgs::schedule::Loop;
+use wire::messages::{process_id, Header, InnerStatus, PlantState, VelocityRef, WheelTorque};
 use wire::topics;
 
 /// The velocity loop's process: its task and its ports.

@@ -387,7 +387,7 @@ mod tests {
         let (path, opts) = test_recording("gaps", true, QUEUE_CAPACITY);
         let mut log = McapLog::create(&path, &Config::default(), &opts).unwrap();
         for seq in [0, 1, 5] {
-            let mut s = msgs::messages::PlantState::default();
+            let mut s = wire::messages::PlantState::default();
             s.header.seq = seq;
             log.bus(seq * 1000, &BusMessage::PlantState(s)).unwrap();
         }

@@ -5,10 +5,10 @@ use super::{
     RecordError, RecordOptions, RecordStats, Recorder, TimeBase, META_TIMING, QUEUE_CAPACITY,
 };
 use msgs::config::Config;
-use sim::bus::BusMessage;
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
 use std::path::Path;
+use wire::BusMessage;
 
 /// `supervisor run`: the [`crate::events::RunRecorder`] that records a multi-process run.
 ///

@@ -8,7 +8,6 @@ use super::{
 use crate::live::LiveForwarder;
 use crossbeam::channel::{self, Sender, TrySendError};
 use msgs::config::Config;
-use sim::bus::BusMessage;
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -16,6 +15,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::Instant;
+use wire::BusMessage;
 
 /// CPU time the calling thread has used, s.
 fn thread_cpu_s() -> f64 {
@@ -295,7 +295,7 @@ pub(super) mod tests {
         let mut rec = Recorder::create(&path, &Config::default(), opts).unwrap();
         let offered = 200_000u64;
         for seq in 0..offered {
-            let mut s = msgs::messages::PlantState::default();
+            let mut s = wire::messages::PlantState::default();
             s.header.seq = seq;
             s.header.sim_time_s = seq as f64 * 1e-3;
             rec.message(0, &BusMessage::PlantState(s));
@@ -337,7 +337,7 @@ pub(super) mod tests {
         let (done_tx, done_rx) = channel::bounded(1);
         let sender = std::thread::spawn(move || {
             for seq in 0..50u64 {
-                let mut s = msgs::messages::PlantState::default();
+                let mut s = wire::messages::PlantState::default();
                 s.header.seq = seq;
                 rec.message(seq, &BusMessage::PlantState(s));
             }

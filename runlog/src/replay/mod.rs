@@ -22,9 +22,9 @@ use mcap::records::Metadata;
 use msgs::config::{Config, ConfigError};
 use prost::Message as _;
 use read::{Flow, Item, ReadError, ScanOutcome};
-use sim::bus::BusMessage;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use wire::BusMessage;
 
 /// Why a replay verb failed.
 #[derive(Debug, thiserror::Error)]

@@ -6,12 +6,12 @@
 //! as `(t, [·; 2])` series from `inner/status` and `outer/status`.
 
 use super::{load, ReplayError};
-use msgs::topics;
-use sim::bus::BusMessage;
 use sim::plots::{self, Run};
 use sim::trace::TraceRow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use wire::topics;
+use wire::BusMessage;
 
 /// Plain data of a log, ready to plot.
 #[derive(Debug, Clone, Default)]
@@ -88,11 +88,11 @@ pub fn plot_data(bus: &[(u64, BusMessage)]) -> PlotData {
 /// Draws trajectory, error, torque and observer figures of `input` into `dir`.
 pub fn plot(input: &Path, dir: &Path) -> Result<Vec<PathBuf>, ReplayError> {
     let wanted = [
-        topics::PLANT_STATE,
-        topics::PLANT_TRUTH,
-        topics::OUTER_STATUS,
-        topics::OUTER_VELOCITY_REF,
-        topics::INNER_STATUS,
+        topics::PLANT_STATE.name,
+        topics::PLANT_TRUTH.name,
+        topics::OUTER_STATUS.name,
+        topics::OUTER_VELOCITY_REF.name,
+        topics::INNER_STATUS.name,
     ];
     let log = load(input, "plot", |t| wanted.contains(&t))?;
     let data = plot_data(&log.bus);

@@ -27,16 +27,16 @@ use inner_loop::gate::{InnerGate, InnerStep};
 use inner_loop::task::VelocityTask;
 use inner_loop::VelocityController;
 use msgs::config::ClockMode;
-use msgs::messages::{InnerStatus, OuterStatus, PlantState, VelocityRef, WheelTorque};
 use msgs::schedule::{Schedule, StepTracker};
-use msgs::topics;
 use outer_loop::gate::{OuterGate, OuterStep};
 use outer_loop::task::PositionTask;
 use outer_loop::{Measured, Trajectory};
-use sim::bus::BusMessage;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::path::Path;
+use wire::messages::{InnerStatus, OuterStatus, PlantState, VelocityRef, WheelTorque};
+use wire::topics;
+use wire::BusMessage;
 
 /// The first output that differs.
 #[derive(Debug, Clone, PartialEq)]
@@ -101,7 +101,7 @@ impl Cmp<'_> {
     fn field(
         &mut self,
         topic: &'static str,
-        h: &msgs::messages::Header,
+        h: &wire::messages::Header,
         field: &'static str,
         recorded: f64,
         recomputed: f64,
@@ -215,11 +215,11 @@ fn check_contiguous(path: &Path, topic: &str, keys: Vec<u64>) -> Result<(), Repl
 /// Runs the comparison on `path`.
 pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
     let wanted = [
-        topics::PLANT_STATE,
-        topics::INNER_TORQUE,
-        topics::INNER_STATUS,
-        topics::OUTER_VELOCITY_REF,
-        topics::OUTER_STATUS,
+        topics::PLANT_STATE.name,
+        topics::INNER_TORQUE.name,
+        topics::INNER_STATUS.name,
+        topics::OUTER_VELOCITY_REF.name,
+        topics::OUTER_STATUS.name,
     ];
     let log = load(path, "resim", |t| wanted.contains(&t))?;
     log.require_complete(path)?;
@@ -229,18 +229,18 @@ pub fn resim(path: &Path) -> Result<ResimReport, ReplayError> {
         return Err(ReplayError::Other(format!(
             "{}: no controller output recorded (no {} or {} messages): nothing to compare",
             path.display(),
-            topics::OUTER_VELOCITY_REF,
-            topics::INNER_TORQUE
+            topics::OUTER_VELOCITY_REF.name,
+            topics::INNER_TORQUE.name
         )));
     }
     check_contiguous(
         path,
-        topics::OUTER_VELOCITY_REF,
+        topics::OUTER_VELOCITY_REF.name,
         rec.outer.keys().copied().collect(),
     )?;
     check_contiguous(
         path,
-        topics::INNER_TORQUE,
+        topics::INNER_TORQUE.name,
         rec.inner.keys().copied().collect(),
     )?;
     let mut report = ResimReport::default();
@@ -276,7 +276,7 @@ fn resim_outer(
             (None, Some(s)) => s.header,
             (None, None) => continue,
         };
-        let s = rec.state(path, topics::OUTER_VELOCITY_REF, *seq, h.state_seq)?;
+        let s = rec.state(path, topics::OUTER_VELOCITY_REF.name, *seq, h.state_seq)?;
         let restarted = step.status.is_some_and(|st| st.restarted != 0);
         // The loop warm-restarted its law before this step (realtime scheduling gap).
         report.restarts += restarted as u64;
@@ -306,13 +306,13 @@ fn resim_outer(
         };
         if let Some(r) = &step.out {
             v_refs.insert(r.header.state_seq, r.v_ref);
-            let t = topics::OUTER_VELOCITY_REF;
+            let t = topics::OUTER_VELOCITY_REF.name;
             c.field(t, &r.header, "v_ref_r", r.v_ref[0], o.v_d[0]);
             c.field(t, &r.header, "v_ref_l", r.v_ref[1], o.v_d[1]);
             c.done();
         }
         if let Some(r) = &step.status {
-            let t = topics::OUTER_STATUS;
+            let t = topics::OUTER_STATUS.name;
             c.field(t, &r.header, "desired_x", r.desired[0], o.desired[0]);
             c.field(t, &r.header, "desired_y", r.desired[1], o.desired[1]);
             c.field(t, &r.header, "target_x", r.target[0], o.target[0]);
@@ -351,7 +351,7 @@ fn resim_inner(
             (None, Some(s)) => s.header,
             (None, None) => continue,
         };
-        let s = rec.state(path, topics::INNER_TORQUE, *seq, h.state_seq)?;
+        let s = rec.state(path, topics::INNER_TORQUE.name, *seq, h.state_seq)?;
         let restarted = step.status.is_some_and(|st| st.restarted != 0);
         report.restarts += restarted as u64;
         let dt = schedule.step_dt(
@@ -382,13 +382,13 @@ fn resim_inner(
             divergent: false,
         };
         if let Some(r) = &step.out {
-            let t = topics::INNER_TORQUE;
+            let t = topics::INNER_TORQUE.name;
             c.field(t, &r.header, "torque_r", r.torque[0], o.tau[0]);
             c.field(t, &r.header, "torque_l", r.torque[1], o.tau[1]);
             c.done();
         }
         if let Some(r) = &step.status {
-            let t = topics::INNER_STATUS;
+            let t = topics::INNER_STATUS.name;
             // The reference the loop says it used: the recorded `outer/velocity_ref` answering
             // `v_ref_state_seq`, or exactly 0 on a stale step.
             let expected = if r.ref_stale != 0 {

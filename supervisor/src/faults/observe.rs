@@ -1,16 +1,16 @@
 //! What a case left to read: its *plant/truth* and the losses in its log, its summary.
 
 use super::judge::TruthFact;
-use msgs::topics;
 use runlog::replay;
-use sim::bus::BusMessage;
 use std::path::Path;
+use wire::topics;
+use wire::BusMessage;
 
 /// *plant/truth* of a log, in tick order, each with the wheel speeds of its *plant/state* (an
 /// unreadable log gives what could be read).
 pub(super) fn truths_of(log: &Path) -> Vec<TruthFact> {
     let Ok(l) = replay::load(log, "faults", |t| {
-        t == topics::PLANT_TRUTH || t == topics::PLANT_STATE
+        t == topics::PLANT_TRUTH.name || t == topics::PLANT_STATE.name
     }) else {
         return Vec::new();
     };

@@ -5,9 +5,9 @@
 use super::emit::Emitter;
 use super::namespace::RunDir;
 use super::{collect, EventKind};
-use msgs::messages::{control_kind, Control, Header, Ready};
 use rt_shell::clock::mono_ns;
 use rt_shell::ipc::{self, IpcError, Rx, Tx, MAX_BUFFER, READY};
+use wire::messages::{control_kind, Control, Header, Ready};
 use wire::{topics, BusMessage, BusPayload, ForEachTopic, Origin, Topic};
 
 /// A subscriber of one recorded topic, its payload type erased, so that the supervisor drains

@@ -10,14 +10,14 @@
 use super::gaps::{self, GapTracker};
 use super::{lag, PROCESSES};
 use msgs::config::{ClockMode, Config};
-use msgs::messages::{Header, PlantState, PlantTruth};
 use outer_loop::Trajectory;
-use sim::bus::BusMessage;
 use sim::metrics::{self, Accumulator, Metrics};
 use sim::summary::{GapSummary, SafetySummary};
 use sim::trace::{self, TraceRow};
 use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
+use wire::messages::{Header, PlantState, PlantTruth};
+use wire::BusMessage;
 
 /// How far behind the newest plant state an incomplete tick waits for its other messages, s.
 pub const WINDOW_S: f64 = 2.0;
@@ -335,7 +335,7 @@ impl Collector {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use msgs::messages::InnerStatus;
+    use wire::messages::InnerStatus;
 
     fn msgs_of_tick(k: u64, x: f64) -> [BusMessage; 3] {
         let h = Header {

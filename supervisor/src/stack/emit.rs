@@ -3,7 +3,7 @@
 
 use super::{EventKind, RunRecorder, SupervisorEvent};
 use rt_shell::clock::mono_ns;
-use sim::bus::BusMessage;
+use wire::BusMessage;
 
 pub(super) struct Emitter<'a> {
     pub(super) rec: Option<&'a mut dyn RunRecorder>,

@@ -6,7 +6,6 @@
 
 use super::namespace::RunDir;
 use super::LaunchError;
-use msgs::messages::{Header, PlantState};
 use rt_shell::clock::{mono_ns, PeriodicTimer};
 use rt_shell::ipc::{wait_readable, IpcError, Namespace, Rx, Tx};
 use rt_shell::rt::{self, RtInForce, RtRequest};
@@ -15,6 +14,7 @@ use serde::Serialize;
 use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, Stdio};
+use wire::messages::{Header, PlantState};
 use wire::{Origin, Topic};
 
 /// Topic of the ping (a benchmark's, outside the registry).

@@ -12,13 +12,13 @@ use super::{
     EventKind, LaunchError, RunOptions, RunOutcome, PROCESSES, STOP_SIGNAL,
 };
 use msgs::config::{ClockMode, Config};
-use msgs::messages::{control_kind, process_id};
 use rt_shell::clock::mono_ns;
 use rt_shell::ipc::IpcError;
 use rt_shell::stats::ProcessReport;
-use sim::bus::BusMessage;
 use sim::summary::{RunSummary, SimSummary, TimingSummary};
 use std::sync::atomic::Ordering;
+use wire::messages::{control_kind, process_id};
+use wire::BusMessage;
 
 /// A launched stack: the watchdog, what the supervisor collects, the children and the ports
 /// (in this order, the order they are dropped in), and when the first loop died.

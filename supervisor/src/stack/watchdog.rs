@@ -16,7 +16,6 @@
 use crate::stack::LaunchError;
 use crossbeam::channel::{bounded, unbounded, Receiver};
 use msgs::config::LoopRt;
-use msgs::messages::{control_kind, Control, Header};
 use rt_shell::clock::mono_ns;
 use rt_shell::ipc::{wait_readable, Namespace, Tx};
 use rt_shell::rt::{self, RtInForce, RtRequest};
@@ -24,6 +23,7 @@ use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
+use wire::messages::{control_kind, Control, Header};
 use wire::topics;
 
 /// A loop that died while the watchdog was armed (or not).
