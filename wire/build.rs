@@ -1,12 +1,18 @@
-//! Compiles `proto/wmr/messages.proto` (the bus payloads' schemas) with protox (pure Rust: no
-//! system `protoc`), generates the Rust types with prost-build, and writes the
-//! FileDescriptorSet each payload's MCAP schema data is taken from.
+//! Compiles `proto/wmr/messages.proto` (the bus payloads' schemas) and `proto/wmr/events.proto`
+//! (the supervisor's events, recorded beside them) with protox (pure Rust: no system `protoc`),
+//! generates the Rust types with prost-build, and writes the FileDescriptorSet every recorded
+//! message's MCAP schema data is taken from.
 
 use protox::prost::Message as _;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("cargo:rerun-if-changed=proto");
-    let fds = protox::compile(["proto/wmr/messages.proto"], ["proto"])?;
+    // include_imports: every transitive dependency (google/protobuf/timestamp.proto, from
+    // protox's built-in copy of the well-known types) is in the set, dependencies first.
+    let fds = protox::compile(
+        ["proto/wmr/messages.proto", "proto/wmr/events.proto"],
+        ["proto"],
+    )?;
     prost_build::Config::new()
         .enable_type_names()
         .compile_fds(fds.clone())?;

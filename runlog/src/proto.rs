@@ -1,24 +1,22 @@
 //! The log's own protobuf schemas, beside the bus payloads' (each payload's
 //! [`wire::Message`] impl, schemas in `wire/proto/`).
 //!
-//! `proto/wmr/events.proto` holds the supervisor's events; build.rs compiles it with protox (no
-//! system `protoc`) and prost-build. The Foxglove well-known schemas the 3D panel understands
+//! The supervisor's events are `wire/proto/wmr/events.proto`, compiled with the payloads' schemas
+//! by the `wire` crate (one protobuf package, [`wmr`]). The Foxglove well-known schemas the 3D panel understands
 //! (`foxglove.FrameTransform`, `foxglove.PoseInFrame`, `foxglove.SceneUpdate`) are the Foxglove
 //! SDK's own types and descriptors (`foxglove::messages`), not copies. [`schema_for`] gives the
 //! MCAP schema data of any message a log holds: a FileDescriptorSet holding the file that
 //! defines it and all of that file's dependencies, dependencies first.
 
-/// Generated from `proto/wmr/events.proto`.
-#[allow(missing_docs, clippy::all)]
-pub mod wmr {
-    include!(concat!(env!("OUT_DIR"), "/wmr.rs"));
-}
+/// The `wmr` protobuf package: the payloads' mirrors and the supervisor's events.
+pub use wire::proto::wmr;
 
 /// The Foxglove well-known message types, from the Foxglove SDK.
 pub use foxglove::messages as fg;
 
-/// Serialized FileDescriptorSet of `wmr/events.proto` and its dependencies.
-pub const DESCRIPTORS: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/descriptors.bin"));
+/// Serialized FileDescriptorSet of the `wmr` package (payloads and events) and its
+/// dependencies.
+pub use wire::proto::DESCRIPTORS;
 
 /// Topic of the supervisor's events ([`wmr::SupervisorEvent`]).
 pub const EVENTS_TOPIC: &str = "/supervisor/events";
@@ -37,9 +35,7 @@ pub const ROBOT_FRAME: &str = "robot";
 /// `"foxglove.SceneUpdate"`), or `None` if neither the bus payloads, the events nor the SDK's
 /// well-known schemas define it.
 pub fn schema_for(full_name: &str) -> Option<Vec<u8>> {
-    well_known_schema(full_name)
-        .or_else(|| wire::proto::schema_of(full_name))
-        .or_else(|| wire::proto::schema_in(DESCRIPTORS, full_name))
+    well_known_schema(full_name).or_else(|| wire::proto::schema_of(full_name))
 }
 
 /// The schema name of a Foxglove well-known type (`"foxglove.SceneUpdate"`).

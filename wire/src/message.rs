@@ -31,7 +31,7 @@ pub type FieldSetter<T> = fn(&mut T, f64);
 
 /// Every floating-point field of a payload, by name, with a setter: the table the NaN/inf
 /// rejection tests and the fault injection walk (each field set to NaN or ±inf must make the
-/// payload non-finite). Keep it in step with the struct and its [`Finite`] impl.
+/// payload non-finite). `messages.rs` writes both from one list per payload (`float_fields!`).
 pub trait FloatFields: Sized + 'static {
     /// `(field name, setter)` for every f64 in the payload.
     const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)];

@@ -189,146 +189,41 @@ pub struct Ready {
     pub _pad: [u8; 3],
 }
 
-impl FloatFields for PlantState {
-    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
-        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
-        ("x", |m, v| m.x = v),
-        ("y", |m, v| m.y = v),
-        ("theta", |m, v| m.theta = v),
-        ("wheel_speed[0]", |m, v| m.wheel_speed[0] = v),
-        ("wheel_speed[1]", |m, v| m.wheel_speed[1] = v),
-    ];
+/// A payload's float fields, listed once: its [`FloatFields`] table (the header's time first)
+/// and its [`Finite`] check (the header's and every listed field's), so the two cannot drift.
+macro_rules! float_fields {
+    ($ty:ty { $($field:ident $([$i:literal])?),* $(,)? }) => {
+        impl FloatFields for $ty {
+            const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
+                ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
+                $((
+                    concat!(stringify!($field) $(, "[", stringify!($i), "]")?),
+                    |m, v| m.$field $([$i])? = v,
+                )),*
+            ];
+        }
+
+        impl Finite for $ty {
+            fn is_finite(&self) -> bool {
+                self.header.is_finite() $(&& self.$field $([$i])?.is_finite())*
+            }
+        }
+    };
 }
 
-impl FloatFields for PlantTruth {
-    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
-        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
-        ("slip_long[0]", |m, v| m.slip_long[0] = v),
-        ("slip_long[1]", |m, v| m.slip_long[1] = v),
-        ("slip_lat", |m, v| m.slip_lat = v),
-        ("disturbance[0]", |m, v| m.disturbance[0] = v),
-        ("disturbance[1]", |m, v| m.disturbance[1] = v),
-        ("applied_torque[0]", |m, v| m.applied_torque[0] = v),
-        ("applied_torque[1]", |m, v| m.applied_torque[1] = v),
-    ];
-}
-
-impl FloatFields for WheelTorque {
-    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
-        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
-        ("torque[0]", |m, v| m.torque[0] = v),
-        ("torque[1]", |m, v| m.torque[1] = v),
-    ];
-}
-
-impl FloatFields for InnerStatus {
-    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
-        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
-        ("v_ref[0]", |m, v| m.v_ref[0] = v),
-        ("v_ref[1]", |m, v| m.v_ref[1] = v),
-        ("e_v[0]", |m, v| m.e_v[0] = v),
-        ("e_v[1]", |m, v| m.e_v[1] = v),
-        ("d_hat[0]", |m, v| m.d_hat[0] = v),
-        ("d_hat[1]", |m, v| m.d_hat[1] = v),
-    ];
-}
-
-impl FloatFields for VelocityRef {
-    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
-        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
-        ("v_ref[0]", |m, v| m.v_ref[0] = v),
-        ("v_ref[1]", |m, v| m.v_ref[1] = v),
-    ];
-}
-
-impl FloatFields for OuterStatus {
-    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] = &[
-        ("header.sim_time_s", |m, v| m.header.sim_time_s = v),
-        ("desired[0]", |m, v| m.desired[0] = v),
-        ("desired[1]", |m, v| m.desired[1] = v),
-        ("target[0]", |m, v| m.target[0] = v),
-        ("target[1]", |m, v| m.target[1] = v),
-        ("e_p[0]", |m, v| m.e_p[0] = v),
-        ("e_p[1]", |m, v| m.e_p[1] = v),
-        ("d_hat[0]", |m, v| m.d_hat[0] = v),
-        ("d_hat[1]", |m, v| m.d_hat[1] = v),
-    ];
-}
-
-impl FloatFields for Control {
-    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] =
-        &[("header.sim_time_s", |m, v| m.header.sim_time_s = v)];
-}
-
-impl FloatFields for Ready {
-    const FLOAT_FIELDS: &'static [(&'static str, FieldSetter<Self>)] =
-        &[("header.sim_time_s", |m, v| m.header.sim_time_s = v)];
-}
-
-fn all_finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
-impl Finite for PlantState {
-    fn is_finite(&self) -> bool {
-        self.header.is_finite()
-            && all_finite(&[self.x, self.y, self.theta])
-            && all_finite(&self.wheel_speed)
-    }
-}
-
-impl Finite for PlantTruth {
-    fn is_finite(&self) -> bool {
-        self.header.is_finite()
-            && all_finite(&self.slip_long)
-            && self.slip_lat.is_finite()
-            && all_finite(&self.disturbance)
-            && all_finite(&self.applied_torque)
-    }
-}
-
-impl Finite for WheelTorque {
-    fn is_finite(&self) -> bool {
-        self.header.is_finite() && all_finite(&self.torque)
-    }
-}
-
-impl Finite for InnerStatus {
-    fn is_finite(&self) -> bool {
-        self.header.is_finite()
-            && all_finite(&self.v_ref)
-            && all_finite(&self.e_v)
-            && all_finite(&self.d_hat)
-    }
-}
-
-impl Finite for VelocityRef {
-    fn is_finite(&self) -> bool {
-        self.header.is_finite() && all_finite(&self.v_ref)
-    }
-}
-
-impl Finite for OuterStatus {
-    fn is_finite(&self) -> bool {
-        self.header.is_finite()
-            && all_finite(&self.desired)
-            && all_finite(&self.target)
-            && all_finite(&self.e_p)
-            && all_finite(&self.d_hat)
-    }
-}
-
-impl Finite for Ready {
-    fn is_finite(&self) -> bool {
-        self.header.is_finite()
-    }
-}
-
-impl Finite for Control {
-    fn is_finite(&self) -> bool {
-        self.header.is_finite()
-    }
-}
+float_fields!(PlantState { x, y, theta, wheel_speed[0], wheel_speed[1] });
+float_fields!(PlantTruth {
+    slip_long[0], slip_long[1], slip_lat, disturbance[0], disturbance[1],
+    applied_torque[0], applied_torque[1],
+});
+float_fields!(WheelTorque { torque[0], torque[1] });
+float_fields!(InnerStatus { v_ref[0], v_ref[1], e_v[0], e_v[1], d_hat[0], d_hat[1] });
+float_fields!(VelocityRef { v_ref[0], v_ref[1] });
+float_fields!(OuterStatus {
+    desired[0], desired[1], target[0], target[1], e_p[0], e_p[1], d_hat[0], d_hat[1],
+});
+float_fields!(Ready {});
+float_fields!(Control {});
 
 /// The schema data of `name`, a message of `proto/wmr/messages.proto`.
 fn wmr_schema(name: &str) -> Cow<'static, [u8]> {
@@ -336,244 +231,170 @@ fn wmr_schema(name: &str) -> Cow<'static, [u8]> {
     Cow::Owned(schema_of(name).unwrap_or_default())
 }
 
-impl Message for PlantState {
-    const SCHEMA: &'static str = "wmr.PlantState";
-    fn schema_data() -> Cow<'static, [u8]> {
-        wmr_schema(Self::SCHEMA)
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn encode(&self, buf: &mut Vec<u8>) {
-        encode_into(
-            &wmr::PlantState {
-                header: hdr(&self.header),
-                x: Some(self.x),
-                y: Some(self.y),
-                theta: Some(self.theta),
-                wheel_speed_r: Some(self.wheel_speed[0]),
-                wheel_speed_l: Some(self.wheel_speed[1]),
-            },
-            buf,
-        )
-    }
-    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
-        let s: wmr::PlantState = decode_as(Self::SCHEMA, data)?;
-        Ok(PlantState {
-            header: unhdr(s.header),
-            x: d(s.x),
-            y: d(s.y),
-            theta: d(s.theta),
-            wheel_speed: [d(s.wheel_speed_r), d(s.wheel_speed_l)],
-        })
-    }
+/// A payload's [`Message`] impl: schema `wmr.<Type>`, its header, and the exact conversion to
+/// (`|m| <its wmr:: mirror>`) and from (`|s| <the payload>`) its protobuf mirror.
+macro_rules! proto_message {
+    ($ty:ident, encode: |$m:ident| $enc:expr, decode: |$s:ident| $dec:expr $(,)?) => {
+        impl Message for $ty {
+            const SCHEMA: &'static str = concat!("wmr.", stringify!($ty));
+            fn schema_data() -> Cow<'static, [u8]> {
+                wmr_schema(Self::SCHEMA)
+            }
+            fn header(&self) -> &Header {
+                &self.header
+            }
+            fn encode(&self, buf: &mut Vec<u8>) {
+                let $m = self;
+                encode_into(&$enc, buf)
+            }
+            fn decode(data: &[u8]) -> Result<Self, DecodeError> {
+                let $s: wmr::$ty = decode_as(Self::SCHEMA, data)?;
+                Ok($dec)
+            }
+        }
+    };
 }
 
-impl Message for PlantTruth {
-    const SCHEMA: &'static str = "wmr.PlantTruth";
-    fn schema_data() -> Cow<'static, [u8]> {
-        wmr_schema(Self::SCHEMA)
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn encode(&self, buf: &mut Vec<u8>) {
-        encode_into(
-            &wmr::PlantTruth {
-                header: hdr(&self.header),
-                slip_long_r: Some(self.slip_long[0]),
-                slip_long_l: Some(self.slip_long[1]),
-                slip_lat: Some(self.slip_lat),
-                disturbance_r: Some(self.disturbance[0]),
-                disturbance_l: Some(self.disturbance[1]),
-                applied_torque_r: Some(self.applied_torque[0]),
-                applied_torque_l: Some(self.applied_torque[1]),
-                torque_age_ticks: self.torque_age_ticks,
-                safe_state: self.safe_state.into(),
-            },
-            buf,
-        )
-    }
-    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
-        let s: wmr::PlantTruth = decode_as(Self::SCHEMA, data)?;
-        Ok(PlantTruth {
-            header: unhdr(s.header),
-            slip_long: [d(s.slip_long_r), d(s.slip_long_l)],
-            slip_lat: d(s.slip_lat),
-            disturbance: [d(s.disturbance_r), d(s.disturbance_l)],
-            applied_torque: [d(s.applied_torque_r), d(s.applied_torque_l)],
-            torque_age_ticks: s.torque_age_ticks,
-            safe_state: narrow_u8(s.safe_state),
-            _pad: [0; 7],
-        })
-    }
-}
+proto_message!(
+    PlantState,
+    encode: |m| wmr::PlantState {
+        header: hdr(&m.header),
+        x: Some(m.x),
+        y: Some(m.y),
+        theta: Some(m.theta),
+        wheel_speed_r: Some(m.wheel_speed[0]),
+        wheel_speed_l: Some(m.wheel_speed[1]),
+    },
+    decode: |s| PlantState {
+        header: unhdr(s.header),
+        x: d(s.x),
+        y: d(s.y),
+        theta: d(s.theta),
+        wheel_speed: [d(s.wheel_speed_r), d(s.wheel_speed_l)],
+    },
+);
 
-impl Message for WheelTorque {
-    const SCHEMA: &'static str = "wmr.WheelTorque";
-    fn schema_data() -> Cow<'static, [u8]> {
-        wmr_schema(Self::SCHEMA)
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn encode(&self, buf: &mut Vec<u8>) {
-        encode_into(
-            &wmr::WheelTorque {
-                header: hdr(&self.header),
-                torque_r: Some(self.torque[0]),
-                torque_l: Some(self.torque[1]),
-            },
-            buf,
-        )
-    }
-    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
-        let s: wmr::WheelTorque = decode_as(Self::SCHEMA, data)?;
-        Ok(WheelTorque {
-            header: unhdr(s.header),
-            torque: [d(s.torque_r), d(s.torque_l)],
-        })
-    }
-}
+proto_message!(
+    PlantTruth,
+    encode: |m| wmr::PlantTruth {
+        header: hdr(&m.header),
+        slip_long_r: Some(m.slip_long[0]),
+        slip_long_l: Some(m.slip_long[1]),
+        slip_lat: Some(m.slip_lat),
+        disturbance_r: Some(m.disturbance[0]),
+        disturbance_l: Some(m.disturbance[1]),
+        applied_torque_r: Some(m.applied_torque[0]),
+        applied_torque_l: Some(m.applied_torque[1]),
+        torque_age_ticks: m.torque_age_ticks,
+        safe_state: m.safe_state.into(),
+    },
+    decode: |s| PlantTruth {
+        header: unhdr(s.header),
+        slip_long: [d(s.slip_long_r), d(s.slip_long_l)],
+        slip_lat: d(s.slip_lat),
+        disturbance: [d(s.disturbance_r), d(s.disturbance_l)],
+        applied_torque: [d(s.applied_torque_r), d(s.applied_torque_l)],
+        torque_age_ticks: s.torque_age_ticks,
+        safe_state: narrow_u8(s.safe_state),
+        _pad: [0; 7],
+    },
+);
 
-impl Message for InnerStatus {
-    const SCHEMA: &'static str = "wmr.InnerStatus";
-    fn schema_data() -> Cow<'static, [u8]> {
-        wmr_schema(Self::SCHEMA)
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn encode(&self, buf: &mut Vec<u8>) {
-        encode_into(
-            &wmr::InnerStatus {
-                header: hdr(&self.header),
-                v_ref_r: Some(self.v_ref[0]),
-                v_ref_l: Some(self.v_ref[1]),
-                v_ref_state_seq: self.v_ref_state_seq,
-                e_v_r: Some(self.e_v[0]),
-                e_v_l: Some(self.e_v[1]),
-                d_hat_r: Some(self.d_hat[0]),
-                d_hat_l: Some(self.d_hat[1]),
-                compute_ns: self.compute_ns,
-                ref_stale: self.ref_stale.into(),
-                restarted: self.restarted.into(),
-            },
-            buf,
-        )
-    }
-    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
-        let s: wmr::InnerStatus = decode_as(Self::SCHEMA, data)?;
-        Ok(InnerStatus {
-            header: unhdr(s.header),
-            v_ref: [d(s.v_ref_r), d(s.v_ref_l)],
-            v_ref_state_seq: s.v_ref_state_seq,
-            e_v: [d(s.e_v_r), d(s.e_v_l)],
-            d_hat: [d(s.d_hat_r), d(s.d_hat_l)],
-            compute_ns: s.compute_ns,
-            ref_stale: narrow_u8(s.ref_stale),
-            restarted: narrow_u8(s.restarted),
-            _pad: [0; 6],
-        })
-    }
-}
+proto_message!(
+    WheelTorque,
+    encode: |m| wmr::WheelTorque {
+        header: hdr(&m.header),
+        torque_r: Some(m.torque[0]),
+        torque_l: Some(m.torque[1]),
+    },
+    decode: |s| WheelTorque {
+        header: unhdr(s.header),
+        torque: [d(s.torque_r), d(s.torque_l)],
+    },
+);
 
-impl Message for VelocityRef {
-    const SCHEMA: &'static str = "wmr.VelocityRef";
-    fn schema_data() -> Cow<'static, [u8]> {
-        wmr_schema(Self::SCHEMA)
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn encode(&self, buf: &mut Vec<u8>) {
-        encode_into(
-            &wmr::VelocityRef {
-                header: hdr(&self.header),
-                v_ref_r: Some(self.v_ref[0]),
-                v_ref_l: Some(self.v_ref[1]),
-            },
-            buf,
-        )
-    }
-    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
-        let s: wmr::VelocityRef = decode_as(Self::SCHEMA, data)?;
-        Ok(VelocityRef {
-            header: unhdr(s.header),
-            v_ref: [d(s.v_ref_r), d(s.v_ref_l)],
-        })
-    }
-}
+proto_message!(
+    InnerStatus,
+    encode: |m| wmr::InnerStatus {
+        header: hdr(&m.header),
+        v_ref_r: Some(m.v_ref[0]),
+        v_ref_l: Some(m.v_ref[1]),
+        v_ref_state_seq: m.v_ref_state_seq,
+        e_v_r: Some(m.e_v[0]),
+        e_v_l: Some(m.e_v[1]),
+        d_hat_r: Some(m.d_hat[0]),
+        d_hat_l: Some(m.d_hat[1]),
+        compute_ns: m.compute_ns,
+        ref_stale: m.ref_stale.into(),
+        restarted: m.restarted.into(),
+    },
+    decode: |s| InnerStatus {
+        header: unhdr(s.header),
+        v_ref: [d(s.v_ref_r), d(s.v_ref_l)],
+        v_ref_state_seq: s.v_ref_state_seq,
+        e_v: [d(s.e_v_r), d(s.e_v_l)],
+        d_hat: [d(s.d_hat_r), d(s.d_hat_l)],
+        compute_ns: s.compute_ns,
+        ref_stale: narrow_u8(s.ref_stale),
+        restarted: narrow_u8(s.restarted),
+        _pad: [0; 6],
+    },
+);
 
-impl Message for OuterStatus {
-    const SCHEMA: &'static str = "wmr.OuterStatus";
-    fn schema_data() -> Cow<'static, [u8]> {
-        wmr_schema(Self::SCHEMA)
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn encode(&self, buf: &mut Vec<u8>) {
-        encode_into(
-            &wmr::OuterStatus {
-                header: hdr(&self.header),
-                desired_x: Some(self.desired[0]),
-                desired_y: Some(self.desired[1]),
-                target_x: Some(self.target[0]),
-                target_y: Some(self.target[1]),
-                e_p_x: Some(self.e_p[0]),
-                e_p_y: Some(self.e_p[1]),
-                d_hat_x: Some(self.d_hat[0]),
-                d_hat_y: Some(self.d_hat[1]),
-                compute_ns: self.compute_ns,
-                restarted: self.restarted.into(),
-            },
-            buf,
-        )
-    }
-    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
-        let s: wmr::OuterStatus = decode_as(Self::SCHEMA, data)?;
-        Ok(OuterStatus {
-            header: unhdr(s.header),
-            desired: [d(s.desired_x), d(s.desired_y)],
-            target: [d(s.target_x), d(s.target_y)],
-            e_p: [d(s.e_p_x), d(s.e_p_y)],
-            d_hat: [d(s.d_hat_x), d(s.d_hat_y)],
-            compute_ns: s.compute_ns,
-            restarted: narrow_u8(s.restarted),
-            _pad: [0; 7],
-        })
-    }
-}
+proto_message!(
+    VelocityRef,
+    encode: |m| wmr::VelocityRef {
+        header: hdr(&m.header),
+        v_ref_r: Some(m.v_ref[0]),
+        v_ref_l: Some(m.v_ref[1]),
+    },
+    decode: |s| VelocityRef {
+        header: unhdr(s.header),
+        v_ref: [d(s.v_ref_r), d(s.v_ref_l)],
+    },
+);
 
-impl Message for Control {
-    const SCHEMA: &'static str = "wmr.Control";
-    fn schema_data() -> Cow<'static, [u8]> {
-        wmr_schema(Self::SCHEMA)
-    }
-    fn header(&self) -> &Header {
-        &self.header
-    }
-    fn encode(&self, buf: &mut Vec<u8>) {
-        encode_into(
-            &wmr::Control {
-                header: hdr(&self.header),
-                kind: self.kind,
-                start_mono_ns: self.start_mono_ns,
-            },
-            buf,
-        )
-    }
-    fn decode(data: &[u8]) -> Result<Self, DecodeError> {
-        let s: wmr::Control = decode_as(Self::SCHEMA, data)?;
-        Ok(Control {
-            header: unhdr(s.header),
-            kind: s.kind,
-            _pad: 0,
-            start_mono_ns: s.start_mono_ns,
-        })
-    }
-}
+proto_message!(
+    OuterStatus,
+    encode: |m| wmr::OuterStatus {
+        header: hdr(&m.header),
+        desired_x: Some(m.desired[0]),
+        desired_y: Some(m.desired[1]),
+        target_x: Some(m.target[0]),
+        target_y: Some(m.target[1]),
+        e_p_x: Some(m.e_p[0]),
+        e_p_y: Some(m.e_p[1]),
+        d_hat_x: Some(m.d_hat[0]),
+        d_hat_y: Some(m.d_hat[1]),
+        compute_ns: m.compute_ns,
+        restarted: m.restarted.into(),
+    },
+    decode: |s| OuterStatus {
+        header: unhdr(s.header),
+        desired: [d(s.desired_x), d(s.desired_y)],
+        target: [d(s.target_x), d(s.target_y)],
+        e_p: [d(s.e_p_x), d(s.e_p_y)],
+        d_hat: [d(s.d_hat_x), d(s.d_hat_y)],
+        compute_ns: s.compute_ns,
+        restarted: narrow_u8(s.restarted),
+        _pad: [0; 7],
+    },
+);
+
+proto_message!(
+    Control,
+    encode: |m| wmr::Control {
+        header: hdr(&m.header),
+        kind: m.kind,
+        start_mono_ns: m.start_mono_ns,
+    },
+    decode: |s| Control {
+        header: unhdr(s.header),
+        kind: s.kind,
+        _pad: 0,
+        start_mono_ns: s.start_mono_ns,
+    },
+);
 
 #[cfg(test)]
 mod tests;

@@ -12,13 +12,15 @@ use prost::Message as _;
 use prost_types::{FileDescriptorProto, FileDescriptorSet};
 use std::collections::{HashMap, HashSet};
 
-/// Generated from `proto/wmr/messages.proto`.
+/// Generated from `proto/wmr/messages.proto` and `proto/wmr/events.proto` (the supervisor's
+/// events, recorded beside the payloads).
 #[allow(missing_docs, clippy::all)]
 pub mod wmr {
     include!(concat!(env!("OUT_DIR"), "/wmr.rs"));
 }
 
-/// Serialized FileDescriptorSet of `wmr/messages.proto` and its dependencies.
+/// Serialized FileDescriptorSet of `wmr/messages.proto`, `wmr/events.proto` and their
+/// dependencies.
 pub const DESCRIPTORS: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/descriptors.bin"));
 
 /// The MCAP schema data of message `full_name` (e.g. `"wmr.PlantState"`) of `descriptors` (a
@@ -53,8 +55,7 @@ pub fn schema_in(descriptors: &[u8], full_name: &str) -> Option<Vec<u8>> {
     Some(FileDescriptorSet { file: out }.encode_to_vec())
 }
 
-/// The MCAP schema data of a message of `wmr/messages.proto` ([`schema_in`] of
-/// [`DESCRIPTORS`]).
+/// The MCAP schema data of a message of the `wmr` package ([`schema_in`] of [`DESCRIPTORS`]).
 pub fn schema_of(full_name: &str) -> Option<Vec<u8>> {
     schema_in(DESCRIPTORS, full_name)
 }
