@@ -103,14 +103,7 @@ impl PeriodicTimer {
             let woke_ns = mono_ns();
             if woke_ns >= deadline_ns {
                 timer.clear();
-                let w = Wake {
-                    index: self.index,
-                    deadline_ns,
-                    woke_ns,
-                };
-                self.next_ns += self.period_ns;
-                self.index += 1;
-                return Some(w);
+                return Some(self.advance(woke_ns));
             }
             if fds.iter().any(|&fd| wait_readable(&[fd], Some(0))) {
                 return None;
@@ -122,10 +115,14 @@ impl PeriodicTimer {
     pub fn wait(&mut self) -> Wake {
         let deadline_ns = self.next_ns;
         sleep_until(deadline_ns);
-        let woke_ns = mono_ns();
+        self.advance(mono_ns())
+    }
+
+    /// The wake-up at `woke_ns` for the current deadline; the next deadline is one period on.
+    fn advance(&mut self, woke_ns: u64) -> Wake {
         let w = Wake {
             index: self.index,
-            deadline_ns,
+            deadline_ns: self.next_ns,
             woke_ns,
         };
         self.next_ns += self.period_ns;

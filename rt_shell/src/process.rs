@@ -66,12 +66,7 @@ pub struct Commands {
 /// The commands pending on the control topic (non-blocking; drains its events).
 pub fn poll_control(control: &Rx<Control>) -> Result<Commands, IpcError> {
     control.drain_events()?;
-    let mut c = Commands::default();
-    while let Some(m) = control.receive()? {
-        c.stop |= m.kind == control_kind::STOP;
-        c.safe |= m.kind == control_kind::SAFE;
-    }
-    Ok(c)
+    peek_control(control)
 }
 
 /// The commands pending on the control topic, read from shared memory only: no system call,

@@ -105,8 +105,12 @@ pub trait LoopTask: Sized {
     /// (`rt.cfg`). A rejected configuration is an error holding [`ConfigRejected`].
     fn build(rt: &Runtime, node: &Node, laws: &Self::Laws) -> anyhow::Result<Self>;
 
-    /// Runs the schedule from the common start `start_ns` (CLOCK_MONOTONIC) until it ends.
-    fn run(&mut self, rt: &mut Runtime, start_ns: u64) -> anyhow::Result<End>;
+    /// Runs the wall-clock schedule from the common start `start_ns` (CLOCK_MONOTONIC) until
+    /// it ends.
+    fn run_realtime(&mut self, rt: &mut Runtime, start_ns: u64) -> anyhow::Result<End>;
+
+    /// Runs the lockstep schedule (every tick paced by the plant's state) until it ends.
+    fn run_lockstep(&mut self, rt: &mut Runtime) -> anyhow::Result<End>;
 
     /// Its counters, for the end-of-run report.
     fn counters(&self) -> Counters;
@@ -221,7 +225,10 @@ fn drive<T: LoopTask>(
     let in_force = rt::apply(T::NAME, RtRequest::of(section, rt.cfg.realtime.mlockall));
     let end = match process::announce_and_wait(&mut ready, &rt.control, T::ID, &in_force)? {
         Go::Stop => End::Stopped,
-        Go::Start(start_ns) => task.run(&mut rt, start_ns)?,
+        Go::Start(start_ns) => match rt.clock {
+            ClockMode::Realtime => task.run_realtime(&mut rt, start_ns)?,
+            ClockMode::Lockstep => task.run_lockstep(&mut rt)?,
+        },
     };
     if let End::Diverged(k) = end {
         eprintln!("{}: diverged at tick {k}: the state is not finite", T::NAME);

@@ -188,6 +188,43 @@ impl Plant {
         self.cycles += 1;
         Ok(self.state.is_finite())
     }
+}
+
+impl LoopTask for Plant {
+    type Laws = ();
+    const NAME: &'static str = "plant";
+    const ID: u32 = process_id::PLANT;
+    const LOOP: Loop = Loop::Plant;
+
+    fn build(rt: &Runtime, node: &Node, _: &()) -> anyhow::Result<Self> {
+        let cfg = &rt.cfg;
+        Ok(Plant {
+            schedule: rt.schedule,
+            ticks: cfg.ticks(),
+            substeps: cfg.plant.substeps,
+            watchdog: TorqueWatchdog::from_config(cfg),
+            model: Model::from_config(cfg),
+            state: State::at_rest(cfg.start_pose()),
+            tx_state: Tx::new(node, topics::PLANT_STATE)?,
+            tx_truth: Tx::new(node, topics::PLANT_TRUTH)?,
+            rx_torque: Rx::new(node, topics::INNER_TORQUE, 64, true)?,
+            // Realtime only (catch-up): the references answering the outer ticks.
+            rx_ref: Rx::new(
+                node,
+                topics::OUTER_VELOCITY_REF,
+                64,
+                rt.clock == ClockMode::Realtime,
+            )?,
+            newest_ref: None,
+            rx_progress: Rx::new(node, topics::SUPERVISOR_PROGRESS, 8, true)?,
+            outer_tick: Waker::new(node, topics::PLANT_STATE_OUTER_TICK)?,
+            acked: 0,
+            published_ns: vec![(u64::MAX, 0); RING],
+            e2e: DurationHistogram::new(),
+            safe_ticks: 0,
+            cycles: 0,
+        })
+    }
 
     fn run_realtime(&mut self, rt: &mut Runtime, start_ns: u64) -> anyhow::Result<End> {
         let n = self.ticks;
@@ -319,50 +356,6 @@ impl Plant {
             rt.cycle(0, mono_ns().saturating_sub(woke).saturating_sub(waited));
         }
         Ok(End::Done)
-    }
-}
-
-impl LoopTask for Plant {
-    type Laws = ();
-    const NAME: &'static str = "plant";
-    const ID: u32 = process_id::PLANT;
-    const LOOP: Loop = Loop::Plant;
-
-    fn build(rt: &Runtime, node: &Node, _: &()) -> anyhow::Result<Self> {
-        let cfg = &rt.cfg;
-        Ok(Plant {
-            schedule: rt.schedule,
-            ticks: cfg.ticks(),
-            substeps: cfg.plant.substeps,
-            watchdog: TorqueWatchdog::from_config(cfg),
-            model: Model::from_config(cfg),
-            state: State::at_rest(cfg.start_pose()),
-            tx_state: Tx::new(node, topics::PLANT_STATE)?,
-            tx_truth: Tx::new(node, topics::PLANT_TRUTH)?,
-            rx_torque: Rx::new(node, topics::INNER_TORQUE, 64, true)?,
-            // Realtime only (catch-up): the references answering the outer ticks.
-            rx_ref: Rx::new(
-                node,
-                topics::OUTER_VELOCITY_REF,
-                64,
-                rt.clock == ClockMode::Realtime,
-            )?,
-            newest_ref: None,
-            rx_progress: Rx::new(node, topics::SUPERVISOR_PROGRESS, 8, true)?,
-            outer_tick: Waker::new(node, topics::PLANT_STATE_OUTER_TICK)?,
-            acked: 0,
-            published_ns: vec![(u64::MAX, 0); RING],
-            e2e: DurationHistogram::new(),
-            safe_ticks: 0,
-            cycles: 0,
-        })
-    }
-
-    fn run(&mut self, rt: &mut Runtime, start_ns: u64) -> anyhow::Result<End> {
-        match rt.clock {
-            ClockMode::Realtime => self.run_realtime(rt, start_ns),
-            ClockMode::Lockstep => self.run_lockstep(rt),
-        }
     }
 
     fn counters(&self) -> Counters {

@@ -131,6 +131,42 @@ impl Position {
         }
         Ok(())
     }
+}
+
+impl LoopTask for Position {
+    type Laws = [LawEntry];
+    const NAME: &'static str = "outer_loop";
+    const ID: u32 = process_id::OUTER;
+    const LOOP: Loop = Loop::Outer;
+
+    fn build(rt: &Runtime, node: &Node, laws: &Self::Laws) -> anyhow::Result<Self> {
+        // A law the registry does not hold, or a bad `[controller.<law>]`, is a configuration
+        // error (exit code 2), as in the supervisor's own loader.
+        let law = outer_loop::law::build_from(laws, &rt.cfg).map_err(ConfigRejected::new)?;
+        Ok(Position {
+            task: PositionTask::new(
+                OuterGate::from_config(&rt.cfg, rt.clock),
+                Trajectory::of(&rt.cfg),
+                law,
+            ),
+            // Woken on outer ticks only (lockstep: every one; realtime: while the plant catches
+            // up); the states of the ticks between wait in the queue.
+            rx_state: Rx::with_wake_event(
+                node,
+                topics::PLANT_STATE,
+                64,
+                topics::PLANT_STATE_OUTER_TICK,
+            )?,
+            // Realtime: is the velocity loop answering? (anti-windup, see `run_realtime`)
+            rx_torque: Rx::new(node, topics::INNER_TORQUE, 64, false)?,
+            tx_ref: Tx::new(node, topics::OUTER_VELOCITY_REF)?,
+            tx_status: Tx::new(node, topics::OUTER_STATUS)?,
+            pending: Inbox::new(Coalesce::of(rt.clock), 64),
+            newest_torque: None,
+            cycles: 0,
+            catch_up_steps: 0,
+        })
+    }
 
     fn run_realtime(&mut self, rt: &mut Runtime, start_ns: u64) -> anyhow::Result<End> {
         // Half a plant tick after the plant's deadlines, so the state of the outer tick has
@@ -182,49 +218,6 @@ impl Position {
                 return Ok(End::Stopped);
             }
             wait_readable(&fds, Some(100_000_000));
-        }
-    }
-}
-
-impl LoopTask for Position {
-    type Laws = [LawEntry];
-    const NAME: &'static str = "outer_loop";
-    const ID: u32 = process_id::OUTER;
-    const LOOP: Loop = Loop::Outer;
-
-    fn build(rt: &Runtime, node: &Node, laws: &Self::Laws) -> anyhow::Result<Self> {
-        // A law the registry does not hold, or a bad `[controller.<law>]`, is a configuration
-        // error (exit code 2), as in the supervisor's own loader.
-        let law = outer_loop::law::build_from(laws, &rt.cfg).map_err(ConfigRejected::new)?;
-        Ok(Position {
-            task: PositionTask::new(
-                OuterGate::from_config(&rt.cfg, rt.clock),
-                Trajectory::of(&rt.cfg),
-                law,
-            ),
-            // Woken on outer ticks only (lockstep: every one; realtime: while the plant catches
-            // up); the states of the ticks between wait in the queue.
-            rx_state: Rx::with_wake_event(
-                node,
-                topics::PLANT_STATE,
-                64,
-                topics::PLANT_STATE_OUTER_TICK,
-            )?,
-            // Realtime: is the velocity loop answering? (anti-windup, see `run_realtime`)
-            rx_torque: Rx::new(node, topics::INNER_TORQUE, 64, false)?,
-            tx_ref: Tx::new(node, topics::OUTER_VELOCITY_REF)?,
-            tx_status: Tx::new(node, topics::OUTER_STATUS)?,
-            pending: Inbox::new(Coalesce::of(rt.clock), 64),
-            newest_torque: None,
-            cycles: 0,
-            catch_up_steps: 0,
-        })
-    }
-
-    fn run(&mut self, rt: &mut Runtime, start_ns: u64) -> anyhow::Result<End> {
-        match rt.clock {
-            ClockMode::Realtime => self.run_realtime(rt, start_ns),
-            ClockMode::Lockstep => self.run_lockstep(rt),
         }
     }
 

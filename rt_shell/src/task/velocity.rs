@@ -151,8 +151,13 @@ impl LoopTask for Velocity {
         })
     }
 
-    /// Woken by its listeners only: no timer.
-    fn run(&mut self, rt: &mut Runtime, _start_ns: u64) -> anyhow::Result<End> {
+    /// Woken by its listeners only: no timer, so the same loop as in lockstep.
+    fn run_realtime(&mut self, rt: &mut Runtime, _start_ns: u64) -> anyhow::Result<End> {
+        self.run_lockstep(rt)
+    }
+
+    /// Woken by its listeners only: each state (and reference) it is sent.
+    fn run_lockstep(&mut self, rt: &mut Runtime) -> anyhow::Result<End> {
         // Wait on the three listeners with one ppoll and drain only those that were notified
         // (one system call each): a WaitSet adds an epoll_wait and an fcntl per wake-up.
         let fds = [
