@@ -1,6 +1,8 @@
 //! Helpers shared by the workspace-level integration tests (in `tests/tests/`).
 
 pub mod outside_laws;
+pub mod record_support;
+pub mod sim_support;
 
 /// Helpers of the MCAP tests (`tests/tests/mcap.rs`): the release binary, a Python venv with
 /// the official `mcap` reader, and a scratch directory under `target/`.

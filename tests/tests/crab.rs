@@ -5,8 +5,9 @@ use anyhow::{ensure, Result};
 use msgs::config::Config;
 use sim::metrics::Metrics;
 use sim::trace::TraceRow;
-use sim::{simulate, Simulator};
+use sim::Simulator;
 use stack_tests::config;
+use stack_tests::sim_support::{metrics, metrics_of, simulate};
 use stack_tests::stack_support::{
     json, one_stack_at_a_time, resim_identical, scratch, sim_and_lockstep, supervisor,
 };
@@ -31,7 +32,7 @@ fn crab_is_the_default_outer_mode_and_slip_the_default_law() {
 
 /// `supervisor sim`'s trace of the default configuration with these keys set.
 fn trace(sets: &[(&str, &str)]) -> Result<Vec<TraceRow>> {
-    simulate(&config(sets)).map_err(|e| anyhow::anyhow!("{e}"))
+    simulate(&config(sets))
 }
 
 /// The largest distance between two runs' M over the ticks with `t < until` s, m.
@@ -111,14 +112,12 @@ fn crab_without_slip_on_the_heart_is_lookahead_but_for_the_reversal() -> Result<
 /// (numerically) zero on the oval.
 #[test]
 fn crab_converges_without_slip() -> Result<()> {
-    let cfg = config(&[
+    let m = metrics_of(&[
         ("plant.slip_scale", "0"),
         ("plant.disturbance_scale", "0"),
         ("plant.uncertainty", "0"),
         ("controller.outer_mode", "crab"),
-    ]);
-    let rows = simulate(&cfg).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let m = Metrics::of(&rows, &cfg);
+    ])?;
     ensure!(
         m.error.steady_max_m < 1e-5,
         "steady max {} m",
@@ -133,11 +132,7 @@ fn crab_converges_without_slip() -> Result<()> {
 fn crab_beats_lookahead_under_slip() -> Result<()> {
     let la = config(&[("controller.outer_mode", "lookahead")]);
     let cr = config(&[("controller.outer_mode", "crab")]);
-    let m = |c: &Config| -> Result<Metrics> {
-        let rows = simulate(c).map_err(|e| anyhow::anyhow!("{e}"))?;
-        Ok(Metrics::of(&rows, c))
-    };
-    let (a, b) = (m(&la)?, m(&cr)?);
+    let (a, b) = (metrics(&la)?, metrics(&cr)?);
     ensure!(
         b.error.steady_mean_m < 0.15 * a.error.steady_mean_m,
         "crab {} m vs lookahead {} m",
@@ -153,12 +148,7 @@ fn crab_beats_lookahead_under_slip() -> Result<()> {
 /// lag leaves τ·α̇·l ≈ 6 mm.
 #[test]
 fn crab_meets_the_unlimited_targets_on_both_scenarios() -> Result<()> {
-    let m = |sets: &[(&str, &str)]| -> Result<Metrics> {
-        let c = config(sets);
-        let rows = simulate(&c).map_err(|e| anyhow::anyhow!("{e}"))?;
-        Ok(Metrics::of(&rows, &c))
-    };
-    let oval = m(&[("controller.outer_mode", "crab")])?;
+    let oval = metrics_of(&[("controller.outer_mode", "crab")])?;
     let e = &oval.error;
     ensure!(
         e.steady_mean_m <= 0.005 && e.steady_max_m <= 0.010 && oval.settling_s.is_some(),
@@ -167,7 +157,7 @@ fn crab_meets_the_unlimited_targets_on_both_scenarios() -> Result<()> {
         e.steady_max_m,
         oval.settling_s
     );
-    let heart = m(&[
+    let heart = metrics_of(&[
         ("controller.outer_mode", "crab"),
         ("scenario.name", "heart"),
     ])?;
@@ -178,7 +168,7 @@ fn crab_meets_the_unlimited_targets_on_both_scenarios() -> Result<()> {
         e.tracking_mean_m,
         e.tracking_max_m
     );
-    let lagging = m(&[
+    let lagging = metrics_of(&[
         ("controller.outer_mode", "crab"),
         ("controller.crab.lead_filter_s", "0"),
     ])?;
@@ -190,23 +180,27 @@ fn crab_meets_the_unlimited_targets_on_both_scenarios() -> Result<()> {
     Ok(())
 }
 
+/// `crab` under a motor's 20 N·m torque limit, with the keys `sets` set after those two.
+fn crab_at_twenty_newton_metres(sets: &[(&str, &str)]) -> Config {
+    config(
+        &[
+            &[
+                ("controller.outer_mode", "crab"),
+                ("robot.torque_limit_nm", "20"),
+            ],
+            sets,
+        ]
+        .concat(),
+    )
+}
+
 /// The oval under all of SPEC §2 with a 20 N·m torque limit: `crab` meets issue 8's limited
 /// targets (steady mean ≤ 8 mm, max ≤ 30 mm) because it reverses its drive direction where the
 /// crab angle passes ±90° (`flip_angle_rad`). Without reversing (`flip_angle_rad = π`) the same
 /// run misses the max target (measured 78 mm): the kink at ±90° asks for more than 20 N·m.
 #[test]
 fn crab_holds_the_oval_at_twenty_newton_metres_by_reversing() -> Result<()> {
-    let run = |sets: &[(&str, &str)]| -> Result<Metrics> {
-        let mut all = vec![
-            ("controller.outer_mode", "crab"),
-            ("robot.torque_limit_nm", "20"),
-        ];
-        all.extend_from_slice(sets);
-        let c = config(&all);
-        let rows = simulate(&c).map_err(|e| anyhow::anyhow!("{e}"))?;
-        Ok(Metrics::of(&rows, &c))
-    };
-    let m = run(&[])?;
+    let m = metrics(&crab_at_twenty_newton_metres(&[]))?;
     ensure!(
         m.error.steady_mean_m <= 0.008 && m.error.steady_max_m <= 0.030,
         "steady {} / {} m",
@@ -215,7 +209,10 @@ fn crab_holds_the_oval_at_twenty_newton_metres_by_reversing() -> Result<()> {
     );
     ensure!(m.settling_s.is_some(), "never settles within the band");
     let pi = std::f64::consts::PI.to_string();
-    let fixed = run(&[("controller.crab.flip_angle_rad", pi.as_str())])?;
+    let fixed = metrics(&crab_at_twenty_newton_metres(&[(
+        "controller.crab.flip_angle_rad",
+        pi.as_str(),
+    )]))?;
     ensure!(
         fixed.error.steady_max_m > 0.030,
         "without reversing the target is met too: {} m",
@@ -232,20 +229,14 @@ fn crab_holds_the_oval_at_twenty_newton_metres_by_reversing() -> Result<()> {
 /// budgets the whole limit for B v + C η̇ (`hold_share` = 1) loses the cusp at 60 s (65.7 s).
 #[test]
 fn crab_finishes_the_heart_at_twenty_newton_metres() -> Result<()> {
-    let base = [
-        ("controller.outer_mode", "crab"),
-        ("robot.torque_limit_nm", "20"),
+    let heart = [
         ("scenario.name", "heart"),
         // `crab` alone: the cusp planner (on by default) is `tests/cusp.rs`'s.
         ("controller.cusp.enabled", "false"),
     ];
-    let with = |sets: &[(&str, &str)]| {
-        let mut all = base.to_vec();
-        all.extend_from_slice(sets);
-        config(&all)
-    };
+    let with = |sets: &[(&str, &str)]| crab_at_twenty_newton_metres(&[&heart[..], sets].concat());
     let c = with(&[]);
-    let rows = simulate(&c).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let rows = simulate(&c)?;
     ensure!(rows.len() == 80_000, "{} rows", rows.len());
     let mut all = 0.0_f64;
     for cusp in [20.0, 40.0, 60.0, 80.0] {

@@ -5,7 +5,8 @@
 //! a log `replay info` could not read); the MCAP writer kept ~700 bytes of chunk and message
 //! indexes per 100 ms chunk (630 MB over 25 hours).
 
-use runlog::record::{McapLog, RecordOptions, TimeBase, FLUSH_PERIOD, QUEUE_CAPACITY};
+use runlog::record::{McapLog, FLUSH_PERIOD};
+use stack_tests::record_support::sim_time_options;
 use stack_tests::stack_support::{self, Background};
 use std::time::Duration;
 use wire::BusMessage;
@@ -58,14 +59,7 @@ fn a_25_hour_run_holds_bounded_memory_and_ctrl_c_leaves_a_readable_log() {
 fn the_chunk_indexes_of_25_hours_fit_the_memory_budget() {
     let dir = stack_support::scratch("memory-chunks");
     let path = dir.join("chunks.mcap");
-    let opts = RecordOptions {
-        time_base: TimeBase::Sim,
-        lossless: true,
-        source: "test".into(),
-        extra: Default::default(),
-        queue_capacity: QUEUE_CAPACITY,
-        live: None,
-    };
+    let opts = sim_time_options();
     let mut log = McapLog::create(&path, &msgs::config::Config::default(), &opts).unwrap();
     let chunks = (25.0 * 3600.0 / FLUSH_PERIOD.as_secs_f64()) as u64;
     let mut state = wire::messages::PlantState::default();

@@ -4,10 +4,10 @@
 use anyhow::{ensure, Context, Result};
 use msgs::config::{Config, ControllerKind, ScenarioKind};
 use sim::metrics::Metrics;
-use sim::simulate;
 use sim::ConfigSource;
 use stack_tests::config;
 use stack_tests::mcap_support::{supervisor_bin, target_dir};
+use stack_tests::sim_support::simulate;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -16,7 +16,7 @@ fn repo() -> PathBuf {
 }
 
 fn metrics(cfg: &Config) -> Result<Metrics> {
-    let rows = simulate(cfg).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let rows = simulate(cfg)?;
     Ok(Metrics::compute(&rows, cfg.rates.plant_dt(), &cfg.metrics))
 }
 
@@ -58,7 +58,7 @@ fn every_paper_case_stays_bounded_under_full_conditions() -> Result<()> {
                 ("controller.kind", k),
                 ("controller.outer_mode", "lookahead"),
             ]);
-            let rows = simulate(&cfg).map_err(|e| anyhow::anyhow!("{sc}/{k}: {e}"))?;
+            let rows = sim::simulate(&cfg).map_err(|e| anyhow::anyhow!("{sc}/{k}: {e}"))?;
             ensure!(rows.len() as u64 == cfg.ticks(), "{sc}/{k}: short run");
             ensure!(
                 rows.iter()
@@ -86,8 +86,7 @@ fn every_paper_case_stays_bounded_under_full_conditions() -> Result<()> {
 #[test]
 fn simulation_is_deterministic() -> Result<()> {
     let cfg = config(&[("scenario.name", "heart"), ("controller.kind", "smc")]);
-    let a = simulate(&cfg).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let b = simulate(&cfg).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (a, b) = (simulate(&cfg)?, simulate(&cfg)?);
     ensure!(a.len() == b.len(), "lengths differ");
     for (i, (x, y)) in a.iter().zip(&b).enumerate() {
         let same = x

@@ -11,7 +11,8 @@ use anyhow::{ensure, Result};
 use iceoryx2::prelude::ZeroCopySend;
 use prost::Message as _;
 use rt_shell::ipc::{Namespace, Rx, Tx};
-use runlog::record::{McapLog, RecordOptions, TimeBase, QUEUE_CAPACITY};
+use runlog::record::McapLog;
+use stack_tests::record_support::sim_time_options;
 use std::borrow::Cow;
 use std::path::PathBuf;
 use wire::messages::{FieldSetter, Finite, FloatFields, Header};
@@ -201,14 +202,7 @@ fn a_topic_declared_in_one_file_is_carried_recorded_and_replayed() -> Result<()>
     // Recorded by the recorder's core, beside the registry's topics, on the sim time base.
     let dir = scratch("log");
     let path = dir.join("odometry.mcap");
-    let opts = RecordOptions {
-        time_base: TimeBase::Sim,
-        lossless: true,
-        source: "test".into(),
-        extra: Default::default(),
-        queue_capacity: QUEUE_CAPACITY,
-        live: None,
-    };
+    let opts = sim_time_options();
     let cfg = msgs::Config::default();
     let mut log = McapLog::create_with_topics(&path, &cfg, &opts, &[&ODOMETRY])?;
     let spec = log
