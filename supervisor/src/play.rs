@@ -30,8 +30,8 @@ use foxglove::websocket::{
 use rt_shell::ipc::{Namespace, Tx};
 use runlog::live::{ChannelSpec, LiveServer, Playback};
 use runlog::record::mono_now_ns;
-use runlog::replay::read::{self, Flow, Item, ScanOutcome};
-use runlog::replay::ReplayError;
+use runlog::replay::read::{Flow, Item, ScanOutcome};
+use runlog::replay::{scan_decoding, ReplayError};
 use std::collections::HashMap;
 use std::io::IsTerminal;
 use std::net::SocketAddr;
@@ -308,9 +308,7 @@ fn load_window(input: &Path, o: &PlayOptions) -> Result<Window, ReplayError> {
         specs: Vec::new(),
         outcome: ScanOutcome::default(),
     };
-    let mut err = None;
-    let mut index = 0u64;
-    w.outcome = read::scan(input, "load", |item| {
+    w.outcome = scan_decoding(input, "load", |item| {
         match item {
             Item::Channel(c) if live && keep(&c.topic) => w.specs.push(ChannelSpec {
                 id: c.id,
@@ -325,18 +323,13 @@ fn load_window(input: &Path, o: &PlayOptions) -> Result<Window, ReplayError> {
                 header,
                 data,
             } => {
-                index += 1;
                 if !keep(&channel.topic) {
-                    return Flow::Continue;
+                    return Ok(Flow::Continue);
                 }
                 let bus = if topics::find(&channel.topic).is_some() {
-                    match wire::decode_bus(&channel.schema_name, data) {
-                        Ok(m) => Some(m),
-                        Err(e) => {
-                            err = Some((channel.topic.clone(), e.to_string()));
-                            return Flow::Stop;
-                        }
-                    }
+                    let m = wire::decode_bus(&channel.schema_name, data)
+                        .map_err(|e| (channel.topic.clone(), e.to_string()))?;
+                    Some(m)
                 } else {
                     None
                 };
@@ -355,16 +348,8 @@ fn load_window(input: &Path, o: &PlayOptions) -> Result<Window, ReplayError> {
             }
             _ => {}
         }
-        Flow::Continue
+        Ok(Flow::Continue)
     })?;
-    if let Some((topic, detail)) = err {
-        return Err(ReplayError::Decode {
-            path: input.to_path_buf(),
-            topic,
-            index,
-            detail,
-        });
-    }
     let first = w.entries.iter().map(|e| e.log_ns).min().unwrap_or(0);
     let rel = |t: u64| t.saturating_sub(first) as f64 * 1e-9;
     w.entries.retain(|e| {

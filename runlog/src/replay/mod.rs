@@ -118,35 +118,59 @@ impl Loaded {
     }
 }
 
-/// Reads and decodes a whole log; `keep(topic)` selects the bus topics kept in memory.
-pub fn load(path: &Path, what: &str, keep: impl Fn(&str) -> bool) -> Result<Loaded, ReplayError> {
-    let mut l = Loaded::default();
+/// A message that does not decode: its topic and why (the error a [`scan_decoding`] visitor
+/// returns).
+pub type Undecodable = (String, String);
+
+/// [`read::scan`] for the readers that decode messages: counts the messages and stops at the
+/// first one `visit` cannot decode, which is then [`ReplayError::Decode`] with its index in the
+/// file (from 1). A file that cannot be read is the scan's own error.
+pub fn scan_decoding(
+    path: &Path,
+    what: &str,
+    mut visit: impl FnMut(Item<'_>) -> Result<Flow, Undecodable>,
+) -> Result<ScanOutcome, ReplayError> {
     let mut err = None;
     let mut index = 0u64;
     let outcome = read::scan(path, what, |item| {
+        if matches!(item, Item::Message { .. }) {
+            index += 1;
+        }
+        visit(item).unwrap_or_else(|e| {
+            err = Some(e);
+            Flow::Stop
+        })
+    })?;
+    match err {
+        Some((topic, detail)) => Err(ReplayError::Decode {
+            path: path.to_path_buf(),
+            topic,
+            index,
+            detail,
+        }),
+        None => Ok(outcome),
+    }
+}
+
+/// Reads and decodes a whole log; `keep(topic)` selects the bus topics kept in memory.
+pub fn load(path: &Path, what: &str, keep: impl Fn(&str) -> bool) -> Result<Loaded, ReplayError> {
+    let mut l = Loaded::default();
+    l.outcome = scan_decoding(path, what, |item| {
         match item {
             Item::Message {
                 channel,
                 header,
                 data,
             } => {
-                index += 1;
+                let undecodable = |e: String| (channel.topic.clone(), e);
                 if channel.topic == proto::EVENTS_TOPIC {
-                    match wmr::SupervisorEvent::decode(data) {
-                        Ok(e) => l.events.push((header.log_time, e)),
-                        Err(e) => {
-                            err = Some((channel.topic.clone(), e.to_string()));
-                            return Flow::Stop;
-                        }
-                    }
+                    let e = wmr::SupervisorEvent::decode(data)
+                        .map_err(|e| undecodable(e.to_string()))?;
+                    l.events.push((header.log_time, e));
                 } else if keep(&channel.topic) && wire::topics::find(&channel.topic).is_some() {
-                    match wire::decode_bus(&channel.schema_name, data) {
-                        Ok(m) => l.bus.push((header.log_time, m)),
-                        Err(e) => {
-                            err = Some((channel.topic.clone(), e.to_string()));
-                            return Flow::Stop;
-                        }
-                    }
+                    let m = wire::decode_bus(&channel.schema_name, data)
+                        .map_err(|e| undecodable(e.to_string()))?;
+                    l.bus.push((header.log_time, m));
                 }
             }
             Item::Attachment { name, data, .. } if name == CONFIG_ATTACHMENT => {
@@ -160,17 +184,8 @@ pub fn load(path: &Path, what: &str, keep: impl Fn(&str) -> bool) -> Result<Load
             }
             _ => {}
         }
-        Flow::Continue
+        Ok(Flow::Continue)
     })?;
-    if let Some((topic, detail)) = err {
-        return Err(ReplayError::Decode {
-            path: path.to_path_buf(),
-            topic,
-            index,
-            detail,
-        });
-    }
-    l.outcome = outcome;
     Ok(l)
 }
 
@@ -182,18 +197,15 @@ pub fn read_topic<T: wire::Message>(
     topic: &wire::Topic<T>,
 ) -> Result<(Vec<(u64, T)>, ScanOutcome), ReplayError> {
     let mut out = Vec::new();
-    let mut err = None;
-    let mut index = 0u64;
-    let outcome = read::scan(path, "read", |item| {
+    let outcome = scan_decoding(path, "read", |item| {
         if let Item::Message {
             channel,
             header,
             data,
         } = item
         {
-            index += 1;
             if channel.topic != topic.name {
-                return Flow::Continue;
+                return Ok(Flow::Continue);
             }
             let decoded = if channel.schema_name == T::SCHEMA {
                 T::decode(data).map_err(|e| e.to_string())
@@ -204,23 +216,10 @@ pub fn read_topic<T: wire::Message>(
                     T::SCHEMA
                 ))
             };
-            match decoded {
-                Ok(m) => out.push((header.log_time, m)),
-                Err(e) => {
-                    err = Some(e);
-                    return Flow::Stop;
-                }
-            }
+            let m = decoded.map_err(|e| (channel.topic.clone(), e))?;
+            out.push((header.log_time, m));
         }
-        Flow::Continue
+        Ok(Flow::Continue)
     })?;
-    match err {
-        Some(detail) => Err(ReplayError::Decode {
-            path: path.to_path_buf(),
-            topic: topic.name.into(),
-            index,
-            detail,
-        }),
-        None => Ok((out, outcome)),
-    }
+    Ok((out, outcome))
 }
