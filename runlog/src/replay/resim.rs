@@ -34,7 +34,7 @@ use outer_loop::{Measured, Trajectory};
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
 use std::path::Path;
-use wire::messages::{InnerStatus, OuterStatus, PlantState, VelocityRef, WheelTorque};
+use wire::messages::{Header, InnerStatus, OuterStatus, PlantState, VelocityRef, WheelTorque};
 use wire::topics;
 use wire::BusMessage;
 
@@ -92,25 +92,18 @@ pub struct ResimReport {
     pub first: Option<Divergence>,
 }
 
-struct Cmp<'a> {
-    report: &'a mut ResimReport,
-    divergent: bool,
-}
-
-impl Cmp<'_> {
-    fn field(
-        &mut self,
-        topic: &'static str,
-        h: &wire::messages::Header,
-        field: &'static str,
-        recorded: f64,
-        recomputed: f64,
-    ) {
-        self.report.fields_compared += 1;
-        if recorded.to_bits() != recomputed.to_bits() {
-            self.divergent = true;
+impl ResimReport {
+    /// Compares the recorded output message `h` of `topic` with its recomputation, field by
+    /// field in order: `(field, recorded, recomputed)`.
+    fn compare(&mut self, topic: &'static str, h: &Header, fields: &[(&'static str, f64, f64)]) {
+        let mut divergent = false;
+        for &(field, recorded, recomputed) in fields {
+            self.fields_compared += 1;
+            if recorded.to_bits() == recomputed.to_bits() {
+                continue;
+            }
+            divergent = true;
             *self
-                .report
                 .divergent_fields
                 .entry(format!("{topic}.{field}"))
                 .or_default() += 1;
@@ -122,20 +115,17 @@ impl Cmp<'_> {
                 recorded,
                 recomputed,
             };
-            let better = match &self.report.first {
+            let better = match &self.first {
                 None => true,
                 Some(f) => d.state_seq < f.state_seq,
             };
             if better {
-                self.report.first = Some(d);
+                self.first = Some(d);
             }
         }
-    }
-    fn done(&mut self) {
-        if self.divergent {
-            self.report.divergent_messages += 1;
+        if divergent {
+            self.divergent_messages += 1;
         }
-        self.divergent = false;
     }
 }
 
@@ -195,6 +185,94 @@ impl Recorded {
                 path.display()
             ))
         })
+    }
+}
+
+/// A loop's status message: whether the loop warm-restarted its law before the step.
+trait LoopStatus: wire::Message {
+    fn restarted(&self) -> bool;
+}
+
+impl LoopStatus for OuterStatus {
+    fn restarted(&self) -> bool {
+        self.restarted != 0
+    }
+}
+
+impl LoopStatus for InnerStatus {
+    fn restarted(&self) -> bool {
+        self.restarted != 0
+    }
+}
+
+/// What a recorded step of either loop takes alike.
+struct Inputs {
+    /// The header it answered by (its output's, else its status's).
+    h: Header,
+    /// The *plant/state* it answered.
+    s: PlantState,
+    /// The loop warm-restarted its law before this step (realtime scheduling gap).
+    restarted: bool,
+    /// Its Δt, exactly as the loop computed it.
+    dt: f64,
+}
+
+/// One loop's recorded steps, taken in `seq` order.
+struct Steps<'a> {
+    path: &'a Path,
+    rec: &'a Recorded,
+    schedule: &'a Schedule,
+    /// The loop's output topic (named when a step's state is missing).
+    topic: &'static str,
+    /// The loop's period, plant ticks.
+    every: u64,
+    tracker: StepTracker,
+}
+
+impl<'a> Steps<'a> {
+    fn new(
+        path: &'a Path,
+        rec: &'a Recorded,
+        schedule: &'a Schedule,
+        topic: &'static str,
+        every: u64,
+    ) -> Self {
+        Steps {
+            path,
+            rec,
+            schedule,
+            topic,
+            every,
+            tracker: StepTracker::new(),
+        }
+    }
+
+    /// The inputs of step `seq` (its restart counted in `report`); `None` for a step with
+    /// neither output nor status.
+    fn inputs<O: wire::Message, S: LoopStatus>(
+        &mut self,
+        seq: u64,
+        step: &Step<O, S>,
+        report: &mut ResimReport,
+    ) -> Result<Option<Inputs>, ReplayError> {
+        let h = match (&step.out, &step.status) {
+            (Some(o), _) => *o.header(),
+            (None, Some(s)) => *s.header(),
+            (None, None) => return Ok(None),
+        };
+        let s = self.rec.state(self.path, self.topic, seq, h.state_seq)?;
+        let restarted = step.status.as_ref().is_some_and(LoopStatus::restarted);
+        report.restarts += restarted as u64;
+        let dt = self
+            .schedule
+            .step_dt(self.tracker.arrival(h.state_seq), restarted, self.every);
+        self.tracker.stepped(h.state_seq);
+        Ok(Some(Inputs {
+            h,
+            s,
+            restarted,
+            dt,
+        }))
     }
 }
 
@@ -268,24 +346,21 @@ fn resim_outer(
         Trajectory::of(cfg),
         law,
     );
-    let mut tracker = StepTracker::new();
+    let mut steps = Steps::new(
+        path,
+        rec,
+        schedule,
+        topics::OUTER_VELOCITY_REF.name,
+        schedule.outer_every(),
+    );
     let mut v_refs: BTreeMap<u64, [f64; 2]> = BTreeMap::new();
     for (seq, step) in &rec.outer {
-        let h = match (&step.out, &step.status) {
-            (Some(o), _) => o.header,
-            (None, Some(s)) => s.header,
-            (None, None) => continue,
+        let Some(Inputs {
+            s, restarted, dt, ..
+        }) = steps.inputs(*seq, step, report)?
+        else {
+            continue;
         };
-        let s = rec.state(path, topics::OUTER_VELOCITY_REF.name, *seq, h.state_seq)?;
-        let restarted = step.status.is_some_and(|st| st.restarted != 0);
-        // The loop warm-restarted its law before this step (realtime scheduling gap).
-        report.restarts += restarted as u64;
-        let dt = schedule.step_dt(
-            tracker.arrival(h.state_seq),
-            restarted,
-            schedule.outer_every(),
-        );
-        tracker.stepped(h.state_seq);
         let m = Measured {
             pose: [s.x, s.y, s.theta],
             wheel_speed: s.wheel_speed,
@@ -300,28 +375,32 @@ fn resim_outer(
             &m,
         );
         report.outer_steps += 1;
-        let mut c = Cmp {
-            report,
-            divergent: false,
-        };
         if let Some(r) = &step.out {
             v_refs.insert(r.header.state_seq, r.v_ref);
-            let t = topics::OUTER_VELOCITY_REF.name;
-            c.field(t, &r.header, "v_ref_r", r.v_ref[0], o.v_d[0]);
-            c.field(t, &r.header, "v_ref_l", r.v_ref[1], o.v_d[1]);
-            c.done();
+            report.compare(
+                topics::OUTER_VELOCITY_REF.name,
+                &r.header,
+                &[
+                    ("v_ref_r", r.v_ref[0], o.v_d[0]),
+                    ("v_ref_l", r.v_ref[1], o.v_d[1]),
+                ],
+            );
         }
         if let Some(r) = &step.status {
-            let t = topics::OUTER_STATUS.name;
-            c.field(t, &r.header, "desired_x", r.desired[0], o.desired[0]);
-            c.field(t, &r.header, "desired_y", r.desired[1], o.desired[1]);
-            c.field(t, &r.header, "target_x", r.target[0], o.target[0]);
-            c.field(t, &r.header, "target_y", r.target[1], o.target[1]);
-            c.field(t, &r.header, "e_p_x", r.e_p[0], o.e_p[0]);
-            c.field(t, &r.header, "e_p_y", r.e_p[1], o.e_p[1]);
-            c.field(t, &r.header, "d_hat_x", r.d_hat[0], o.d_hat[0]);
-            c.field(t, &r.header, "d_hat_y", r.d_hat[1], o.d_hat[1]);
-            c.done();
+            report.compare(
+                topics::OUTER_STATUS.name,
+                &r.header,
+                &[
+                    ("desired_x", r.desired[0], o.desired[0]),
+                    ("desired_y", r.desired[1], o.desired[1]),
+                    ("target_x", r.target[0], o.target[0]),
+                    ("target_y", r.target[1], o.target[1]),
+                    ("e_p_x", r.e_p[0], o.e_p[0]),
+                    ("e_p_y", r.e_p[1], o.e_p[1]),
+                    ("d_hat_x", r.d_hat[0], o.d_hat[0]),
+                    ("d_hat_y", r.d_hat[1], o.d_hat[1]),
+                ],
+            );
         }
     }
     Ok(v_refs)
@@ -344,22 +423,23 @@ fn resim_inner(
         InnerGate::from_config(cfg, ClockMode::Lockstep),
         VelocityController::with_law(law),
     );
-    let mut tracker = StepTracker::new();
+    let mut steps = Steps::new(
+        path,
+        rec,
+        schedule,
+        topics::INNER_TORQUE.name,
+        schedule.inner_every(),
+    );
     for (seq, step) in &rec.inner {
-        let h = match (&step.out, &step.status) {
-            (Some(o), _) => o.header,
-            (None, Some(s)) => s.header,
-            (None, None) => continue,
-        };
-        let s = rec.state(path, topics::INNER_TORQUE.name, *seq, h.state_seq)?;
-        let restarted = step.status.is_some_and(|st| st.restarted != 0);
-        report.restarts += restarted as u64;
-        let dt = schedule.step_dt(
-            tracker.arrival(h.state_seq),
+        let Some(Inputs {
+            h,
+            s,
             restarted,
-            schedule.inner_every(),
-        );
-        tracker.stepped(h.state_seq);
+            dt,
+        }) = steps.inputs(*seq, step, report)?
+        else {
+            continue;
+        };
         let v_ref = match &step.status {
             Some(st) => st.v_ref,
             None => v_refs
@@ -377,18 +457,17 @@ fn resim_inner(
         };
         let o = task.apply(&step_taken, s.wheel_speed);
         report.inner_steps += 1;
-        let mut c = Cmp {
-            report,
-            divergent: false,
-        };
         if let Some(r) = &step.out {
-            let t = topics::INNER_TORQUE.name;
-            c.field(t, &r.header, "torque_r", r.torque[0], o.tau[0]);
-            c.field(t, &r.header, "torque_l", r.torque[1], o.tau[1]);
-            c.done();
+            report.compare(
+                topics::INNER_TORQUE.name,
+                &r.header,
+                &[
+                    ("torque_r", r.torque[0], o.tau[0]),
+                    ("torque_l", r.torque[1], o.tau[1]),
+                ],
+            );
         }
         if let Some(r) = &step.status {
-            let t = topics::INNER_STATUS.name;
             // The reference the loop says it used: the recorded `outer/velocity_ref` answering
             // `v_ref_state_seq`, or exactly 0 on a stale step.
             let expected = if r.ref_stale != 0 {
@@ -396,15 +475,17 @@ fn resim_inner(
             } else {
                 v_refs.get(&r.v_ref_state_seq).copied()
             };
+            let mut fields = Vec::with_capacity(6);
             if let Some(v) = expected {
-                c.field(t, &r.header, "v_ref_r", r.v_ref[0], v[0]);
-                c.field(t, &r.header, "v_ref_l", r.v_ref[1], v[1]);
+                fields.extend([("v_ref_r", r.v_ref[0], v[0]), ("v_ref_l", r.v_ref[1], v[1])]);
             }
-            c.field(t, &r.header, "e_v_r", r.e_v[0], o.e_v[0]);
-            c.field(t, &r.header, "e_v_l", r.e_v[1], o.e_v[1]);
-            c.field(t, &r.header, "d_hat_r", r.d_hat[0], o.d_hat[0]);
-            c.field(t, &r.header, "d_hat_l", r.d_hat[1], o.d_hat[1]);
-            c.done();
+            fields.extend([
+                ("e_v_r", r.e_v[0], o.e_v[0]),
+                ("e_v_l", r.e_v[1], o.e_v[1]),
+                ("d_hat_r", r.d_hat[0], o.d_hat[0]),
+                ("d_hat_l", r.d_hat[1], o.d_hat[1]),
+            ]);
+            report.compare(topics::INNER_STATUS.name, &r.header, &fields);
         }
     }
     Ok(())
