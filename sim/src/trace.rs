@@ -38,6 +38,32 @@ pub struct TraceRow {
 }
 
 impl TraceRow {
+    /// The row of a *plant/state* `s` at `t` (a run of the processes, live or from its log):
+    /// `tau` the torque applied over `[t, t + dt)`, `desired` D(t), `v_d` the reference in
+    /// force.
+    pub fn of_state(
+        t: f64,
+        s: &wire::messages::PlantState,
+        tau: [f64; 2],
+        desired: [f64; 2],
+        v_d: [f64; 2],
+    ) -> TraceRow {
+        TraceRow {
+            t,
+            x: s.x,
+            y: s.y,
+            theta: s.theta,
+            w_r: s.wheel_speed[0],
+            w_l: s.wheel_speed[1],
+            tau_r: tau[0],
+            tau_l: tau[1],
+            x_d: desired[0],
+            y_d: desired[1],
+            vd_r: v_d[0],
+            vd_l: v_d[1],
+        }
+    }
+
     /// The fields in header order.
     pub fn fields(&self) -> [f64; 12] {
         [

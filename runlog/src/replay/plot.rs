@@ -61,22 +61,13 @@ pub fn plot_data(bus: &[(u64, BusMessage)]) -> PlotData {
         .map(|s| {
             let k = s.header.seq;
             let t = tau.get(&k).copied().unwrap_or([f64::NAN; 2]);
-            let dd = held(&desired, k);
-            let vd = held(&v_ref, k);
-            TraceRow {
-                t: s.header.sim_time_s,
-                x: s.x,
-                y: s.y,
-                theta: s.theta,
-                w_r: s.wheel_speed[0],
-                w_l: s.wheel_speed[1],
-                tau_r: t[0],
-                tau_l: t[1],
-                x_d: dd[0],
-                y_d: dd[1],
-                vd_r: vd[0],
-                vd_l: vd[1],
-            }
+            TraceRow::of_state(
+                s.header.sim_time_s,
+                s,
+                t,
+                held(&desired, k),
+                held(&v_ref, k),
+            )
         })
         .filter(|r| r.x_d.is_finite())
         .collect();

@@ -198,20 +198,7 @@ impl Collector {
         let vd = inner_vref.unwrap_or(self.v_d);
         let tk = self.schedule.time_of(k);
         let d = self.trajectory.sample(tk).p;
-        let r = TraceRow {
-            t: tk,
-            x: s.x,
-            y: s.y,
-            theta: s.theta,
-            w_r: s.wheel_speed[0],
-            w_l: s.wheel_speed[1],
-            tau_r: t.applied_torque[0],
-            tau_l: t.applied_torque[1],
-            x_d: d[0],
-            y_d: d[1],
-            vd_r: vd[0],
-            vd_l: vd[1],
-        };
+        let r = TraceRow::of_state(tk, s, t.applied_torque, d, vd);
         self.metrics.push(&r);
         if let Some(f) = self.trace.as_mut() {
             f.row(&r);
