@@ -192,16 +192,24 @@ mod tests {
             .into_bytes()
     }
 
-    #[test]
-    fn a_legacy_offer_is_forwarded_as_the_sdks_and_answered_in_its_own_name() {
-        let r = rewrite_request(&request(
-            "sec-websocket-protocol: foxglove.websocket.v1\r\n",
-        ));
-        assert!(r.legacy);
+    /// The request with `protocol_line` as rewritten, which must offer the legacy protocol;
+    /// its head must then offer `offer` instead.
+    fn rewritten_legacy(protocol_line: &str, offer: &str) -> String {
+        let r = rewrite_request(&request(protocol_line));
+        assert!(r.legacy, "{protocol_line:?}");
         let text = String::from_utf8(r.head).unwrap();
         assert!(
-            text.contains("Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n"),
+            text.contains(&format!("Sec-WebSocket-Protocol: {offer}\r\n")),
             "{text}"
+        );
+        text
+    }
+
+    #[test]
+    fn a_legacy_offer_is_forwarded_as_the_sdks_and_answered_in_its_own_name() {
+        let text = rewritten_legacy(
+            "sec-websocket-protocol: foxglove.websocket.v1\r\n",
+            "foxglove.sdk.v1",
         );
         assert!(!text.contains(LEGACY_SUBPROTOCOL), "{text}");
         assert!(text.contains(KEY) && text.ends_with("\r\n\r\n"), "{text}");
@@ -231,14 +239,9 @@ mod tests {
 
     #[test]
     fn a_list_keeps_its_other_offers() {
-        let r = rewrite_request(&request(
+        rewritten_legacy(
             "Sec-WebSocket-Protocol: a.b, foxglove.websocket.v1\r\n",
-        ));
-        assert!(r.legacy);
-        let text = String::from_utf8(r.head).unwrap();
-        assert!(
-            text.contains("Sec-WebSocket-Protocol: a.b, foxglove.sdk.v1\r\n"),
-            "{text}"
+            "a.b, foxglove.sdk.v1",
         );
     }
 }
