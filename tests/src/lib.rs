@@ -1,5 +1,6 @@
 //! Helpers shared by the workspace-level integration tests (in `tests/tests/`).
 
+pub mod bus_support;
 pub mod outside_laws;
 pub mod record_support;
 pub mod sim_support;
@@ -191,6 +192,26 @@ pub mod stack_support {
             log,
             lock,
         }
+    }
+
+    /// One stall of a [`stalled_run`]: `after_ms` after the previous one (or the stack's
+    /// start), the processes named stopped (SIGSTOP) for `ms`, then continued.
+    pub type Stall<'a> = (u64, &'a [&'a str], u64);
+
+    /// [`recorded_run`] with `stalls` applied one after another, to its successful end
+    /// ([`Background::finish_ok`]): its `--json` summary, its log, and the lock, which the
+    /// caller holds while it judges the log.
+    pub fn stalled_run(
+        tag: &str,
+        seconds: &str,
+        stalls: &[Stall],
+    ) -> (serde_json::Value, PathBuf, OneStack) {
+        let RecordedRun { run, log, lock } = recorded_run(tag, seconds);
+        for &(after_ms, processes, ms) in stalls {
+            std::thread::sleep(std::time::Duration::from_millis(after_ms));
+            run.stall(processes, ms);
+        }
+        (run.finish_ok(), log, lock)
     }
 
     /// `supervisor ARGS…` to its end, which must succeed (`what` names it if it does not).

@@ -4,9 +4,10 @@
 //! machine, which these tests run but whose timing verdicts they do not assert).
 
 use runlog::replay;
+use stack_tests::bus_support::{plant_truths, wheel_speeds};
 use stack_tests::stack_support::{
-    describe, json, one_stack_at_a_time, recorded_run, resim_identical, scratch, supervisor,
-    Background, RecordedRun,
+    describe, json, one_stack_at_a_time, resim_identical, scratch, stalled_run, supervisor,
+    Background,
 };
 use std::path::Path;
 use std::time::Duration;
@@ -45,26 +46,15 @@ fn gap_events(log: &Path) -> Vec<String> {
 /// - both stalls left `gap` events, counted in the summary.
 #[test]
 fn safety_rules_act_as_specified_on_a_real_run() {
-    let RecordedRun {
-        run,
-        log,
-        lock: _lock,
-    } = recorded_run("faults-safety", "5");
-    std::thread::sleep(Duration::from_millis(1500));
-    run.stall(&["inner_loop"], 100);
-    std::thread::sleep(Duration::from_millis(1000));
-    run.stall(&["outer_loop"], 200);
-    let j = run.finish_ok();
+    let stalls = [
+        (1500, &["inner_loop"][..], 100),
+        (1000, &["outer_loop"][..], 200),
+    ];
+    let (j, log, _lock) = stalled_run("faults-safety", "5", &stalls);
     let msgs = bus(&log);
     let timeout = 2; // the default torque timeout at 1 kHz, ticks
     let brake = plant::watchdog::Brake::from_config(&msgs::config::Config::default());
-    let wheels: std::collections::HashMap<u64, [f64; 2]> = msgs
-        .iter()
-        .filter_map(|m| match m {
-            BusMessage::PlantState(s) => Some((s.header.state_seq, s.wheel_speed)),
-            _ => None,
-        })
-        .collect();
+    let wheels = wheel_speeds(&msgs);
     let mut safe_ticks = 0;
     let mut last_safe = None;
     for m in &msgs {
@@ -151,22 +141,9 @@ fn safety_rules_act_as_specified_on_a_real_run() {
 /// time (a wall-clock-paced one would see 60–80 ticks between steps).
 #[test]
 fn a_stalled_plant_catches_up_with_the_loops_closed() {
-    let RecordedRun {
-        run,
-        log,
-        lock: _lock,
-    } = recorded_run("faults-plant", "4");
-    std::thread::sleep(Duration::from_millis(1500));
-    run.stall(&["plant"], 100);
-    let j = run.finish_ok();
+    let (j, log, _lock) = stalled_run("faults-plant", "4", &[(1500, &["plant"], 100)]);
     let msgs = bus(&log);
-    let truths: Vec<_> = msgs
-        .iter()
-        .filter_map(|m| match m {
-            BusMessage::PlantTruth(t) => Some(*t),
-            _ => None,
-        })
-        .collect();
+    let truths = plant_truths(&msgs);
     // The stall: the longest pause between two truths.
     let (stall, pause) = truths
         .windows(2)
@@ -216,17 +193,8 @@ fn a_stalled_plant_catches_up_with_the_loops_closed() {
 /// finishes, every loop has a gap event, and the log re-simulates bit for bit.
 #[test]
 fn stalls_of_all_three_leave_a_trace_and_resim_bit_for_bit() {
-    let RecordedRun {
-        run,
-        log,
-        lock: _lock,
-    } = recorded_run("faults-all", "4");
     let all = ["plant", "inner_loop", "outer_loop"];
-    for _ in 0..3 {
-        std::thread::sleep(Duration::from_millis(500));
-        run.stall(&all, 100);
-    }
-    let j = run.finish_ok();
+    let (j, log, _lock) = stalled_run("faults-all", "4", &[(500, &all[..], 100); 3]);
     assert!(j["failure"].is_null());
     let gaps = gap_events(&log);
     for p in all {

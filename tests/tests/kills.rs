@@ -5,8 +5,9 @@
 
 use rt_shell::clock::mono_ns;
 use runlog::replay;
+use stack_tests::bus_support::{plant_truths, wheel_speeds};
 use stack_tests::stack_support::{
-    json, one_stack_at_a_time, recorded_run, scratch, Background, RecordedRun,
+    json, one_stack_at_a_time, recorded_run, scratch, Background, OneStack, RecordedRun,
 };
 use std::path::Path;
 use std::time::Duration;
@@ -23,6 +24,8 @@ struct Ended {
     events: Vec<(String, String)>,
     /// When the fault was injected, CLOCK_MONOTONIC ns.
     at_ns: u64,
+    /// [`one_stack_at_a_time`]'s lock, held until the test has judged the run.
+    _one: OneStack,
 }
 
 fn signal(pid: i32, sig: libc::c_int) {
@@ -30,8 +33,10 @@ fn signal(pid: i32, sig: libc::c_int) {
     unsafe { libc::kill(pid, sig) };
 }
 
-/// A 6 s recorded run, `fault(pid of process, supervisor pid)` applied to it 2 s after START.
+/// One stack at a time, a 6 s recorded run, `fault(pid of process, supervisor pid)` applied
+/// to it 2 s after START.
 fn run_with(tag: &str, process: &str, fault: impl FnOnce(i32)) -> Ended {
+    let one = one_stack_at_a_time();
     let log = scratch(tag).join("run.mcap");
     let run = Background::ready("6", Some(&log));
     std::thread::sleep(Duration::from_millis(2000));
@@ -55,6 +60,7 @@ fn run_with(tag: &str, process: &str, fault: impl FnOnce(i32)) -> Ended {
         bus,
         events,
         at_ns,
+        _one: one,
     }
 }
 
@@ -80,24 +86,17 @@ fn read(log: &Path, killed: bool) -> Records {
     (l.bus, events)
 }
 
+/// The bus messages of the run, without their log times.
+fn messages(e: &Ended) -> impl Iterator<Item = &BusMessage> {
+    e.bus.iter().map(|(_, m)| m)
+}
+
 fn truths(e: &Ended) -> Vec<wire::messages::PlantTruth> {
-    e.bus
-        .iter()
-        .filter_map(|(_, m)| match m {
-            BusMessage::PlantTruth(t) => Some(*t),
-            _ => None,
-        })
-        .collect()
+    plant_truths(messages(e))
 }
 
 fn wheels(e: &Ended) -> std::collections::HashMap<u64, [f64; 2]> {
-    e.bus
-        .iter()
-        .filter_map(|(_, m)| match m {
-            BusMessage::PlantState(s) => Some((s.header.state_seq, s.wheel_speed)),
-            _ => None,
-        })
-        .collect()
+    wheel_speeds(messages(e))
 }
 
 /// The summary's safety counters are the records they count: safe-state ticks are the
@@ -186,7 +185,6 @@ fn safe_sent_for(e: &Ended, process: &str) -> u64 {
 /// A SIGKILL of the control loop `process`: named within 20 ms, SAFE sent for it, and the
 /// plant brakes from the next tick on.
 fn sigkill_of_a_loop_latches_the_safe_state(tag: &str, process: &str) {
-    let _one = one_stack_at_a_time();
     let e = run_with(tag, process, |p| signal(p, libc::SIGKILL));
     named_within(&e, process, 20.0);
     let safe_ns = safe_sent_for(&e, process);
@@ -206,7 +204,6 @@ fn sigkill_of_the_position_loop_latches_the_safe_state() {
 
 #[test]
 fn sigkill_of_the_plant_is_named_and_stops_the_run() {
-    let _one = one_stack_at_a_time();
     let e = run_with("kill-plant", "plant", |p| signal(p, libc::SIGKILL));
     named_within(&e, "plant", 20.0);
     // Nothing from the plant after its death.
@@ -261,13 +258,19 @@ fn stall(pid: i32) {
     signal(pid, libc::SIGCONT);
 }
 
+/// The control-stack process `process` stopped beyond the bound ([`stall`]): the run fails
+/// naming it within the heartbeat bound (500 ms) and 100 ms.
+fn stopped_beyond_the_bound(tag: &str, process: &str) -> Ended {
+    let e = run_with(tag, process, stall);
+    named_within(&e, process, 500.0 + 100.0);
+    e
+}
+
 /// The velocity loop stopped beyond the bound: the plant's torque timeout puts it in its safe
 /// state two ticks after the last torque, braking, and the heartbeat names the loop.
 #[test]
 fn sigstop_of_the_velocity_loop_beyond_the_bound() {
-    let _one = one_stack_at_a_time();
-    let e = run_with("stop-inner", "inner_loop", stall);
-    named_within(&e, "inner_loop", 500.0 + 100.0);
+    let e = stopped_beyond_the_bound("stop-inner", "inner_loop");
     let timeout_ns = 2 * 1_000_000 + 1_000_000;
     assert!(brakes_from(&e, e.at_ns + timeout_ns) >= 300);
     counters_match_the_log(&e);
@@ -278,9 +281,7 @@ fn sigstop_of_the_velocity_loop_beyond_the_bound() {
 /// a flag), and brings the wheels towards rest; the heartbeat names the loop.
 #[test]
 fn sigstop_of_the_position_loop_beyond_the_bound() {
-    let _one = one_stack_at_a_time();
-    let e = run_with("stop-outer", "outer_loop", stall);
-    named_within(&e, "outer_loop", 500.0 + 100.0);
+    let e = stopped_beyond_the_bound("stop-outer", "outer_loop");
     let cfg = msgs::config::Config::default();
     let stale = cfg.stale_ref_ticks();
     let refs: std::collections::HashMap<u64, [f64; 2]> = e
@@ -334,9 +335,7 @@ fn sigstop_of_the_position_loop_beyond_the_bound() {
 /// to answer, publish nothing new meanwhile.
 #[test]
 fn sigstop_of_the_plant_beyond_the_bound() {
-    let _one = one_stack_at_a_time();
-    let e = run_with("stop-plant", "plant", stall);
-    named_within(&e, "plant", 500.0 + 100.0);
+    let e = stopped_beyond_the_bound("stop-plant", "plant");
     counters_match_the_log(&e);
 }
 
@@ -345,7 +344,6 @@ fn sigstop_of_the_plant_beyond_the_bound() {
 /// run finishes.
 #[test]
 fn sigstop_of_the_supervisor_beyond_the_bound() {
-    let _one = one_stack_at_a_time();
     let e = run_with("stop-supervisor", "supervisor", stall);
     assert_eq!(e.code, Some(0), "{}", e.stderr);
     let own_gap_ms = e

@@ -4,8 +4,8 @@
 
 use runlog::replay;
 use stack_tests::stack_support::{
-    describe, first_difference, json, kill, one_stack_at_a_time, recorded_run, scratch,
-    shm_with_prefix, supervisor, supervisor_ok, Background, RecordedRun,
+    describe, first_difference, json, kill, one_stack_at_a_time, scratch, shm_with_prefix,
+    stalled_run, supervisor, supervisor_ok, Background,
 };
 use std::time::Duration;
 use wire::BusMessage;
@@ -267,14 +267,7 @@ fn a_silent_outer_loop_is_named_and_the_inner_loop_holds_zero() {
 /// included.
 #[test]
 fn a_paused_inner_loop_recovers_and_resim_reproduces_the_restarts() {
-    let RecordedRun {
-        run,
-        log,
-        lock: _lock,
-    } = recorded_run("paused_inner", "3");
-    std::thread::sleep(Duration::from_millis(1000));
-    run.stall(&["inner_loop"], 150);
-    let j = run.finish_ok();
+    let (j, log, _lock) = stalled_run("paused_inner", "3", &[(1000, &["inner_loop"], 150)]);
     assert!(
         j["safety"]["safe_state_ticks"].as_u64().unwrap_or(0) > 0,
         "the plant never entered its safe state during the pause: {}",
