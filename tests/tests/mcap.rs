@@ -5,8 +5,9 @@ use anyhow::{ensure, Context, Result};
 use runlog::record::FLUSH_PERIOD;
 use runlog::replay::read::{scan, Flow, Item};
 use stack_tests::mcap_support::{python_venv, scratch, supervisor_bin};
+use stack_tests::stack_support::shm_with_prefix;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use wire::BusMessage;
@@ -31,6 +32,15 @@ fn record_sim(out: &Path, extra: &[&str]) -> Result<()> {
     Ok(())
 }
 
+/// A fresh scratch directory `<tag>` holding `sim.mcap`, a `supervisor sim --duration
+/// SECONDS` log: the directory and the log.
+fn sim_log(tag: &str, seconds: &str) -> Result<(PathBuf, PathBuf)> {
+    let dir = scratch(tag);
+    let log = dir.join("sim.mcap");
+    record_sim(&log, &["--duration", seconds])?;
+    Ok((dir, log))
+}
+
 fn topic_counts(info_json: &serde_json::Value) -> BTreeMap<String, u64> {
     info_json["topics"]
         .as_array()
@@ -43,6 +53,43 @@ fn topic_counts(info_json: &serde_json::Value) -> BTreeMap<String, u64> {
             )
         })
         .collect()
+}
+
+/// `supervisor replay recover SRC DST` (its output, to be judged by the caller).
+fn recover(src: &Path, dst: &Path) -> Output {
+    supervisor(&[
+        "replay",
+        "recover",
+        src.to_str().unwrap(),
+        dst.to_str().unwrap(),
+    ])
+}
+
+/// `supervisor replay VERB LOG FLAG DIR` (`export --csv`, `plot --out`), which must succeed.
+fn replay_into(verb: &str, log: &Path, flag: &str, dir: &Path) -> Result<()> {
+    let o = supervisor(&[
+        "replay",
+        verb,
+        log.to_str().unwrap(),
+        flag,
+        dir.to_str().unwrap(),
+    ]);
+    ensure!(o.status.success(), "{verb}: {}", text(&o.stderr));
+    Ok(())
+}
+
+/// Every *plant/state* of a log, in file order (`what` names the scan in its errors).
+fn plant_states(log: &Path, what: &str) -> Result<Vec<wire::messages::PlantState>> {
+    let mut states = Vec::new();
+    scan(log, what, |item| {
+        if let Item::Message { channel, data, .. } = item {
+            if let Ok(BusMessage::PlantState(s)) = wire::decode_bus(&channel.schema_name, data) {
+                states.push(s);
+            }
+        }
+        Flow::Continue
+    })?;
+    Ok(states)
 }
 
 const PY_READ: &str = r#"
@@ -72,19 +119,17 @@ print(json.dumps(counts))
 
 #[test]
 fn python_mcap_reads_every_message_of_a_sim_log() -> Result<()> {
-    let dir = scratch("python");
-    let log = dir.join("sim.mcap");
-    record_sim(&log, &["--duration", "3"])?;
+    let (dir, log) = sim_log("python", "3")?;
     let py = python_venv().map_err(anyhow::Error::msg)?;
     let script = dir.join("read.py");
     std::fs::write(&script, PY_READ)?;
-    let o = Command::new(&py).arg(&script).arg(&log).output()?;
-    ensure!(
-        o.status.success(),
-        "python read-back failed:\n{}",
-        text(&o.stderr)
-    );
-    let py_counts: BTreeMap<String, u64> = serde_json::from_slice(&o.stdout)?;
+    // The official reader's message count of each topic of `log` (`what` names the read).
+    let py_read = |log: &Path, what: &str| -> Result<BTreeMap<String, u64>> {
+        let o = Command::new(&py).arg(&script).arg(log).output()?;
+        ensure!(o.status.success(), "{what} failed:\n{}", text(&o.stderr));
+        Ok(serde_json::from_slice(&o.stdout)?)
+    };
+    let py_counts = py_read(&log, "python read-back")?;
     let info = supervisor(&["replay", "info", "--json", log.to_str().unwrap()]);
     ensure!(info.status.success(), "info: {}", text(&info.stderr));
     let rust: serde_json::Value = serde_json::from_slice(&info.stdout)?;
@@ -112,20 +157,9 @@ fn python_mcap_reads_every_message_of_a_sim_log() -> Result<()> {
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 7 / 10])?;
     let fixed = dir.join("fixed.mcap");
-    let o = supervisor(&[
-        "replay",
-        "recover",
-        cut.to_str().unwrap(),
-        fixed.to_str().unwrap(),
-    ]);
+    let o = recover(&cut, &fixed);
     ensure!(o.status.success(), "recover: {}", text(&o.stderr));
-    let o = Command::new(&py).arg(&script).arg(&fixed).output()?;
-    ensure!(
-        o.status.success(),
-        "python read of the recovered file failed:\n{}",
-        text(&o.stderr)
-    );
-    let fixed_counts: BTreeMap<String, u64> = serde_json::from_slice(&o.stdout)?;
+    let fixed_counts = py_read(&fixed, "python read of the recovered file")?;
     let n = fixed_counts.get("plant/state").copied().unwrap_or(0);
     assert!(n > 0 && n < 3000, "recovered plant/state count {n}");
     assert!(
@@ -198,9 +232,7 @@ fn assert_clear_failure(o: &Output, what: &str, expect: &[&str]) {
 
 #[test]
 fn damaged_files_give_a_clear_error() -> Result<()> {
-    let dir = scratch("damaged");
-    let log = dir.join("sim.mcap");
-    record_sim(&log, &["--duration", "6"])?;
+    let (dir, log) = sim_log("damaged", "6")?;
     let bytes = std::fs::read(&log)?;
     let truncated = dir.join("truncated.mcap");
     std::fs::write(&truncated, &bytes[..bytes.len() * 6 / 10])?;
@@ -247,12 +279,7 @@ fn damaged_files_give_a_clear_error() -> Result<()> {
         .unwrap_or_else(|| panic!("no log-time span in: {err}"));
     assert!(span > 1.0 && span < 5.9, "{span} s: {err}");
     let fixed = dir.join("fixed.mcap");
-    let o = supervisor(&[
-        "replay",
-        "recover",
-        truncated.to_str().unwrap(),
-        fixed.to_str().unwrap(),
-    ]);
+    let o = recover(&truncated, &fixed);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let o = supervisor(&["replay", "info", fixed.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o.stderr));
@@ -275,12 +302,7 @@ fn recover_killed(log: &Path) -> Result<(serde_json::Value, std::path::PathBuf)>
     let info: serde_json::Value = serde_json::from_slice(&o.stdout).context("info --json")?;
     assert_eq!(info["complete"], false);
     let fixed = log.with_file_name("recovered.mcap");
-    let o = supervisor(&[
-        "replay",
-        "recover",
-        log.to_str().unwrap(),
-        fixed.to_str().unwrap(),
-    ]);
+    let o = recover(log, &fixed);
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(text(&o.stdout).contains("recovered"), "{}", text(&o.stdout));
     let o = supervisor(&["replay", "info", "--json", fixed.to_str().unwrap()]);
@@ -323,17 +345,12 @@ fn sigkill_mid_recording_loses_at_most_two_flush_periods() -> Result<()> {
     // Sim time runs at wall-clock pace from the file's creation; every plant/state older than
     // two flush periods before the kill must be there, contiguous from seq 0.
     let kill_sim_s = (kill_ns - created_ns) as f64 * 1e-9;
-    let mut seqs = Vec::new();
-    let mut last_t = 0.0f64;
-    scan(&fixed, "check", |item| {
-        if let Item::Message { channel, data, .. } = item {
-            if let Ok(BusMessage::PlantState(s)) = wire::decode_bus(&channel.schema_name, data) {
-                seqs.push(s.header.seq);
-                last_t = last_t.max(s.header.sim_time_s);
-            }
-        }
-        Flow::Continue
-    })?;
+    let states = plant_states(&fixed, "check")?;
+    let seqs: Vec<u64> = states.iter().map(|s| s.header.seq).collect();
+    let last_t = states
+        .iter()
+        .map(|s| s.header.sim_time_s)
+        .fold(0.0f64, f64::max);
     assert!(
         seqs.iter().enumerate().all(|(i, s)| *s == i as u64),
         "gap in plant/state"
@@ -355,18 +372,8 @@ fn sigkill_mid_recording_loses_at_most_two_flush_periods() -> Result<()> {
 fn play_republishes_the_recorded_messages_onto_iceoryx2() -> Result<()> {
     use rt_shell::ipc::Rx;
     use wire::messages::PlantState;
-    let dir = scratch("play");
-    let log = dir.join("sim.mcap");
-    record_sim(&log, &["--duration", "2"])?;
-    let mut recorded = Vec::new();
-    scan(&log, "read", |item| {
-        if let Item::Message { channel, data, .. } = item {
-            if let Ok(BusMessage::PlantState(s)) = wire::decode_bus(&channel.schema_name, data) {
-                recorded.push(s);
-            }
-        }
-        Flow::Continue
-    })?;
+    let (_, log) = sim_log("play", "2")?;
+    let recorded = plant_states(&log, "read")?;
     let name = format!("mcaptest{}", std::process::id());
     let ns = supervisor::play::namespace(&name);
     std::fs::create_dir_all(&ns.root)?;
@@ -413,10 +420,7 @@ fn play_republishes_the_recorded_messages_onto_iceoryx2() -> Result<()> {
         out
     };
     supervisor::play::cleanup(&ns);
-    let left: Vec<_> = std::fs::read_dir("/dev/shm")?
-        .flatten()
-        .filter(|e| e.file_name().to_string_lossy().starts_with(&ns.prefix))
-        .collect();
+    let left = shm_with_prefix(&ns.prefix);
     assert!(left.is_empty(), "iceoryx2 files left: {left:?}");
     assert!(played.contains("played 4000 messages"), "{played}");
     assert_eq!(received.len(), recorded.len(), "every plant/state arrives");
@@ -475,18 +479,9 @@ fn sigkill_of_supervisor_run_loses_at_most_two_flush_periods() -> Result<()> {
 
 #[test]
 fn export_and_plot_a_sim_log() -> Result<()> {
-    let dir = scratch("export");
-    let log = dir.join("sim.mcap");
-    record_sim(&log, &["--duration", "2"])?;
+    let (dir, log) = sim_log("export", "2")?;
     let csv = dir.join("csv");
-    let o = supervisor(&[
-        "replay",
-        "export",
-        log.to_str().unwrap(),
-        "--csv",
-        csv.to_str().unwrap(),
-    ]);
-    ensure!(o.status.success(), "export: {}", text(&o.stderr));
+    replay_into("export", &log, "--csv", &csv)?;
     let state = std::fs::read_to_string(csv.join("plant__state.csv"))?;
     let mut lines = state.lines();
     assert_eq!(
@@ -505,14 +500,7 @@ fn export_and_plot_a_sim_log() -> Result<()> {
         .unwrap_or("")
         .ends_with("torque_r,torque_l"));
     let plots = dir.join("plots");
-    let o = supervisor(&[
-        "replay",
-        "plot",
-        log.to_str().unwrap(),
-        "--out",
-        plots.to_str().unwrap(),
-    ]);
-    ensure!(o.status.success(), "plot: {}", text(&o.stderr));
+    replay_into("plot", &log, "--out", &plots)?;
     for f in ["trajectory.png", "error.png", "torque.png", "observers.png"] {
         let len = std::fs::metadata(plots.join(f))?.len();
         assert!(len > 10_000, "{f}: {len} bytes");
@@ -583,20 +571,11 @@ fn a_million_message_log_holds_exactly_every_message() -> Result<()> {
 /// removes none of its files; the first plays on, and cleans up after itself at the end.
 #[test]
 fn a_second_player_on_the_same_namespace_refuses_and_removes_nothing() -> Result<()> {
-    let dir = scratch("play-twice");
-    let log = dir.join("sim.mcap");
-    record_sim(&log, &["--duration", "2"])?;
+    let (_, log) = sim_log("play-twice", "2")?;
     let name = format!("twice{}", std::process::id());
     let ns = supervisor::play::namespace(&name);
     let files = || -> Vec<String> {
-        let mut v: Vec<String> = std::fs::read_dir("/dev/shm")
-            .map(|d| {
-                d.flatten()
-                    .map(|e| e.file_name().to_string_lossy().into_owned())
-                    .filter(|n| n.starts_with(&ns.prefix))
-                    .collect()
-            })
-            .unwrap_or_default();
+        let mut v = shm_with_prefix(&ns.prefix);
         v.sort();
         v
     };
