@@ -88,22 +88,15 @@ pub fn run(a: &FaultsArgs) -> Result<(), Failure> {
     if a.emulate {
         return emulate(a, &cfg, &cases);
     }
-    let out_dir = a
-        .out
-        .clone()
-        .unwrap_or_else(|| super::default_out_dir("faults"));
-    let exe = super::current_exe()?;
     let opts = CampaignOptions {
-        supervisor: exe,
-        config_args: a.config.pass_through(),
+        children: super::campaign_children("faults", &a.config, a.out.as_deref())?,
         cfg,
         cases,
-        out_dir: out_dir.clone(),
     };
     eprintln!(
         "supervisor faults: {} cases of {duration} s each, logs in {}",
         opts.cases.len(),
-        out_dir.display()
+        opts.children.out_dir.display()
     );
     let campaign = opts
         .run(|i, n, r| {

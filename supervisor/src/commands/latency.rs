@@ -60,25 +60,18 @@ pub fn run(a: &LatencyArgs) -> Result<(), Failure> {
             "--duration {duration_s}: must be positive"
         )));
     }
-    let out_dir = a
-        .out
-        .clone()
-        .unwrap_or_else(|| super::default_out_dir("latency"));
-    let exe = super::current_exe()?;
     let opts = LatencyOptions {
-        supervisor: exe,
-        config_args: a.config.pass_through(),
+        children: super::campaign_children("latency", &a.config, a.out.as_deref())?,
         cfg,
         duration_s,
         loads,
         interval_us: a.interval_us,
-        out_dir: out_dir.clone(),
     };
     eprintln!(
         "supervisor latency: {} load(s) × (cyclictest + stack) of {duration_s} s each{}; output in {}",
         opts.loads.len(),
         if a.max_rate { ", then the rate search" } else { "" },
-        out_dir.display()
+        opts.children.out_dir.display()
     );
     let mut report = opts
         .run(|r| {

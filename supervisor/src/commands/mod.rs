@@ -45,15 +45,28 @@ pub enum Failure {
 }
 
 /// `runs/<KIND>-<UTC date-time>`: where a campaign (`faults`, `latency`) writes by default.
-pub fn default_out_dir(kind: &str) -> std::path::PathBuf {
+fn default_out_dir(kind: &str) -> std::path::PathBuf {
     let p = runlog::record::default_out_path();
     let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
     std::path::PathBuf::from("runs").join(format!("{kind}-{}", stem.unwrap_or_default()))
 }
 
-/// This binary, which a campaign runs as its `supervisor run`s.
-pub fn current_exe() -> Result<std::path::PathBuf, Failure> {
-    std::env::current_exe().map_err(|e| Failure::Run(format!("current_exe: {e}")))
+/// The children of a campaign (`faults`, `latency`): this binary, as `supervisor run`s with the
+/// configuration options of `config`, writing to `out` (default: [`default_out_dir`] of
+/// `kind`).
+pub fn campaign_children(
+    kind: &str,
+    config: &crate::ConfigArgs,
+    out: Option<&std::path::Path>,
+) -> Result<supervisor::campaign::Children, Failure> {
+    let out_dir = out.map_or_else(|| default_out_dir(kind), |o| o.to_path_buf());
+    let supervisor =
+        std::env::current_exe().map_err(|e| Failure::Run(format!("current_exe: {e}")))?;
+    Ok(supervisor::campaign::Children {
+        supervisor,
+        config_args: config.pass_through(),
+        out_dir,
+    })
 }
 
 /// Prints `value` as one line of JSON (`--json`), or else `table()` for the terminal.

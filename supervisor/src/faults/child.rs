@@ -3,6 +3,7 @@
 
 use super::CampaignError;
 use rt_shell::clock::mono_ns;
+use std::ffi::OsString;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -64,7 +65,7 @@ pub(super) struct RunChild {
 }
 
 impl RunChild {
-    pub(super) fn spawn(exe: &Path, args: &[String]) -> Result<RunChild, CampaignError> {
+    pub(super) fn spawn(exe: &Path, args: &[OsString]) -> Result<RunChild, CampaignError> {
         let mut child = Command::new(exe)
             .args(args)
             .env("WMR_VERBOSE", "1")

@@ -160,16 +160,17 @@ impl CampaignOptions {
             children_gone_ms: gone_at.map(|g| (g - start) as f64 / 1e6),
             ..SupervisorKillFacts::default()
         };
-        let recovered = self.out_dir.join(format!("{}.recovered.mcap", case.name));
+        let recovered = self.children.file(&format!("{}.recovered.mcap", case.name));
         match replay::recover::recover(log, &recovered) {
             Ok(r) => k.recovered_messages = Some(r.messages),
             Err(e) => k.recover_error = Some(e.to_string()),
         }
         // The next run must start without manual clean-up.
-        let next_log = self.out_dir.join(format!("{}.next.mcap", case.name));
+        let next_log = self.children.file(&format!("{}.next.mcap", case.name));
+        let c = &self.children;
         let next = RunChild::spawn(
-            &self.supervisor,
-            &self.run_args(&next_log, 1.0, &["--clock", "lockstep"]),
+            &c.supervisor,
+            &c.run_args(&next_log, 1.0, &["--clock", "lockstep"]),
         )?;
         let (code, _, lines) = next.finish();
         k.next_run_exit = code;

@@ -35,6 +35,7 @@ mod table;
 
 pub use child::rss_bytes;
 
+use crate::campaign::Children;
 use child::{become_subreaper, RunChild};
 use inject::Injected;
 use judge::{
@@ -50,17 +51,13 @@ use std::path::{Path, PathBuf};
 /// How to run the campaign.
 #[derive(Debug, Clone)]
 pub struct CampaignOptions {
-    /// The `supervisor` executable to run each case with.
-    pub supervisor: PathBuf,
-    /// Configuration arguments passed to every `supervisor run` (`--config`, `--set`, …; not
-    /// `--duration`, which comes from `cfg`).
-    pub config_args: Vec<String>,
+    /// Each case's `supervisor run`, and where its log and summary go (a run's duration comes
+    /// from `cfg`, or from its case).
+    pub children: Children,
     /// The resolved configuration (for the limits and the duration).
     pub cfg: Config,
     /// The cases.
     pub cases: Vec<Case>,
-    /// Where the logs and summaries go.
-    pub out_dir: PathBuf,
 }
 
 /// The result of one case.
@@ -215,17 +212,6 @@ pub fn load_tool() -> String {
 }
 
 impl CampaignOptions {
-    /// `supervisor run --json --out LOG` with the campaign's configuration, for `duration_s`.
-    fn run_args(&self, log: &Path, duration_s: f64, extra: &[&str]) -> Vec<String> {
-        let mut a = vec!["run".to_string(), "--json".into(), "--out".into()];
-        a.push(log.display().to_string());
-        a.extend(self.config_args.iter().cloned());
-        a.push("--duration".into());
-        a.push(duration_s.to_string());
-        a.extend(extra.iter().map(|s| s.to_string()));
-        a
-    }
-
     fn limits(&self, clean: Reference) -> Limits {
         let r = &self.cfg.rates;
         Limits {
@@ -246,9 +232,10 @@ impl CampaignOptions {
     /// Runs one case.
     fn run_case(&self, case: &Case, clean: Reference) -> Result<CaseResult, CampaignError> {
         let t_case = mono_ns();
-        let log = self.out_dir.join(format!("{}.mcap", case.name));
+        let log = self.children.file(&format!("{}.mcap", case.name));
         let duration_s = case.duration_s.unwrap_or(self.cfg.duration_s());
-        let mut run = RunChild::spawn(&self.supervisor, &self.run_args(&log, duration_s, &[]))?;
+        let c = &self.children;
+        let mut run = RunChild::spawn(&c.supervisor, &c.run_args(&log, duration_s, &[]))?;
         let ready = run.wait_for("): plant, inner_loop, outer_loop ready");
         let Injected {
             injections,
@@ -260,13 +247,13 @@ impl CampaignOptions {
         };
         let (exit_code, stdout, lines) = run.finish();
         let _ = std::fs::write(
-            self.out_dir.join(format!("{}.stderr.txt", case.name)),
+            self.children.file(&format!("{}.stderr.txt", case.name)),
             lines.join("\n"),
         );
         let summary = observe::summary_of(&stdout);
         if let Some(s) = &summary {
             let _ = std::fs::write(
-                self.out_dir.join(format!("{}.json", case.name)),
+                self.children.file(&format!("{}.json", case.name)),
                 s.to_string(),
             );
         }
@@ -321,12 +308,12 @@ impl CampaignOptions {
     /// new name of `log`.
     fn keep_first_attempt(&self, case: &Case, log: &Path) -> PathBuf {
         let prefix = format!("{}.", case.name);
-        if let Ok(dir) = std::fs::read_dir(&self.out_dir) {
+        if let Ok(dir) = std::fs::read_dir(&self.children.out_dir) {
             for e in dir.filter_map(Result::ok) {
                 let name = e.file_name().to_string_lossy().into_owned();
                 if let Some(rest) = name.strip_prefix(&prefix) {
                     if !rest.starts_with("attempt1.") {
-                        let to = self.out_dir.join(format!("{prefix}attempt1.{rest}"));
+                        let to = self.children.file(&format!("{prefix}attempt1.{rest}"));
                         let _ = std::fs::rename(e.path(), to);
                     }
                 }
@@ -337,7 +324,7 @@ impl CampaignOptions {
             .as_deref()
             .and_then(|f| f.strip_prefix(&prefix))
             .unwrap_or("mcap");
-        self.out_dir.join(format!("{prefix}attempt1.{rest}"))
+        self.children.file(&format!("{prefix}attempt1.{rest}"))
     }
 
     /// Runs every case in order (the reference first), reporting progress through `progress`.
@@ -346,8 +333,11 @@ impl CampaignOptions {
         mut progress: impl FnMut(usize, usize, &CaseResult),
     ) -> Result<Campaign, CampaignError> {
         become_subreaper();
-        std::fs::create_dir_all(&self.out_dir).map_err(|e| {
-            CampaignError::Setup(format!("cannot create {}: {e}", self.out_dir.display()))
+        self.children.create_out_dir().map_err(|e| {
+            CampaignError::Setup(format!(
+                "cannot create {}: {e}",
+                self.children.out_dir.display()
+            ))
         })?;
         let mut results = Vec::new();
         let mut clean = Reference::default();
@@ -451,11 +441,13 @@ mod tests {
             std::fs::write(dir.join(f), f).unwrap();
         }
         let opts = CampaignOptions {
-            supervisor: PathBuf::from("supervisor"),
-            config_args: vec![],
+            children: Children {
+                supervisor: PathBuf::from("supervisor"),
+                config_args: vec![],
+                out_dir: dir.clone(),
+            },
             cfg: Config::default(),
             cases: vec![],
-            out_dir: dir.clone(),
         };
         let case = plan::plan(20.0, false)
             .into_iter()

@@ -24,6 +24,7 @@
 pub mod cyclictest;
 pub mod plot;
 
+use crate::campaign::Children;
 use crate::load::{Load, LoadKind};
 use msgs::config::Config;
 use rt_shell::stats::{Percentiles, ProcessReport};
@@ -34,10 +35,8 @@ use std::process::Command;
 /// How to run the measurement.
 #[derive(Debug, Clone)]
 pub struct LatencyOptions {
-    /// The `supervisor` executable (for the stack runs).
-    pub supervisor: PathBuf,
-    /// Configuration arguments passed to every `supervisor run`.
-    pub config_args: Vec<String>,
+    /// The stack runs (`supervisor run`), and where they, the PNG and the CSV go.
+    pub children: Children,
     /// The resolved configuration (rates, priorities).
     pub cfg: Config,
     /// Seconds per series.
@@ -46,8 +45,6 @@ pub struct LatencyOptions {
     pub loads: Vec<LoadKind>,
     /// cyclictest's interval, µs (default: the plant's period).
     pub interval_us: Option<u64>,
-    /// Where the PNG, CSV and the stack logs go.
-    pub out_dir: PathBuf,
 }
 
 /// Five-number summary, µs.
@@ -316,20 +313,15 @@ pub enum StackRunError {
 /// The summary of a `supervisor run --json`, or why there is none.
 fn run_stack(
     o: &LatencyOptions,
-    extra: &[String],
+    extra: &[&str],
     log: &Path,
 ) -> Result<serde_json::Value, StackRunError> {
-    let out = Command::new(&o.supervisor)
-        .arg("run")
-        .arg("--json")
-        .arg("--out")
-        .arg(log)
-        .args(&o.config_args)
-        .args(["--duration", &o.duration_s.to_string()])
-        .args(extra)
+    let c = &o.children;
+    let out = Command::new(&c.supervisor)
+        .args(c.run_args(log, o.duration_s, extra))
         .output()
         .map_err(|source| StackRunError::Start {
-            exe: o.supervisor.display().to_string(),
+            exe: c.supervisor.display().to_string(),
             source,
         })?;
     String::from_utf8_lossy(&out.stdout)
@@ -368,13 +360,13 @@ impl LatencyOptions {
             Ok(h) => (Some(cyclic_series(&h, interval)), None),
             Err(e) => (None, Some(e.to_string())),
         };
-        let log = self.out_dir.join(format!("stack-{}.mcap", kind.name()));
+        let log = self.children.file(&format!("stack-{}.mcap", kind.name()));
         let stack = run_stack(self, &[], &log);
         // The bare hand-off the inner loop's wake-up is judged against, under the same load.
         let hz = self.cfg.rates.plant_hz as f64;
         let rounds = ((self.duration_s * hz).ceil() as u64).max(100);
         let one_way = crate::stack::pingpong::ping_pong(
-            &self.supervisor,
+            &self.children.supervisor,
             prio,
             hz,
             rounds,
@@ -435,8 +427,8 @@ impl LatencyOptions {
                 s.p99_ratio_to_cyclictest = (base > 0.0).then(|| s.wake.p99_us / base);
             }
         }
-        let png = self.out_dir.join(format!("latency-{}.png", kind.name()));
-        let csv = self.out_dir.join(format!("latency-{}.csv", kind.name()));
+        let png = self.children.file(&format!("latency-{}.png", kind.name()));
+        let csv = self.children.file(&format!("latency-{}.csv", kind.name()));
         let all: Vec<&Series> = r.cyclictest.iter().chain(r.stack.iter()).collect();
         match plot::histogram_png(
             &png,
@@ -462,10 +454,10 @@ impl LatencyOptions {
         ];
         let mut extra = Vec::new();
         for s in &sets {
-            extra.push("--set".to_string());
-            extra.push(s.clone());
+            extra.push("--set");
+            extra.push(s.as_str());
         }
-        let log = self.out_dir.join(format!("max-rate-{hz}.mcap"));
+        let log = self.children.file(&format!("max-rate-{hz}.mcap"));
         let mut t = RateTrial {
             hz,
             held: false,
@@ -578,10 +570,12 @@ impl LatencyOptions {
         &self,
         mut progress: impl FnMut(&LoadResult),
     ) -> Result<LatencyReport, LatencyError> {
-        std::fs::create_dir_all(&self.out_dir).map_err(|source| LatencyError::OutDir {
-            dir: self.out_dir.display().to_string(),
-            source,
-        })?;
+        self.children
+            .create_out_dir()
+            .map_err(|source| LatencyError::OutDir {
+                dir: self.children.out_dir.display().to_string(),
+                source,
+            })?;
         let mut loads = Vec::new();
         for &k in &self.loads {
             let r = self.measure_load(k);
