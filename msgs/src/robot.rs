@@ -14,16 +14,7 @@ pub type DynamicsCoeffs = paths::check::Dynamics;
 
 /// The coefficients of (2) for the parameters `p` (SPEC §1).
 pub fn coeffs(p: &RobotParams) -> DynamicsCoeffs {
-    paths::check::Dynamics::of(&paths::check::Robot {
-        m_g: p.m_g,
-        m_w: p.m_w,
-        i_g: p.i_g,
-        i_w: p.i_w,
-        i_d: p.i_d,
-        a: p.a,
-        b: p.b,
-        r: p.r,
-    })
+    paths::check::Dynamics::of(&p.body())
 }
 
 /// Yaw rate the wheels alone would give (no slip): ω = r(φ̇R − φ̇L)/(2b), rad/s.

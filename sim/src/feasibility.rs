@@ -8,17 +8,7 @@ use paths::check::{self, Dynamics, PathReport, Robot, Slip, Verdict};
 
 /// The nominal robot of `cfg` as `paths::check` takes it.
 pub fn robot(cfg: &Config) -> Robot {
-    let r = &cfg.robot;
-    Robot {
-        m_g: r.m_g,
-        m_w: r.m_w,
-        i_g: r.i_g,
-        i_w: r.i_w,
-        i_d: r.i_d,
-        a: r.a,
-        b: r.b,
-        r: r.r,
-    }
+    cfg.robot.body()
 }
 
 /// SPEC §8's figures for `cfg`'s path over its run, on the plant tick.

@@ -33,22 +33,47 @@ pub struct RobotParams {
 }
 
 impl Default for RobotParams {
+    /// SPEC §1's nominal robot ([`paths::check::Robot::NOMINAL`]), no torque limit.
     fn default() -> Self {
+        let paths::check::Robot {
+            m_g,
+            m_w,
+            i_g,
+            i_w,
+            i_d,
+            a,
+            b,
+            r,
+        } = paths::check::Robot::NOMINAL;
         RobotParams {
-            m_g: 10.0,
-            m_w: 2.0,
-            i_g: 4.0,
-            i_w: 0.1,
-            i_d: 0.05,
-            a: 0.2,
-            b: 0.3,
-            r: 0.15,
+            m_g,
+            m_w,
+            i_g,
+            i_w,
+            i_d,
+            a,
+            b,
+            r,
             torque_limit_nm: None,
         }
     }
 }
 
 impl RobotParams {
+    /// Its masses, inertias and geometry as SPEC §1's dynamics and §8's check take them.
+    pub fn body(&self) -> paths::check::Robot {
+        paths::check::Robot {
+            m_g: self.m_g,
+            m_w: self.m_w,
+            i_g: self.i_g,
+            i_w: self.i_w,
+            i_d: self.i_d,
+            a: self.a,
+            b: self.b,
+            r: self.r,
+        }
+    }
+
     /// The same robot with every mass and inertia multiplied by `1 + uncertainty` (SPEC §2);
     /// geometry (a, b, r) is unchanged.
     pub fn with_mass_scale(self, uncertainty: f64) -> Self {
