@@ -5,7 +5,7 @@
 
 use rt_shell::clock::mono_ns;
 use runlog::replay;
-use stack_tests::bus_support::{plant_truths, wheel_speeds};
+use stack_tests::bus_support::{by_tick, plant_truths, wheel_speeds};
 use stack_tests::stack_support::{
     json, one_stack_at_a_time, recorded_run, scratch, Background, OneStack, RecordedRun,
 };
@@ -284,14 +284,10 @@ fn sigstop_of_the_position_loop_beyond_the_bound() {
     let e = stopped_beyond_the_bound("stop-outer", "outer_loop");
     let cfg = msgs::config::Config::default();
     let stale = cfg.stale_ref_ticks();
-    let refs: std::collections::HashMap<u64, [f64; 2]> = e
-        .bus
-        .iter()
-        .filter_map(|(_, m)| match m {
-            BusMessage::VelocityRef(r) => Some((r.header.state_seq, r.v_ref)),
-            _ => None,
-        })
-        .collect();
+    let refs = by_tick(messages(&e), |m| match m {
+        BusMessage::VelocityRef(r) => Some((r.header.state_seq, r.v_ref)),
+        _ => None,
+    });
     let (mut held, mut used) = (0, 0);
     let mut last_held = None;
     for (_, m) in &e.bus {
