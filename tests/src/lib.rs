@@ -1,6 +1,7 @@
 //! Helpers shared by the workspace-level integration tests (in `tests/tests/`).
 
 pub mod bus_support;
+pub mod live_support;
 pub mod outside_laws;
 pub mod record_support;
 pub mod sim_support;

@@ -11,7 +11,8 @@ use base64::Engine as _;
 use futures_util::{SinkExt, StreamExt};
 use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor, ReflectMessage, Value};
 use runlog::replay::read::{scan, Flow, Item};
-use stack_tests::stack_support::{describe, one_stack_at_a_time, scratch, supervisor, Background};
+use stack_tests::live_support::{spawn_live, WATCHDOG};
+use stack_tests::stack_support::{describe, one_stack_at_a_time, scratch, supervisor};
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 use std::time::Duration;
@@ -24,26 +25,16 @@ use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
 /// The subprotocol the SDK's server speaks (the Foxglove WebSocket protocol v1, under the name
 /// the SDK gives it; it refuses the older alias `foxglove.websocket.v1`).
 const SUBPROTOCOL: &str = "foxglove.sdk.v1";
-/// Every wait for the server is bounded by this watchdog (never a pass criterion).
-const WATCHDOG: Duration = Duration::from_secs(60);
-/// The line the supervisor prints the address on.
-const LIVE_LINE: &str = "live: Foxglove WebSocket server on ws://";
 
-/// Every channel a log holds (bus topics, events, the Foxglove topics).
-const TOPICS: [&str; 12] = [
-    "plant/state",
-    "plant/truth",
-    "inner/torque",
-    "inner/status",
-    "outer/velocity_ref",
-    "outer/status",
-    "supervisor/control",
-    "/supervisor/events",
-    "/tf",
-    "/robot/pose",
-    "/reference/pose",
-    "/scene",
-];
+/// Every channel a log holds: the registry's bus topics, then the channels the recorder derives
+/// (events, the Foxglove topics).
+fn topics() -> Vec<&'static str> {
+    wire::topics::ALL
+        .iter()
+        .chain(&runlog::record::DERIVED_TOPICS)
+        .copied()
+        .collect()
+}
 
 /// One advertised channel.
 struct Channel {
@@ -80,14 +71,6 @@ struct Viewer {
     server_info: serde_json::Value,
     channels: Vec<Channel>,
     subscriptions: HashMap<u32, usize>,
-}
-
-fn addr_from(line: &str) -> String {
-    let rest = &line[line.find("ws://").expect("ws:// in the line") + 5..];
-    rest.split_whitespace()
-        .next()
-        .unwrap_or_default()
-        .to_string()
 }
 
 /// The schema of an advertised channel: protobuf schemas travel as base64 FileDescriptorSets.
@@ -486,11 +469,9 @@ fn watched_live(
     wanted: &[&str],
     n: usize,
 ) -> Result<(Viewer, Vec<Received>, String)> {
-    let mut bg = Background::spawn(&[args, &["--live", "127.0.0.1:0"]].concat());
-    bg.wait_for(LIVE_LINE);
-    let addr = addr_from(bg.line_with(LIVE_LINE).unwrap());
+    let (bg, addr) = spawn_live(args);
     let (viewer, got) = runtime().block_on(async {
-        let mut v = Viewer::connect(&addr, &TOPICS, None).await?;
+        let mut v = Viewer::connect(&addr, &topics(), None).await?;
         v.subscribe(wanted).await?;
         let got = v.collect(wanted, n).await?;
         Ok::<_, anyhow::Error>((v, got))
@@ -521,10 +502,13 @@ fn run_live_serves_what_it_records() -> Result<()> {
         30,
     )?;
     ensure!(
-        viewer.topics() == TOPICS.iter().map(|t| t.to_string()).collect(),
+        viewer.topics() == topics().iter().map(|t| t.to_string()).collect(),
         "advertised {:?}",
         viewer.topics()
     );
+    // And those are the channels of the log itself, not only the registry's list of them.
+    let logged: BTreeSet<String> = topic_counts(&log)?.into_keys().collect();
+    ensure!(viewer.topics() == logged, "logged {logged:?}");
     check_decoded(&got)?;
     same_as_log(&viewer, &got, &log)?;
     ensure!(drops(&log)?[runlog::record::QUEUE_FULL_KEY] == "0");
@@ -546,20 +530,18 @@ fn a_viewer_that_never_reads_costs_the_log_nothing() -> Result<()> {
     let _one = one_stack_at_a_time();
     let dir = scratch("live-stalled");
     let log = dir.join("watched.mcap");
-    let mut bg = Background::start(&[
+    let (bg, addr) = spawn_live(&[
+        "run",
+        "--json",
         "--duration",
         "20",
         "--out",
         log.to_str().unwrap(),
-        "--live",
-        "127.0.0.1:0",
     ]);
-    bg.wait_for(LIVE_LINE);
-    let addr = addr_from(bg.line_with(LIVE_LINE).unwrap());
     let rt = runtime();
     let mut viewer = rt.block_on(async {
-        let mut v = Viewer::connect(&addr, &TOPICS, Some(4096)).await?;
-        v.subscribe(&TOPICS).await?;
+        let mut v = Viewer::connect(&addr, &topics(), Some(4096)).await?;
+        v.subscribe(&topics()).await?;
         Ok::<_, anyhow::Error>(v)
     })?;
     // The viewer now never reads while the stack runs.
@@ -612,20 +594,16 @@ fn replay_play_live_streams_the_log_and_obeys_pause_and_seek() -> Result<()> {
         .args(["sim", "--duration", "8", "--out", log.to_str().unwrap()])
         .output()?;
     ensure!(o.status.success(), "{}", describe(&o));
-    let mut bg = Background::spawn(&[
+    let (bg, addr) = spawn_live(&[
         "replay",
         "play",
         log.to_str().unwrap(),
-        "--live",
-        "127.0.0.1:0",
         "--namespace",
         "live-test",
     ]);
-    bg.wait_for(LIVE_LINE);
-    let addr = addr_from(bg.line_with(LIVE_LINE).unwrap());
     let wanted = ["/tf", "/robot/pose", "plant/state"];
     let (viewer, got, end_ns) = runtime().block_on(async {
-        let mut v = Viewer::connect(&addr, &TOPICS, None).await?;
+        let mut v = Viewer::connect(&addr, &topics(), None).await?;
         let info = &v.server_info;
         let caps: Vec<&str> = info["capabilities"]
             .as_array()

@@ -7,36 +7,19 @@
 
 use anyhow::{bail, ensure, Context, Result};
 use futures_util::{SinkExt, StreamExt};
-use stack_tests::stack_support::{describe, scratch, Background};
-use std::time::Duration;
+use stack_tests::live_support::{spawn_live, WATCHDOG};
+use stack_tests::stack_support::{describe, scratch};
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 use tokio_tungstenite::tungstenite::http::HeaderValue;
 use tokio_tungstenite::tungstenite::Message;
 
 const LEGACY: &str = "foxglove.websocket.v1";
-const WATCHDOG: Duration = Duration::from_secs(60);
-const LIVE_LINE: &str = "live: Foxglove WebSocket server on ws://";
 
 #[test]
 fn a_legacy_client_is_admitted_and_served() -> Result<()> {
     let dir = scratch("live-legacy");
     let log = dir.join("sim.mcap");
-    let mut bg = Background::spawn(&[
-        "sim",
-        "--duration",
-        "3",
-        "--out",
-        log.to_str().unwrap(),
-        "--live",
-        "127.0.0.1:0",
-    ]);
-    bg.wait_for(LIVE_LINE);
-    let line = bg.line_with(LIVE_LINE).context("the live line")?;
-    let addr = line[line.find("ws://").unwrap() + 5..]
-        .split_whitespace()
-        .next()
-        .unwrap_or_default()
-        .to_string();
+    let (bg, addr) = spawn_live(&["sim", "--duration", "3", "--out", log.to_str().unwrap()]);
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()?;
