@@ -99,8 +99,9 @@ fn splines_interpolate_and_are_c2() {
             for j in 0..2 {
                 let pos = |t: f64| p.sample(t).p[j];
                 let vel = |t: f64| p.sample(t).v[j];
-                let derivatives: [(&dyn Fn(f64) -> f64, f64, &str); 2] =
-                    [(&pos, k.v[j], "C¹"), (&vel, k.a[j], "C²")];
+                // (the function, its derivative at tk, which continuity it checks)
+                type Derivative<'a> = (&'a dyn Fn(f64) -> f64, f64, &'a str);
+                let derivatives: [Derivative; 2] = [(&pos, k.v[j], "C¹"), (&vel, k.a[j], "C²")];
                 for (f, want, what) in derivatives {
                     let (l, r) = (one_sided(f, tk, 1.0), one_sided(f, tk, -1.0));
                     let tol = 1e-4 * (1.0 + want.abs());
