@@ -80,33 +80,16 @@ fn run_case(q: &Qos, tag: &str, link_first: bool) -> (bool, bool, bool) {
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .expect("node");
-    let name = ServiceName::new(PLANT_STATE.name).expect("name");
-    // As rt_shell::ipc::pubsub and event open a topic's services.
-    let ps = node
-        .service_builder(&name)
-        .publish_subscribe::<PlantState>()
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .history_size(q.history_size)
-        .subscriber_max_buffer_size(q.subscriber_max_buffer_size)
-        .subscriber_max_borrowed_samples(q.subscriber_max_borrowed_samples)
-        .enable_safe_overflow(true)
-        .max_nodes(q.max_nodes)
-        .open_or_create()
-        .expect("pubsub");
+    // Opened as the stack opens a topic's services (rt_shell::ipc), with the QoS of the case.
+    let mut topic = wire::Topic::<PlantState>::new(PLANT_STATE.name, PLANT_STATE.origin);
+    topic.qos = *q;
+    let ps = rt_shell::ipc::pubsub(&node, &topic).expect("pubsub");
     let subscriber = ps.subscriber_builder().create().expect("subscriber");
     let mut publisher = None;
     if !link_first {
         publisher = Some(ps.publisher_builder().create().expect("publisher"));
     }
-    let ev = node
-        .service_builder(&name)
-        .event()
-        .max_notifiers(q.max_notifiers)
-        .max_listeners(q.max_listeners)
-        .max_nodes(q.max_nodes)
-        .open_or_create()
-        .expect("event");
+    let ev = rt_shell::ipc::event(&node, topic.name, &topic.qos).expect("event");
     let _notifier = ev.notifier_builder().create().expect("notifier");
 
     let link = Link::open(&scratch.prefix, &scratch.root, &offline(), &options()).expect("link");
