@@ -133,10 +133,31 @@ fn named_within(e: &Ended, process: &str, ms: f64) {
     );
     let t = e.summary["failure_mono_ns"].as_u64().expect("failure time");
     let after_ms = t.saturating_sub(e.at_ns) as f64 / 1e6;
+    // Time the host did not run the supervisor between the fault and its verdict (its own gap
+    // events, "supervisor: period gap of X ms from T ns"): a starved VM delays the verdict by
+    // that much, and the bound is on the supervisor's reaction, not on the host.
+    let unscheduled_ms = supervisor_gaps_ms(e, e.at_ns, t);
     assert!(
-        after_ms <= ms,
-        "{process} named {after_ms:.1} ms after the fault"
+        after_ms <= ms + unscheduled_ms,
+        "{process} named {after_ms:.1} ms after the fault (bound {ms} ms + {unscheduled_ms:.1} ms \
+         the host did not run the supervisor)"
     );
+}
+
+/// The supervisor's own period gaps that overlap `[from_ns, to_ns]` (CLOCK_MONOTONIC), ms.
+fn supervisor_gaps_ms(e: &Ended, from_ns: u64, to_ns: u64) -> f64 {
+    e.events
+        .iter()
+        .filter(|(kind, _)| kind == "gap")
+        .filter_map(|(_, d)| {
+            let rest = d.strip_prefix("supervisor: period gap of ")?;
+            let (ms, rest) = rest.split_once(" ms from ")?;
+            let (start, _) = rest.split_once(" ns")?;
+            let (ms, start): (f64, u64) = (ms.parse().ok()?, start.parse().ok()?);
+            let end = start + (ms * 1e6) as u64;
+            (start <= to_ns && end >= from_ns).then_some(ms)
+        })
+        .sum()
 }
 
 /// Every *plant/truth* from the tick after `from_ns` on applies the safe state's brake of its
