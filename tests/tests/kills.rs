@@ -371,8 +371,13 @@ fn sigstop_of_the_position_loop_beyond_the_bound() {
                     .is_some_and(|t| (first..=last).contains(&t))
         })
         .count();
-    if span >= 300 && starved == 0 {
-        // 300 ms of simulated time at zero reference: down to a quarter at least.
+    if starved == 0 {
+        // A host that ran the stack through the stall: the hold lasts (as before, at least
+        // 300 steps and 300 ticks of simulated time) and takes the wheels down to a quarter.
+        assert!(
+            held >= 300 && span >= 300,
+            "only {held} steps held zero over {span} ticks in an {BEYOND_MS} ms stall"
+        );
         assert!(
             speed < 0.25 * speed0,
             "the wheels did not slow towards rest in {span} ticks: {w0:?} → {w:?}"
