@@ -61,12 +61,10 @@ pub struct VelocityLawEntry {
 
 fn dob(cfg: &Config) -> Box<dyn VelocityLaw> {
     let c = &cfg.controller.dob;
-    Box::new(DobVelocity::new(
-        cfg.robot,
-        c.c1,
-        c.l1,
-        cfg.actuator().torque_limit_nm,
-    ))
+    Box::new(
+        DobVelocity::new(cfg.robot, c.c1, c.l1, cfg.actuator().torque_limit_nm)
+            .with_recovery(c.c1_recover),
+    )
 }
 
 fn smc(cfg: &Config) -> Box<dyn VelocityLaw> {
@@ -85,7 +83,7 @@ fn smc(cfg: &Config) -> Box<dyn VelocityLaw> {
 pub const VELOCITY_LAWS: &[VelocityLawEntry] = &[
     VelocityLawEntry {
         name: "dob",
-        summary: "the paper's velocity law with disturbance observer, (19)–(20) (`[controller.dob]` c1, l1)",
+        summary: "the paper's velocity law with disturbance observer, (19)–(20) (`[controller.dob]` c1, l1, c1_recover)",
         build: dob,
     },
     VelocityLawEntry {

@@ -8,6 +8,8 @@
 //! - [`DobVelocity`] cancels the known part and the observer's estimate of `d_v`, (19)–(20).
 //! - [`SmcVelocity`] is the sliding-mode baseline of SPEC §5: it cancels the known part and
 //!   dominates `d_v` with a switching term.
+//! - [`recovery`]: after a gap of the loop, the error the gap left decays faster than C1 lets
+//!   it (beyond the paper; nothing changes without a gap).
 //! - [`law`]: the `VelocityLaw` trait both implement and the registry that names them
 //!   (`controller.velocity_law`), for a law of one's own.
 //!
@@ -19,6 +21,7 @@
 pub mod gate;
 pub mod impulse;
 pub mod law;
+pub mod recovery;
 pub mod task;
 pub mod velocity;
 

@@ -1,6 +1,7 @@
 //! The velocity controllers of the paper and its baseline, DOB (19)–(20) and SMC (SPEC §5),
 //! with the nominal dynamics they share (see the crate's documentation).
 
+use crate::recovery::Recovery;
 use msgs::config::{RobotParams, Switching};
 use msgs::observer::DisturbanceObserver;
 use msgs::robot::wheel_yaw_rate;
@@ -82,6 +83,8 @@ pub struct DobVelocity {
     v_d_prev: [f64; 2],
     /// Steps after a restart in which a jump of the reference is not taken as a disturbance.
     settling: u8,
+    /// The faster decay of the error a gap leaves ([`DobVelocity::with_recovery`]).
+    recovery: Recovery,
 }
 
 /// Steps after [`DobVelocity::resume`] whose reference jumps are rebased: the first step after
@@ -99,7 +102,16 @@ impl DobVelocity {
             drift: [0.0; 2],
             v_d_prev: [0.0; 2],
             settling: 0,
+            recovery: Recovery::NONE,
         }
+    }
+
+    /// The same, with the error a gap leaves decaying at `c_recover` (1/s, at least C1)
+    /// instead of C1 after each [`Self::resume`], as far as the torque limit leaves room
+    /// ([`Recovery`]).
+    pub fn with_recovery(mut self, c_recover: f64) -> Self {
+        self.recovery = Recovery::new(self.c1, c_recover);
+        self
     }
 
     /// After a gap (see [`gate`]): keeps d̂_v, restarts the observer's differences from the next
@@ -112,6 +124,7 @@ impl DobVelocity {
     pub fn resume(&mut self) {
         self.observer.resume();
         self.settling = RESTART_STEPS;
+        self.recovery.start();
     }
 
     /// One step: measured wheel speeds `v`, reference `v_d` (rad/s), and `dt` (s), the time
@@ -131,7 +144,17 @@ impl DobVelocity {
         let d_hat = Vector2::from(self.observer.estimate(e.into(), dt, self.drift));
         let b = nd.b(&v);
         // (19): τ = (B − M C1) e_v − M d̂_v, then the torque limit.
-        let tau = saturate((b - nd.m * self.c1) * e - nd.m * d_hat, self.torque_limit);
+        let tau1 = (b - nd.m * self.c1) * e - nd.m * d_hat;
+        // Deviation from (19) after a gap only: C1 + s in place of C1 ([`Recovery`]); the
+        // first step after the gap does not count towards its window (its Δt is the gap).
+        let first = self.settling + 1 == RESTART_STEPS;
+        let tau1 = self.recovery.apply(
+            tau1,
+            nd.m * e,
+            self.torque_limit,
+            if first { 0.0 } else { dt },
+        );
+        let tau = saturate(tau1, self.torque_limit);
         // (20)'s known drift of e_v over the coming step, −M⁻¹B e_v + M⁻¹τ, fed the applied
         // (saturated) torque.
         self.drift = (nd.m_inv * tau - nd.m_inv * b * e).into();
@@ -489,6 +512,27 @@ mod tests {
         let before = smc.step([2.0, 1.0], [1.0, 1.5], 1e-3);
         smc.resume();
         assert_eq!(smc.step([2.0, 1.0], [1.0, 1.5], 1e-3), before);
+    }
+
+    /// The recovery's window (crate::recovery) starts at `resume` and runs on the steps'
+    /// Δt from the second step after it: a first step 200 ms after the gap leaves it whole.
+    #[test]
+    fn dob_recovery_window_counts_from_the_step_after_the_gap() {
+        let mut ctl =
+            DobVelocity::new(RobotParams::default(), 2.0, 200.0, None).with_recovery(20.0);
+        ctl.step([1.0, 1.0], [1.0, 1.0], 1e-3);
+        assert!(!ctl.recovery.active());
+        ctl.resume();
+        ctl.step([1.5, 1.0], [1.0, 1.0], 0.2);
+        let mut steps = 0;
+        while ctl.recovery.active() && steps < 1000 {
+            ctl.step([1.5, 1.0], [1.0, 1.0], 1e-3);
+            steps += 1;
+        }
+        assert!(
+            (250..=251).contains(&steps),
+            "{steps} steps of 1 ms after the first"
+        );
     }
 
     /// For [`RESTART_STEPS`] steps after `resume` a jump of the reference is known, not a

@@ -482,7 +482,50 @@ fn the_emulated_campaign_judges_every_phase() {
         out.contains("not emulated") && out.contains("kill-supervisor"),
         "{out}"
     );
-    assert!(String::from_utf8_lossy(&o.stderr).contains("4 of 20 emulated runs failed"));
+    // And its host noise at 20 N·m, at no phase (BENCHMARKS.md, "The velocity loop's recovery
+    // after a gap").
+    assert!(
+        out.contains("noise 34×5–30 ms, seed 2026         0/20"),
+        "{out}"
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("24 of 40 emulated runs failed"));
+}
+
+/// The host noise of `faults --quick`, emulated at 20 phases: the default law passes it at
+/// every phase; without the velocity loop's recovery after a gap (`controller.dob.c1_recover`
+/// = C1) the error its stalls leave decays at C1 = 2/s, and the steady mean exceeds the
+/// campaign's bound at some phases (measured: 3 of 20, up to 4.90 mm against 3.90 mm): the
+/// mechanism `inner_loop::recovery` removes.
+#[test]
+fn the_host_noise_needs_the_velocity_loops_recovery() {
+    let _one = one_stack_at_a_time();
+    let run = |set: &[&str]| {
+        let o = supervisor()
+            .args([
+                "faults",
+                "--emulate",
+                "--quick",
+                "--json",
+                "--only",
+                "host-noise",
+            ])
+            .args(set)
+            .output()
+            .expect("spawn supervisor faults --emulate");
+        let j = json(&o);
+        assert_eq!(j["cases"][0]["name"], "host-noise", "{j}");
+        assert_eq!(j["law"], "slip", "{j}");
+        (
+            o.status.code(),
+            j["cases"][0]["passed"].as_u64().unwrap(),
+            j,
+        )
+    };
+    let (code, passed, j) = run(&[]);
+    assert_eq!((code, passed), (Some(0), 20), "{j}");
+    let (code, passed, j) = run(&["--set", "controller.dob.c1_recover=2"]);
+    assert_eq!(code, Some(1), "{j}");
+    assert!(passed < 20, "{j}");
 }
 
 /// `faults --emulate --quick --scenario heart`: the heart's quick runs are 30 s (its approach
@@ -514,7 +557,7 @@ fn the_hearts_full_emulated_campaign_passes_with_the_default_law() {
     let j = json(&o);
     assert_eq!(o.status.code(), Some(0), "{j}");
     assert_eq!(j["outer_mode"], "crab", "{j}");
-    assert_eq!(j["runs_passed"], 160, "{j}");
+    assert_eq!(j["runs_passed"], 180, "{j}");
     // The judged figure leaves the cusps out: well below the clean run's steady mean (10.2 mm).
     let clean = j["reference_tracking_mean_m"].as_f64().expect("reference");
     assert!(clean < 0.005, "{j}");
@@ -545,11 +588,13 @@ fn an_emulated_campaign_of_the_slip_law() {
     assert_eq!(j["cases"][0]["passed"], 20, "{j}");
 }
 
-/// `faults --emulate --quick --json` plus `args`: exit 0, and its one emulated case, the
-/// velocity loop's 250 ms stall, passes at all 20 phases. The JSON.
+/// `faults --emulate --quick --json --only stall-inner_loop` plus `args`: exit 0, and its one
+/// emulated case, the velocity loop's 250 ms stall, passes at all 20 phases. The JSON. (The
+/// host noise, emulated too, is `the_host_noise_needs_the_velocity_loops_recovery`'s.)
 fn quick_emulation_passes(args: &[&str]) -> serde_json::Value {
     let o = supervisor()
         .args(["faults", "--emulate", "--quick", "--json"])
+        .args(["--only", "stall-inner_loop"])
         .args(if args.contains(&"--controller") {
             &[][..]
         } else {

@@ -141,6 +141,7 @@ impl Config {
         self.controller.crab.check_flip_angle()?;
         self.controller.check_shares()?;
         self.controller.cusp.check()?;
+        self.controller.dob.check_recovery()?;
         self.controller.crab.check_reverse_angle()?;
         self.rates.check()?;
         self.plant.check(&self.rates)?;
@@ -341,7 +342,7 @@ mod tests {
         all.scenario.duration_s = Some(1.0);
         all.robot.torque_limit_nm = Some(1.0);
         let ranged = all.ranges();
-        assert_eq!(ranged.len(), 62);
+        assert_eq!(ranged.len(), 63);
         for (key, _, _) in ranged {
             let o = Override {
                 key: key.to_string(),

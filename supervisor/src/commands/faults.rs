@@ -32,9 +32,9 @@ pub struct FaultsArgs {
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub only: Vec<String>,
     /// Instead of the real stack: run the campaign's stalls of one loop (inner_loop,
-    /// outer_loop) on the in-process simulator (`sim --stall`), each at --phases stall times
-    /// --phase-step-ms apart, judged as the real campaign judges them; about a second, no logs,
-    /// deterministic. Exit 1 if any run fails.
+    /// outer_loop) and the host noise's stalls of those two on the in-process simulator (`sim
+    /// --stall`), each at --phases stall times --phase-step-ms apart, judged as the real
+    /// campaign judges them; a few seconds, no logs, deterministic. Exit 1 if any run fails.
     #[arg(long)]
     pub emulate: bool,
     /// With --emulate: runs per case, the stall times shifted by 0, 1, 2, … steps.

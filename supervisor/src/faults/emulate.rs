@@ -5,19 +5,21 @@
 //! machine, so its verdict on a law that recovers by the skin of its teeth is the stall's phase
 //! against the loops' ticks (measured: the default law's 250 ms velocity-loop case of 8 s runs
 //! passed for 5 of 20 stall times 13 ms apart). Here every stall case of [`super::plan::plan`]
-//! whose target one loop process is (`inner_loop` or `outer_loop`) runs on
+//! whose target one loop process is (`inner_loop` or `outer_loop`), and the host noise's stalls
+//! of those two loops (its stalls of the plant and of the supervisor left out), runs on
 //! [`Simulator::with_stalls`] (the real stack's gate rules on an ideal machine, ARCHITECTURE.md
 //! "Emulated stalls") once per phase: the case's stall times shifted by `k · step` for
 //! k = 0 … phases − 1. Each run is judged as the real campaign judges a stall's outcome
 //! ([`super::judge`]): no divergence, and a tracking mean error (`error.tracking_mean_m`, the
 //! steady window without the cusps' ±2 s; on the oval the steady mean) within 10 % (or 5 mm) of
-//! the reference run's, the same configuration without a stall. What the simulator cannot do
+//! the reference run's, the same configuration without a stall; host noise by its own rule, the
+//! steady mean within 2 × the reference's + 2 mm. What the simulator cannot do
 //! (stalls of the plant or of all three, kills, NaN, load) is left to the real campaign and
 //! listed as not emulated; so are the checks of the plant's safe state in its log (the
 //! simulated plant runs the same watchdog and brake, `plant::watchdog`). Deterministic: the same configuration gives the
 //! same table, bit for bit, whatever the number of threads.
 
-use super::judge::tracking_tolerance_m;
+use super::judge::{tracking_tolerance_m, HOST_ABS_TOL_M, HOST_REL_FACTOR};
 use super::plan::{Case, Fault};
 use msgs::config::Config;
 use rayon::prelude::*;
@@ -40,6 +42,9 @@ pub struct PhaseRun {
     pub tracking_mean_m: Option<f64>,
     /// Its difference from the reference run's, m.
     pub tracking_delta_m: Option<f64>,
+    /// Steady mean |D − M| (`error.steady_mean_m`), m (None when diverged): what a host-noise
+    /// case is judged by.
+    pub steady_mean_m: Option<f64>,
     /// Largest |D − M| of the run, m (None when diverged).
     pub max_m: Option<f64>,
     /// When the run diverged, s.
@@ -73,6 +78,8 @@ pub struct EmulatedCampaign {
     pub reference_tracking_mean_m: f64,
     /// The tolerance on the tracking mean's difference, m.
     pub tolerance_m: f64,
+    /// The bound on a host-noise case's steady mean, m.
+    pub noise_bound_m: f64,
     /// Phases per case.
     pub phases: u32,
     /// Phase step, ms.
@@ -100,18 +107,51 @@ pub enum EmulateError {
     NothingToEmulate,
 }
 
-/// Whether the simulator can run `case` (a stall of one loop process, not of the plant).
+/// Whether the simulator can run `case` (stalls of the loop processes, not of the plant).
 pub fn can_emulate(case: &Case) -> bool {
-    emulated_loop(case).is_some()
+    emulated_plan(case).is_some()
 }
 
-/// The loop a case stalls, when the simulator can stall it alone.
-fn emulated_loop(case: &Case) -> Option<(StalledLoop, f64, u32)> {
+/// How an emulated case is judged: as the real campaign judges it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rule {
+    /// A stall: the tracking mean within [`tracking_tolerance_m`] of the reference's.
+    Stall,
+    /// Host noise: the steady mean within [`HOST_REL_FACTOR`] × the reference's +
+    /// [`HOST_ABS_TOL_M`].
+    Noise,
+}
+
+/// The stalls a case makes at phase 0, when the simulator can make them all or (host noise)
+/// those of the two loops: the noise's stalls of the plant and of the supervisor are left out
+/// (the simulated plant does not stop, and no supervisor steps it).
+fn emulated_plan(case: &Case) -> Option<(Vec<EmulatedStall>, Rule)> {
+    let of = |name: &str| StalledLoop::ALL.into_iter().find(|l| l.name() == name);
     match &case.fault {
-        Fault::Stall { targets, ms, times } if targets.len() == 1 => StalledLoop::ALL
-            .into_iter()
-            .find(|l| l.name() == targets[0])
-            .map(|l| (l, *ms as f64, *times)),
+        Fault::Stall { targets, ms, times } if targets.len() == 1 => {
+            let process = of(targets[0])?;
+            let stalls = (0..*times)
+                .map(|j| EmulatedStall {
+                    process,
+                    at_s: case.at_s + j as f64 * case.every_s,
+                    ms: *ms as f64,
+                })
+                .collect();
+            Some((stalls, Rule::Stall))
+        }
+        Fault::Noise { stalls, .. } => {
+            let loops: Vec<EmulatedStall> = stalls
+                .iter()
+                .filter_map(|st| {
+                    of(st.target).map(|process| EmulatedStall {
+                        process,
+                        at_s: st.at_s,
+                        ms: st.ms as f64,
+                    })
+                })
+                .collect();
+            (!loops.is_empty()).then_some((loops, Rule::Noise))
+        }
         _ => None,
     }
 }
@@ -133,12 +173,13 @@ pub fn emulate(
     let reference = run(cfg, &[]).map_err(EmulateError::Reference)?;
     let clean = reference.error.tracking_mean_m;
     let tol = tracking_tolerance_m(clean);
+    let noise_bound = HOST_REL_FACTOR * reference.error.steady_mean_m + HOST_ABS_TOL_M;
     let mut not_emulated = Vec::new();
     let mut plans = Vec::new();
     for c in cases {
-        match (&c.fault, emulated_loop(c)) {
+        match (&c.fault, emulated_plan(c)) {
             (Fault::Clean, _) => {}
-            (_, Some(l)) => plans.push((c, l)),
+            (_, Some(p)) => plans.push((c, p)),
             (_, None) => not_emulated.push(c.name.clone()),
         }
     }
@@ -152,13 +193,13 @@ pub fn emulate(
     let runs: Vec<PhaseRun> = jobs
         .par_iter()
         .map(|&(i, k)| {
-            let (c, (process, ms, times)) = plans[i];
+            let (_, (at_zero, rule)) = &plans[i];
             let offset_s = k as f64 * step_ms / 1000.0;
-            let stalls: Vec<EmulatedStall> = (0..times)
-                .map(|j| EmulatedStall {
-                    process,
-                    at_s: c.at_s + j as f64 * c.every_s + offset_s,
-                    ms,
+            let stalls: Vec<EmulatedStall> = at_zero
+                .iter()
+                .map(|st| EmulatedStall {
+                    at_s: st.at_s + offset_s,
+                    ..*st
                 })
                 .filter(|s| s.at_s < end)
                 .collect();
@@ -171,16 +212,21 @@ pub fn emulate(
                         offset_ms: k as f64 * step_ms,
                         tracking_mean_m: Some(m.error.tracking_mean_m),
                         tracking_delta_m: Some(delta),
+                        steady_mean_m: Some(m.error.steady_mean_m),
                         max_m: Some(m.error.max_m),
                         diverged_at_s: None,
-                        // As `judge`: |Δ| within the tolerance (NaN fails).
-                        pass: delta.abs() <= tol,
+                        // As `judge` (NaN fails).
+                        pass: match rule {
+                            Rule::Stall => delta.abs() <= tol,
+                            Rule::Noise => m.error.steady_mean_m <= noise_bound,
+                        },
                     }
                 }
                 Err(e) => PhaseRun {
                     offset_ms: k as f64 * step_ms,
                     tracking_mean_m: None,
                     tracking_delta_m: None,
+                    steady_mean_m: None,
                     max_m: None,
                     diverged_at_s: Some(e.t_s()),
                     pass: false,
@@ -192,12 +238,12 @@ pub fn emulate(
     let cases: Vec<EmulatedCase> = plans
         .iter()
         .enumerate()
-        .map(|(i, (c, (_, _, times)))| {
+        .map(|(i, (c, (at_zero, _)))| {
             let phases = runs[i * per..(i + 1) * per].to_vec();
             EmulatedCase {
                 name: c.name.clone(),
                 label: c.label(),
-                at_s: (0..*times).map(|j| c.at_s + j as f64 * c.every_s).collect(),
+                at_s: at_zero.iter().map(|st| st.at_s).collect(),
                 passed: phases.iter().filter(|p| p.pass).count(),
                 phases,
             }
@@ -208,6 +254,7 @@ pub fn emulate(
         setup: super::CampaignSetup::of(cfg, end),
         reference_tracking_mean_m: clean,
         tolerance_m: tol,
+        noise_bound_m: noise_bound,
         phases,
         phase_step_ms: step_ms,
         runs_failed: runs.len() - runs_passed,
@@ -235,6 +282,13 @@ impl EmulatedCampaign {
             mm(self.reference_tracking_mean_m),
             mm(self.tolerance_m),
         );
+        if self.cases.iter().any(|c| c.name == "host-noise") {
+            s += &format!(
+                "host noise (its stalls of the two loops; the plant's and the supervisor's are not emulated): a run passes with a steady mean within {:.2} mm ({HOST_REL_FACTOR} × the reference's + {:.0} mm)\n\n",
+                mm(self.noise_bound_m),
+                mm(HOST_ABS_TOL_M)
+            );
+        }
         s += &format!(
             "{:<32} {:>7}  {:>29}  {:>8}  {:>9}  failing phases (offset ms)\n",
             "fault", "passed", "tracking Δ mm: min / med / max", "max mm", "diverged"
@@ -329,9 +383,9 @@ mod tests {
     }
 
     /// The quick campaign's velocity-loop case with `lookahead` (the default law until
-    /// 2026-12-22): its 12 s runs pass it at every phase; 10 s runs (the steady window from 5 s, 2.5 s after the last stall) fail it
-    /// at the offsets 5 and 6 ms, where the recovery goes the long way round and is still in the
-    /// window (the reason for `QUICK_DURATION_S`). Each phase is the `sim --stall` run of its
+    /// 2026-12-22): its 12 s runs pass it at every phase; 10 s runs (the steady window from 5 s,
+    /// 2.5 s after the last stall) fail it at the offsets 1 to 6 ms, where the recovery goes the
+    /// long way round and is still in the window (the reason for `QUICK_DURATION_S`). Each phase is the `sim --stall` run of its
     /// shifted times, and the plant and all-three case is listed as not emulated.
     #[test]
     fn the_quick_velocity_loop_case_passes_at_12_s_not_at_10() {
@@ -358,7 +412,7 @@ mod tests {
             .filter(|(_, p)| !p.pass)
             .map(|(i, _)| i)
             .collect();
-        assert_eq!(failing, vec![0, 4, 5, 6], "{}", short.table());
+        assert_eq!(failing, vec![1, 2, 3, 4, 5, 6], "{}", short.table());
         assert!(!short.pass());
         // Phase 5 is `sim --duration 10 --stall inner_loop:250@1.255,1.755,2.255`.
         let stalls = sim::parse_stalls("inner_loop:250@1.255,1.755,2.255").unwrap();
@@ -367,7 +421,7 @@ mod tests {
             short.cases[0].phases[5].tracking_mean_m,
             Some(m.error.tracking_mean_m)
         );
-        assert!(short.table().contains("3/7"), "{}", short.table());
+        assert!(short.table().contains("1/7"), "{}", short.table());
     }
 
     /// Bit for bit the same campaign on one thread as on the pool.
