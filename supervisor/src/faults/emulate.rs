@@ -384,8 +384,10 @@ mod tests {
 
     /// The quick campaign's velocity-loop case with `lookahead` (the default law until
     /// 2026-12-22): its 12 s runs pass it at every phase; 10 s runs (the steady window from 5 s,
-    /// 2.5 s after the last stall) fail it at the offsets 1 to 6 ms, where the recovery goes the
-    /// long way round and is still in the window (the reason for `QUICK_DURATION_S`). Each phase is the `sim --stall` run of its
+    /// 2.5 s after the last stall) fail it without the velocity loop's recovery after a gap
+    /// (`controller.dob.c1_recover` = C1) at the offsets 0, 4, 5 and 6 ms, where the recovery
+    /// goes the long way round and is still in the window (the reason for `QUICK_DURATION_S`),
+    /// and pass it with the recovery by less than 5 % of the tolerance. Each phase is the `sim --stall` run of its
     /// shifted times, and the plant and all-three case is listed as not emulated.
     #[test]
     fn the_quick_velocity_loop_case_passes_at_12_s_not_at_10() {
@@ -404,6 +406,16 @@ mod tests {
         assert_eq!(look.cases[0].passed, 3, "{}", look.table());
         assert!(look.pass());
         let c10 = cfg(OuterMode::Lookahead, 10.0);
+        let close = emulate(&c10, &stalls_only(10.0), 7, 1.0, || {}).unwrap();
+        assert!(close.pass(), "{}", close.table());
+        let worst = close.cases[0]
+            .phases
+            .iter()
+            .filter_map(|p| p.tracking_delta_m)
+            .fold(0.0, f64::max);
+        assert!(worst > 0.95 * close.tolerance_m, "{}", close.table());
+        let mut c10 = c10;
+        c10.controller.dob.c1_recover = c10.controller.dob.c1;
         let short = emulate(&c10, &stalls_only(10.0), 7, 1.0, || {}).unwrap();
         let failing: Vec<usize> = short.cases[0]
             .phases
@@ -412,16 +424,17 @@ mod tests {
             .filter(|(_, p)| !p.pass)
             .map(|(i, _)| i)
             .collect();
-        assert_eq!(failing, vec![1, 2, 3, 4, 5, 6], "{}", short.table());
+        assert_eq!(failing, vec![0, 4, 5, 6], "{}", short.table());
         assert!(!short.pass());
-        // Phase 5 is `sim --duration 10 --stall inner_loop:250@1.255,1.755,2.255`.
+        // Phase 5 is `sim --duration 10 --stall inner_loop:250@1.255,1.755,2.255 --set
+        // controller.dob.c1_recover=2`.
         let stalls = sim::parse_stalls("inner_loop:250@1.255,1.755,2.255").unwrap();
         let m = run(&c10, &stalls).unwrap();
         assert_eq!(
             short.cases[0].phases[5].tracking_mean_m,
             Some(m.error.tracking_mean_m)
         );
-        assert!(short.table().contains("1/7"), "{}", short.table());
+        assert!(short.table().contains("3/7"), "{}", short.table());
     }
 
     /// Bit for bit the same campaign on one thread as on the pool.
